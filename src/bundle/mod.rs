@@ -1,0 +1,213 @@
+//! Benchmark bundles (data.md §3): reading `benchmark.json`, `samples.jsonl` and `items.jsonl`
+//! from a folder, a `.tar` or a `.tar.gz`, and validating every record (`validate`). Every
+//! error names its file, line and field, and all of them are reported at once.
+
+pub mod validate;
+
+use crate::domain::{BenchItem, BenchmarkInfo, Sample};
+use std::collections::BTreeSet;
+use std::fmt;
+use std::fs;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+pub use validate::{FieldError, validate};
+
+/// The files of a bundle as text, and the media paths it holds.
+#[derive(Clone, Debug, Default)]
+pub struct RawBundle {
+    pub benchmark: String,
+    pub samples: String,
+    pub items: String,
+    /// Media files present in the bundle, as paths relative to its root (`media/x.jpg`).
+    pub media: BTreeSet<String>,
+    /// Where the bundle's root is on disk, when it is a folder (media are read from there).
+    pub root: Option<PathBuf>,
+}
+
+/// A bundle that passed validation.
+#[derive(Clone, Debug)]
+pub struct Bundle {
+    pub info: BenchmarkInfo,
+    pub samples: Vec<Sample>,
+    pub items: Vec<BenchItem>,
+    pub media: BTreeSet<String>,
+    pub root: Option<PathBuf>,
+}
+
+/// Why a bundle could not be read or was refused.
+#[derive(Debug)]
+pub enum BundleError {
+    /// The bundle could not be read at all.
+    Read { path: PathBuf, message: String },
+    /// The bundle was read and some records are invalid: every error, in file order.
+    Invalid(Vec<FieldError>),
+}
+
+impl fmt::Display for BundleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BundleError::Read { path, message } => {
+                write!(f, "cannot read bundle {}: {message}", path.display())
+            }
+            BundleError::Invalid(errors) => {
+                let n = errors.len();
+                writeln!(
+                    f,
+                    "the bundle is invalid ({n} error{}):",
+                    if n == 1 { "" } else { "s" }
+                )?;
+                for e in errors {
+                    writeln!(f, "  {e}")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl std::error::Error for BundleError {}
+
+const FILES: [&str; 3] = ["benchmark.json", "samples.jsonl", "items.jsonl"];
+
+fn read_error(path: &Path, message: impl fmt::Display) -> BundleError {
+    BundleError::Read {
+        path: path.to_path_buf(),
+        message: message.to_string(),
+    }
+}
+
+/// Turns file bytes into text, or an error naming the line of the first bad byte.
+fn utf8(name: &str, bytes: Vec<u8>) -> Result<String, BundleError> {
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        BundleError::Invalid(vec![FieldError::new(
+            name,
+            line,
+            validate::RECORD,
+            "not valid UTF-8",
+        )])
+    })
+}
+
+/// Reads a bundle from a folder, a `.tar`, or a `.tar.gz` / `.tgz`.
+pub fn read(path: &Path) -> Result<RawBundle, BundleError> {
+    if path.is_dir() {
+        return read_dir(path);
+    }
+    let file = fs::File::open(path).map_err(|e| read_error(path, e))?;
+    let name = path.to_string_lossy();
+    if name.ends_with(".tar.gz") || name.ends_with(".tgz") {
+        read_tar(path, flate2::read::GzDecoder::new(file))
+    } else if name.ends_with(".tar") {
+        read_tar(path, file)
+    } else {
+        Err(read_error(
+            path,
+            "a bundle is a folder, a .tar or a .tar.gz",
+        ))
+    }
+}
+
+fn read_dir(root: &Path) -> Result<RawBundle, BundleError> {
+    let mut texts = Vec::new();
+    for name in FILES {
+        let p = root.join(name);
+        let bytes = fs::read(&p).map_err(|e| read_error(&p, e))?;
+        texts.push(utf8(name, bytes)?);
+    }
+    let mut media = BTreeSet::new();
+    let mut stack = vec![root.join("media")];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = fs::read_dir(&dir) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let p = entry.path();
+            let Ok(kind) = entry.file_type() else {
+                continue;
+            };
+            if kind.is_dir() {
+                stack.push(p);
+            } else if kind.is_file()
+                && let Ok(rel) = p.strip_prefix(root)
+                && let Some(rel) = rel.to_str()
+            {
+                media.insert(rel.replace('\\', "/"));
+            }
+        }
+    }
+    let [benchmark, samples, items] = <[String; 3]>::try_from(texts).expect("three files");
+    Ok(RawBundle {
+        benchmark,
+        samples,
+        items,
+        media,
+        root: Some(root.to_path_buf()),
+    })
+}
+
+fn read_tar(path: &Path, reader: impl Read) -> Result<RawBundle, BundleError> {
+    let mut archive = tar::Archive::new(reader);
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut media_paths: Vec<String> = Vec::new();
+    for entry in archive.entries().map_err(|e| read_error(path, e))? {
+        let mut entry = entry.map_err(|e| read_error(path, e))?;
+        if !entry.header().entry_type().is_file() {
+            continue;
+        }
+        let name = entry
+            .path()
+            .map_err(|e| read_error(path, e))?
+            .to_string_lossy()
+            .trim_start_matches("./")
+            .to_string();
+        let base = name.rsplit('/').next().unwrap_or("");
+        if FILES.contains(&base) {
+            let mut bytes = Vec::new();
+            entry
+                .read_to_end(&mut bytes)
+                .map_err(|e| read_error(path, e))?;
+            files.push((name, bytes));
+        } else {
+            media_paths.push(name);
+        }
+    }
+    // The bundle's root is where benchmark.json is: the archive's top, or one folder in it.
+    let prefix = files
+        .iter()
+        .filter(|(n, _)| n.rsplit('/').next() == Some("benchmark.json"))
+        .map(|(n, _)| n.trim_end_matches("benchmark.json").to_string())
+        .min_by_key(|p| p.len())
+        .ok_or_else(|| read_error(path, "no benchmark.json in the archive"))?;
+    let mut texts = Vec::new();
+    for name in FILES {
+        let full = format!("{prefix}{name}");
+        let bytes = files
+            .iter()
+            .find(|(n, _)| *n == full)
+            .map(|(_, b)| b.clone())
+            .ok_or_else(|| read_error(path, format!("no {full} in the archive")))?;
+        texts.push(utf8(name, bytes)?);
+    }
+    let media = media_paths
+        .into_iter()
+        .filter_map(|p| p.strip_prefix(&prefix).map(str::to_string))
+        .filter(|p| p.starts_with("media/"))
+        .collect();
+    let [benchmark, samples, items] = <[String; 3]>::try_from(texts).expect("three files");
+    Ok(RawBundle {
+        benchmark,
+        samples,
+        items,
+        media,
+        root: None,
+    })
+}
+
+/// Reads and validates a bundle.
+pub fn load(path: &Path) -> Result<Bundle, BundleError> {
+    let raw = read(path)?;
+    validate(raw).map_err(BundleError::Invalid)
+}

@@ -1,0 +1,157 @@
+//! Configuration: `config.toml` (every setting, with its default) overridden by environment
+//! variables `CHRONOGRAPH__SECTION__KEY`. Every command reads the same file.
+
+use crate::metrics::params::MetricParams;
+use figment::Figment;
+use figment::providers::{Env, Format, Serialized, Toml};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The whole configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub server: ServerConfig,
+    pub database: DatabaseConfig,
+    pub media: MediaConfig,
+    pub admin: AdminConfig,
+    pub quotas: QuotaConfig,
+    pub log: LogConfig,
+    pub metrics: MetricParams,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ServerConfig {
+    /// HTTP listener: API, page, media, metrics.
+    pub http_addr: String,
+    /// gRPC listener.
+    pub grpc_addr: String,
+    /// Largest request body, in MiB.
+    pub body_limit_mb: u64,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            http_addr: "127.0.0.1:8080".into(),
+            grpc_addr: "127.0.0.1:50051".into(),
+            body_limit_mb: 64,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DatabaseConfig {
+    /// The SQLite file.
+    pub path: String,
+}
+
+impl Default for DatabaseConfig {
+    fn default() -> Self {
+        DatabaseConfig {
+            path: "chronograph.db".into(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MediaConfig {
+    /// Where imported bundles' media are kept.
+    pub root: String,
+}
+
+impl Default for MediaConfig {
+    fn default() -> Self {
+        MediaConfig {
+            root: "media".into(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdminConfig {
+    /// Bearer token for `/api/v1/admin`; empty disables admin over HTTP.
+    pub token: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct QuotaConfig {
+    pub eval_per_day: u32,
+    pub eval_total: u32,
+}
+
+impl Default for QuotaConfig {
+    fn default() -> Self {
+        QuotaConfig {
+            eval_per_day: 5,
+            eval_total: 100,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LogConfig {
+    /// `pretty` or `json`.
+    pub format: String,
+    pub level: String,
+}
+
+impl Default for LogConfig {
+    fn default() -> Self {
+        LogConfig {
+            format: "pretty".into(),
+            level: "info".into(),
+        }
+    }
+}
+
+impl Config {
+    /// Defaults, then `path` (absent is fine), then `CHRONOGRAPH__SECTION__KEY` variables.
+    pub fn load(path: &Path) -> Result<Config, String> {
+        let config: Config = Figment::from(Serialized::defaults(Config::default()))
+            .merge(Toml::file(path))
+            .merge(Env::prefixed("CHRONOGRAPH__").split("__"))
+            .extract()
+            .map_err(|e| format!("configuration ({}): {e}", path.display()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        self.metrics
+            .validate()
+            .map_err(|e| format!("configuration: {e}"))?;
+        if !matches!(self.log.format.as_str(), "pretty" | "json") {
+            return Err(format!(
+                "configuration: log.format must be `pretty` or `json`, not `{}`",
+                self.log.format
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_config_toml_holds_the_defaults() {
+        let shipped =
+            Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config.toml")).unwrap();
+        assert_eq!(shipped, Config::default());
+    }
+
+    #[test]
+    fn metrics_parameters_are_validated() {
+        let mut c = Config::default();
+        c.metrics.gap = 0.5;
+        assert!(c.validate().unwrap_err().contains("gap"));
+    }
+}

@@ -1,0 +1,128 @@
+//! Scores (data.md §5): the per-item record and the leaderboard row of a submission.
+
+use super::vocab::{Cell, Setting};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The graph-reward components of one item; `None` where a component has nothing to measure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Components {
+    pub node_f1: Option<f64>,
+    pub edge_f1: Option<f64>,
+    pub node_state: Option<f64>,
+    pub state_count: Option<f64>,
+    pub transitions: Option<f64>,
+    pub actions: Option<f64>,
+    pub center: Option<f64>,
+    pub motion: Option<f64>,
+    pub evidence: Option<f64>,
+}
+
+/// The names of the components, in the order they are reported.
+pub const COMPONENT_NAMES: [&str; 9] = [
+    "node_f1",
+    "edge_f1",
+    "node_state",
+    "state_count",
+    "transitions",
+    "actions",
+    "center",
+    "motion",
+    "evidence",
+];
+
+impl Components {
+    /// The components in `COMPONENT_NAMES` order.
+    pub fn values(&self) -> [Option<f64>; 9] {
+        let Components {
+            node_f1,
+            edge_f1,
+            node_state,
+            state_count,
+            transitions,
+            actions,
+            center,
+            motion,
+            evidence,
+        } = *self;
+        [
+            node_f1,
+            edge_f1,
+            node_state,
+            state_count,
+            transitions,
+            actions,
+            center,
+            motion,
+            evidence,
+        ]
+    }
+
+    /// `(name, value)` for every applicable component.
+    pub fn applicable(&self) -> impl Iterator<Item = (&'static str, f64)> {
+        COMPONENT_NAMES
+            .into_iter()
+            .zip(self.values())
+            .filter_map(|(name, v)| v.map(|v| (name, v)))
+    }
+
+    /// The same components, every applicable one set to `value` (a failed wrapper, a missing item).
+    pub fn all_applicable_set_to(&self, value: f64) -> Components {
+        let set = |c: Option<f64>| c.map(|_| value);
+        Components {
+            node_f1: set(self.node_f1),
+            edge_f1: set(self.edge_f1),
+            node_state: set(self.node_state),
+            state_count: set(self.state_count),
+            transitions: set(self.transitions),
+            actions: set(self.actions),
+            center: set(self.center),
+            motion: set(self.motion),
+            evidence: set(self.evidence),
+        }
+    }
+}
+
+/// The score of one item.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ItemScore {
+    pub item: String,
+    /// The leaderboard score: 0/1 for multiple choice, exp(-alpha d) for grounding.
+    pub answer: f64,
+    /// Whether an answer could be read at all.
+    pub parsed: bool,
+    pub format: Option<f64>,
+    pub graph: Option<f64>,
+    pub components: Option<Components>,
+    pub reward: f64,
+}
+
+/// Item counts of one cell.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CellCounts {
+    pub items: u64,
+    pub missing: u64,
+    pub unparsed: u64,
+}
+
+/// Means (×100) over the items with a reference trace.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GraphMeans {
+    pub items: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub format: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub graph: Option<f64>,
+    #[serde(default, flatten)]
+    pub components: BTreeMap<String, f64>,
+}
+
+/// A submission's leaderboard row: values ×100, unrounded; a cell with no items is absent.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub cells: BTreeMap<Cell, f64>,
+    pub tracks: BTreeMap<Setting, f64>,
+    pub overall: Option<f64>,
+    pub counts: BTreeMap<Cell, CellCounts>,
+    pub graph: GraphMeans,
+}

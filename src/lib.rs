@@ -1,0 +1,18 @@
+//! chronograph, the evaluation server of ChronoGraphBench: it holds the benchmark, hands out
+//! items, takes answers and graph traces, scores them with the ChronoGraph metrics and ranks
+//! them. Arrows run one way: the command line → bundles and submissions → metrics → domain.
+
+/// Benchmark bundles: reading folders and archives, validating every record.
+pub mod bundle;
+/// The command line: clap arguments and the commands that need no server.
+pub mod cli;
+/// Configuration: `config.toml` and `CHRONOGRAPH__…` environment overrides.
+pub mod config;
+/// The benchmark's own types: vocabularies, traces, items, predictions, scores.
+pub mod domain;
+/// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.
+pub mod metrics;
+/// Leaderboard rows rendered for people, in the paper's Table 1 layout.
+pub mod report;
+/// Predictions files read into records and checked against a split.
+pub mod submission;

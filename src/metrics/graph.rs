@@ -1,0 +1,488 @@
+//! metrics.md §5, the graph reward: the de-duplicated graph states, state similarity, the
+//! Needleman–Wunsch alignment of predicted to reference states, node matching, and the eight
+//! components (node and edge F1, node states, state count, transitions, actions, centres,
+//! motion) plus evidence, and their weighted total.
+
+use super::params::{GraphWeights, MetricParams};
+use super::text::{Text, key_match, soft_f1, text_sim};
+use crate::domain::Components;
+use std::sync::Arc;
+
+/// A node as the scorer sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GNode {
+    pub name: Arc<Text>,
+    pub state: Arc<Text>,
+    pub center: Option<[f64; 3]>,
+}
+
+/// An edge as the scorer sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GEdge {
+    pub source: Arc<Text>,
+    pub relation: Arc<Text>,
+    pub target: Arc<Text>,
+}
+
+impl GEdge {
+    fn same_key(&self, other: &GEdge) -> bool {
+        self.source.key() == other.source.key()
+            && self.relation.key() == other.relation.key()
+            && self.target.key() == other.target.key()
+    }
+}
+
+/// A graph state with its nodes de-duplicated by name key and its edges by their three keys.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GState {
+    pub description: Arc<Text>,
+    pub nodes: Vec<GNode>,
+    pub edges: Vec<GEdge>,
+}
+
+impl GState {
+    /// Builds a state, keeping the first of every name key (empty ones dropped) and the first of
+    /// every edge key (edges with an empty key dropped).
+    pub fn new(description: Arc<Text>, nodes: Vec<GNode>, edges: Vec<GEdge>) -> GState {
+        let mut kept_nodes: Vec<GNode> = Vec::with_capacity(nodes.len());
+        for n in nodes {
+            if !n.name.is_empty() && !kept_nodes.iter().any(|k| k.name.key() == n.name.key()) {
+                kept_nodes.push(n);
+            }
+        }
+        let mut kept_edges: Vec<GEdge> = Vec::with_capacity(edges.len());
+        for e in edges {
+            let empty = e.source.is_empty() || e.relation.is_empty() || e.target.is_empty();
+            if !empty && !kept_edges.iter().any(|k| k.same_key(&e)) {
+                kept_edges.push(e);
+            }
+        }
+        GState {
+            description,
+            nodes: kept_nodes,
+            edges: kept_edges,
+        }
+    }
+
+    fn names(&self) -> impl ExactSizeIterator<Item = &Text> {
+        self.nodes.iter().map(|n| &*n.name)
+    }
+
+    fn node_by_key(&self, key: &str) -> Option<&GNode> {
+        self.nodes.iter().find(|n| n.name.key() == key)
+    }
+}
+
+/// An action as the scorer sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GAction {
+    pub verb: Arc<Text>,
+    pub target: Arc<Text>,
+}
+
+/// A trace as the scorer sees it (predicted or reference).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GTrace {
+    pub states: Vec<GState>,
+    pub actions: Vec<GAction>,
+}
+
+/// One item of `changes(S, S')`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Change {
+    /// A node of S' whose name is in S with another state: its name and new state.
+    State {
+        name: Arc<Text>,
+        state: Arc<Text>,
+    },
+    Appear(Arc<Text>),
+    Vanish(Arc<Text>),
+    Add(GEdge),
+    Remove(GEdge),
+}
+
+/// `changes(S, S')`: state changes, appearing and vanishing nodes, added and removed edges.
+pub fn changes(s: &GState, t: &GState) -> Vec<Change> {
+    let mut out = Vec::new();
+    for n in &t.nodes {
+        if let Some(before) = s.node_by_key(n.name.key())
+            && before.state.key() != n.state.key()
+        {
+            out.push(Change::State {
+                name: n.name.clone(),
+                state: n.state.clone(),
+            });
+        }
+    }
+    for n in &t.nodes {
+        if s.node_by_key(n.name.key()).is_none() {
+            out.push(Change::Appear(n.name.clone()));
+        }
+    }
+    for n in &s.nodes {
+        if t.node_by_key(n.name.key()).is_none() {
+            out.push(Change::Vanish(n.name.clone()));
+        }
+    }
+    for e in &t.edges {
+        if !s.edges.iter().any(|f| f.same_key(e)) {
+            out.push(Change::Add(e.clone()));
+        }
+    }
+    for e in &s.edges {
+        if !t.edges.iter().any(|f| f.same_key(e)) {
+            out.push(Change::Remove(e.clone()));
+        }
+    }
+    out
+}
+
+/// `edge_sim(e, f) = rel_match · (text_sim(sources) + text_sim(targets)) / 2`.
+pub fn edge_sim(e: &GEdge, f: &GEdge) -> f64 {
+    key_match(&e.relation, &f.relation)
+        * (text_sim(&e.source, &f.source) + text_sim(&e.target, &f.target))
+        / 2.0
+}
+
+/// `change_sim`: 0 across kinds.
+pub fn change_sim(a: &Change, b: &Change) -> f64 {
+    match (a, b) {
+        (
+            Change::State {
+                name: n1,
+                state: s1,
+            },
+            Change::State {
+                name: n2,
+                state: s2,
+            },
+        ) => text_sim(n1, n2) * text_sim(s1, s2),
+        (Change::Appear(x), Change::Appear(y)) | (Change::Vanish(x), Change::Vanish(y)) => {
+            text_sim(x, y)
+        }
+        (Change::Add(e), Change::Add(f)) | (Change::Remove(e), Change::Remove(f)) => edge_sim(e, f),
+        _ => 0.0,
+    }
+}
+
+/// A reference motion that is long enough to score.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefMotion {
+    /// The reference transition j (Q_j -> Q_j+1).
+    pub transition: usize,
+    /// The node's position in Q_j and in Q_j+1.
+    pub before: usize,
+    pub after: usize,
+    pub delta: [f64; 3],
+    pub length: f64,
+}
+
+/// A reference trace with what depends on it alone computed once, at load.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefGraph {
+    pub trace: GTrace,
+    pub changes: Vec<Vec<Change>>,
+    /// N_c: reference nodes with a centre, over all states.
+    pub centered_nodes: usize,
+    pub motions: Vec<RefMotion>,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn length(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+impl RefGraph {
+    pub fn new(trace: GTrace, motion_min: f64) -> RefGraph {
+        let changes = trace
+            .states
+            .windows(2)
+            .map(|w| changes(&w[0], &w[1]))
+            .collect();
+        let centered_nodes = trace
+            .states
+            .iter()
+            .flat_map(|s| &s.nodes)
+            .filter(|n| n.center.is_some())
+            .count();
+        let mut motions = Vec::new();
+        for (j, w) in trace.states.windows(2).enumerate() {
+            for (after, q2) in w[1].nodes.iter().enumerate() {
+                let Some(c2) = q2.center else { continue };
+                let Some((before, c1)) = w[0]
+                    .nodes
+                    .iter()
+                    .enumerate()
+                    .find(|(_, q)| q.name.key() == q2.name.key())
+                    .and_then(|(i, q)| q.center.map(|c| (i, c)))
+                else {
+                    continue;
+                };
+                let delta = sub(c2, c1);
+                let len = length(delta);
+                if len < motion_min {
+                    continue;
+                }
+                motions.push(RefMotion {
+                    transition: j,
+                    before,
+                    after,
+                    delta,
+                    length: len,
+                });
+            }
+        }
+        RefGraph {
+            trace,
+            changes,
+            centered_nodes,
+            motions,
+        }
+    }
+
+    /// The components this reference makes applicable, each set to `value`.
+    pub fn applicable(&self, value: f64, has_evidence: bool) -> Components {
+        let n = self.trace.states.len();
+        let when = |b: bool| b.then_some(value);
+        Components {
+            node_f1: Some(value),
+            edge_f1: Some(value),
+            node_state: Some(value),
+            state_count: Some(value),
+            transitions: when(n >= 2),
+            actions: when(n >= 2),
+            center: when(self.centered_nodes > 0),
+            motion: when(!self.motions.is_empty()),
+            evidence: when(has_evidence),
+        }
+    }
+}
+
+/// `sim(p, q) = eta·text_sim(descriptions) + (1 - eta)·soft_f1(names)`.
+fn state_sim(p: &GState, q: &GState, eta: f64) -> f64 {
+    let names_p: Vec<&Text> = p.names().collect();
+    let names_q: Vec<&Text> = q.names().collect();
+    eta * text_sim(&p.description, &q.description)
+        + (1.0 - eta) * soft_f1(&names_p, &names_q, |a, b| text_sim(a, b))
+}
+
+/// Needleman–Wunsch: for each reference state j, the predicted state aligned to it.
+pub fn align(pred: &[GState], reference: &[GState], eta: f64, gap: f64) -> Vec<Option<usize>> {
+    let (m, n) = (pred.len(), reference.len());
+    let sim: Vec<Vec<f64>> = pred
+        .iter()
+        .map(|p| reference.iter().map(|q| state_sim(p, q, eta)).collect())
+        .collect();
+    let width = n + 1;
+    let mut h = vec![0.0f64; (m + 1) * width];
+    for i in 0..=m {
+        h[i * width] = i as f64 * gap;
+    }
+    for j in 0..=n {
+        h[j] = j as f64 * gap;
+    }
+    let diag = |h: &[f64], i: usize, j: usize| {
+        let s = sim[i - 1][j - 1];
+        (s > 0.0).then(|| h[(i - 1) * width + (j - 1)] + s)
+    };
+    for i in 1..=m {
+        for j in 1..=n {
+            let up = h[(i - 1) * width + j] + gap;
+            let left = h[i * width + (j - 1)] + gap;
+            let mut best = if up >= left { up } else { left };
+            if let Some(d) = diag(&h, i, j)
+                && d > best
+            {
+                best = d;
+            }
+            h[i * width + j] = best;
+        }
+    }
+    let mut aligned = vec![None; n];
+    let (mut i, mut j) = (m, n);
+    while i > 0 && j > 0 {
+        let here = h[i * width + j];
+        if diag(&h, i, j) == Some(here) {
+            aligned[j - 1] = Some(i - 1);
+            i -= 1;
+            j -= 1;
+        } else if here == h[(i - 1) * width + j] + gap {
+            i -= 1;
+        } else {
+            j -= 1;
+        }
+    }
+    aligned
+}
+
+/// `match(P, Q)`: greedy one-to-one pairs of (predicted, reference) node positions with
+/// `text_sim(names) >= name_match`, by similarity descending, then positions ascending.
+pub fn match_nodes(p: &GState, q: &GState, name_match: f64) -> Vec<(usize, usize)> {
+    let mut candidates: Vec<(f64, usize, usize)> = Vec::new();
+    for (pi, pn) in p.nodes.iter().enumerate() {
+        for (qi, qn) in q.nodes.iter().enumerate() {
+            let s = text_sim(&pn.name, &qn.name);
+            if s >= name_match {
+                candidates.push((s, pi, qi));
+            }
+        }
+    }
+    candidates.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut p_used = vec![false; p.nodes.len()];
+    let mut q_used = vec![false; q.nodes.len()];
+    let mut pairs = Vec::new();
+    for (_, pi, qi) in candidates {
+        if !p_used[pi] && !q_used[qi] {
+            p_used[pi] = true;
+            q_used[qi] = true;
+            pairs.push((pi, qi));
+        }
+    }
+    pairs
+}
+
+/// The eight graph components of a predicted trace against a reference (evidence apart).
+pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) -> Components {
+    let p = &pred.states;
+    let q = &reference.trace.states;
+    let (m, n) = (p.len(), q.len());
+    let aligned = align(p, q, params.eta, params.gap);
+    let matches: Vec<Option<Vec<(usize, usize)>>> = aligned
+        .iter()
+        .enumerate()
+        .map(|(j, a)| a.map(|i| match_nodes(&p[i], &q[j], params.name_match)))
+        .collect();
+
+    let mut node_f1 = 0.0;
+    let mut edge_f1 = 0.0;
+    let mut node_state = 0.0;
+    let mut center_sum = 0.0;
+    for (j, qj) in q.iter().enumerate() {
+        let (Some(i), Some(pairs)) = (aligned[j], &matches[j]) else {
+            continue;
+        };
+        let pi = &p[i];
+        let names_p: Vec<&Text> = pi.names().collect();
+        let names_q: Vec<&Text> = qj.names().collect();
+        node_f1 += soft_f1(&names_p, &names_q, |a, b| text_sim(a, b));
+        edge_f1 += soft_f1(&pi.edges, &qj.edges, edge_sim);
+        let mut states = 0.0;
+        for &(a, b) in pairs {
+            states += text_sim(&pi.nodes[a].state, &qj.nodes[b].state);
+            if let (Some(cp), Some(cq)) = (pi.nodes[a].center, qj.nodes[b].center) {
+                let d_uv =
+                    ((cp[0] - cq[0]) * (cp[0] - cq[0]) + (cp[1] - cq[1]) * (cp[1] - cq[1])).sqrt();
+                let d_z = (cp[2] - cq[2]).abs();
+                let (a_uv, a_z) = (d_uv / params.sigma_uv, d_z / params.sigma_z);
+                center_sum += (-0.5 * (a_uv * a_uv) - 0.5 * (a_z * a_z)).exp();
+            }
+        }
+        node_state += states / qj.nodes.len() as f64;
+    }
+    let nf = n as f64;
+
+    // Reference transition j is aligned to predicted transition i when j -> i and j+1 -> i+1.
+    let transition_of = |j: usize| match (aligned[j], aligned[j + 1]) {
+        (Some(i), Some(i2)) if i2 == i + 1 => Some(i),
+        _ => None,
+    };
+    let (transitions, actions) = if n >= 2 {
+        let mut t_sum = 0.0;
+        let mut a_sum = 0.0;
+        for j in 0..n - 1 {
+            let Some(i) = transition_of(j) else { continue };
+            let predicted = changes(&p[i], &p[i + 1]);
+            t_sum += soft_f1(&predicted, &reference.changes[j], change_sim);
+            if let (Some(b), Some(a)) = (pred.actions.get(i), reference.trace.actions.get(j)) {
+                a_sum += 0.5 * key_match(&b.verb, &a.verb) + 0.5 * text_sim(&b.target, &a.target);
+            }
+        }
+        (Some(t_sum / (nf - 1.0)), Some(a_sum / (nf - 1.0)))
+    } else {
+        (None, None)
+    };
+
+    let center =
+        (reference.centered_nodes > 0).then(|| center_sum / reference.centered_nodes as f64);
+
+    let motion = (!reference.motions.is_empty()).then(|| {
+        let mut sum = 0.0;
+        for mo in &reference.motions {
+            let Some(i) = transition_of(mo.transition) else {
+                continue;
+            };
+            let matched = |j: usize, qi: usize, state: &GState| {
+                matches[j]
+                    .as_ref()?
+                    .iter()
+                    .find(|&&(_, b)| b == qi)
+                    .and_then(|&(a, _)| state.nodes[a].center)
+            };
+            let (Some(c1), Some(c2)) = (
+                matched(mo.transition, mo.before, &p[i]),
+                matched(mo.transition + 1, mo.after, &p[i + 1]),
+            ) else {
+                continue;
+            };
+            let dp = sub(c2, c1);
+            if dp == [0.0, 0.0, 0.0] {
+                continue;
+            }
+            let cos = dot(mo.delta, dp) / (mo.length * length(dp));
+            // IEEE division: a vanishing |Δpred| gives ±inf, which the clamp bounds; NaN scores 0.
+            sum += cos.max(0.0).min(1.0);
+        }
+        sum / reference.motions.len() as f64
+    });
+
+    let state_count = if m == 0 {
+        0.0
+    } else {
+        m.min(n) as f64 / m.max(n) as f64
+    };
+    Components {
+        node_f1: Some(node_f1 / nf),
+        edge_f1: Some(edge_f1 / nf),
+        node_state: Some(node_state / nf),
+        state_count: Some(state_count),
+        transitions,
+        actions,
+        center,
+        motion,
+        evidence: None,
+    }
+}
+
+/// One evidence object as the scorer sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GEvidence {
+    pub label: Arc<Text>,
+    pub content: Arc<Text>,
+}
+
+/// `evidence = soft_f1(pred, ref, text_sim(labels)·text_sim(contents))`.
+pub fn evidence_score(pred: &[GEvidence], reference: &[GEvidence]) -> f64 {
+    soft_f1(pred, reference, |x, y| {
+        text_sim(&x.label, &y.label) * text_sim(&x.content, &y.content)
+    })
+}
+
+/// `graph`: the weighted mean of the applicable components (0 if their weights sum to 0).
+pub fn graph_total(c: &Components, weights: &GraphWeights) -> f64 {
+    let mut sum = 0.0;
+    let mut weight = 0.0;
+    for (v, w) in c.values().into_iter().zip(weights.values()) {
+        if let Some(v) = v {
+            sum += w * v;
+            weight += w;
+        }
+    }
+    if weight > 0.0 { sum / weight } else { 0.0 }
+}

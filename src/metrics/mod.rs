@@ -1,0 +1,478 @@
+//! The ChronoGraph metric suite `chronograph-v1` (metrics.md), as pure functions with no I/O:
+//! one module per section, and here the item scorer that joins them. Reference items are
+//! prepared once (`ScoringSet`): every reference string is tokenized at load, and prediction
+//! strings are memoized per scorer, so scoring never stems the same string twice.
+
+pub mod aggregate;
+pub mod answer;
+pub mod completion;
+pub mod fingerprint;
+pub mod format;
+pub mod graph;
+pub mod params;
+pub mod reward;
+pub mod text;
+
+use crate::domain::{
+    BenchItem, Cell, CoordMode, Domain, Evidence, Horizon, ItemScore, Letter, PredictionBody,
+    Split, Target, Trace,
+};
+use answer::{AnswerScore, Choices};
+use completion::{PredTrace, read_completion, read_evidence, read_trace};
+use graph::{GAction, GEdge, GEvidence, GNode, GState, GTrace, RefGraph};
+use params::{MetricParams, RewardWeights};
+use serde_json::Value;
+use std::collections::HashMap;
+use std::sync::Arc;
+use text::{Lexicon, Text, TextMemo};
+
+pub use fingerprint::{METRICS_VERSION, fingerprint};
+
+/// How an item's answer is scored.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnswerKey {
+    Choice {
+        choices: Choices,
+        answer: Letter,
+    },
+    Grounding {
+        target: Target,
+        image_size: Option<[u32; 2]>,
+    },
+}
+
+/// An item prepared for scoring.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScoringItem {
+    pub id: String,
+    pub split: Split,
+    pub cell: Cell,
+    pub domain: Domain,
+    pub horizon: Horizon,
+    pub key: AnswerKey,
+    pub reference: Option<RefGraph>,
+    pub evidence: Vec<GEvidence>,
+}
+
+impl ScoringItem {
+    pub fn is_grounding(&self) -> bool {
+        matches!(self.key, AnswerKey::Grounding { .. })
+    }
+}
+
+/// The items of a benchmark prepared for scoring under one set of parameters.
+#[derive(Debug)]
+pub struct ScoringSet {
+    pub params: MetricParams,
+    pub fingerprint: String,
+    pub items: Vec<ScoringItem>,
+    index: HashMap<String, usize>,
+    lexicon: Lexicon,
+}
+
+fn prepare_trace(trace: &Trace, lexicon: &mut Lexicon) -> GTrace {
+    GTrace {
+        states: trace
+            .states
+            .iter()
+            .map(|s| {
+                GState::new(
+                    lexicon.intern(&s.description),
+                    s.nodes
+                        .iter()
+                        .map(|n| GNode {
+                            name: lexicon.intern(&n.name),
+                            state: lexicon.intern(&n.state),
+                            center: n.center,
+                        })
+                        .collect(),
+                    s.edges
+                        .iter()
+                        .map(|e| GEdge {
+                            source: lexicon.intern(&e.source),
+                            relation: lexicon.intern(&e.relation),
+                            target: lexicon.intern(&e.target),
+                        })
+                        .collect(),
+                )
+            })
+            .collect(),
+        actions: trace
+            .actions
+            .iter()
+            .map(|a| GAction {
+                verb: lexicon.intern(&a.verb),
+                target: lexicon.intern(&a.target),
+            })
+            .collect(),
+    }
+}
+
+fn prepare_evidence(evidence: &[Evidence], lexicon: &mut Lexicon) -> Vec<GEvidence> {
+    evidence
+        .iter()
+        .map(|e| GEvidence {
+            label: lexicon.intern(&e.label),
+            content: lexicon.intern(&e.content),
+        })
+        .collect()
+}
+
+impl ScoringSet {
+    /// Prepares validated items (a bundle that passed `bundle::validate`).
+    pub fn new<'a>(items: impl IntoIterator<Item = &'a BenchItem>, params: MetricParams) -> Self {
+        let mut lexicon = Lexicon::default();
+        let mut prepared = Vec::new();
+        for b in items {
+            let item = &b.item;
+            let key = match (&item.target, &item.choices, item.answer) {
+                (Some(target), _, _) => AnswerKey::Grounding {
+                    target: target.clone(),
+                    image_size: item.input.image_size,
+                },
+                (None, Some(choices), Some(answer)) => AnswerKey::Choice {
+                    choices: Choices::new(choices),
+                    answer,
+                },
+                _ => unreachable!("validated items have choices and an answer, or a target"),
+            };
+            let reference = item.reference.as_ref();
+            prepared.push(ScoringItem {
+                id: item.id.clone(),
+                split: b.split,
+                cell: Cell {
+                    setting: item.setting,
+                    category: item.category,
+                },
+                domain: b.domain,
+                horizon: b.horizon,
+                key,
+                reference: reference
+                    .and_then(|r| r.trace.as_ref())
+                    .map(|t| RefGraph::new(prepare_trace(t, &mut lexicon), params.motion_min)),
+                evidence: reference
+                    .map(|r| prepare_evidence(&r.evidence, &mut lexicon))
+                    .unwrap_or_default(),
+            });
+        }
+        let index = prepared
+            .iter()
+            .enumerate()
+            .map(|(i, it)| (it.id.clone(), i))
+            .collect();
+        ScoringSet {
+            fingerprint: fingerprint(&params),
+            params,
+            items: prepared,
+            index,
+            lexicon,
+        }
+    }
+
+    pub fn get(&self, id: &str) -> Option<&ScoringItem> {
+        self.index.get(id).map(|&i| &self.items[i])
+    }
+
+    pub fn position(&self, id: &str) -> Option<usize> {
+        self.index.get(id).copied()
+    }
+
+    /// A scorer that memoizes prediction strings; one per thread.
+    pub fn scorer(&self) -> Scorer<'_> {
+        Scorer {
+            set: self,
+            memo: TextMemo::new(&self.lexicon),
+        }
+    }
+}
+
+/// Scores predictions against a `ScoringSet`, remembering the strings it has tokenized.
+pub struct Scorer<'s> {
+    set: &'s ScoringSet,
+    memo: TextMemo<'s>,
+}
+
+/// What a prediction gives the answer scorer.
+enum AnswerInput<'a> {
+    Text(&'a str),
+    Value(&'a Value),
+    Nothing,
+}
+
+impl<'s> Scorer<'s> {
+    /// Scores one item; `prediction` is `None` for a missing item. `weights` overrides the
+    /// reward weights of the parameters (a reward request may).
+    pub fn score(
+        &mut self,
+        item: &ScoringItem,
+        prediction: Option<&PredictionBody>,
+        coord_mode: CoordMode,
+        weights: Option<&RewardWeights>,
+    ) -> ItemScore {
+        let params = &self.set.params;
+        let weights = weights.unwrap_or(&params.reward);
+        let has_evidence = !item.evidence.is_empty();
+        let Some(prediction) = prediction else {
+            let (format, graph, components) = match &item.reference {
+                Some(r) => (Some(0.0), Some(0.0), Some(r.applicable(0.0, has_evidence))),
+                None => (None, None, None),
+            };
+            return ItemScore {
+                item: item.id.clone(),
+                answer: 0.0,
+                parsed: false,
+                format,
+                graph,
+                components,
+                reward: 0.0,
+            };
+        };
+
+        let completion;
+        let (answer_input, trace_doc, evidence_doc) = match prediction {
+            PredictionBody::Output { output } => {
+                completion = read_completion(output);
+                (
+                    AnswerInput::Text(&completion.answer_text),
+                    completion.graph.as_ref(),
+                    completion.evidence.as_ref(),
+                )
+            }
+            PredictionBody::Structured {
+                answer,
+                trace,
+                evidence,
+            } => (
+                answer
+                    .as_ref()
+                    .map_or(AnswerInput::Nothing, AnswerInput::Value),
+                trace.as_ref().filter(|t| completion::has_states_array(t)),
+                evidence.as_ref(),
+            ),
+        };
+
+        let answer = score_answer(item, answer_input, coord_mode, params);
+
+        let (format, graph_score, components) = match &item.reference {
+            None => (None, None, None),
+            Some(reference) => {
+                let trace = trace_doc.and_then(read_trace);
+                let checks = format::checks(trace.as_ref());
+                let format = format::format_reward(checks);
+                let components = match &trace {
+                    None => reference.applicable(0.0, has_evidence),
+                    Some(t) => {
+                        let pred = self.prepare(t);
+                        let mut c = graph::components(&pred, reference, params);
+                        if has_evidence {
+                            let ev = self.prepare_evidence(evidence_doc);
+                            c.evidence = Some(graph::evidence_score(&ev, &item.evidence));
+                        }
+                        c
+                    }
+                };
+                let total = if trace.is_some() {
+                    graph::graph_total(&components, &params.graph_weights)
+                } else {
+                    0.0
+                };
+                (Some(format), Some(total), Some(components))
+            }
+        };
+        ItemScore {
+            item: item.id.clone(),
+            answer: answer.score,
+            parsed: answer.parsed,
+            format,
+            graph: graph_score,
+            components,
+            reward: reward::reward(
+                format,
+                graph_score,
+                answer.score,
+                item.is_grounding(),
+                weights,
+            ),
+        }
+    }
+
+    fn text(&mut self, s: &str) -> Arc<Text> {
+        self.memo.text(s)
+    }
+
+    fn prepare(&mut self, t: &PredTrace<'_>) -> GTrace {
+        GTrace {
+            states: t
+                .states
+                .iter()
+                .map(|s| {
+                    let description = self.text(s.description);
+                    let nodes = s
+                        .nodes
+                        .iter()
+                        .map(|n| GNode {
+                            name: self.text(n.name),
+                            state: self.text(n.state),
+                            center: n.center,
+                        })
+                        .collect();
+                    let edges = s
+                        .edges
+                        .iter()
+                        .map(|e| GEdge {
+                            source: self.text(e.source),
+                            relation: self.text(e.relation),
+                            target: self.text(e.target),
+                        })
+                        .collect();
+                    GState::new(description, nodes, edges)
+                })
+                .collect(),
+            actions: t
+                .actions
+                .iter()
+                .map(|a| GAction {
+                    verb: self.text(a.verb),
+                    target: self.text(a.target),
+                })
+                .collect(),
+        }
+    }
+
+    fn prepare_evidence(&mut self, doc: Option<&Value>) -> Vec<GEvidence> {
+        read_evidence(doc)
+            .into_iter()
+            .map(|e| GEvidence {
+                label: self.text(e.label),
+                content: self.text(e.content),
+            })
+            .collect()
+    }
+}
+
+fn score_answer(
+    item: &ScoringItem,
+    input: AnswerInput<'_>,
+    coord_mode: CoordMode,
+    params: &MetricParams,
+) -> AnswerScore {
+    match &item.key {
+        AnswerKey::Choice { choices, answer } => {
+            let text = match input {
+                AnswerInput::Text(t) => t,
+                AnswerInput::Value(Value::String(s)) => s.as_str(),
+                AnswerInput::Value(_) => return AnswerScore::UNPARSED,
+                AnswerInput::Nothing => "",
+            };
+            answer::score_choice(text, choices, *answer)
+        }
+        AnswerKey::Grounding { target, image_size } => {
+            let nums = match input {
+                AnswerInput::Text(t) => answer::numbers(t),
+                AnswerInput::Value(v) => match answer::structured_numbers(v) {
+                    Some(nums) => nums,
+                    None => return AnswerScore::UNPARSED,
+                },
+                AnswerInput::Nothing => return AnswerScore::UNPARSED,
+            };
+            answer::score_grounding(
+                &nums,
+                target,
+                coord_mode,
+                *image_size,
+                params.alpha_2d,
+                params.alpha_3d,
+            )
+        }
+    }
+}
+
+/// One item to score in a batch: its position in the set and its prediction (`None`: missing).
+pub type BatchEntry<'p> = (usize, Option<&'p PredictionBody>);
+
+/// Batches at least this large are spread across cores by `score_batch`.
+pub const PARALLEL_BATCH: usize = 256;
+
+/// Scores a batch in order. Batches of `PARALLEL_BATCH` items or more run on the rayon pool
+/// (one memo per worker); smaller ones on the calling thread.
+pub fn score_batch(
+    set: &ScoringSet,
+    entries: &[BatchEntry<'_>],
+    coord_mode: CoordMode,
+    weights: Option<&RewardWeights>,
+) -> Vec<ItemScore> {
+    if entries.len() >= PARALLEL_BATCH && rayon::current_num_threads() > 1 {
+        use rayon::prelude::*;
+        let chunk = entries
+            .len()
+            .div_ceil(rayon::current_num_threads() * 4)
+            .max(32);
+        entries
+            .par_chunks(chunk)
+            .map(|part| score_serial(set, part, coord_mode, weights))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .flatten()
+            .collect()
+    } else {
+        score_serial(set, entries, coord_mode, weights)
+    }
+}
+
+/// Scores a batch on the calling thread, in order.
+pub fn score_serial(
+    set: &ScoringSet,
+    entries: &[BatchEntry<'_>],
+    coord_mode: CoordMode,
+    weights: Option<&RewardWeights>,
+) -> Vec<ItemScore> {
+    let mut scorer = set.scorer();
+    entries
+        .iter()
+        .map(|&(pos, pred)| scorer.score(&set.items[pos], pred, coord_mode, weights))
+        .collect()
+}
+
+/// The scores of a whole split: per item in set order, and the leaderboard row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplitScores {
+    pub items: Vec<ItemScore>,
+    pub missing: Vec<bool>,
+    pub cells: Vec<Cell>,
+    pub row: crate::domain::Row,
+}
+
+/// Scores every item of `split`; `predictions` maps set positions to their predictions.
+pub fn score_split(
+    set: &ScoringSet,
+    split: Split,
+    predictions: &HashMap<usize, &PredictionBody>,
+    coord_mode: CoordMode,
+) -> SplitScores {
+    let entries: Vec<BatchEntry<'_>> = set
+        .items
+        .iter()
+        .enumerate()
+        .filter(|(_, it)| it.split == split)
+        .map(|(pos, _)| (pos, predictions.get(&pos).copied()))
+        .collect();
+    let items = score_batch(set, &entries, coord_mode, None);
+    let missing: Vec<bool> = entries.iter().map(|(_, p)| p.is_none()).collect();
+    let cells: Vec<Cell> = entries
+        .iter()
+        .map(|&(pos, _)| set.items[pos].cell)
+        .collect();
+    let row = aggregate::row(items.iter().zip(&missing).zip(&cells).map(
+        |((score, &missing), &cell)| aggregate::Scored {
+            cell,
+            score,
+            missing,
+        },
+    ));
+    SplitScores {
+        items,
+        missing,
+        cells,
+        row,
+    }
+}

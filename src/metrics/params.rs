@@ -1,0 +1,201 @@
+//! The parameters of `chronograph-v1` (every "(param)" of metrics.md), as the `[metrics]`
+//! section of `config.toml` holds them, with the spec's defaults and their validation.
+
+use serde::{Deserialize, Serialize};
+
+/// Weights of the graph components in the `graph` total (metrics.md §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GraphWeights {
+    pub node_f1: f64,
+    pub edge_f1: f64,
+    pub node_state: f64,
+    pub state_count: f64,
+    pub transitions: f64,
+    pub actions: f64,
+    pub center: f64,
+    pub motion: f64,
+    pub evidence: f64,
+}
+
+impl Default for GraphWeights {
+    fn default() -> Self {
+        GraphWeights {
+            node_f1: 1.0,
+            edge_f1: 1.0,
+            node_state: 1.0,
+            state_count: 1.0,
+            transitions: 1.0,
+            actions: 1.0,
+            center: 1.0,
+            motion: 1.0,
+            evidence: 0.0,
+        }
+    }
+}
+
+impl GraphWeights {
+    /// The weights in `domain::COMPONENT_NAMES` order.
+    pub fn values(&self) -> [f64; 9] {
+        let GraphWeights {
+            node_f1,
+            edge_f1,
+            node_state,
+            state_count,
+            transitions,
+            actions,
+            center,
+            motion,
+            evidence,
+        } = *self;
+        [
+            node_f1,
+            edge_f1,
+            node_state,
+            state_count,
+            transitions,
+            actions,
+            center,
+            motion,
+            evidence,
+        ]
+    }
+}
+
+/// The reward's term weights (metrics.md §7): l_fmt, l_graph, l_mc, l_gnd.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardWeights {
+    pub format: f64,
+    pub graph: f64,
+    pub mc: f64,
+    pub grounding: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        RewardWeights {
+            format: 0.1,
+            graph: 0.4,
+            mc: 0.5,
+            grounding: 0.5,
+        }
+    }
+}
+
+impl RewardWeights {
+    /// Every weight must be finite and not negative.
+    pub fn validate(&self) -> Result<(), String> {
+        let RewardWeights {
+            format,
+            graph,
+            mc,
+            grounding,
+        } = *self;
+        for (name, v) in [
+            ("format", format),
+            ("graph", graph),
+            ("mc", mc),
+            ("grounding", grounding),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(format!(
+                    "reward weight `{name}` must be a finite number >= 0, not {v}"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Every scoring parameter of `chronograph-v1`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MetricParams {
+    /// Least `text_sim` of two node names for `match` to pair them.
+    pub name_match: f64,
+    /// Weight of the description in state similarity.
+    pub eta: f64,
+    /// Needleman–Wunsch gap score (<= 0).
+    pub gap: f64,
+    /// Grounding decay per unit of normalized distance (2D).
+    pub alpha_2d: f64,
+    /// Grounding decay per metre (3D).
+    pub alpha_3d: f64,
+    /// Centre reward's image-plane spread (normalized units).
+    pub sigma_uv: f64,
+    /// Centre reward's depth spread (metres).
+    pub sigma_z: f64,
+    /// Reference motions shorter than this are not scored.
+    pub motion_min: f64,
+    pub graph_weights: GraphWeights,
+    pub reward: RewardWeights,
+}
+
+impl Default for MetricParams {
+    fn default() -> Self {
+        MetricParams {
+            name_match: 0.5,
+            eta: 0.5,
+            gap: 0.0,
+            alpha_2d: 8.0,
+            alpha_3d: 5.0,
+            sigma_uv: 0.1,
+            sigma_z: 0.25,
+            motion_min: 0.02,
+            graph_weights: GraphWeights::default(),
+            reward: RewardWeights::default(),
+        }
+    }
+}
+
+impl MetricParams {
+    /// Refuses values for which the spec's formulas are undefined.
+    pub fn validate(&self) -> Result<(), String> {
+        let check = |name: &str, v: f64, ok: bool, want: &str| {
+            if v.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(format!("metrics.{name} must be {want}, not {v}"))
+            }
+        };
+        check(
+            "name_match",
+            self.name_match,
+            self.name_match > 0.0 && self.name_match <= 1.0,
+            "in (0, 1]",
+        )?;
+        check(
+            "eta",
+            self.eta,
+            (0.0..=1.0).contains(&self.eta),
+            "in [0, 1]",
+        )?;
+        check("gap", self.gap, self.gap <= 0.0, "<= 0")?;
+        check("alpha_2d", self.alpha_2d, self.alpha_2d > 0.0, "> 0")?;
+        check("alpha_3d", self.alpha_3d, self.alpha_3d > 0.0, "> 0")?;
+        check("sigma_uv", self.sigma_uv, self.sigma_uv > 0.0, "> 0")?;
+        check("sigma_z", self.sigma_z, self.sigma_z > 0.0, "> 0")?;
+        check(
+            "motion_min",
+            self.motion_min,
+            self.motion_min >= 0.0,
+            ">= 0",
+        )?;
+        for (name, w) in crate::domain::COMPONENT_NAMES
+            .iter()
+            .zip(self.graph_weights.values())
+        {
+            check(&format!("graph_weights.{name}"), w, w >= 0.0, ">= 0")?;
+        }
+        let core = &self.graph_weights;
+        if core.node_f1 + core.edge_f1 + core.node_state + core.state_count == 0.0 {
+            return Err(
+                "metrics.graph_weights: node_f1, edge_f1, node_state and state_count (the components \
+                 every reference has) cannot all be 0"
+                    .into(),
+            );
+        }
+        self.reward.validate().map_err(|e| format!("metrics.{e}"))
+    }
+}

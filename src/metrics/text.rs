@@ -1,0 +1,280 @@
+//! metrics.md §1, text: `tokens`, `key`, `choice_tokens`, `text_sim`, `soft_f1`, and the memo
+//! that lets every string be tokenized once (Snowball stemming is the costly part of scoring).
+
+use rust_stemmers::{Algorithm, Stemmer};
+use std::collections::HashMap;
+use std::sync::{Arc, LazyLock};
+use unicode_general_category::{GeneralCategory, get_general_category};
+use unicode_normalization::UnicodeNormalization;
+
+static STEMMER: LazyLock<Stemmer> = LazyLock::new(|| Stemmer::create(Algorithm::English));
+
+/// Stop words, compared after the digit steps and before stemming.
+const STOP_WORDS: [&str; 9] = ["a", "an", "the", "of", "its", "this", "that", "their", "to"];
+
+fn is_letter_or_number(c: char) -> bool {
+    use GeneralCategory::*;
+    matches!(
+        get_general_category(c),
+        UppercaseLetter
+            | LowercaseLetter
+            | TitlecaseLetter
+            | ModifierLetter
+            | OtherLetter
+            | DecimalNumber
+            | LetterNumber
+            | OtherNumber
+    )
+}
+
+fn tokenize(s: &str, digit_steps: bool) -> Vec<String> {
+    let normalized: String = s.nfkc().collect();
+    let lowered = normalized.to_lowercase();
+    let spaced: String = lowered
+        .chars()
+        .map(|c| if is_letter_or_number(c) { c } else { ' ' })
+        .collect();
+    spaced
+        .split_whitespace()
+        .filter_map(|token| {
+            let token = if digit_steps {
+                if token.bytes().all(|b| b.is_ascii_digit()) {
+                    return None;
+                }
+                token.trim_end_matches(|c: char| c.is_ascii_digit())
+            } else {
+                token
+            };
+            if STOP_WORDS.contains(&token) {
+                return None;
+            }
+            Some(STEMMER.stem(token).into_owned())
+        })
+        .collect()
+}
+
+/// `tokens(s)`: NFKC, lower case, non-letters/numbers to spaces, split, digit steps, stop words, stems.
+pub fn tokens(s: &str) -> Vec<String> {
+    tokenize(s, true)
+}
+
+/// `key(s)`: `tokens(s)` joined by one space.
+pub fn key(s: &str) -> String {
+    tokens(s).join(" ")
+}
+
+/// `choice_tokens(s)`: `tokens` without the two digit steps (`at 2.5 s` keeps `2` and `5`).
+pub fn choice_tokens(s: &str) -> Vec<String> {
+    tokenize(s, false)
+}
+
+/// `choice_key(s)`: `choice_tokens(s)` joined by one space.
+pub fn choice_key(s: &str) -> String {
+    choice_tokens(s).join(" ")
+}
+
+/// A string as the scorer sees it: its `key` and its tokens as a sorted multiset.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Text {
+    key: Box<str>,
+    sorted: Box<[Box<str>]>,
+}
+
+impl Text {
+    pub fn new(s: &str) -> Text {
+        let toks = tokens(s);
+        let key = toks.join(" ").into_boxed_str();
+        let mut sorted: Vec<Box<str>> = toks.into_iter().map(String::into_boxed_str).collect();
+        sorted.sort_unstable();
+        Text {
+            key,
+            sorted: sorted.into_boxed_slice(),
+        }
+    }
+
+    /// `key(s)`.
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+
+    /// Whether `tokens(s)` is empty (and so `key(s)` too).
+    pub fn is_empty(&self) -> bool {
+        self.sorted.is_empty()
+    }
+
+    /// The number of tokens.
+    pub fn len(&self) -> usize {
+        self.sorted.len()
+    }
+}
+
+/// The text of the empty string, shared.
+pub fn empty_text() -> Arc<Text> {
+    static EMPTY: LazyLock<Arc<Text>> = LazyLock::new(|| Arc::new(Text::new("")));
+    EMPTY.clone()
+}
+
+/// `text_sim(a, b)`: SQuAD token F1 over the token multisets; 0 when either is empty.
+pub fn text_sim(a: &Text, b: &Text) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return 0.0;
+    }
+    let (x, y) = (&a.sorted, &b.sorted);
+    let (mut i, mut j, mut common) = (0, 0, 0usize);
+    while i < x.len() && j < y.len() {
+        match x[i].cmp(&y[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                common += 1;
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    2.0 * common as f64 / (x.len() + y.len()) as f64
+}
+
+/// `verb_match(a, b)` (and `rel_match`): 1 if the keys are equal and non-empty, else 0.
+pub fn key_match(a: &Text, b: &Text) -> f64 {
+    if !a.is_empty() && a.key == b.key {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// `soft_f1(X, Y, sim)`: both empty 1, one empty 0, else the harmonic mean of soft precision
+/// and soft recall; sums run in list order.
+pub fn soft_f1<X, Y>(xs: &[X], ys: &[Y], sim: impl Fn(&X, &Y) -> f64) -> f64 {
+    match (xs.is_empty(), ys.is_empty()) {
+        (true, true) => return 1.0,
+        (true, false) | (false, true) => return 0.0,
+        (false, false) => {}
+    }
+    // One pass over the matrix gives both the row maxima (precision) and column maxima (recall).
+    let mut col_max = vec![f64::NEG_INFINITY; ys.len()];
+    let mut sp = 0.0;
+    for x in xs {
+        let mut row_max = f64::NEG_INFINITY;
+        for (y, best) in ys.iter().zip(col_max.iter_mut()) {
+            let s = sim(x, y);
+            if s > row_max {
+                row_max = s;
+            }
+            if s > *best {
+                *best = s;
+            }
+        }
+        sp += row_max;
+    }
+    let sp = sp / xs.len() as f64;
+    let sr = col_max.iter().fold(0.0, |acc, v| acc + v) / ys.len() as f64;
+    if sp + sr == 0.0 {
+        0.0
+    } else {
+        2.0 * sp * sr / (sp + sr)
+    }
+}
+
+/// Texts already tokenized, shared read-only (built once from a benchmark's reference strings).
+#[derive(Debug, Default)]
+pub struct Lexicon {
+    texts: HashMap<Box<str>, Arc<Text>>,
+}
+
+impl Lexicon {
+    /// The text of `s`, tokenizing it on first sight.
+    pub fn intern(&mut self, s: &str) -> Arc<Text> {
+        if let Some(t) = self.texts.get(s) {
+            return t.clone();
+        }
+        let t = Arc::new(Text::new(s));
+        self.texts.insert(s.into(), t.clone());
+        t
+    }
+
+    pub fn get(&self, s: &str) -> Option<&Arc<Text>> {
+        self.texts.get(s)
+    }
+
+    pub fn len(&self) -> usize {
+        self.texts.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.texts.is_empty()
+    }
+}
+
+/// A scorer's memo of prediction strings: looks in the shared lexicon first, then in its own
+/// table, and tokenizes a string only the first time it sees it.
+#[derive(Debug)]
+pub struct TextMemo<'a> {
+    shared: &'a Lexicon,
+    own: Lexicon,
+}
+
+impl<'a> TextMemo<'a> {
+    pub fn new(shared: &'a Lexicon) -> Self {
+        TextMemo {
+            shared,
+            own: Lexicon::default(),
+        }
+    }
+
+    pub fn text(&mut self, s: &str) -> Arc<Text> {
+        if s.is_empty() {
+            return empty_text();
+        }
+        match self.shared.get(s) {
+            Some(t) => t.clone(),
+            None => self.own.intern(s),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tokens_follow_every_step() {
+        assert_eq!(tokens("The Drawer_Handle-2"), vec!["drawer", "handl"]);
+        assert_eq!(tokens("handle2"), vec!["handl"]);
+        assert_eq!(tokens("at 2.5 s"), vec!["at", "s"]);
+        assert_eq!(choice_tokens("at 2.5 s"), vec!["at", "2", "5", "s"]);
+        // The stop word is compared after the digits are stripped.
+        assert_eq!(tokens("the2 drawer"), vec!["drawer"]);
+        // NFKC folds the full-width letters; lower-casing is Unicode's.
+        assert_eq!(tokens("ＫＥＴＴＬＥ"), vec!["kettl"]);
+        // Non-ASCII digits are numbers, kept, and not stripped.
+        assert_eq!(tokens("handle\u{0662}"), vec!["handle\u{0662}"]);
+        assert_eq!(tokens("\u{0663}"), vec!["\u{0663}"]);
+        // A combining mark is not a letter: it becomes a space.
+        assert!(tokens("\u{0301}").is_empty());
+        assert!(tokens("\u{1c}").is_empty());
+        assert_eq!(key("3d printer"), "3d printer");
+    }
+
+    #[test]
+    fn text_sim_is_token_f1_over_multisets() {
+        let t = |s| Text::new(s);
+        assert_eq!(text_sim(&t("oven knob"), &t("oven knob")), 1.0);
+        assert_eq!(text_sim(&t("oven knob"), &t("oven")), 2.0 / 3.0);
+        assert_eq!(text_sim(&t("cup cup"), &t("cup")), 2.0 / 3.0);
+        assert_eq!(text_sim(&t("the"), &t("the")), 0.0);
+        assert_eq!(key_match(&t("pulls"), &t("pull")), 1.0);
+        assert_eq!(key_match(&t("the"), &t("a")), 0.0);
+    }
+
+    #[test]
+    fn soft_f1_edges() {
+        let sim = |a: &f64, b: &f64| if a == b { 1.0 } else { 0.0 };
+        assert_eq!(soft_f1::<f64, f64>(&[], &[], sim), 1.0);
+        assert_eq!(soft_f1(&[1.0], &[], sim), 0.0);
+        assert_eq!(soft_f1(&[1.0], &[2.0], sim), 0.0);
+        // SP = 1/2, SR = 1: F1 = 2/3.
+        assert!((soft_f1(&[1.0, 2.0], &[1.0], sim) - 2.0 / 3.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,202 @@
+//! Leaderboard rows rendered for people: the paper's Table 1 layout in plain text
+//! (understanding cells and average, planning cells as history/static pairs, grounding and
+//! the planning average, overall), followed by the counts and graph means of a row.
+
+use crate::domain::{Category, Cell, Row, Setting};
+use crate::metrics::aggregate::display;
+
+/// One column of Table 1.
+struct Column {
+    group: &'static str,
+    header: &'static str,
+    value: fn(&Row) -> String,
+}
+
+fn figure(v: Option<&f64>) -> String {
+    v.map_or_else(|| "-".to_string(), |v| display(*v))
+}
+
+fn cell(row: &Row, setting: Setting, category: Category) -> String {
+    figure(row.cells.get(&Cell { setting, category }))
+}
+
+fn pair(row: &Row, category: Category) -> String {
+    format!(
+        "{}/{}",
+        cell(row, Setting::History, category),
+        cell(row, Setting::Static, category)
+    )
+}
+
+fn columns() -> Vec<Column> {
+    use Category::*;
+    vec![
+        Column {
+            group: "Understanding",
+            header: "Action",
+            value: |r| cell(r, Setting::Understanding, Action),
+        },
+        Column {
+            group: "",
+            header: "Affordance",
+            value: |r| cell(r, Setting::Understanding, Affordance),
+        },
+        Column {
+            group: "",
+            header: "Spatial",
+            value: |r| cell(r, Setting::Understanding, Spatial),
+        },
+        Column {
+            group: "",
+            header: "State chg",
+            value: |r| cell(r, Setting::Understanding, StateChange),
+        },
+        Column {
+            group: "",
+            header: "Avg",
+            value: |r| figure(r.tracks.get(&Setting::Understanding)),
+        },
+        Column {
+            group: "Planning (history/static)",
+            header: "Action",
+            value: |r| pair(r, Action),
+        },
+        Column {
+            group: "",
+            header: "Affordance",
+            value: |r| pair(r, Affordance),
+        },
+        Column {
+            group: "",
+            header: "Spatial",
+            value: |r| pair(r, Spatial),
+        },
+        Column {
+            group: "",
+            header: "State chg",
+            value: |r| pair(r, StateChange),
+        },
+        Column {
+            group: "",
+            header: "2D/3D Gnd",
+            value: |r| cell(r, Setting::Static, Grounding),
+        },
+        Column {
+            group: "",
+            header: "Avg",
+            value: |r| {
+                format!(
+                    "{}/{}",
+                    figure(r.tracks.get(&Setting::History)),
+                    figure(r.tracks.get(&Setting::Static))
+                )
+            },
+        },
+        Column {
+            group: "",
+            header: "Overall",
+            value: |r| figure(r.overall.as_ref()),
+        },
+    ]
+}
+
+/// Table 1 for labelled rows, in plain text.
+pub fn table1(rows: &[(String, &Row)]) -> String {
+    let cols = columns();
+    let label_width = rows
+        .iter()
+        .map(|(l, _)| l.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(5);
+    let values: Vec<Vec<String>> = rows
+        .iter()
+        .map(|(_, r)| cols.iter().map(|c| (c.value)(r)).collect())
+        .collect();
+    let widths: Vec<usize> = cols
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            values
+                .iter()
+                .map(|v| v[i].len())
+                .chain([c.header.len()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+
+    let mut out = String::new();
+    let mut groups = format!("{:label_width$}", "");
+    let mut headers = format!("{:label_width$}", "Model");
+    for (i, c) in cols.iter().enumerate() {
+        let sep = if !c.group.is_empty() || i == cols.len() - 1 {
+            " | "
+        } else {
+            "  "
+        };
+        groups.push_str(if sep == " | " { " | " } else { "  " });
+        groups.push_str(&format!("{:w$}", c.group, w = widths[i]));
+        headers.push_str(sep);
+        headers.push_str(&format!("{:>w$}", c.header, w = widths[i]));
+    }
+    out.push_str(groups.trim_end());
+    out.push('\n');
+    out.push_str(&headers);
+    out.push('\n');
+    out.push_str(&"-".repeat(headers.chars().count()));
+    out.push('\n');
+    for ((label, _), vals) in rows.iter().zip(&values) {
+        let mut line = format!("{label:label_width$}");
+        for (i, c) in cols.iter().enumerate() {
+            line.push_str(if !c.group.is_empty() || i == cols.len() - 1 {
+                " | "
+            } else {
+                "  "
+            });
+            line.push_str(&format!("{:>w$}", vals[i], w = widths[i]));
+        }
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}
+
+/// The counts per cell and the graph means of one row.
+pub fn details(row: &Row) -> String {
+    let mut out = String::from(
+        "\ncell                        label                      score   items  missing  unparsed\n",
+    );
+    for cell in Cell::all() {
+        let (Some(score), Some(c)) = (row.cells.get(&cell), row.counts.get(&cell)) else {
+            continue;
+        };
+        out.push_str(&format!(
+            "{:<27} {:<25} {:>6}  {:>6}  {:>7}  {:>8}\n",
+            cell.to_string(),
+            cell.label(),
+            display(*score),
+            c.items,
+            c.missing,
+            c.unparsed
+        ));
+    }
+    let g = &row.graph;
+    out.push_str(&format!(
+        "\ngraph trace ({} items with a reference trace)\n",
+        g.items
+    ));
+    if g.items > 0 {
+        out.push_str(&format!(
+            "  format {:>6}   graph {:>6}\n",
+            figure(g.format.as_ref()),
+            figure(g.graph.as_ref())
+        ));
+        for name in crate::domain::COMPONENT_NAMES {
+            if let Some(v) = g.components.get(name) {
+                out.push_str(&format!("  {name:<12} {:>6}\n", display(*v)));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,263 @@
+//! Submissions (data.md §4): reading a predictions file (a JSON array or JSON Lines) into
+//! records that remember their line, and checking them against the items of one split. Every
+//! error of a submission is reported at once, with the record's line and field; a submission
+//! with any error is not scored.
+
+use crate::bundle::FieldError;
+use crate::bundle::validate::{RECORD, json_lines, parse_json};
+use crate::domain::{Prediction, PredictionBody, Split};
+use crate::metrics::ScoringSet;
+use serde_json::{Map, Value};
+use std::collections::HashMap;
+
+/// A prediction and the line its record starts on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    pub line: usize,
+    pub prediction: Prediction,
+}
+
+/// The 1-based line of every byte offset's line start, for array files.
+fn line_of(text: &str, offset: usize) -> usize {
+    text.as_bytes()[..offset]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// Byte offsets where each element of a top-level JSON array starts (the text must already be
+/// known to be a valid JSON array).
+fn array_element_offsets(text: &str) -> Vec<usize> {
+    let bytes = text.as_bytes();
+    let mut offsets = Vec::new();
+    let (mut depth, mut in_string, mut escaped, mut expecting) = (0usize, false, false, false);
+    for (i, &b) in bytes.iter().enumerate() {
+        if in_string {
+            match (escaped, b) {
+                (true, _) => escaped = false,
+                (false, b'\\') => escaped = true,
+                (false, b'"') => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        if expecting && !matches!(b, b' ' | b'\t' | b'\n' | b'\r') {
+            expecting = false;
+            if b != b']' {
+                offsets.push(i);
+            }
+        }
+        match b {
+            b'"' => in_string = true,
+            b'[' | b'{' => {
+                depth += 1;
+                if depth == 1 {
+                    expecting = true;
+                }
+            }
+            b']' | b'}' => depth = depth.saturating_sub(1),
+            b',' if depth == 1 => expecting = true,
+            _ => {}
+        }
+    }
+    offsets
+}
+
+/// Checks one record's shape and turns it into a prediction.
+pub fn record_from_value(v: Value, file: &str, line: usize) -> Result<Prediction, Vec<FieldError>> {
+    let err = |field: &str, msg: &str| FieldError::new(file, line, field, msg);
+    let Value::Object(mut obj) = v else {
+        return Err(vec![err(RECORD, "a prediction must be a JSON object")]);
+    };
+    let mut errors = Vec::new();
+    let item = match obj.remove("item") {
+        Some(Value::String(s)) if !s.is_empty() => Some(s),
+        Some(_) => {
+            errors.push(err("item", "must be a non-empty string (an item id)"));
+            None
+        }
+        None => {
+            errors.push(err("item", "is missing"));
+            None
+        }
+    };
+    let body = body_from_map(&mut obj).map_err(|(field, msg)| err(field, &msg));
+    match (item, body) {
+        (Some(item), Ok(body)) if errors.is_empty() => Ok(Prediction { item, body }),
+        (_, body) => {
+            if let Err(e) = body {
+                errors.push(e);
+            }
+            Err(errors)
+        }
+    }
+}
+
+/// The body of a prediction: `output`, or the structured fields, never both.
+pub fn body_from_map(
+    obj: &mut Map<String, Value>,
+) -> Result<PredictionBody, (&'static str, String)> {
+    let structured: Vec<&str> = ["answer", "trace", "evidence"]
+        .into_iter()
+        .filter(|k| obj.contains_key(*k))
+        .collect();
+    match obj.remove("output") {
+        Some(Value::String(output)) => {
+            if structured.is_empty() {
+                Ok(PredictionBody::Output { output })
+            } else {
+                Err((
+                    "output",
+                    format!(
+                        "a record has `output` or the structured fields, never both (it also has `{}`)",
+                        structured.join("`, `")
+                    ),
+                ))
+            }
+        }
+        Some(other) => Err((
+            "output",
+            format!(
+                "must be a string (the raw completion), not {}",
+                json_type(&other)
+            ),
+        )),
+        None => Ok(PredictionBody::Structured {
+            answer: obj.remove("answer"),
+            trace: obj.remove("trace"),
+            evidence: obj.remove("evidence"),
+        }),
+    }
+}
+
+/// The JSON type of a value, for messages.
+pub fn json_type(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// Reads a predictions file: a JSON array (its first non-blank character is `[`) or JSON Lines.
+pub fn read_predictions(file: &str, text: &str) -> Result<Vec<Record>, Vec<FieldError>> {
+    let mut errors = Vec::new();
+    let mut records = Vec::new();
+    let mut take = |v: Value, line: usize, errors: &mut Vec<FieldError>| match record_from_value(
+        v, file, line,
+    ) {
+        Ok(prediction) => records.push(Record { line, prediction }),
+        Err(e) => errors.extend(e),
+    };
+    if text.trim_start().starts_with('[') {
+        match parse_json(text) {
+            Err(e) => return Err(vec![e.on_line(file, 1)]),
+            Ok(Value::Array(values)) => {
+                let offsets = array_element_offsets(text);
+                for (i, v) in values.into_iter().enumerate() {
+                    let line = offsets.get(i).map_or(1, |&o| line_of(text, o));
+                    take(v, line, &mut errors);
+                }
+            }
+            Ok(_) => {
+                return Err(vec![FieldError::new(
+                    file,
+                    1,
+                    RECORD,
+                    "must be a JSON array",
+                )]);
+            }
+        }
+    } else {
+        for (line, raw) in json_lines(text) {
+            match parse_json(raw) {
+                Ok(v) => take(v, line, &mut errors),
+                Err(e) => errors.push(e.on_line(file, line)),
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(records)
+    } else {
+        Err(errors)
+    }
+}
+
+/// Checks the records against the split: every item known, of this split, and predicted once.
+/// Returns, for every item of the set, the position of its record (if any).
+pub fn match_records(
+    file: &str,
+    records: &[Record],
+    set: &ScoringSet,
+    split: Split,
+) -> Result<HashMap<usize, usize>, Vec<FieldError>> {
+    let mut errors = Vec::new();
+    let mut by_item: HashMap<usize, usize> = HashMap::new();
+    for (r, rec) in records.iter().enumerate() {
+        let id = &rec.prediction.item;
+        let err = |msg: String| FieldError::new(file, rec.line, "item", msg);
+        match set.position(id) {
+            None => errors.push(err(format!("`{id}` is not an item of this benchmark"))),
+            Some(pos) if set.items[pos].split != split => errors.push(err(format!(
+                "`{id}` is an item of split `{}`, not of `{split}`",
+                set.items[pos].split
+            ))),
+            Some(pos) => {
+                if let Some(&first) = by_item.get(&pos) {
+                    errors.push(err(format!(
+                        "`{id}` was already predicted on line {}",
+                        records[first].line
+                    )));
+                } else {
+                    by_item.insert(pos, r);
+                }
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(by_item)
+    } else {
+        Err(errors)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn array_files_name_the_line_of_each_record() {
+        let text = "[\n {\"item\": \"a\", \"output\": \"[x, {y}]\"},\n\n {\"item\": \"b\", \"output\": 3}\n]";
+        let errors = read_predictions("p.json", text).unwrap_err();
+        assert_eq!(errors.len(), 1);
+        assert_eq!(
+            errors[0].to_string(),
+            "p.json:4: output: must be a string (the raw completion), not a number"
+        );
+    }
+
+    #[test]
+    fn output_and_structured_fields_never_together() {
+        let errors = read_predictions(
+            "p.jsonl",
+            "{\"item\": \"a\", \"output\": \"A\", \"answer\": \"A\"}\n",
+        )
+        .unwrap_err();
+        assert_eq!(errors[0].field, "output");
+        let ok = read_predictions("p.jsonl", "\u{a0}\n{\"item\": \"a\"}\n").unwrap();
+        assert_eq!(ok[0].line, 2);
+        assert_eq!(ok[0].prediction.body, PredictionBody::empty());
+    }
+
+    #[test]
+    fn strict_json_in_lines() {
+        let errors = read_predictions("p.jsonl", "{\"item\": \"a\", \"answer\": NaN}\n\u{1c}\n")
+            .unwrap_err();
+        assert_eq!(errors.len(), 2);
+        assert_eq!(errors[1].line, 2);
+    }
+}
