@@ -126,12 +126,7 @@ fn scoring_cases_reproduce_per_item_records_and_rows() {
                 ));
             }
             for (e, a) in expected.iter().zip(&actual) {
-                compare(
-                    &format!("{}", e["item"].as_str().unwrap_or("?")),
-                    e,
-                    a,
-                    &mut diffs,
-                );
+                compare(e["item"].as_str().unwrap_or("?"), e, a, &mut diffs);
             }
             if split == "eval" && case.join("expected-row.json").exists() {
                 let expected_row: Value = serde_json::from_str(

@@ -338,8 +338,10 @@ impl Check<'_> {
         for name in ["source", "scene", "goal"] {
             self.string(o, "", name, false);
         }
-        if let Some(m) = o.get("media") {
-            if let Some(m) = self.object(m, "media") {
+        if let Some(m) = o.get("media")
+            && let Some(m) = self.object(m, "media")
+        {
+            {
                 if let Some(video) = m.get("video") {
                     self.media_path("media.video", video);
                 }

@@ -79,14 +79,13 @@ vocabulary! {
 }
 
 vocabulary! {
-    /// How a submission writes 2D points (data.md §4).
+    /// How a submission writes 2D points (data.md §4); `norm01` unless it says otherwise.
     CoordMode { Norm01 => "norm01", Rel1000 => "rel1000", Pixels => "pixels" }
 }
 
-impl Default for CoordMode {
-    fn default() -> Self {
-        CoordMode::Norm01
-    }
+impl CoordMode {
+    /// The mode a submission that names none is read in.
+    pub const DEFAULT: CoordMode = CoordMode::Norm01;
 }
 
 /// A leaderboard cell: one (setting, category) pair, keyed `setting.category` on the wire.

@@ -14,12 +14,14 @@ pub fn reward(
     w: &RewardWeights,
 ) -> f64 {
     let l_ans = if grounding { w.grounding } else { w.mc };
-    let mut sum = l_ans * answer;
-    let mut weight = l_ans;
-    if let (Some(f), Some(g)) = (format, graph) {
-        sum = w.format * f + w.graph * g + sum;
-        weight = w.format + w.graph + weight;
-    }
+    // Sums run left to right, as the formula is written.
+    let (sum, weight) = match (format, graph) {
+        (Some(f), Some(g)) => (
+            w.format * f + w.graph * g + l_ans * answer,
+            w.format + w.graph + l_ans,
+        ),
+        _ => (l_ans * answer, l_ans),
+    };
     if weight > 0.0 { sum / weight } else { 0.0 }
 }
 
