@@ -64,10 +64,6 @@ impl GState {
         }
     }
 
-    fn names(&self) -> impl ExactSizeIterator<Item = &Text> {
-        self.nodes.iter().map(|n| &*n.name)
-    }
-
     fn node_by_key(&self, key: &str) -> Option<&GNode> {
         self.nodes.iter().find(|n| n.name.key() == key)
     }
@@ -265,12 +261,14 @@ impl RefGraph {
     }
 }
 
+/// `soft_f1(names(p), names(q), text_sim)`.
+fn names_f1(p: &GState, q: &GState) -> f64 {
+    soft_f1(&p.nodes, &q.nodes, |a, b| text_sim(&a.name, &b.name))
+}
+
 /// `sim(p, q) = eta·text_sim(descriptions) + (1 - eta)·soft_f1(names)`.
 fn state_sim(p: &GState, q: &GState, eta: f64) -> f64 {
-    let names_p: Vec<&Text> = p.names().collect();
-    let names_q: Vec<&Text> = q.names().collect();
-    eta * text_sim(&p.description, &q.description)
-        + (1.0 - eta) * soft_f1(&names_p, &names_q, |a, b| text_sim(a, b))
+    eta * text_sim(&p.description, &q.description) + (1.0 - eta) * names_f1(p, q)
 }
 
 /// Needleman–Wunsch: for each reference state j, the predicted state aligned to it.
@@ -369,9 +367,7 @@ pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) ->
             continue;
         };
         let pi = &p[i];
-        let names_p: Vec<&Text> = pi.names().collect();
-        let names_q: Vec<&Text> = qj.names().collect();
-        node_f1 += soft_f1(&names_p, &names_q, |a, b| text_sim(a, b));
+        node_f1 += names_f1(pi, qj);
         edge_f1 += soft_f1(&pi.edges, &qj.edges, edge_sim);
         let mut states = 0.0;
         for &(a, b) in pairs {

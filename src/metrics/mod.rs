@@ -18,7 +18,7 @@ use crate::domain::{
     Split, Target, Trace,
 };
 use answer::{AnswerScore, Choices};
-use completion::{PredTrace, read_completion, read_evidence, read_trace};
+use completion::{PredEvidence, PredTrace, read_completion, read_evidence, read_trace};
 use graph::{GAction, GEdge, GEvidence, GNode, GState, GTrace, RefGraph};
 use params::{MetricParams, RewardWeights};
 use serde_json::Value;
@@ -192,6 +192,21 @@ pub struct Scorer<'s> {
     memo: TextMemo<'s>,
 }
 
+/// Where a prediction's evidence is, read only when the item has reference evidence.
+enum EvidenceSource<'a> {
+    Completion(&'a completion::Completion),
+    Value(Option<&'a Value>),
+}
+
+impl<'a> EvidenceSource<'a> {
+    fn read(&self) -> Vec<PredEvidence<'a>> {
+        match *self {
+            EvidenceSource::Completion(c) => c.evidence(),
+            EvidenceSource::Value(v) => read_evidence(v),
+        }
+    }
+}
+
 /// What a prediction gives the answer scorer.
 enum AnswerInput<'a> {
     Text(&'a str),
@@ -229,13 +244,14 @@ impl<'s> Scorer<'s> {
         };
 
         let completion;
-        let (answer_input, trace_doc, evidence_doc) = match prediction {
+        let (answer_input, trace, evidence) = match prediction {
             PredictionBody::Output { output } => {
                 completion = read_completion(output);
+                let trace = item.reference.as_ref().and_then(|_| completion.trace());
                 (
-                    AnswerInput::Text(&completion.answer_text),
-                    completion.graph.as_ref(),
-                    completion.evidence.as_ref(),
+                    AnswerInput::Text(completion.answer_text()),
+                    trace,
+                    EvidenceSource::Completion(&completion),
                 )
             }
             PredictionBody::Structured {
@@ -243,11 +259,9 @@ impl<'s> Scorer<'s> {
                 trace,
                 evidence,
             } => (
-                answer
-                    .as_ref()
-                    .map_or(AnswerInput::Nothing, AnswerInput::Value),
-                trace.as_ref().filter(|t| completion::has_states_array(t)),
-                evidence.as_ref(),
+                answer.as_ref().map_or(AnswerInput::Nothing, AnswerInput::Value),
+                trace.as_ref().and_then(read_trace),
+                EvidenceSource::Value(evidence.as_ref()),
             ),
         };
 
@@ -256,25 +270,20 @@ impl<'s> Scorer<'s> {
         let (format, graph_score, components) = match &item.reference {
             None => (None, None, None),
             Some(reference) => {
-                let trace = trace_doc.and_then(read_trace);
-                let checks = format::checks(trace.as_ref());
-                let format = format::format_reward(checks);
-                let components = match &trace {
-                    None => reference.applicable(0.0, has_evidence),
+                let format = format::format_reward(format::checks(trace.as_ref()));
+                let (components, total) = match &trace {
+                    // The wrapper failed: every applicable component is 0, and so is graph.
+                    None => (reference.applicable(0.0, has_evidence), 0.0),
                     Some(t) => {
                         let pred = self.prepare(t);
                         let mut c = graph::components(&pred, reference, params);
                         if has_evidence {
-                            let ev = self.prepare_evidence(evidence_doc);
+                            let ev = self.prepare_evidence(&evidence.read());
                             c.evidence = Some(graph::evidence_score(&ev, &item.evidence));
                         }
-                        c
+                        let total = graph::graph_total(&c, &params.graph_weights);
+                        (c, total)
                     }
-                };
-                let total = if trace.is_some() {
-                    graph::graph_total(&components, &params.graph_weights)
-                } else {
-                    0.0
                 };
                 (Some(format), Some(total), Some(components))
             }
@@ -306,13 +315,13 @@ impl<'s> Scorer<'s> {
                 .states
                 .iter()
                 .map(|s| {
-                    let description = self.text(s.description);
+                    let description = self.text(&s.description);
                     let nodes = s
                         .nodes
                         .iter()
                         .map(|n| GNode {
-                            name: self.text(n.name),
-                            state: self.text(n.state),
+                            name: self.text(&n.name),
+                            state: self.text(&n.state),
                             center: n.center,
                         })
                         .collect();
@@ -320,9 +329,9 @@ impl<'s> Scorer<'s> {
                         .edges
                         .iter()
                         .map(|e| GEdge {
-                            source: self.text(e.source),
-                            relation: self.text(e.relation),
-                            target: self.text(e.target),
+                            source: self.text(&e.source),
+                            relation: self.text(&e.relation),
+                            target: self.text(&e.target),
                         })
                         .collect();
                     GState::new(description, nodes, edges)
@@ -332,19 +341,19 @@ impl<'s> Scorer<'s> {
                 .actions
                 .iter()
                 .map(|a| GAction {
-                    verb: self.text(a.verb),
-                    target: self.text(a.target),
+                    verb: self.text(&a.verb),
+                    target: self.text(&a.target),
                 })
                 .collect(),
         }
     }
 
-    fn prepare_evidence(&mut self, doc: Option<&Value>) -> Vec<GEvidence> {
-        read_evidence(doc)
-            .into_iter()
+    fn prepare_evidence(&mut self, evidence: &[PredEvidence<'_>]) -> Vec<GEvidence> {
+        evidence
+            .iter()
             .map(|e| GEvidence {
-                label: self.text(e.label),
-                content: self.text(e.content),
+                label: self.text(&e.label),
+                content: self.text(&e.content),
             })
             .collect()
     }

@@ -2,8 +2,8 @@
 //! that lets every string be tokenized once (Snowball stemming is the costly part of scoring).
 
 use rust_stemmers::{Algorithm, Stemmer};
-use std::collections::HashMap;
-use std::sync::{Arc, LazyLock};
+use rustc_hash::FxHashMap;
+use std::sync::{Arc, LazyLock, Mutex};
 use unicode_general_category::{GeneralCategory, get_general_category};
 use unicode_normalization::UnicodeNormalization;
 
@@ -73,23 +73,60 @@ pub fn choice_key(s: &str) -> String {
     choice_tokens(s).join(" ")
 }
 
-/// A string as the scorer sees it: its `key` and its tokens as a sorted multiset.
+/// The id of a token the reference vocabulary does not hold: it never matches anything.
+const UNKNOWN: u32 = u32::MAX;
+
+/// Token ids: every token of a benchmark's reference strings gets one at load.
+#[derive(Debug, Default)]
+pub struct Vocabulary {
+    ids: FxHashMap<Box<str>, u32>,
+}
+
+impl Vocabulary {
+    fn intern(&mut self, token: &str) -> u32 {
+        if let Some(&id) = self.ids.get(token) {
+            return id;
+        }
+        let id = u32::try_from(self.ids.len()).expect("fewer than 2^32 distinct tokens");
+        assert!(id != UNKNOWN, "fewer than 2^32 - 1 distinct tokens");
+        self.ids.insert(token.into(), id);
+        id
+    }
+
+    fn lookup(&self, token: &str) -> u32 {
+        self.ids.get(token).copied().unwrap_or(UNKNOWN)
+    }
+}
+
+/// A string as the scorer sees it: its `key`, and its tokens as a sorted multiset of ids.
+///
+/// Texts compare by `text_sim` within one vocabulary: reference texts are interned into it,
+/// prediction texts are looked up in it (`TextMemo`), and a token it does not hold matches
+/// nothing. Every similarity the metrics take is between a prediction and a reference, so
+/// that loses nothing; keys (`key`, `verb_match`) compare as strings.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Text {
     key: Box<str>,
-    sorted: Box<[Box<str>]>,
+    sorted: Box<[u32]>,
 }
 
 impl Text {
-    pub fn new(s: &str) -> Text {
+    fn build(s: &str, mut id: impl FnMut(&str) -> u32) -> Text {
         let toks = tokens(s);
-        let key = toks.join(" ").into_boxed_str();
-        let mut sorted: Vec<Box<str>> = toks.into_iter().map(String::into_boxed_str).collect();
+        let mut sorted: Vec<u32> = toks.iter().map(|t| id(t)).collect();
         sorted.sort_unstable();
         Text {
-            key,
+            key: toks.join(" ").into_boxed_str(),
             sorted: sorted.into_boxed_slice(),
         }
+    }
+
+    /// A text in the process-wide vocabulary, for tests and one-off comparisons; scoring uses
+    /// the vocabulary of its `ScoringSet` instead.
+    pub fn new(s: &str) -> Text {
+        static SHARED: LazyLock<Mutex<Vocabulary>> = LazyLock::new(Default::default);
+        let mut vocab = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        Text::build(s, |t| vocab.intern(t))
     }
 
     /// `key(s)`.
@@ -110,7 +147,12 @@ impl Text {
 
 /// The text of the empty string, shared.
 pub fn empty_text() -> Arc<Text> {
-    static EMPTY: LazyLock<Arc<Text>> = LazyLock::new(|| Arc::new(Text::new("")));
+    static EMPTY: LazyLock<Arc<Text>> = LazyLock::new(|| {
+        Arc::new(Text {
+            key: "".into(),
+            sorted: Box::new([]),
+        })
+    });
     EMPTY.clone()
 }
 
@@ -126,7 +168,9 @@ pub fn text_sim(a: &Text, b: &Text) -> f64 {
             std::cmp::Ordering::Less => i += 1,
             std::cmp::Ordering::Greater => j += 1,
             std::cmp::Ordering::Equal => {
-                common += 1;
+                if x[i] != UNKNOWN {
+                    common += 1;
+                }
                 i += 1;
                 j += 1;
             }
@@ -153,7 +197,14 @@ pub fn soft_f1<X, Y>(xs: &[X], ys: &[Y], sim: impl Fn(&X, &Y) -> f64) -> f64 {
         (false, false) => {}
     }
     // One pass over the matrix gives both the row maxima (precision) and column maxima (recall).
-    let mut col_max = vec![f64::NEG_INFINITY; ys.len()];
+    let mut stack = [f64::NEG_INFINITY; 32];
+    let mut heap = Vec::new();
+    let col_max: &mut [f64] = if ys.len() <= stack.len() {
+        &mut stack[..ys.len()]
+    } else {
+        heap.resize(ys.len(), f64::NEG_INFINITY);
+        &mut heap
+    };
     let mut sp = 0.0;
     for x in xs {
         let mut row_max = f64::NEG_INFINITY;
@@ -177,19 +228,21 @@ pub fn soft_f1<X, Y>(xs: &[X], ys: &[Y], sim: impl Fn(&X, &Y) -> f64) -> f64 {
     }
 }
 
-/// Texts already tokenized, shared read-only (built once from a benchmark's reference strings).
+/// The reference texts of a benchmark, tokenized once at load, and their vocabulary.
 #[derive(Debug, Default)]
 pub struct Lexicon {
-    texts: HashMap<Box<str>, Arc<Text>>,
+    vocabulary: Vocabulary,
+    texts: FxHashMap<Box<str>, Arc<Text>>,
 }
 
 impl Lexicon {
-    /// The text of `s`, tokenizing it on first sight.
+    /// The text of a reference string, tokenizing it (and growing the vocabulary) on first sight.
     pub fn intern(&mut self, s: &str) -> Arc<Text> {
         if let Some(t) = self.texts.get(s) {
             return t.clone();
         }
-        let t = Arc::new(Text::new(s));
+        let vocabulary = &mut self.vocabulary;
+        let t = Arc::new(Text::build(s, |tok| vocabulary.intern(tok)));
         self.texts.insert(s.into(), t.clone());
         t
     }
@@ -198,6 +251,7 @@ impl Lexicon {
         self.texts.get(s)
     }
 
+    /// How many distinct reference strings it holds.
     pub fn len(&self) -> usize {
         self.texts.len()
     }
@@ -207,19 +261,20 @@ impl Lexicon {
     }
 }
 
-/// A scorer's memo of prediction strings: looks in the shared lexicon first, then in its own
-/// table, and tokenizes a string only the first time it sees it.
+/// A scorer's memo of prediction strings: a string the reference lexicon holds is taken from
+/// it; any other is tokenized the first time this memo sees it, its tokens looked up in the
+/// lexicon's vocabulary.
 #[derive(Debug)]
 pub struct TextMemo<'a> {
     shared: &'a Lexicon,
-    own: Lexicon,
+    own: FxHashMap<Box<str>, Arc<Text>>,
 }
 
 impl<'a> TextMemo<'a> {
     pub fn new(shared: &'a Lexicon) -> Self {
         TextMemo {
             shared,
-            own: Lexicon::default(),
+            own: FxHashMap::default(),
         }
     }
 
@@ -227,10 +282,16 @@ impl<'a> TextMemo<'a> {
         if s.is_empty() {
             return empty_text();
         }
-        match self.shared.get(s) {
-            Some(t) => t.clone(),
-            None => self.own.intern(s),
+        if let Some(t) = self.shared.get(s) {
+            return t.clone();
         }
+        if let Some(t) = self.own.get(s) {
+            return t.clone();
+        }
+        let vocabulary = &self.shared.vocabulary;
+        let t = Arc::new(Text::build(s, |tok| vocabulary.lookup(tok)));
+        self.own.insert(s.into(), t.clone());
+        t
     }
 }
 
@@ -266,6 +327,21 @@ mod tests {
         assert_eq!(text_sim(&t("the"), &t("the")), 0.0);
         assert_eq!(key_match(&t("pulls"), &t("pull")), 1.0);
         assert_eq!(key_match(&t("the"), &t("a")), 0.0);
+    }
+
+    #[test]
+    fn prediction_texts_use_the_reference_vocabulary() {
+        let mut lexicon = Lexicon::default();
+        let reference = lexicon.intern("oven knob");
+        let mut memo = TextMemo::new(&lexicon);
+        assert!(Arc::ptr_eq(&memo.text("oven knob"), &reference));
+        let pred = memo.text("Oven knobs glowing");
+        assert_eq!(pred.key(), "oven knob glow");
+        assert_eq!(text_sim(&pred, &reference), 0.8);
+        // Tokens the reference does not hold never match, not even each other.
+        let unknown = memo.text("glowing");
+        assert_eq!(text_sim(&unknown, &memo.text("glowing embers")), 0.0);
+        assert!(Arc::ptr_eq(&unknown, &memo.text("glowing")));
     }
 
     #[test]
