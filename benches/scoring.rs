@@ -67,6 +67,8 @@ const CELLS: &[(Setting, Category, usize)] = &[
     (Setting::Static, Category::Grounding, 399),
 ];
 
+/// A trace that evolves as a ChronoGraph does: each action changes one node's state (and
+/// moves it), and now and then adds or removes one edge.
 fn trace(rng: &mut Rng) -> Trace {
     let n_states = 2 + rng.below(6);
     let n_nodes = 3 + rng.below(4);
@@ -76,6 +78,13 @@ fn trace(rng: &mut Rng) -> Trace {
             kind: Some(if i % 2 == 0 { NodeKind::Object } else { NodeKind::Part }),
             state: rng.pick(STATES).to_string(),
             center: (rng.below(4) > 0).then(|| [rng.unit(), rng.unit(), 0.5 + 2.0 * rng.unit()]),
+        })
+        .collect();
+    let mut edges: Vec<Edge> = (0..2 + rng.below(3))
+        .map(|_| Edge {
+            source: nodes[rng.below(nodes.len())].name.clone(),
+            relation: rng.pick(RELATIONS).into(),
+            target: nodes[rng.below(nodes.len())].name.clone(),
         })
         .collect();
     let mut states = Vec::new();
@@ -88,20 +97,24 @@ fn trace(rng: &mut Rng) -> Trace {
                 c[2] -= 0.2;
                 c[1] += 0.05;
             }
+            match rng.below(3) {
+                0 if edges.len() > 1 => {
+                    edges.remove(rng.below(edges.len()));
+                }
+                1 => edges.push(Edge {
+                    source: nodes[moved].name.clone(),
+                    relation: rng.pick(RELATIONS).into(),
+                    target: nodes[rng.below(nodes.len())].name.clone(),
+                }),
+                _ => {}
+            }
             actions.push(Action { index: k as u64 - 1, verb: rng.pick(VERBS).into(), target: nodes[moved].name.clone() });
         }
-        let edges = (0..2 + rng.below(3))
-            .map(|_| Edge {
-                source: nodes[rng.below(nodes.len())].name.clone(),
-                relation: rng.pick(RELATIONS).into(),
-                target: nodes[rng.below(nodes.len())].name.clone(),
-            })
-            .collect();
         states.push(State {
             index: k as u64,
             description: format!("{} {}, {} {}", nodes[0].name, nodes[0].state, nodes[1].name, nodes[1].state),
             nodes: nodes.clone(),
-            edges,
+            edges: edges.clone(),
         });
     }
     Trace { states, actions }
@@ -113,7 +126,7 @@ fn items(rng: &mut Rng) -> Vec<BenchItem> {
         for _ in 0..count {
             let id = format!("cgb-{:06}", out.len());
             let grounding = category == Category::Grounding;
-            let with_trace = !grounding && rng.below(100) < 97;
+            let with_trace = rng.below(100) < 85;
             out.push(BenchItem {
                 item: Item {
                     id,

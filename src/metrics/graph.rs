@@ -26,9 +26,9 @@ pub struct GEdge {
 
 impl GEdge {
     fn same_key(&self, other: &GEdge) -> bool {
-        self.source.key() == other.source.key()
-            && self.relation.key() == other.relation.key()
-            && self.target.key() == other.target.key()
+        self.source.same_key(&other.source)
+            && self.relation.same_key(&other.relation)
+            && self.target.same_key(&other.target)
     }
 }
 
@@ -46,7 +46,7 @@ impl GState {
     pub fn new(description: Arc<Text>, nodes: Vec<GNode>, edges: Vec<GEdge>) -> GState {
         let mut kept_nodes: Vec<GNode> = Vec::with_capacity(nodes.len());
         for n in nodes {
-            if !n.name.is_empty() && !kept_nodes.iter().any(|k| k.name.key() == n.name.key()) {
+            if !n.name.is_empty() && !kept_nodes.iter().any(|k| k.name.same_key(&n.name)) {
                 kept_nodes.push(n);
             }
         }
@@ -64,8 +64,8 @@ impl GState {
         }
     }
 
-    fn node_by_key(&self, key: &str) -> Option<&GNode> {
-        self.nodes.iter().find(|n| n.name.key() == key)
+    fn node_named(&self, name: &Text) -> Option<&GNode> {
+        self.nodes.iter().find(|n| n.name.same_key(name))
     }
 }
 
@@ -101,8 +101,8 @@ pub enum Change {
 pub fn changes(s: &GState, t: &GState) -> Vec<Change> {
     let mut out = Vec::new();
     for n in &t.nodes {
-        if let Some(before) = s.node_by_key(n.name.key())
-            && before.state.key() != n.state.key()
+        if let Some(before) = s.node_named(&n.name)
+            && !before.state.same_key(&n.state)
         {
             out.push(Change::State {
                 name: n.name.clone(),
@@ -111,12 +111,12 @@ pub fn changes(s: &GState, t: &GState) -> Vec<Change> {
         }
     }
     for n in &t.nodes {
-        if s.node_by_key(n.name.key()).is_none() {
+        if s.node_named(&n.name).is_none() {
             out.push(Change::Appear(n.name.clone()));
         }
     }
     for n in &s.nodes {
-        if t.node_by_key(n.name.key()).is_none() {
+        if t.node_named(&n.name).is_none() {
             out.push(Change::Vanish(n.name.clone()));
         }
     }
@@ -173,10 +173,68 @@ pub struct RefMotion {
     pub length: f64,
 }
 
+/// The distinct node names of a trace (by key) and, per state, each node's name in that list.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NameIndex {
+    pub names: Vec<Arc<Text>>,
+    pub ids: Vec<Vec<usize>>,
+}
+
+impl NameIndex {
+    pub fn new(states: &[GState]) -> NameIndex {
+        let mut index = NameIndex::default();
+        for s in states {
+            let ids = s
+                .nodes
+                .iter()
+                .map(|n| {
+                    match index
+                        .names
+                        .iter()
+                        .position(|k| k.same_key(&n.name))
+                    {
+                        Some(i) => i,
+                        None => {
+                            index.names.push(n.name.clone());
+                            index.names.len() - 1
+                        }
+                    }
+                })
+                .collect();
+            index.ids.push(ids);
+        }
+        index
+    }
+}
+
+/// `text_sim` of every predicted name with every reference name of one item.
+struct NameSims {
+    cols: usize,
+    sims: Vec<f64>,
+}
+
+impl NameSims {
+    fn new(pred: &NameIndex, reference: &NameIndex) -> NameSims {
+        let cols = reference.names.len();
+        let mut sims = Vec::with_capacity(pred.names.len() * cols);
+        for p in &pred.names {
+            for q in &reference.names {
+                sims.push(text_sim(p, q));
+            }
+        }
+        NameSims { cols, sims }
+    }
+
+    fn get(&self, p: usize, q: usize) -> f64 {
+        self.sims[p * self.cols + q]
+    }
+}
+
 /// A reference trace with what depends on it alone computed once, at load.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RefGraph {
     pub trace: GTrace,
+    pub names: NameIndex,
     pub changes: Vec<Vec<Change>>,
     /// N_c: reference nodes with a centre, over all states.
     pub centered_nodes: usize,
@@ -216,7 +274,7 @@ impl RefGraph {
                     .nodes
                     .iter()
                     .enumerate()
-                    .find(|(_, q)| q.name.key() == q2.name.key())
+                    .find(|(_, q)| q.name.same_key(&q2.name))
                     .and_then(|(i, q)| q.center.map(|c| (i, c)))
                 else {
                     continue;
@@ -236,6 +294,7 @@ impl RefGraph {
             }
         }
         RefGraph {
+            names: NameIndex::new(&trace.states),
             trace,
             changes,
             centered_nodes,
@@ -261,23 +320,58 @@ impl RefGraph {
     }
 }
 
-/// `soft_f1(names(p), names(q), text_sim)`.
-fn names_f1(p: &GState, q: &GState) -> f64 {
-    soft_f1(&p.nodes, &q.nodes, |a, b| text_sim(&a.name, &b.name))
+/// The state similarities of a prediction against a reference, with their name F1s.
+struct StateSims {
+    n: usize,
+    /// `soft_f1(names(P_i), names(Q_j), text_sim)`.
+    names_f1: Vec<f64>,
+    /// `sim(P_i, Q_j) = eta·text_sim(descriptions) + (1 - eta)·names_f1`.
+    sim: Vec<f64>,
+}
+
+impl StateSims {
+    fn new(p: &[GState], pred_ids: &[Vec<usize>], reference: &RefGraph, names: &NameSims, eta: f64) -> StateSims {
+        let q = &reference.trace.states;
+        let n = q.len();
+        let mut names_f1 = Vec::with_capacity(p.len() * n);
+        let mut sim = Vec::with_capacity(p.len() * n);
+        for (pi, p_ids) in p.iter().zip(pred_ids) {
+            for (qj, q_ids) in q.iter().zip(&reference.names.ids) {
+                let f1 = soft_f1(p_ids, q_ids, |&a, &b| names.get(a, b));
+                names_f1.push(f1);
+                sim.push(eta * text_sim(&pi.description, &qj.description) + (1.0 - eta) * f1);
+            }
+        }
+        StateSims { n, names_f1, sim }
+    }
+
+    fn names_f1(&self, i: usize, j: usize) -> f64 {
+        self.names_f1[i * self.n + j]
+    }
+
+    fn sim(&self, i: usize, j: usize) -> f64 {
+        self.sim[i * self.n + j]
+    }
 }
 
 /// `sim(p, q) = eta·text_sim(descriptions) + (1 - eta)·soft_f1(names)`.
-fn state_sim(p: &GState, q: &GState, eta: f64) -> f64 {
-    eta * text_sim(&p.description, &q.description) + (1.0 - eta) * names_f1(p, q)
+pub fn state_sim(p: &GState, q: &GState, eta: f64) -> f64 {
+    eta * text_sim(&p.description, &q.description)
+        + (1.0 - eta) * soft_f1(&p.nodes, &q.nodes, |a, b| text_sim(&a.name, &b.name))
 }
 
 /// Needleman–Wunsch: for each reference state j, the predicted state aligned to it.
 pub fn align(pred: &[GState], reference: &[GState], eta: f64, gap: f64) -> Vec<Option<usize>> {
-    let (m, n) = (pred.len(), reference.len());
-    let sim: Vec<Vec<f64>> = pred
+    let n = reference.len();
+    let sims: Vec<f64> = pred
         .iter()
-        .map(|p| reference.iter().map(|q| state_sim(p, q, eta)).collect())
+        .flat_map(|p| reference.iter().map(move |q| state_sim(p, q, eta)))
         .collect();
+    needleman_wunsch(pred.len(), n, |i, j| sims[i * n + j], gap)
+}
+
+/// The alignment of m predicted to n reference states under `sim` (metrics.md §5).
+fn needleman_wunsch(m: usize, n: usize, sim: impl Fn(usize, usize) -> f64, gap: f64) -> Vec<Option<usize>> {
     let width = n + 1;
     let mut h = vec![0.0f64; (m + 1) * width];
     for i in 0..=m {
@@ -287,7 +381,7 @@ pub fn align(pred: &[GState], reference: &[GState], eta: f64, gap: f64) -> Vec<O
         *first_row = j as f64 * gap;
     }
     let diag = |h: &[f64], i: usize, j: usize| {
-        let s = sim[i - 1][j - 1];
+        let s = sim(i - 1, j - 1);
         (s > 0.0).then(|| h[(i - 1) * width + (j - 1)] + s)
     };
     for i in 1..=m {
@@ -323,19 +417,23 @@ pub fn align(pred: &[GState], reference: &[GState], eta: f64, gap: f64) -> Vec<O
 /// `match(P, Q)`: greedy one-to-one pairs of (predicted, reference) node positions with
 /// `text_sim(names) >= name_match`, by similarity descending, then positions ascending.
 pub fn match_nodes(p: &GState, q: &GState, name_match: f64) -> Vec<(usize, usize)> {
+    match_pairs(p.nodes.len(), q.nodes.len(), |a, b| text_sim(&p.nodes[a].name, &q.nodes[b].name), name_match)
+}
+
+fn match_pairs(np: usize, nq: usize, sim: impl Fn(usize, usize) -> f64, name_match: f64) -> Vec<(usize, usize)> {
     let mut candidates: Vec<(f64, usize, usize)> = Vec::new();
-    for (pi, pn) in p.nodes.iter().enumerate() {
-        for (qi, qn) in q.nodes.iter().enumerate() {
-            let s = text_sim(&pn.name, &qn.name);
+    for pi in 0..np {
+        for qi in 0..nq {
+            let s = sim(pi, qi);
             if s >= name_match {
                 candidates.push((s, pi, qi));
             }
         }
     }
     candidates.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-    let mut p_used = vec![false; p.nodes.len()];
-    let mut q_used = vec![false; q.nodes.len()];
-    let mut pairs = Vec::new();
+    let mut p_used = vec![false; np];
+    let mut q_used = vec![false; nq];
+    let mut pairs = Vec::with_capacity(np.min(nq));
     for (_, pi, qi) in candidates {
         if !p_used[pi] && !q_used[qi] {
             p_used[pi] = true;
@@ -351,11 +449,19 @@ pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) ->
     let p = &pred.states;
     let q = &reference.trace.states;
     let (m, n) = (p.len(), q.len());
-    let aligned = align(p, q, params.eta, params.gap);
+    let pred_names = NameIndex::new(p);
+    let name_sims = NameSims::new(&pred_names, &reference.names);
+    let sims = StateSims::new(p, &pred_names.ids, reference, &name_sims, params.eta);
+    let aligned = needleman_wunsch(m, n, |i, j| sims.sim(i, j), params.gap);
     let matches: Vec<Option<Vec<(usize, usize)>>> = aligned
         .iter()
         .enumerate()
-        .map(|(j, a)| a.map(|i| match_nodes(&p[i], &q[j], params.name_match)))
+        .map(|(j, a)| {
+            a.map(|i| {
+                let (pi, qj) = (&pred_names.ids[i], &reference.names.ids[j]);
+                match_pairs(pi.len(), qj.len(), |a, b| name_sims.get(pi[a], qj[b]), params.name_match)
+            })
+        })
         .collect();
 
     let mut node_f1 = 0.0;
@@ -367,7 +473,7 @@ pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) ->
             continue;
         };
         let pi = &p[i];
-        node_f1 += names_f1(pi, qj);
+        node_f1 += sims.names_f1(i, j);
         edge_f1 += soft_f1(&pi.edges, &qj.edges, edge_sim);
         let mut states = 0.0;
         for &(a, b) in pairs {

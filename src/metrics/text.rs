@@ -76,25 +76,40 @@ pub fn choice_key(s: &str) -> String {
 /// The id of a token the reference vocabulary does not hold: it never matches anything.
 const UNKNOWN: u32 = u32::MAX;
 
-/// Token ids: every token of a benchmark's reference strings gets one at load.
+/// The id of the empty key, in every vocabulary of keys.
+const EMPTY_KEY: u32 = 0;
+
+/// Ids of strings (tokens, or keys): every one of a benchmark's reference strings gets one at load.
 #[derive(Debug, Default)]
 pub struct Vocabulary {
     ids: FxHashMap<Box<str>, u32>,
 }
 
 impl Vocabulary {
-    fn intern(&mut self, token: &str) -> u32 {
-        if let Some(&id) = self.ids.get(token) {
+    /// A vocabulary of keys, where the empty key is `EMPTY_KEY`.
+    fn of_keys() -> Vocabulary {
+        let mut keys = Vocabulary::default();
+        let empty = keys.intern("");
+        debug_assert_eq!(empty, EMPTY_KEY);
+        keys
+    }
+
+    fn intern(&mut self, s: &str) -> u32 {
+        if let Some(&id) = self.ids.get(s) {
             return id;
         }
-        let id = u32::try_from(self.ids.len()).expect("fewer than 2^32 distinct tokens");
-        assert!(id != UNKNOWN, "fewer than 2^32 - 1 distinct tokens");
-        self.ids.insert(token.into(), id);
+        let id = u32::try_from(self.ids.len()).expect("fewer than 2^32 distinct strings");
+        assert!(id != UNKNOWN, "fewer than 2^32 - 1 distinct strings");
+        self.ids.insert(s.into(), id);
         id
     }
 
-    fn lookup(&self, token: &str) -> u32 {
-        self.ids.get(token).copied().unwrap_or(UNKNOWN)
+    fn lookup(&self, s: &str) -> Option<u32> {
+        self.ids.get(s).copied()
+    }
+
+    fn len(&self) -> usize {
+        self.ids.len()
     }
 }
 
@@ -104,34 +119,47 @@ impl Vocabulary {
 /// prediction texts are looked up in it (`TextMemo`), and a token it does not hold matches
 /// nothing. Every similarity the metrics take is between a prediction and a reference, so
 /// that loses nothing; keys (`key`, `verb_match`) compare as strings.
+///
+/// Keys have ids too, so that `key(a) == key(b)` is one integer comparison: the lexicon's
+/// for reference keys, and ids past them, per memo, for keys only predictions use.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Text {
     key: Box<str>,
+    key_id: u32,
     sorted: Box<[u32]>,
 }
 
 impl Text {
-    fn build(s: &str, mut id: impl FnMut(&str) -> u32) -> Text {
+    fn build(s: &str, mut token_id: impl FnMut(&str) -> u32, key_id: impl FnOnce(&str) -> u32) -> Text {
         let toks = tokens(s);
-        let mut sorted: Vec<u32> = toks.iter().map(|t| id(t)).collect();
+        let mut sorted: Vec<u32> = toks.iter().map(|t| token_id(t)).collect();
         sorted.sort_unstable();
+        let key = toks.join(" ");
         Text {
-            key: toks.join(" ").into_boxed_str(),
+            key_id: key_id(&key),
+            key: key.into_boxed_str(),
             sorted: sorted.into_boxed_slice(),
         }
     }
 
-    /// A text in the process-wide vocabulary, for tests and one-off comparisons; scoring uses
-    /// the vocabulary of its `ScoringSet` instead.
+    /// A text in the process-wide vocabularies, for tests and one-off comparisons; scoring uses
+    /// the vocabularies of its `ScoringSet` instead.
     pub fn new(s: &str) -> Text {
-        static SHARED: LazyLock<Mutex<Vocabulary>> = LazyLock::new(Default::default);
-        let mut vocab = SHARED.lock().unwrap_or_else(|e| e.into_inner());
-        Text::build(s, |t| vocab.intern(t))
+        static SHARED: LazyLock<Mutex<(Vocabulary, Vocabulary)>> =
+            LazyLock::new(|| Mutex::new((Vocabulary::default(), Vocabulary::of_keys())));
+        let mut shared = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        let (tokens, keys) = &mut *shared;
+        Text::build(s, |t| tokens.intern(t), |k| keys.intern(k))
     }
 
     /// `key(s)`.
     pub fn key(&self) -> &str {
         &self.key
+    }
+
+    /// `key(self) == key(other)`, for texts of one lexicon (and its memos).
+    pub fn same_key(&self, other: &Text) -> bool {
+        self.key_id == other.key_id
     }
 
     /// Whether `tokens(s)` is empty (and so `key(s)` too).
@@ -150,6 +178,7 @@ pub fn empty_text() -> Arc<Text> {
     static EMPTY: LazyLock<Arc<Text>> = LazyLock::new(|| {
         Arc::new(Text {
             key: "".into(),
+            key_id: EMPTY_KEY,
             sorted: Box::new([]),
         })
     });
@@ -181,7 +210,7 @@ pub fn text_sim(a: &Text, b: &Text) -> f64 {
 
 /// `verb_match(a, b)` (and `rel_match`): 1 if the keys are equal and non-empty, else 0.
 pub fn key_match(a: &Text, b: &Text) -> f64 {
-    if !a.is_empty() && a.key == b.key {
+    if !a.is_empty() && a.same_key(b) {
         1.0
     } else {
         0.0
@@ -229,20 +258,31 @@ pub fn soft_f1<X, Y>(xs: &[X], ys: &[Y], sim: impl Fn(&X, &Y) -> f64) -> f64 {
 }
 
 /// The reference texts of a benchmark, tokenized once at load, and their vocabulary.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Lexicon {
-    vocabulary: Vocabulary,
+    tokens: Vocabulary,
+    keys: Vocabulary,
     texts: FxHashMap<Box<str>, Arc<Text>>,
 }
 
+impl Default for Lexicon {
+    fn default() -> Self {
+        Lexicon {
+            tokens: Vocabulary::default(),
+            keys: Vocabulary::of_keys(),
+            texts: FxHashMap::default(),
+        }
+    }
+}
+
 impl Lexicon {
-    /// The text of a reference string, tokenizing it (and growing the vocabulary) on first sight.
+    /// The text of a reference string, tokenizing it (and growing the vocabularies) on first sight.
     pub fn intern(&mut self, s: &str) -> Arc<Text> {
         if let Some(t) = self.texts.get(s) {
             return t.clone();
         }
-        let vocabulary = &mut self.vocabulary;
-        let t = Arc::new(Text::build(s, |tok| vocabulary.intern(tok)));
+        let (tokens, keys) = (&mut self.tokens, &mut self.keys);
+        let t = Arc::new(Text::build(s, |tok| tokens.intern(tok), |k| keys.intern(k)));
         self.texts.insert(s.into(), t.clone());
         t
     }
@@ -268,6 +308,8 @@ impl Lexicon {
 pub struct TextMemo<'a> {
     shared: &'a Lexicon,
     own: FxHashMap<Box<str>, Arc<Text>>,
+    /// Keys the lexicon does not hold, with ids past the lexicon's.
+    own_keys: FxHashMap<Box<str>, u32>,
 }
 
 impl<'a> TextMemo<'a> {
@@ -275,6 +317,7 @@ impl<'a> TextMemo<'a> {
         TextMemo {
             shared,
             own: FxHashMap::default(),
+            own_keys: FxHashMap::default(),
         }
     }
 
@@ -288,8 +331,17 @@ impl<'a> TextMemo<'a> {
         if let Some(t) = self.own.get(s) {
             return t.clone();
         }
-        let vocabulary = &self.shared.vocabulary;
-        let t = Arc::new(Text::build(s, |tok| vocabulary.lookup(tok)));
+        let (tokens, keys, own_keys) = (&self.shared.tokens, &self.shared.keys, &mut self.own_keys);
+        let t = Arc::new(Text::build(
+            s,
+            |tok| tokens.lookup(tok).unwrap_or(UNKNOWN),
+            |k| {
+                keys.lookup(k).unwrap_or_else(|| {
+                    let next = u32::try_from(keys.len() + own_keys.len()).expect("fewer than 2^32 keys");
+                    *own_keys.entry(k.into()).or_insert(next)
+                })
+            },
+        ));
         self.own.insert(s.into(), t.clone());
         t
     }
@@ -338,6 +390,9 @@ mod tests {
         let pred = memo.text("Oven knobs glowing");
         assert_eq!(pred.key(), "oven knob glow");
         assert_eq!(text_sim(&pred, &reference), 0.8);
+        // Keys compare by id: the reference's, or the memo's own for new keys.
+        assert!(pred.same_key(&memo.text("oven knob glowing!")));
+        assert!(!pred.same_key(&reference));
         // Tokens the reference does not hold never match, not even each other.
         let unknown = memo.text("glowing");
         assert_eq!(text_sim(&unknown, &memo.text("glowing embers")), 0.0);
