@@ -10,6 +10,14 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use serde_json::{Value, json};
 use std::hint::black_box;
 
+// The allocator the `chronograph` binary runs with (src/main.rs).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
 /// splitmix64: a small deterministic generator, so the bench needs no seed files.
 struct Rng(u64);
 
@@ -27,28 +35,82 @@ impl Rng {
     fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
+    /// A coordinate with the three decimals models and annotations write.
+    fn coord(&mut self, lo: f64, span: f64) -> f64 {
+        round3(lo + span * self.unit())
+    }
     fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
         xs[self.below(xs.len())]
     }
 }
 
 const OBJECTS: &[&str] = &[
-    "bottom drawer", "top drawer", "cabinet", "fridge", "microwave", "oven", "stove", "lamp", "faucet", "kettle",
-    "cup", "bowl", "toy car", "bottle", "counter", "sink", "shelf", "pan",
+    "bottom drawer",
+    "top drawer",
+    "cabinet",
+    "fridge",
+    "microwave",
+    "oven",
+    "stove",
+    "lamp",
+    "faucet",
+    "kettle",
+    "cup",
+    "bowl",
+    "toy car",
+    "bottle",
+    "counter",
+    "sink",
+    "shelf",
+    "pan",
 ];
 const PARTS: &[&str] = &[
-    "drawer handle", "cabinet door", "fridge door", "microwave button", "oven knob", "burner dial", "lamp switch",
-    "faucet lever", "kettle lid", "door handle",
+    "drawer handle",
+    "cabinet door",
+    "fridge door",
+    "microwave button",
+    "oven knob",
+    "burner dial",
+    "lamp switch",
+    "faucet lever",
+    "kettle lid",
+    "door handle",
 ];
 const STATES: &[&str] = &[
-    "closed", "open", "half open", "on", "off", "idle", "pulled", "pressed", "turned", "inside drawer", "on counter",
-    "held", "empty", "full", "hot", "cold",
+    "closed",
+    "open",
+    "half open",
+    "on",
+    "off",
+    "idle",
+    "pulled",
+    "pressed",
+    "turned",
+    "inside drawer",
+    "on counter",
+    "held",
+    "empty",
+    "full",
+    "hot",
+    "cold",
 ];
 const RELATIONS: &[&str] = &[
-    "part_of", "controls", "opens_or_closes", "adjusts", "activates", "inside", "on_top_of", "under", "left_of",
-    "right_of", "next_to", "in_front_of",
+    "part_of",
+    "controls",
+    "opens_or_closes",
+    "adjusts",
+    "activates",
+    "inside",
+    "on_top_of",
+    "under",
+    "left_of",
+    "right_of",
+    "next_to",
+    "in_front_of",
 ];
-const VERBS: &[&str] = &["pull", "push", "open", "close", "turn", "press", "lift", "place", "grasp", "rotate"];
+const VERBS: &[&str] = &[
+    "pull", "push", "open", "close", "turn", "press", "lift", "place", "grasp", "rotate",
+];
 
 /// The paper's evaluation cells and their item counts.
 const CELLS: &[(Setting, Category, usize)] = &[
@@ -74,10 +136,25 @@ fn trace(rng: &mut Rng) -> Trace {
     let n_nodes = 3 + rng.below(4);
     let mut nodes: Vec<Node> = (0..n_nodes)
         .map(|i| Node {
-            name: if i % 2 == 0 { rng.pick(OBJECTS) } else { rng.pick(PARTS) }.to_string(),
-            kind: Some(if i % 2 == 0 { NodeKind::Object } else { NodeKind::Part }),
+            name: if i % 2 == 0 {
+                rng.pick(OBJECTS)
+            } else {
+                rng.pick(PARTS)
+            }
+            .to_string(),
+            kind: Some(if i % 2 == 0 {
+                NodeKind::Object
+            } else {
+                NodeKind::Part
+            }),
             state: rng.pick(STATES).to_string(),
-            center: (rng.below(4) > 0).then(|| [rng.unit(), rng.unit(), 0.5 + 2.0 * rng.unit()]),
+            center: (rng.below(4) > 0).then(|| {
+                [
+                    rng.coord(0.0, 1.0),
+                    rng.coord(0.0, 1.0),
+                    rng.coord(0.5, 2.0),
+                ]
+            }),
         })
         .collect();
     let mut edges: Vec<Edge> = (0..2 + rng.below(3))
@@ -94,8 +171,8 @@ fn trace(rng: &mut Rng) -> Trace {
             let moved = rng.below(nodes.len());
             nodes[moved].state = rng.pick(STATES).to_string();
             if let Some(c) = &mut nodes[moved].center {
-                c[2] -= 0.2;
-                c[1] += 0.05;
+                c[2] = round3(c[2] - 0.2);
+                c[1] = round3(c[1] + 0.05);
             }
             match rng.below(3) {
                 0 if edges.len() > 1 => {
@@ -108,11 +185,18 @@ fn trace(rng: &mut Rng) -> Trace {
                 }),
                 _ => {}
             }
-            actions.push(Action { index: k as u64 - 1, verb: rng.pick(VERBS).into(), target: nodes[moved].name.clone() });
+            actions.push(Action {
+                index: k as u64 - 1,
+                verb: rng.pick(VERBS).into(),
+                target: nodes[moved].name.clone(),
+            });
         }
         states.push(State {
             index: k as u64,
-            description: format!("{} {}, {} {}", nodes[0].name, nodes[0].state, nodes[1].name, nodes[1].state),
+            description: format!(
+                "{} {}, {} {}",
+                nodes[0].name, nodes[0].state, nodes[1].name, nodes[1].state
+            ),
             nodes: nodes.clone(),
             edges: edges.clone(),
         });
@@ -135,13 +219,23 @@ fn items(rng: &mut Rng) -> Vec<BenchItem> {
                     category,
                     template: "bench".into(),
                     question: "Which part should be acted on next?".into(),
-                    choices: (!grounding).then(|| std::array::from_fn(|_| rng.pick(PARTS).to_string())),
+                    choices: (!grounding)
+                        .then(|| std::array::from_fn(|_| rng.pick(PARTS).to_string())),
                     answer: (!grounding).then(|| Letter::from_position(rng.below(4)).unwrap()),
-                    target: grounding.then(|| Target::Box2d { min: [0.4, 0.4], max: [0.6, 0.55] }),
-                    input: ItemInput { image_size: Some([1920, 1080]), ..ItemInput::default() },
+                    target: grounding.then_some(Target::Box2d {
+                        min: [0.4, 0.4],
+                        max: [0.6, 0.55],
+                    }),
+                    input: ItemInput {
+                        image_size: Some([1920, 1080]),
+                        ..ItemInput::default()
+                    },
                     reference: with_trace.then(|| Reference {
                         trace: Some(trace(rng)),
-                        evidence: vec![Evidence { label: "next_action.target".into(), content: rng.pick(PARTS).into() }],
+                        evidence: vec![Evidence {
+                            label: "next_action.target".into(),
+                            content: rng.pick(PARTS).into(),
+                        }],
                     }),
                 },
                 split: Split::Eval,
@@ -157,52 +251,64 @@ fn items(rng: &mut Rng) -> Vec<BenchItem> {
 /// states, jittered centres, wrong verbs), as a raw completion or as structured fields.
 fn prediction(rng: &mut Rng, item: &Item) -> PredictionBody {
     let answer = if item.target.is_some() {
-        json!([0.3 + 0.4 * rng.unit(), 0.3 + 0.4 * rng.unit()])
+        json!([rng.coord(0.3, 0.4), rng.coord(0.3, 0.4)])
     } else {
         json!(["A", "B", "C", "D"][rng.below(4)])
     };
-    let trace = item.reference.as_ref().and_then(|r| r.trace.clone()).map(|mut t| {
-        for s in &mut t.states {
-            for n in &mut s.nodes {
-                if rng.below(10) == 0 {
-                    n.name = rng.pick(OBJECTS).into();
+    let trace = item
+        .reference
+        .as_ref()
+        .and_then(|r| r.trace.clone())
+        .map(|mut t| {
+            for s in &mut t.states {
+                for n in &mut s.nodes {
+                    if rng.below(10) == 0 {
+                        n.name = rng.pick(OBJECTS).into();
+                    }
+                    if rng.below(6) == 0 {
+                        n.state = rng.pick(STATES).into();
+                    }
+                    if let Some(c) = &mut n.center {
+                        c[0] = round3(c[0] + 0.05 * (rng.unit() - 0.5));
+                        c[2] = round3(c[2] + 0.2 * (rng.unit() - 0.5));
+                    }
                 }
-                if rng.below(6) == 0 {
-                    n.state = rng.pick(STATES).into();
-                }
-                if let Some(c) = &mut n.center {
-                    c[0] += 0.05 * (rng.unit() - 0.5);
-                    c[2] += 0.2 * (rng.unit() - 0.5);
+            }
+            for a in &mut t.actions {
+                if rng.below(5) == 0 {
+                    a.verb = rng.pick(VERBS).into();
                 }
             }
-        }
-        for a in &mut t.actions {
-            if rng.below(5) == 0 {
-                a.verb = rng.pick(VERBS).into();
+            match rng.below(8) {
+                0 if t.states.len() > 2 => {
+                    t.states.remove(1);
+                    t.actions.pop();
+                }
+                1 => {
+                    let dup = t.states[0].clone();
+                    t.states.insert(0, dup);
+                }
+                _ => {}
             }
-        }
-        match rng.below(8) {
-            0 if t.states.len() > 2 => {
-                t.states.remove(1);
-                t.actions.pop();
-            }
-            1 => {
-                let dup = t.states[0].clone();
-                t.states.insert(0, dup);
-            }
-            _ => {}
-        }
-        serde_json::to_value(&t).unwrap()
-    });
+            serde_json::to_value(&t).unwrap()
+        });
     if rng.below(4) > 0 {
-        let graph = trace.map_or_else(String::new, |t| format!("<think>Looking at the frames.</think><graph>\n```json\n{t}\n```\n</graph>"));
+        let graph = trace.map_or_else(String::new, |t| {
+            format!("<think>Looking at the frames.</think><graph>\n```json\n{t}\n```\n</graph>")
+        });
         let answer = match answer {
             Value::String(s) => format!("The answer is {s}."),
             other => other.to_string(),
         };
-        PredictionBody::output(format!("{graph}<evidence>[{{\"label\": \"next_action.target\", \"content\": \"drawer handle\"}}]</evidence><answer>{answer}</answer>"))
+        PredictionBody::output(format!(
+            "{graph}<evidence>[{{\"label\": \"next_action.target\", \"content\": \"drawer handle\"}}]</evidence><answer>{answer}</answer>"
+        ))
     } else {
-        PredictionBody::Structured { answer: Some(answer), trace, evidence: None }
+        PredictionBody::Structured {
+            answer: Some(answer),
+            trace,
+            evidence: None,
+        }
     }
 }
 
@@ -210,15 +316,25 @@ fn bench(c: &mut Criterion) {
     let mut rng = Rng(2027);
     let items = items(&mut rng);
     assert_eq!(items.len(), 1811);
-    let with_trace = items.iter().filter(|b| b.item.reference.as_ref().is_some_and(|r| r.trace.is_some())).count();
+    let with_trace = items
+        .iter()
+        .filter(|b| b.item.reference.as_ref().is_some_and(|r| r.trace.is_some()))
+        .count();
     eprintln!("{} items, {with_trace} with a reference trace", items.len());
-    let predictions: Vec<PredictionBody> = items.iter().map(|b| prediction(&mut rng, &b.item)).collect();
+    let predictions: Vec<PredictionBody> = items
+        .iter()
+        .map(|b| prediction(&mut rng, &b.item))
+        .collect();
 
     c.bench_function("prepare 1811 items (load)", |b| {
         b.iter(|| black_box(ScoringSet::new(&items, MetricParams::default())))
     });
     let set = ScoringSet::new(&items, MetricParams::default());
-    let entries: Vec<BatchEntry<'_>> = predictions.iter().enumerate().map(|(i, p)| (i, Some(p))).collect();
+    let entries: Vec<BatchEntry<'_>> = predictions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (i, Some(p)))
+        .collect();
     let mut group = c.benchmark_group("score 1811-item submission");
     group.sample_size(30);
     group.bench_function("one core", |b| {

@@ -145,15 +145,17 @@ pub fn read_completion(raw: &str) -> Completion {
                 .all(|n| count(n, false) == 1 && count(n, true) == 1)
                 && count(TagName::Evidence, false) <= 1
                 && count(TagName::Evidence, true) <= 1;
-            let ordered = g.end <= a.start
-                && evidence.is_none_or(|e| g.end <= e.start && e.end <= a.start);
+            let ordered =
+                g.end <= a.start && evidence.is_none_or(|e| g.end <= e.start && e.end <= a.start);
             counts && ordered
         }
         _ => false,
     };
     Completion {
         answer: answer_range,
-        graph: graph.filter(|_| wrapper).map(|g| g.inner_start..g.inner_end),
+        graph: graph
+            .filter(|_| wrapper)
+            .map(|g| g.inner_start..g.inner_end),
         evidence: evidence.map(|e| e.inner_start..e.inner_end),
         text,
     }
@@ -850,13 +852,21 @@ mod tests {
     #[test]
     fn values_that_are_dropped_are_still_checked() {
         // A lone surrogate, an out-of-range number or 128 levels anywhere void the document.
-        for junk in [r#""\ud800""#, "1e999", &format!("{}{}", "[".repeat(127), "]".repeat(127))] {
+        for junk in [
+            r#""\ud800""#,
+            "1e999",
+            &format!("{}{}", "[".repeat(127), "]".repeat(127)),
+        ] {
             let doc = format!(r#"{{"states": [], "note": {junk}}}"#);
             assert!(read_trace_json(&doc).is_none(), "{doc}");
             let doc = format!(r#"{{"states": [{{"nodes": [{{"name": "a", "x": {junk}}}]}}]}}"#);
             assert!(read_trace_json(&doc).is_none(), "{doc}");
         }
-        let doc = format!(r#"{{"states": [], "note": {}{}}}"#, "[".repeat(126), "]".repeat(126));
+        let doc = format!(
+            r#"{{"states": [], "note": {}{}}}"#,
+            "[".repeat(126),
+            "]".repeat(126)
+        );
         assert!(read_trace_json(&doc).is_some());
         // Strings with escapes are read too.
         let t = read_trace_json(r#"{"states": [{"description": "a \"b\" \u00e9"}]}"#).unwrap();

@@ -135,9 +135,11 @@ pub fn changes(s: &GState, t: &GState) -> Vec<Change> {
 
 /// `edge_sim(e, f) = rel_match · (text_sim(sources) + text_sim(targets)) / 2`.
 pub fn edge_sim(e: &GEdge, f: &GEdge) -> f64 {
-    key_match(&e.relation, &f.relation)
-        * (text_sim(&e.source, &f.source) + text_sim(&e.target, &f.target))
-        / 2.0
+    // rel_match is 0 or 1, and 0 times a finite similarity is 0: skip the two F1s then.
+    if key_match(&e.relation, &f.relation) == 0.0 {
+        return 0.0;
+    }
+    (text_sim(&e.source, &f.source) + text_sim(&e.target, &f.target)) / 2.0
 }
 
 /// `change_sim`: 0 across kinds.
@@ -152,7 +154,10 @@ pub fn change_sim(a: &Change, b: &Change) -> f64 {
                 name: n2,
                 state: s2,
             },
-        ) => text_sim(n1, n2) * text_sim(s1, s2),
+        ) => match text_sim(n1, n2) {
+            0.0 => 0.0,
+            names => names * text_sim(s1, s2),
+        },
         (Change::Appear(x), Change::Appear(y)) | (Change::Vanish(x), Change::Vanish(y)) => {
             text_sim(x, y)
         }
@@ -187,19 +192,15 @@ impl NameIndex {
             let ids = s
                 .nodes
                 .iter()
-                .map(|n| {
-                    match index
-                        .names
-                        .iter()
-                        .position(|k| k.same_key(&n.name))
-                    {
+                .map(
+                    |n| match index.names.iter().position(|k| k.same_key(&n.name)) {
                         Some(i) => i,
                         None => {
                             index.names.push(n.name.clone());
                             index.names.len() - 1
                         }
-                    }
-                })
+                    },
+                )
                 .collect();
             index.ids.push(ids);
         }
@@ -330,7 +331,13 @@ struct StateSims {
 }
 
 impl StateSims {
-    fn new(p: &[GState], pred_ids: &[Vec<usize>], reference: &RefGraph, names: &NameSims, eta: f64) -> StateSims {
+    fn new(
+        p: &[GState],
+        pred_ids: &[Vec<usize>],
+        reference: &RefGraph,
+        names: &NameSims,
+        eta: f64,
+    ) -> StateSims {
         let q = &reference.trace.states;
         let n = q.len();
         let mut names_f1 = Vec::with_capacity(p.len() * n);
@@ -371,7 +378,12 @@ pub fn align(pred: &[GState], reference: &[GState], eta: f64, gap: f64) -> Vec<O
 }
 
 /// The alignment of m predicted to n reference states under `sim` (metrics.md §5).
-fn needleman_wunsch(m: usize, n: usize, sim: impl Fn(usize, usize) -> f64, gap: f64) -> Vec<Option<usize>> {
+fn needleman_wunsch(
+    m: usize,
+    n: usize,
+    sim: impl Fn(usize, usize) -> f64,
+    gap: f64,
+) -> Vec<Option<usize>> {
     let width = n + 1;
     let mut h = vec![0.0f64; (m + 1) * width];
     for i in 0..=m {
@@ -417,11 +429,54 @@ fn needleman_wunsch(m: usize, n: usize, sim: impl Fn(usize, usize) -> f64, gap: 
 /// `match(P, Q)`: greedy one-to-one pairs of (predicted, reference) node positions with
 /// `text_sim(names) >= name_match`, by similarity descending, then positions ascending.
 pub fn match_nodes(p: &GState, q: &GState, name_match: f64) -> Vec<(usize, usize)> {
-    match_pairs(p.nodes.len(), q.nodes.len(), |a, b| text_sim(&p.nodes[a].name, &q.nodes[b].name), name_match)
+    match_pairs(
+        p.nodes.len(),
+        q.nodes.len(),
+        |a, b| text_sim(&p.nodes[a].name, &q.nodes[b].name),
+        name_match,
+        &mut Vec::new(),
+    )
 }
 
-fn match_pairs(np: usize, nq: usize, sim: impl Fn(usize, usize) -> f64, name_match: f64) -> Vec<(usize, usize)> {
-    let mut candidates: Vec<(f64, usize, usize)> = Vec::new();
+/// Which positions of a list are taken: a bit mask for up to 64, a vector beyond.
+enum Taken {
+    Mask(u64),
+    Flags(Vec<bool>),
+}
+
+impl Taken {
+    fn new(len: usize) -> Taken {
+        if len <= 64 {
+            Taken::Mask(0)
+        } else {
+            Taken::Flags(vec![false; len])
+        }
+    }
+
+    fn take(&mut self, i: usize) {
+        match self {
+            Taken::Mask(m) => *m |= 1u64 << i,
+            Taken::Flags(f) => f[i] = true,
+        }
+    }
+
+    fn is_taken(&self, i: usize) -> bool {
+        match self {
+            Taken::Mask(m) => m & (1u64 << i) != 0,
+            Taken::Flags(f) => f[i],
+        }
+    }
+}
+
+/// The greedy matching of `match(P, Q)` over positions, `candidates` being scratch space.
+fn match_pairs(
+    np: usize,
+    nq: usize,
+    sim: impl Fn(usize, usize) -> f64,
+    name_match: f64,
+    candidates: &mut Vec<(f64, usize, usize)>,
+) -> Vec<(usize, usize)> {
+    candidates.clear();
     for pi in 0..np {
         for qi in 0..nq {
             let s = sim(pi, qi);
@@ -430,14 +485,13 @@ fn match_pairs(np: usize, nq: usize, sim: impl Fn(usize, usize) -> f64, name_mat
             }
         }
     }
-    candidates.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-    let mut p_used = vec![false; np];
-    let mut q_used = vec![false; nq];
+    candidates.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let (mut p_taken, mut q_taken) = (Taken::new(np), Taken::new(nq));
     let mut pairs = Vec::with_capacity(np.min(nq));
-    for (_, pi, qi) in candidates {
-        if !p_used[pi] && !q_used[qi] {
-            p_used[pi] = true;
-            q_used[qi] = true;
+    for &(_, pi, qi) in candidates.iter() {
+        if !p_taken.is_taken(pi) && !q_taken.is_taken(qi) {
+            p_taken.take(pi);
+            q_taken.take(qi);
             pairs.push((pi, qi));
         }
     }
@@ -453,13 +507,15 @@ pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) ->
     let name_sims = NameSims::new(&pred_names, &reference.names);
     let sims = StateSims::new(p, &pred_names.ids, reference, &name_sims, params.eta);
     let aligned = needleman_wunsch(m, n, |i, j| sims.sim(i, j), params.gap);
+    let mut candidates = Vec::new();
     let matches: Vec<Option<Vec<(usize, usize)>>> = aligned
         .iter()
         .enumerate()
         .map(|(j, a)| {
             a.map(|i| {
                 let (pi, qj) = (&pred_names.ids[i], &reference.names.ids[j]);
-                match_pairs(pi.len(), qj.len(), |a, b| name_sims.get(pi[a], qj[b]), params.name_match)
+                let sim = |a: usize, b: usize| name_sims.get(pi[a], qj[b]);
+                match_pairs(pi.len(), qj.len(), sim, params.name_match, &mut candidates)
             })
         })
         .collect();
@@ -761,6 +817,18 @@ mod tests {
         // (1, 0) is the exact name; then drawer ~ drawer handle at 2/3.
         assert_eq!(match_nodes(&p, &q, 0.5), vec![(1, 0), (0, 1)]);
         assert_eq!(match_nodes(&p, &q, 0.9), vec![(1, 0)]);
+    }
+
+    #[test]
+    fn matching_works_past_sixty_four_nodes() {
+        let names: Vec<String> = (0..70)
+            .map(|i| format!("node{}", "x".repeat(i + 1)))
+            .collect();
+        let nodes: Vec<NodeSpec<'_>> = names.iter().map(|n| (n.as_str(), "on", None)).collect();
+        let s = state("d", &nodes, &[]);
+        let pairs = match_nodes(&s, &s, 0.5);
+        assert_eq!(pairs.len(), 70);
+        assert!(pairs.iter().all(|(a, b)| a == b));
     }
 
     #[test]

@@ -259,7 +259,9 @@ impl<'s> Scorer<'s> {
                 trace,
                 evidence,
             } => (
-                answer.as_ref().map_or(AnswerInput::Nothing, AnswerInput::Value),
+                answer
+                    .as_ref()
+                    .map_or(AnswerInput::Nothing, AnswerInput::Value),
                 trace.as_ref().and_then(read_trace),
                 EvidenceSource::Value(evidence.as_ref()),
             ),

@@ -130,7 +130,11 @@ pub struct Text {
 }
 
 impl Text {
-    fn build(s: &str, mut token_id: impl FnMut(&str) -> u32, key_id: impl FnOnce(&str) -> u32) -> Text {
+    fn build(
+        s: &str,
+        mut token_id: impl FnMut(&str) -> u32,
+        key_id: impl FnOnce(&str) -> u32,
+    ) -> Text {
         let toks = tokens(s);
         let mut sorted: Vec<u32> = toks.iter().map(|t| token_id(t)).collect();
         sorted.sort_unstable();
@@ -337,7 +341,8 @@ impl<'a> TextMemo<'a> {
             |tok| tokens.lookup(tok).unwrap_or(UNKNOWN),
             |k| {
                 keys.lookup(k).unwrap_or_else(|| {
-                    let next = u32::try_from(keys.len() + own_keys.len()).expect("fewer than 2^32 keys");
+                    let next =
+                        u32::try_from(keys.len() + own_keys.len()).expect("fewer than 2^32 keys");
                     *own_keys.entry(k.into()).or_insert(next)
                 })
             },
