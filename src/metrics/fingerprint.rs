@@ -65,6 +65,16 @@ mod tests {
     }
 
     #[test]
+    fn the_default_fingerprint_is_pinned() {
+        // Also: python3 -c 'import json,hashlib; print(hashlib.sha256(json.dumps(P,
+        // sort_keys=True, separators=(",", ":")).encode()).hexdigest())' for the defaults P.
+        assert_eq!(
+            fingerprint(&MetricParams::default()),
+            "8c7f60a55027f364728c14d503b6276f55141b25f18a850aef92dbaee14e3716"
+        );
+    }
+
+    #[test]
     fn fingerprint_changes_with_any_parameter() {
         let base = MetricParams::default();
         let f = fingerprint(&base);
