@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn case(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/conformance").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/conformance")
+        .join(name)
 }
 
 fn score(args: &[&str]) -> Output {
@@ -60,12 +62,26 @@ fn submission_errors_name_the_record_line_and_score_nothing() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(o.stdout.is_empty());
-    assert!(!per_item.exists(), "nothing is written for a refused submission");
+    assert!(
+        !per_item.exists(),
+        "nothing is written for a refused submission"
+    );
     let err = stderr(&o);
     // Shape errors come first, all of them.
-    assert!(err.contains("bad.jsonl:5: output: a record has `output` or the structured fields, never both"), "{err}");
-    assert!(err.contains("bad.jsonl:6: output: must be a string (the raw completion), not null"), "{err}");
-    assert!(err.contains("bad.jsonl:7: record: a prediction must be a JSON object"), "{err}");
+    assert!(
+        err.contains(
+            "bad.jsonl:5: output: a record has `output` or the structured fields, never both"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("bad.jsonl:6: output: must be a string (the raw completion), not null"),
+        "{err}"
+    );
+    assert!(
+        err.contains("bad.jsonl:7: record: a prediction must be a JSON object"),
+        "{err}"
+    );
 
     // With the shapes right, the items are checked against the split.
     std::fs::write(
@@ -78,16 +94,36 @@ fn submission_errors_name_the_record_line_and_score_nothing() {
         .join("\n"),
     )
     .unwrap();
-    let o = score(&["--bundle", &bundle, "--predictions", preds.to_str().unwrap()]);
+    let o = score(&[
+        "--bundle",
+        &bundle,
+        "--predictions",
+        preds.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let err = stderr(&o);
-    assert!(err.contains("bad.jsonl:2: item: `no-such-item` is not an item of this benchmark"), "{err}");
-    assert!(err.contains("bad.jsonl:3: item: `oracle` was already predicted on line 1"), "{err}");
+    assert!(
+        err.contains("bad.jsonl:2: item: `no-such-item` is not an item of this benchmark"),
+        "{err}"
+    );
+    assert!(
+        err.contains("bad.jsonl:3: item: `oracle` was already predicted on line 1"),
+        "{err}"
+    );
 
     // A record of another split.
-    let o = score(&["--bundle", &bundle, "--predictions", preds.to_str().unwrap(), "--split", "rl"]);
+    let o = score(&[
+        "--bundle",
+        &bundle,
+        "--predictions",
+        preds.to_str().unwrap(),
+        "--split",
+        "rl",
+    ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("bad.jsonl:1: item: `oracle` is an item of split `eval`, not of `rl`"));
+    assert!(
+        stderr(&o).contains("bad.jsonl:1: item: `oracle` is an item of split `eval`, not of `rl`")
+    );
 }
 
 #[test]
@@ -103,7 +139,13 @@ fn json_array_files_score_like_json_lines() {
     let array = dir.path().join("predictions.json");
     std::fs::write(&array, serde_json::to_string_pretty(&records).unwrap()).unwrap();
     let a = score(&["--bundle", &bundle, "--predictions", &lines, "--json"]);
-    let b = score(&["--bundle", &bundle, "--predictions", array.to_str().unwrap(), "--json"]);
+    let b = score(&[
+        "--bundle",
+        &bundle,
+        "--predictions",
+        array.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(a.status.success() && b.status.success(), "{}", stderr(&b));
     assert_eq!(a.stdout, b.stdout);
 }
@@ -136,7 +178,13 @@ fn tar_and_tar_gz_bundles_score_like_the_folder() {
     assert!(folder.status.success());
     for gzip in [false, true] {
         let archive = tar_bundle(dir.path(), Path::new(&bundle), gzip);
-        let o = score(&["--bundle", archive.to_str().unwrap(), "--predictions", &preds, "--json"]);
+        let o = score(&[
+            "--bundle",
+            archive.to_str().unwrap(),
+            "--predictions",
+            &preds,
+            "--json",
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         assert_eq!(o.stdout, folder.stdout, "gzip: {gzip}");
     }
@@ -168,7 +216,14 @@ fn unreadable_input_is_exit_status_1_and_bad_usage_2() {
     let o = score(&["--bundle", &bundle, "--predictions", "/no/such/file.jsonl"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("cannot read /no/such/file.jsonl"));
-    let o = score(&["--bundle", &bundle, "--predictions", "x", "--coord-mode", "inches"]);
+    let o = score(&[
+        "--bundle",
+        &bundle,
+        "--predictions",
+        "x",
+        "--coord-mode",
+        "inches",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("inches"));
 }
