@@ -172,5 +172,9 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
         })
         .and_then(|()| write!(stdout, "{}", report::details(&scores.row)))
     };
-    printed.map_err(|e| Failure::Failed(format!("cannot write the output: {e}")))
+    match printed {
+        // A reader that stopped early (`| head`) is not a failure.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.map_err(|e| Failure::Failed(format!("cannot write the output: {e}"))),
+    }
 }

@@ -103,6 +103,14 @@ fn columns() -> Vec<Column> {
 /// Table 1 for labelled rows, in plain text.
 pub fn table1(rows: &[(String, &Row)]) -> String {
     let cols = columns();
+    // A column that opens a group, and the last (Overall), stand after a bar.
+    let separator = |i: usize| {
+        if !cols[i].group.is_empty() || i == cols.len() - 1 {
+            " | "
+        } else {
+            "  "
+        }
+    };
     let label_width = rows
         .iter()
         .map(|(l, _)| l.chars().count())
@@ -126,37 +134,26 @@ pub fn table1(rows: &[(String, &Row)]) -> String {
         })
         .collect();
 
-    let mut out = String::new();
     let mut groups = format!("{:label_width$}", "");
     let mut headers = format!("{:label_width$}", "Model");
     for (i, c) in cols.iter().enumerate() {
-        let sep = if !c.group.is_empty() || i == cols.len() - 1 {
-            " | "
-        } else {
-            "  "
-        };
-        groups.push_str(if sep == " | " { " | " } else { "  " });
+        let bar = separator(i);
+        groups.push_str(bar);
         groups.push_str(&format!("{:w$}", c.group, w = widths[i]));
-        headers.push_str(sep);
+        headers.push_str(bar);
         headers.push_str(&format!("{:>w$}", c.header, w = widths[i]));
     }
-    out.push_str(groups.trim_end());
-    out.push('\n');
-    out.push_str(&headers);
-    out.push('\n');
-    out.push_str(&"-".repeat(headers.chars().count()));
-    out.push('\n');
+    let mut out = format!(
+        "{}\n{headers}\n{}\n",
+        groups.trim_end(),
+        "-".repeat(headers.chars().count())
+    );
     for ((label, _), vals) in rows.iter().zip(&values) {
-        let mut line = format!("{label:label_width$}");
-        for (i, c) in cols.iter().enumerate() {
-            line.push_str(if !c.group.is_empty() || i == cols.len() - 1 {
-                " | "
-            } else {
-                "  "
-            });
-            line.push_str(&format!("{:>w$}", vals[i], w = widths[i]));
+        out.push_str(&format!("{label:label_width$}"));
+        for (i, v) in vals.iter().enumerate() {
+            out.push_str(separator(i));
+            out.push_str(&format!("{v:>w$}", w = widths[i]));
         }
-        out.push_str(&line);
         out.push('\n');
     }
     out

@@ -83,11 +83,6 @@ vocabulary! {
     CoordMode { Norm01 => "norm01", Rel1000 => "rel1000", Pixels => "pixels" }
 }
 
-impl CoordMode {
-    /// The mode a submission that names none is read in.
-    pub const DEFAULT: CoordMode = CoordMode::Norm01;
-}
-
 /// A leaderboard cell: one (setting, category) pair, keyed `setting.category` on the wire.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Cell {
