@@ -10,9 +10,13 @@ pub mod cli;
 pub mod config;
 /// The benchmark's own types: vocabularies, traces, items, predictions, scores.
 pub mod domain;
+/// The one error type of the use cases, mapped by each transport.
+pub mod error;
 /// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.
 pub mod metrics;
 /// Leaderboard rows rendered for people, in the paper's Table 1 layout.
 pub mod report;
+/// The SQLite store: benchmarks, items, teams, submissions, scores.
+pub mod store;
 /// Predictions files read into records and checked against a split.
 pub mod submission;

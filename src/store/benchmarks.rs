@@ -1,0 +1,327 @@
+//! Benchmarks in the store: importing a validated bundle in one transaction, versions, samples,
+//! items (public columns apart from truth), media files.
+
+use super::{Store, now};
+use crate::bundle::Bundle;
+use crate::domain::{BenchItem, Category, Domain, Horizon, Item, Setting, Split};
+use crate::error::{Error, Result};
+use serde_json::{Value, json};
+use sqlx::Row;
+use std::collections::BTreeMap;
+
+/// One imported version of a benchmark.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchmarkVersion {
+    pub pk: i64,
+    pub benchmark: String,
+    pub version: String,
+    pub name: String,
+    pub description: String,
+    pub metrics: String,
+    pub imported_at: String,
+}
+
+/// A media file of a version: the path items give, where it is kept, its size.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MediaFile {
+    pub path: String,
+    pub stored_as: String,
+    pub bytes: u64,
+}
+
+/// Which items a listing wants.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ItemFilter {
+    pub split: Option<Split>,
+    pub setting: Option<Setting>,
+    pub category: Option<Category>,
+    pub domain: Option<Domain>,
+    pub horizon: Option<Horizon>,
+}
+
+/// An item as stored: its public part, and its truth only when the caller asked for it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ItemRow {
+    pub pos: i64,
+    pub split: Split,
+    pub public: Value,
+    pub truth: Option<Value>,
+}
+
+fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
+    BenchmarkVersion {
+        pk: row.get("pk"),
+        benchmark: row.get("benchmark"),
+        version: row.get("version"),
+        name: row.get("name"),
+        description: row.get("description"),
+        metrics: row.get("metrics"),
+        imported_at: row.get("imported_at"),
+    }
+}
+
+fn parse<T: std::str::FromStr<Err = String>>(s: &str) -> Result<T> {
+    s.parse().map_err(|e| Error::internal(format!("stored value: {e}")))
+}
+
+fn json_of(text: &str) -> Result<Value> {
+    serde_json::from_str(text).map_err(|e| Error::internal(format!("stored JSON: {e}")))
+}
+
+/// The truth column for the splits that may show it, and NULL for every other: the one place a
+/// public query names `truth`. The split names are the closed vocabulary, not user input.
+fn truth_column(truth_for: &[Split]) -> String {
+    if truth_for.is_empty() {
+        return "NULL".into();
+    }
+    let splits: Vec<String> = truth_for.iter().map(|s| format!("'{}'", s.as_str())).collect();
+    format!("CASE WHEN split IN ({}) THEN truth END", splits.join(", "))
+}
+
+fn item_row(r: &sqlx::sqlite::SqliteRow) -> Result<ItemRow> {
+    Ok(ItemRow {
+        pos: r.get("pos"),
+        split: parse(r.get("split"))?,
+        public: json_of(r.get("public"))?,
+        truth: r.get::<Option<&str>, _>("truth").map(json_of).transpose()?,
+    })
+}
+
+/// Splits an item into what anyone may see and its ground truth.
+pub fn split_item(b: &BenchItem) -> Result<(Value, Value)> {
+    let mut public = serde_json::to_value(&b.item).map_err(Error::internal)?;
+    let obj = public
+        .as_object_mut()
+        .ok_or_else(|| Error::internal("an item serializes as an object"))?;
+    let mut truth = serde_json::Map::new();
+    for key in ["answer", "target", "reference"] {
+        if let Some(v) = obj.remove(key) {
+            truth.insert(key.to_string(), v);
+        }
+    }
+    obj.insert("split".into(), json!(b.split));
+    obj.insert("domain".into(), json!(b.domain));
+    obj.insert("horizon".into(), json!(b.horizon));
+    Ok((public, Value::Object(truth)))
+}
+
+impl Store {
+    /// Imports a validated bundle and its copied media, all or nothing. A second import of the
+    /// same id and version is refused.
+    pub async fn import(&self, bundle: &Bundle, media: &[MediaFile]) -> Result<BenchmarkVersion> {
+        let info = &bundle.info;
+        let mut tx = self.pool.begin().await?;
+        let exists = sqlx::query("SELECT 1 FROM benchmark_versions WHERE benchmark = ? AND version = ?")
+            .bind(&info.id)
+            .bind(&info.version)
+            .fetch_optional(&mut *tx)
+            .await?;
+        if exists.is_some() {
+            return Err(Error::Conflict(format!(
+                "benchmark `{}` version `{}` is imported already; give the bundle a new version",
+                info.id, info.version
+            )));
+        }
+        let pk: i64 = sqlx::query(
+            "INSERT INTO benchmark_versions (benchmark, version, name, description, metrics, imported_at)
+             VALUES (?, ?, ?, ?, ?, ?) RETURNING pk",
+        )
+        .bind(&info.id)
+        .bind(&info.version)
+        .bind(&info.name)
+        .bind(&info.description)
+        .bind(&info.metrics)
+        .bind(now())
+        .fetch_one(&mut *tx)
+        .await?
+        .get(0);
+        for s in &bundle.samples {
+            let mut public = serde_json::to_value(s).map_err(Error::internal)?;
+            let graph = public.as_object_mut().and_then(|o| o.remove("graph"));
+            sqlx::query("INSERT INTO samples (version_pk, id, split, domain, horizon, public, truth) VALUES (?, ?, ?, ?, ?, ?, ?)")
+                .bind(pk)
+                .bind(&s.id)
+                .bind(s.split.as_str())
+                .bind(s.domain.as_str())
+                .bind(s.horizon.as_str())
+                .bind(public.to_string())
+                .bind(json!({ "graph": graph }).to_string())
+                .execute(&mut *tx)
+                .await?;
+        }
+        for (pos, b) in bundle.items.iter().enumerate() {
+            let (public, truth) = split_item(b)?;
+            sqlx::query(
+                "INSERT INTO items (version_pk, pos, id, sample, split, setting, category, domain, horizon, public, truth)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            )
+            .bind(pk)
+            .bind(pos as i64)
+            .bind(&b.item.id)
+            .bind(&b.item.sample)
+            .bind(b.split.as_str())
+            .bind(b.item.setting.as_str())
+            .bind(b.item.category.as_str())
+            .bind(b.domain.as_str())
+            .bind(b.horizon.as_str())
+            .bind(public.to_string())
+            .bind(truth.to_string())
+            .execute(&mut *tx)
+            .await?;
+        }
+        for m in media {
+            sqlx::query("INSERT INTO media (version_pk, path, stored_as, bytes) VALUES (?, ?, ?, ?)")
+                .bind(pk)
+                .bind(&m.path)
+                .bind(&m.stored_as)
+                .bind(m.bytes as i64)
+                .execute(&mut *tx)
+                .await?;
+        }
+        let version = sqlx::query("SELECT * FROM benchmark_versions WHERE pk = ?")
+            .bind(pk)
+            .fetch_one(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(version_of(&version))
+    }
+
+    /// Every imported version, newest first.
+    pub async fn versions(&self) -> Result<Vec<BenchmarkVersion>> {
+        let rows = sqlx::query("SELECT * FROM benchmark_versions ORDER BY pk DESC")
+            .fetch_all(&self.pool)
+            .await?;
+        Ok(rows.iter().map(version_of).collect())
+    }
+
+    /// The newest version of a benchmark, or the one named.
+    pub async fn version(&self, benchmark: &str, version: Option<&str>) -> Result<BenchmarkVersion> {
+        let row = match version {
+            Some(v) => {
+                sqlx::query("SELECT * FROM benchmark_versions WHERE benchmark = ? AND version = ?")
+                    .bind(benchmark)
+                    .bind(v)
+                    .fetch_optional(&self.pool)
+                    .await?
+            }
+            None => {
+                sqlx::query("SELECT * FROM benchmark_versions WHERE benchmark = ? ORDER BY pk DESC LIMIT 1")
+                    .bind(benchmark)
+                    .fetch_optional(&self.pool)
+                    .await?
+            }
+        };
+        row.map(|r| version_of(&r)).ok_or_else(|| match version {
+            Some(v) => Error::NotFound(format!("no benchmark `{benchmark}` version `{v}`")),
+            None => Error::NotFound(format!("no benchmark `{benchmark}`")),
+        })
+    }
+
+    /// Item counts per split of a version.
+    pub async fn split_counts(&self, version_pk: i64) -> Result<BTreeMap<Split, u64>> {
+        let rows = sqlx::query("SELECT split, COUNT(*) AS n FROM items WHERE version_pk = ? GROUP BY split")
+            .bind(version_pk)
+            .fetch_all(&self.pool)
+            .await?;
+        let mut counts: BTreeMap<Split, u64> = Split::ALL.iter().map(|&s| (s, 0)).collect();
+        for r in rows {
+            counts.insert(parse(r.get::<&str, _>("split"))?, r.get::<i64, _>("n") as u64);
+        }
+        Ok(counts)
+    }
+
+    /// Every item of a version with its truth, in order: what the scorer is built from.
+    pub async fn bench_items(&self, version_pk: i64) -> Result<Vec<BenchItem>> {
+        let rows = sqlx::query("SELECT split, domain, horizon, public, truth FROM items WHERE version_pk = ? ORDER BY pos")
+            .bind(version_pk)
+            .fetch_all(&self.pool)
+            .await?;
+        rows.iter()
+            .map(|r| {
+                let mut item = json_of(r.get("public"))?;
+                if let (Some(obj), Value::Object(truth)) = (item.as_object_mut(), json_of(r.get("truth"))?) {
+                    for key in ["split", "domain", "horizon"] {
+                        obj.remove(key);
+                    }
+                    obj.extend(truth);
+                }
+                Ok(BenchItem {
+                    item: serde_json::from_value::<Item>(item).map_err(Error::internal)?,
+                    split: parse(r.get("split"))?,
+                    domain: parse(r.get("domain"))?,
+                    horizon: parse(r.get("horizon"))?,
+                })
+            })
+            .collect()
+    }
+
+    /// A page of items after position `after`, in order; truth only for the splits in `truth_for`.
+    pub async fn items(
+        &self,
+        version_pk: i64,
+        filter: &ItemFilter,
+        after: Option<i64>,
+        limit: u32,
+        truth_for: &[Split],
+    ) -> Result<Vec<ItemRow>> {
+        let mut sql = format!(
+            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = ? AND pos > ?",
+            truth_column(truth_for)
+        );
+        let conditions = [
+            ("split", filter.split.map(Split::as_str)),
+            ("setting", filter.setting.map(Setting::as_str)),
+            ("category", filter.category.map(Category::as_str)),
+            ("domain", filter.domain.map(Domain::as_str)),
+            ("horizon", filter.horizon.map(Horizon::as_str)),
+        ];
+        for (column, value) in &conditions {
+            if value.is_some() {
+                sql.push_str(&format!(" AND {column} = ?"));
+            }
+        }
+        sql.push_str(" ORDER BY pos LIMIT ?");
+        // Safe: the statement is built from fixed fragments (column names and the closed split
+        // vocabulary); every value is bound.
+        let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(version_pk)
+            .bind(after.unwrap_or(-1));
+        for (_, value) in conditions {
+            if let Some(v) = value {
+                q = q.bind(v);
+            }
+        }
+        let rows = q.bind(i64::from(limit)).fetch_all(&self.pool).await?;
+        rows.iter().map(item_row).collect()
+    }
+
+    /// One item by id; truth only if its split is in `truth_for`.
+    pub async fn item(&self, version_pk: i64, id: &str, truth_for: &[Split]) -> Result<ItemRow> {
+        let sql = format!(
+            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = ? AND id = ?",
+            truth_column(truth_for)
+        );
+        // Safe: fixed fragments only (see `truth_column`); the values are bound.
+        let r = sqlx::query(sqlx::AssertSqlSafe(sql))
+            .bind(version_pk)
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .ok_or_else(|| Error::NotFound(format!("no item `{id}`")))?;
+        item_row(&r)
+    }
+
+    /// Where a media file of a version is kept.
+    pub async fn media(&self, version_pk: i64, path: &str) -> Result<Option<MediaFile>> {
+        let row = sqlx::query("SELECT path, stored_as, bytes FROM media WHERE version_pk = ? AND path = ?")
+            .bind(version_pk)
+            .bind(path)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.map(|r| MediaFile {
+            path: r.get("path"),
+            stored_as: r.get("stored_as"),
+            bytes: r.get::<i64, _>("bytes") as u64,
+        }))
+    }
+}

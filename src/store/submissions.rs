@@ -1,0 +1,286 @@
+//! Submissions in the store. A submission, its raw predictions and its per-item scores are
+//! written in one transaction, so an acknowledged submission is there whole after a crash and an
+//! unacknowledged one leaves nothing behind.
+
+use super::{Store, now};
+use crate::domain::{CoordMode, ItemScore, Row, Split};
+use crate::error::{Error, Result};
+use serde_json::Value;
+use sqlx::Row as _;
+
+/// One item's stored score.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StoredScore {
+    pub pos: i64,
+    pub missing: bool,
+    pub score: ItemScore,
+}
+
+/// A submission to store.
+#[derive(Clone, Debug)]
+pub struct NewSubmission {
+    pub id: String,
+    pub version_pk: i64,
+    pub team_pk: i64,
+    pub split: Split,
+    pub model: Value,
+    pub coord_mode: CoordMode,
+    pub public: bool,
+    pub baseline: bool,
+    pub metrics: String,
+    pub fingerprint: String,
+    pub row: Row,
+    /// The predictions as submitted, one JSON array.
+    pub records: String,
+    pub scores: Vec<StoredScore>,
+    pub idempotency_key: Option<String>,
+    pub request_hash: Option<String>,
+}
+
+/// A stored submission, without its predictions and scores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubmissionRecord {
+    pub pk: i64,
+    pub id: String,
+    pub version_pk: i64,
+    pub team_pk: i64,
+    pub team: String,
+    pub split: Split,
+    pub model: Value,
+    pub coord_mode: CoordMode,
+    pub public: bool,
+    pub baseline: bool,
+    pub hidden: bool,
+    pub created_at: String,
+    pub metrics: String,
+    pub fingerprint: String,
+    pub row: Row,
+    pub request_hash: Option<String>,
+}
+
+/// A query of submissions with their team's name: `select!("WHERE ...")`.
+macro_rules! select {
+    ($rest:literal) => {
+        concat!("SELECT s.*, t.name AS team FROM submissions s JOIN teams t ON t.pk = s.team_pk ", $rest)
+    };
+}
+
+fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
+    let json = |col: &str| -> Result<Value> {
+        serde_json::from_str(r.get::<&str, _>(col)).map_err(|e| Error::internal(format!("stored {col}: {e}")))
+    };
+    let parse = |col: &str| r.get::<&str, _>(col).to_string();
+    Ok(SubmissionRecord {
+        pk: r.get("pk"),
+        id: r.get("id"),
+        version_pk: r.get("version_pk"),
+        team_pk: r.get("team_pk"),
+        team: r.get("team"),
+        split: parse("split").parse().map_err(Error::internal)?,
+        model: json("model")?,
+        coord_mode: parse("coord_mode").parse().map_err(Error::internal)?,
+        public: r.get::<i64, _>("public") != 0,
+        baseline: r.get::<i64, _>("baseline") != 0,
+        hidden: r.get::<i64, _>("hidden") != 0,
+        created_at: r.get("created_at"),
+        metrics: r.get("metrics"),
+        fingerprint: r.get("fingerprint"),
+        row: serde_json::from_value(json("row")?).map_err(Error::internal)?,
+        request_hash: r.get("request_hash"),
+    })
+}
+
+async fn insert_scores(
+    tx: &mut sqlx::SqliteConnection,
+    submission_pk: i64,
+    scores: &[StoredScore],
+) -> Result<()> {
+    // Batched: SQLite allows 32,766 parameters a statement; 5 a row.
+    for chunk in scores.chunks(500) {
+        let mut sql = String::from("INSERT INTO item_scores (submission_pk, pos, item, missing, score, answer) VALUES ");
+        sql.push_str(&vec!["(?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
+        // Safe: the statement is built from fixed fragments only; every value is bound.
+        let mut q = sqlx::query(sqlx::AssertSqlSafe(sql));
+        for s in chunk {
+            q = q
+                .bind(submission_pk)
+                .bind(s.pos)
+                .bind(&s.score.item)
+                .bind(s.missing)
+                .bind(serde_json::to_string(&s.score).map_err(Error::internal)?)
+                .bind(s.score.answer);
+        }
+        q.execute(&mut *tx).await?;
+    }
+    Ok(())
+}
+
+impl Store {
+    /// Stores a submission with its predictions and scores, in one transaction.
+    pub async fn insert_submission(&self, s: &NewSubmission) -> Result<SubmissionRecord> {
+        let mut tx = self.pool.begin().await?;
+        let pk: i64 = sqlx::query(
+            "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
+                 created_at, metrics, fingerprint, row, idempotency_key, request_hash)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING pk",
+        )
+        .bind(&s.id)
+        .bind(s.version_pk)
+        .bind(s.team_pk)
+        .bind(s.split.as_str())
+        .bind(s.model.to_string())
+        .bind(s.coord_mode.as_str())
+        .bind(s.public)
+        .bind(s.baseline)
+        .bind(now())
+        .bind(&s.metrics)
+        .bind(&s.fingerprint)
+        .bind(serde_json::to_string(&s.row).map_err(Error::internal)?)
+        .bind(&s.idempotency_key)
+        .bind(&s.request_hash)
+        .fetch_one(&mut *tx)
+        .await
+        .map_err(|e| match e {
+            sqlx::Error::Database(d) if d.is_unique_violation() => {
+                Error::Conflict("this idempotency key was used by a concurrent request".into())
+            }
+            other => other.into(),
+        })?
+        .get(0);
+        sqlx::query("INSERT INTO submission_predictions (submission_pk, records) VALUES (?, ?)")
+            .bind(pk)
+            .bind(&s.records)
+            .execute(&mut *tx)
+            .await?;
+        insert_scores(&mut tx, pk, &s.scores).await?;
+        let row = sqlx::query(select!("WHERE s.pk = ?"))
+            .bind(pk)
+            .fetch_one(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        record_of(&row)
+    }
+
+    /// The submission a team made with an idempotency key, if any.
+    pub async fn submission_by_key(&self, team_pk: i64, key: &str) -> Result<Option<SubmissionRecord>> {
+        sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
+            .bind(team_pk)
+            .bind(key)
+            .fetch_optional(&self.pool)
+            .await?
+            .map(|r| record_of(&r))
+            .transpose()
+    }
+
+    pub async fn submission(&self, id: &str) -> Result<SubmissionRecord> {
+        sqlx::query(select!("WHERE s.id = ?"))
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .map(|r| record_of(&r))
+            .transpose()?
+            .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
+    }
+
+    /// The per-item scores of a submission, in item order.
+    pub async fn item_scores(&self, submission_pk: i64) -> Result<Vec<StoredScore>> {
+        let rows = sqlx::query("SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos")
+            .bind(submission_pk)
+            .fetch_all(&self.pool)
+            .await?;
+        rows.iter()
+            .map(|r| {
+                Ok(StoredScore {
+                    pos: r.get("pos"),
+                    missing: r.get::<i64, _>("missing") != 0,
+                    score: serde_json::from_str(r.get("score")).map_err(Error::internal)?,
+                })
+            })
+            .collect()
+    }
+
+    /// A team's evaluation submissions: since `day_start` (a stored timestamp), and in all.
+    pub async fn eval_counts(&self, team_pk: i64, day_start: &str) -> Result<(u64, u64)> {
+        let (today, total): (i64, i64) = sqlx::query_as(
+            "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
+        )
+        .bind(day_start)
+        .bind(team_pk)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok((today as u64, total as u64))
+    }
+
+    /// The submissions a leaderboard may rank: public, not hidden, of one version and split.
+    pub async fn board(&self, version_pk: i64, split: Split) -> Result<Vec<SubmissionRecord>> {
+        let rows = sqlx::query(select!("WHERE s.version_pk = ? AND s.split = ? AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"))
+        .bind(version_pk)
+        .bind(split.as_str())
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(record_of).collect()
+    }
+
+    /// Makes a submission public or private, renames its model.
+    pub async fn update_submission(&self, pk: i64, public: Option<bool>, model: Option<&Value>) -> Result<()> {
+        if let Some(p) = public {
+            sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?").bind(p).bind(pk).execute(&self.pool).await?;
+        }
+        if let Some(m) = model {
+            sqlx::query("UPDATE submissions SET model = ? WHERE pk = ?")
+                .bind(m.to_string())
+                .bind(pk)
+                .execute(&self.pool)
+                .await?;
+        }
+        Ok(())
+    }
+
+    /// Sets the flags only an administrator may set.
+    pub async fn set_flags(&self, pk: i64, baseline: Option<bool>, hidden: Option<bool>) -> Result<()> {
+        if let Some(b) = baseline {
+            sqlx::query("UPDATE submissions SET baseline = ? WHERE pk = ?").bind(b).bind(pk).execute(&self.pool).await?;
+        }
+        if let Some(h) = hidden {
+            sqlx::query("UPDATE submissions SET hidden = ? WHERE pk = ?").bind(h).bind(pk).execute(&self.pool).await?;
+        }
+        Ok(())
+    }
+
+    /// Every submission's pk, version, split, coordinate mode and raw predictions, for rescoring.
+    pub async fn all_predictions(&self) -> Result<Vec<(i64, i64, Split, CoordMode, String)>> {
+        let rows = sqlx::query(
+            "SELECT s.pk, s.version_pk, s.split, s.coord_mode, p.records FROM submissions s
+             JOIN submission_predictions p ON p.submission_pk = s.pk ORDER BY s.pk",
+        )
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter()
+            .map(|r| {
+                Ok((
+                    r.get("pk"),
+                    r.get("version_pk"),
+                    r.get::<&str, _>("split").parse().map_err(Error::internal)?,
+                    r.get::<&str, _>("coord_mode").parse().map_err(Error::internal)?,
+                    r.get("records"),
+                ))
+            })
+            .collect()
+    }
+
+    /// Replaces a submission's scores (after a parameter change), in one transaction.
+    pub async fn replace_scores(&self, pk: i64, fingerprint: &str, row: &Row, scores: &[StoredScore]) -> Result<()> {
+        let mut tx = self.pool.begin().await?;
+        sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?").bind(pk).execute(&mut *tx).await?;
+        insert_scores(&mut tx, pk, scores).await?;
+        sqlx::query("UPDATE submissions SET fingerprint = ?, row = ?, metrics = ? WHERE pk = ?")
+            .bind(fingerprint)
+            .bind(serde_json::to_string(row).map_err(Error::internal)?)
+            .bind(crate::metrics::METRICS_VERSION)
+            .bind(pk)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+}
