@@ -5,12 +5,16 @@
 use crate::bundle::{self, BundleError, FieldError};
 use crate::config::Config;
 use crate::domain::{CoordMode, Split};
+use crate::error::Error;
 use crate::metrics::{self, ScoringSet};
 use crate::report;
+use crate::service::{BoardFilter, Service};
+use crate::store::Store;
 use crate::submission;
 use clap::{Parser, Subcommand};
 use std::collections::HashMap;
 use std::io::Write;
+use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -27,8 +31,56 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Runs the HTTP server until SIGINT or SIGTERM, then drains in-flight requests.
+    Serve,
+    /// Validates a bundle and imports it in one transaction, copying its media.
+    Import {
+        /// A bundle folder, .tar or .tar.gz.
+        bundle: PathBuf,
+    },
     /// Scores a predictions file against a bundle, offline: no server, no database.
     Score(ScoreArgs),
+    /// Recomputes every stored submission's scores with the parameters in force.
+    Rescore,
+    /// Manages teams.
+    #[command(subcommand)]
+    Team(TeamCommand),
+    /// Manages tokens.
+    #[command(subcommand)]
+    Token(TokenCommand),
+    /// Prints or exports a leaderboard.
+    Leaderboard {
+        /// The benchmark (the only one, if there is one).
+        #[arg(long)]
+        benchmark: Option<String>,
+        #[arg(long, default_value = "eval")]
+        split: Split,
+        #[arg(long, default_value = "table")]
+        format: BoardFormat,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum TeamCommand {
+    /// Creates a team and prints its token, alone on standard output (it is shown only once).
+    Create { name: String },
+    /// Lists the teams.
+    List,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum TokenCommand {
+    /// Gives a team a new token (printed alone on standard output); the old one stops working.
+    Rotate { name: String },
+}
+
+/// How `leaderboard` prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BoardFormat {
+    Table,
+    Csv,
+    Md,
+    Latex,
 }
 
 #[derive(Debug, clap::Args)]
@@ -100,9 +152,226 @@ fn execute(cli: Cli) -> Result<(), Failure> {
     let config = Config::load(&cli.config).map_err(Failure::Failed)?;
     match cli.command {
         Command::Score(args) => score(&config, args),
+        other => {
+            let runtime = tokio::runtime::Runtime::new()
+                .map_err(|e| Failure::Failed(format!("cannot start the runtime: {e}")))?;
+            runtime.block_on(execute_async(config, other))
+        }
     }
 }
 
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        match e {
+            Error::Invalid { message, details } => Failure::Refused(
+                message,
+                details
+                    .into_iter()
+                    .map(|d| FieldError::new(d.record, 0, d.field, d.message))
+                    .collect(),
+            ),
+            other => Failure::Failed(other.to_string()),
+        }
+    }
+}
+
+async fn open_service(config: &Config) -> Result<Service, Failure> {
+    let store = Store::open(Path::new(&config.database.path)).await?;
+    Ok(Service::new(store, config.clone()))
+}
+
+async fn execute_async(config: Config, command: Command) -> Result<(), Failure> {
+    match command {
+        Command::Score(_) => unreachable!("scored without a runtime"),
+        Command::Serve => serve(config).await,
+        Command::Import { bundle } => import(&config, &bundle).await,
+        Command::Rescore => rescore(&config).await,
+        Command::Team(TeamCommand::Create { name }) => {
+            let service = open_service(&config).await?;
+            let (_, token) = service.store().create_team(&name).await?;
+            println!("{token}");
+            eprintln!("team `{name}` created; keep the token above, it is not shown again");
+            Ok(())
+        }
+        Command::Team(TeamCommand::List) => {
+            let service = open_service(&config).await?;
+            let teams = service.store().teams().await?;
+            println!("{:<32} created", "team");
+            for t in teams {
+                println!("{:<32} {}", t.name, t.created_at);
+            }
+            Ok(())
+        }
+        Command::Token(TokenCommand::Rotate { name }) => {
+            let service = open_service(&config).await?;
+            let token = service.store().rotate_token(&name).await?;
+            println!("{token}");
+            eprintln!("team `{name}` has a new token; the old one no longer works");
+            Ok(())
+        }
+        Command::Leaderboard {
+            benchmark,
+            split,
+            format,
+        } => {
+            let service = open_service(&config).await?;
+            let benchmark = match benchmark {
+                Some(b) => b,
+                None => {
+                    let mut ids: Vec<String> = service
+                        .benchmarks()
+                        .await?
+                        .into_iter()
+                        .map(|b| b.id)
+                        .collect();
+                    ids.dedup();
+                    match ids.as_slice() {
+                        [one] => one.clone(),
+                        [] => return Err(Failure::Failed("no benchmark is imported".into())),
+                        _ => {
+                            return Err(Failure::Failed(format!(
+                                "several benchmarks are imported ({}): name one with --benchmark",
+                                ids.join(", ")
+                            )));
+                        }
+                    }
+                }
+            };
+            let board = service
+                .leaderboard(&benchmark, split, BoardFilter::default())
+                .await?;
+            let text = match format {
+                BoardFormat::Table => {
+                    let rows: Vec<(String, &crate::domain::Row)> = board
+                        .rows
+                        .iter()
+                        .map(|r| {
+                            let name = r.model.get("name").and_then(|v| v.as_str()).unwrap_or("?");
+                            let mark = if r.baseline { " (baseline)" } else { "" };
+                            (format!("{}. {name}{mark}", r.rank), &r.row)
+                        })
+                        .collect();
+                    format!(
+                        "{} {} · split {} · fingerprint {}\n\n{}",
+                        board.benchmark,
+                        board.version,
+                        board.split,
+                        &board.fingerprint[..12],
+                        report::table1(&rows)
+                    )
+                }
+                BoardFormat::Csv => report::board_csv(&board),
+                BoardFormat::Md => report::board_markdown(&board),
+                BoardFormat::Latex => report::board_latex(&board),
+            };
+            print!("{text}");
+            Ok(())
+        }
+    }
+}
+
+async fn serve(config: Config) -> Result<(), Failure> {
+    crate::server::init_tracing(&config.log);
+    let service = open_service(&config).await?;
+    let listener = tokio::net::TcpListener::bind(&config.server.http_addr)
+        .await
+        .map_err(|e| {
+            Failure::Failed(format!("cannot listen on {}: {e}", config.server.http_addr))
+        })?;
+    let addr = listener
+        .local_addr()
+        .map_err(|e| Failure::Failed(e.to_string()))?;
+    tracing::info!(%addr, database = %config.database.path, "listening");
+    println!("listening on http://{addr}");
+    crate::server::run(listener, service.clone(), crate::server::shutdown_signal())
+        .await
+        .map_err(|e| Failure::Failed(format!("the server stopped: {e}")))?;
+    service.store().close().await;
+    Ok(())
+}
+
+async fn import(config: &Config, path: &Path) -> Result<(), Failure> {
+    let spinner = indicatif::ProgressBar::new_spinner();
+    spinner.set_message(format!("validating {}", path.display()));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let bundle = match bundle::load(path) {
+        Ok(b) => b,
+        Err(e) => {
+            spinner.finish_and_clear();
+            return Err(e.into());
+        }
+    };
+    let service = open_service(config).await?;
+    if service
+        .store()
+        .version(&bundle.info.id, Some(&bundle.info.version))
+        .await
+        .is_ok()
+    {
+        spinner.finish_and_clear();
+        return Err(Failure::Failed(format!(
+            "benchmark `{}` version `{}` is imported already; give the bundle a new version",
+            bundle.info.id, bundle.info.version
+        )));
+    }
+    spinner.finish_and_clear();
+    let prefix = format!("{}/{}", bundle.info.id, bundle.info.version);
+    let dest = Path::new(&config.media.root).join(&prefix);
+    let bar = indicatif::ProgressBar::new(bundle.media.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("copying media {bar:30} {pos}/{len} files")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let media = bundle::copy_media(path, &bundle, &dest, &prefix, |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let missing = bundle::referenced_media(&bundle)
+        .into_iter()
+        .filter(|p| !bundle.media.contains(p))
+        .count();
+    if missing > 0 {
+        eprintln!("note: {missing} media paths the records name are not in the bundle");
+    }
+    let spinner = indicatif::ProgressBar::new_spinner();
+    spinner.set_message(format!("storing {} items", bundle.items.len()));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let stored = service.store().import(&bundle, &media).await;
+    spinner.finish_and_clear();
+    let version = match stored {
+        Ok(v) => v,
+        Err(e) => {
+            // All or nothing: the copied media go too.
+            let _ = std::fs::remove_dir_all(&dest);
+            return Err(e.into());
+        }
+    };
+    eprintln!(
+        "{} samples, {} items, {} media files",
+        bundle.samples.len(),
+        bundle.items.len(),
+        media.len()
+    );
+    println!("imported {} {}", version.benchmark, version.version);
+    Ok(())
+}
+
+async fn rescore(config: &Config) -> Result<(), Failure> {
+    let service = open_service(config).await?;
+    let bar = indicatif::ProgressBar::new(0).with_style(
+        indicatif::ProgressStyle::with_template("rescoring {bar:30} {pos}/{len} submissions")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let done = service
+        .rescore(|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        })
+        .await?;
+    bar.finish_and_clear();
+    println!(
+        "rescored {done} submissions with fingerprint {}",
+        metrics::fingerprint(&config.metrics)
+    );
+    Ok(())
+}
 fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
     let bundle = bundle::load(&args.bundle)?;
     let file_name = args.predictions.file_name().map_or_else(

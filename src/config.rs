@@ -1,6 +1,7 @@
 //! Configuration: `config.toml` (every setting, with its default) overridden by environment
 //! variables `CHRONOGRAPH__SECTION__KEY`. Every command reads the same file.
 
+use crate::metrics::bootstrap::Bootstrap;
 use crate::metrics::params::MetricParams;
 use figment::Figment;
 use figment::providers::{Env, Format, Serialized, Toml};
@@ -18,6 +19,8 @@ pub struct Config {
     pub quotas: QuotaConfig,
     pub log: LogConfig,
     pub metrics: MetricParams,
+    /// The leaderboard's confidence intervals (metrics.md §6).
+    pub leaderboard: Bootstrap,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

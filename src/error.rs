@@ -41,9 +41,16 @@ pub enum Error {
     /// The body is larger than `server.body_limit_mb` (413).
     TooLarge(String),
     /// Records of the request are invalid, each named (422).
-    Invalid { message: String, details: Vec<Detail> },
-    /// A quota is used up; the next attempt is allowed after `retry_after` seconds (429).
-    QuotaExceeded { message: String, retry_after: u64 },
+    Invalid {
+        message: String,
+        details: Vec<Detail>,
+    },
+    /// A quota is used up; the next attempt is allowed after `retry_after` seconds, or never
+    /// when the total is used up (429).
+    QuotaExceeded {
+        message: String,
+        retry_after: Option<u64>,
+    },
     /// Anything else (500). The cause is for the log only.
     Internal(String),
 }

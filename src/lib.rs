@@ -12,10 +12,16 @@ pub mod config;
 pub mod domain;
 /// The one error type of the use cases, mapped by each transport.
 pub mod error;
+/// The HTTP transport: routes, extractors, error mapping.
+pub mod http;
 /// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.
 pub mod metrics;
 /// Leaderboard rows rendered for people, in the paper's Table 1 layout.
 pub mod report;
+/// Running the server: listeners and shutdown signal as arguments, logging.
+pub mod server;
+/// The use cases both transports and the command line call.
+pub mod service;
 /// The SQLite store: benchmarks, items, teams, submissions, scores.
 pub mod store;
 /// Predictions files read into records and checked against a split.

@@ -4,6 +4,7 @@
 
 use crate::domain::{Category, Cell, Row, Setting};
 use crate::metrics::aggregate::display;
+use crate::service::Leaderboard;
 
 /// One column of Table 1.
 struct Column {
@@ -195,5 +196,164 @@ pub fn details(row: &Row) -> String {
             }
         }
     }
+    out
+}
+
+/// The model name of a leaderboard row.
+fn model_name(model: &serde_json::Value) -> String {
+    model
+        .get("name")
+        .and_then(serde_json::Value::as_str)
+        .unwrap_or("?")
+        .to_string()
+}
+
+/// The figures of a row in Table 1 order, with their header, as plain strings.
+fn figure_columns() -> Vec<(&'static str, fn(&Row) -> String)> {
+    columns().into_iter().map(|c| (c.header, c.value)).collect()
+}
+
+/// The leaderboard as CSV: one line a row, every figure unrounded (×100) with its interval.
+pub fn board_csv(board: &Leaderboard) -> String {
+    let keys: Vec<String> = std::iter::once("overall".to_string())
+        .chain(Setting::ALL.iter().map(|s| s.to_string()))
+        .chain(Cell::all().map(|c| c.to_string()))
+        .collect();
+    let mut header = vec!["rank", "submission", "team", "model", "baseline"]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+    for k in &keys {
+        header.push(k.clone());
+        header.push(format!("{k}.ci_low"));
+        header.push(format!("{k}.ci_high"));
+    }
+    let mut out = header.join(",");
+    out.push('\n');
+    let quote = |s: &str| {
+        if s.contains([',', '"', '\n', '\r']) {
+            format!("\"{}\"", s.replace('"', "\"\""))
+        } else {
+            s.to_string()
+        }
+    };
+    for r in &board.rows {
+        let mut fields = vec![
+            r.rank.to_string(),
+            quote(&r.submission),
+            quote(&r.team),
+            quote(&model_name(&r.model)),
+            r.baseline.to_string(),
+        ];
+        for k in &keys {
+            let value = match k.as_str() {
+                "overall" => r.row.overall,
+                key => key
+                    .parse::<Setting>()
+                    .ok()
+                    .and_then(|s| r.row.tracks.get(&s).copied())
+                    .or_else(|| {
+                        key.parse::<Cell>()
+                            .ok()
+                            .and_then(|c| r.row.cells.get(&c).copied())
+                    }),
+            };
+            fields.push(value.map(|v| v.to_string()).unwrap_or_default());
+            let ci = r.ci.get(k);
+            fields.push(ci.map(|c| c[0].to_string()).unwrap_or_default());
+            fields.push(ci.map(|c| c[1].to_string()).unwrap_or_default());
+        }
+        out.push_str(&fields.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// The leaderboard as a Markdown table in Table 1 layout (baselines marked with †).
+pub fn board_markdown(board: &Leaderboard) -> String {
+    let cols = figure_columns();
+    let mut out = format!(
+        "**{} {}**, split `{}` (understanding: Action, Affordance, Spatial, State change, Avg; planning as history/static)\n\n",
+        board.benchmark, board.version, board.split
+    );
+    out.push_str("| # | Model | Team |");
+    for (h, _) in &cols {
+        out.push_str(&format!(" {h} |"));
+    }
+    out.push_str("\n|---:|---|---|");
+    out.push_str(&"---:|".repeat(cols.len()));
+    out.push('\n');
+    let escape = |s: &str| s.replace('|', "\\|");
+    for r in &board.rows {
+        let mark = if r.baseline { " †" } else { "" };
+        out.push_str(&format!(
+            "| {} | {}{} | {} |",
+            r.rank,
+            escape(&model_name(&r.model)),
+            mark,
+            escape(&r.team)
+        ));
+        for (_, value) in &cols {
+            out.push_str(&format!(" {} |", value(&r.row)));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// LaTeX special characters escaped.
+fn latex_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '\\' => out.push_str("\\textbackslash{}"),
+            '&' | '%' | '$' | '#' | '_' | '{' | '}' => {
+                out.push('\\');
+                out.push(c);
+            }
+            '~' => out.push_str("\\textasciitilde{}"),
+            '^' => out.push_str("\\textasciicircum{}"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// The leaderboard as a booktabs table laid out like the paper's Table 1: understanding cells
+/// and their average, then planning cells as history/static pairs, grounding, the planning
+/// average, and overall. Baselines are set apart below a rule.
+pub fn board_latex(board: &Leaderboard) -> String {
+    let cols = figure_columns();
+    let mut out = String::new();
+    out.push_str("% requires \\usepackage{booktabs}\n");
+    out.push_str(&format!(
+        "\\begin{{tabular}}{{l{}}}\n\\toprule\n",
+        "c".repeat(cols.len())
+    ));
+    out.push_str(" & \\multicolumn{5}{c}{Understanding} & \\multicolumn{6}{c}{Planning (history/static)} & \\\\\n");
+    out.push_str("\\cmidrule(lr){2-6} \\cmidrule(lr){7-12}\n");
+    out.push_str("Model");
+    for (h, _) in &cols {
+        out.push_str(&format!(" & {}", latex_escape(h)));
+    }
+    out.push_str(" \\\\\n\\midrule\n");
+    let line = |r: &crate::service::BoardRow| {
+        let mut l = latex_escape(&model_name(&r.model));
+        for (_, value) in &cols {
+            l.push_str(&format!(" & {}", value(&r.row)));
+        }
+        l.push_str(" \\\\\n");
+        l
+    };
+    for r in board.rows.iter().filter(|r| !r.baseline) {
+        out.push_str(&line(r));
+    }
+    if board.rows.iter().any(|r| r.baseline) {
+        out.push_str("\\midrule\n");
+        for r in board.rows.iter().filter(|r| r.baseline) {
+            out.push_str(&line(r));
+        }
+    }
+    out.push_str("\\bottomrule\n\\end{tabular}\n");
     out
 }

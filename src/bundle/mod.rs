@@ -211,3 +211,87 @@ pub fn load(path: &Path) -> Result<Bundle, BundleError> {
     let raw = read(path)?;
     validate(raw).map_err(BundleError::Invalid)
 }
+
+/// The media paths the records of a bundle name: item frames and images, sample videos and frames.
+pub fn referenced_media(bundle: &Bundle) -> BTreeSet<String> {
+    let mut paths = BTreeSet::new();
+    for b in &bundle.items {
+        let input = &b.item.input;
+        paths.extend(input.image.iter().filter(|p| !p.is_empty()).cloned());
+        paths.extend(input.frames.iter().cloned());
+    }
+    for s in &bundle.samples {
+        if let Some(m) = &s.media {
+            paths.extend(m.video.iter().cloned());
+            paths.extend(m.frames.iter().cloned());
+        }
+    }
+    paths
+}
+
+/// Copies the media files of a bundle (those present) into `dest`, keeping their relative
+/// paths; returns `(path, stored path relative to the media root, bytes)` for each.
+/// `prefix` is where `dest` lies under the media root.
+pub fn copy_media(
+    source: &Path,
+    bundle: &Bundle,
+    dest: &Path,
+    prefix: &str,
+    mut progress: impl FnMut(u64),
+) -> Result<Vec<crate::store::MediaFile>, BundleError> {
+    let wanted = &bundle.media;
+    let mut copied = Vec::new();
+    let mut store = |rel: &str, reader: &mut dyn Read| -> Result<(), BundleError> {
+        validate::check_media_path(rel).map_err(|e| read_error(source, e))?;
+        let target = dest.join(rel);
+        if let Some(parent) = target.parent() {
+            fs::create_dir_all(parent).map_err(|e| read_error(&target, e))?;
+        }
+        let mut out = fs::File::create(&target).map_err(|e| read_error(&target, e))?;
+        let bytes = std::io::copy(reader, &mut out).map_err(|e| read_error(&target, e))?;
+        out.sync_all().map_err(|e| read_error(&target, e))?;
+        copied.push(crate::store::MediaFile {
+            path: rel.to_string(),
+            stored_as: format!("{prefix}/{rel}"),
+            bytes,
+        });
+        progress(bytes);
+        Ok(())
+    };
+    if let Some(root) = &bundle.root {
+        for rel in wanted {
+            let mut f =
+                fs::File::open(root.join(rel)).map_err(|e| read_error(&root.join(rel), e))?;
+            store(rel, &mut f)?;
+        }
+    } else {
+        let file = fs::File::open(source).map_err(|e| read_error(source, e))?;
+        let name = source.to_string_lossy();
+        let reader: Box<dyn Read> = if name.ends_with(".tar.gz") || name.ends_with(".tgz") {
+            Box::new(flate2::read::GzDecoder::new(file))
+        } else {
+            Box::new(file)
+        };
+        let mut archive = tar::Archive::new(reader);
+        for entry in archive.entries().map_err(|e| read_error(source, e))? {
+            let mut entry = entry.map_err(|e| read_error(source, e))?;
+            if !entry.header().entry_type().is_file() {
+                continue;
+            }
+            let path = entry
+                .path()
+                .map_err(|e| read_error(source, e))?
+                .to_string_lossy()
+                .into_owned();
+            let path = path.trim_start_matches("./");
+            let rel = match path.find("media/") {
+                Some(at) if at == 0 || path[..at].ends_with('/') => path[at..].to_string(),
+                _ => continue,
+            };
+            if wanted.contains(&rel) {
+                store(&rel, &mut entry)?;
+            }
+        }
+    }
+    Ok(copied)
+}

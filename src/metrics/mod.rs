@@ -5,6 +5,7 @@
 
 pub mod aggregate;
 pub mod answer;
+pub mod bootstrap;
 pub mod completion;
 pub mod fingerprint;
 pub mod format;

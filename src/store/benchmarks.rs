@@ -61,7 +61,8 @@ fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
 }
 
 fn parse<T: std::str::FromStr<Err = String>>(s: &str) -> Result<T> {
-    s.parse().map_err(|e| Error::internal(format!("stored value: {e}")))
+    s.parse()
+        .map_err(|e| Error::internal(format!("stored value: {e}")))
 }
 
 fn json_of(text: &str) -> Result<Value> {
@@ -74,7 +75,10 @@ fn truth_column(truth_for: &[Split]) -> String {
     if truth_for.is_empty() {
         return "NULL".into();
     }
-    let splits: Vec<String> = truth_for.iter().map(|s| format!("'{}'", s.as_str())).collect();
+    let splits: Vec<String> = truth_for
+        .iter()
+        .map(|s| format!("'{}'", s.as_str()))
+        .collect();
     format!("CASE WHEN split IN ({}) THEN truth END", splits.join(", "))
 }
 
@@ -111,11 +115,12 @@ impl Store {
     pub async fn import(&self, bundle: &Bundle, media: &[MediaFile]) -> Result<BenchmarkVersion> {
         let info = &bundle.info;
         let mut tx = self.pool.begin().await?;
-        let exists = sqlx::query("SELECT 1 FROM benchmark_versions WHERE benchmark = ? AND version = ?")
-            .bind(&info.id)
-            .bind(&info.version)
-            .fetch_optional(&mut *tx)
-            .await?;
+        let exists =
+            sqlx::query("SELECT 1 FROM benchmark_versions WHERE benchmark = ? AND version = ?")
+                .bind(&info.id)
+                .bind(&info.version)
+                .fetch_optional(&mut *tx)
+                .await?;
         if exists.is_some() {
             return Err(Error::Conflict(format!(
                 "benchmark `{}` version `{}` is imported already; give the bundle a new version",
@@ -170,13 +175,15 @@ impl Store {
             .await?;
         }
         for m in media {
-            sqlx::query("INSERT INTO media (version_pk, path, stored_as, bytes) VALUES (?, ?, ?, ?)")
-                .bind(pk)
-                .bind(&m.path)
-                .bind(&m.stored_as)
-                .bind(m.bytes as i64)
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(
+                "INSERT INTO media (version_pk, path, stored_as, bytes) VALUES (?, ?, ?, ?)",
+            )
+            .bind(pk)
+            .bind(&m.path)
+            .bind(&m.stored_as)
+            .bind(m.bytes as i64)
+            .execute(&mut *tx)
+            .await?;
         }
         let version = sqlx::query("SELECT * FROM benchmark_versions WHERE pk = ?")
             .bind(pk)
@@ -195,7 +202,11 @@ impl Store {
     }
 
     /// The newest version of a benchmark, or the one named.
-    pub async fn version(&self, benchmark: &str, version: Option<&str>) -> Result<BenchmarkVersion> {
+    pub async fn version(
+        &self,
+        benchmark: &str,
+        version: Option<&str>,
+    ) -> Result<BenchmarkVersion> {
         let row = match version {
             Some(v) => {
                 sqlx::query("SELECT * FROM benchmark_versions WHERE benchmark = ? AND version = ?")
@@ -205,10 +216,12 @@ impl Store {
                     .await?
             }
             None => {
-                sqlx::query("SELECT * FROM benchmark_versions WHERE benchmark = ? ORDER BY pk DESC LIMIT 1")
-                    .bind(benchmark)
-                    .fetch_optional(&self.pool)
-                    .await?
+                sqlx::query(
+                    "SELECT * FROM benchmark_versions WHERE benchmark = ? ORDER BY pk DESC LIMIT 1",
+                )
+                .bind(benchmark)
+                .fetch_optional(&self.pool)
+                .await?
             }
         };
         row.map(|r| version_of(&r)).ok_or_else(|| match version {
@@ -219,13 +232,18 @@ impl Store {
 
     /// Item counts per split of a version.
     pub async fn split_counts(&self, version_pk: i64) -> Result<BTreeMap<Split, u64>> {
-        let rows = sqlx::query("SELECT split, COUNT(*) AS n FROM items WHERE version_pk = ? GROUP BY split")
-            .bind(version_pk)
-            .fetch_all(&self.pool)
-            .await?;
+        let rows = sqlx::query(
+            "SELECT split, COUNT(*) AS n FROM items WHERE version_pk = ? GROUP BY split",
+        )
+        .bind(version_pk)
+        .fetch_all(&self.pool)
+        .await?;
         let mut counts: BTreeMap<Split, u64> = Split::ALL.iter().map(|&s| (s, 0)).collect();
         for r in rows {
-            counts.insert(parse(r.get::<&str, _>("split"))?, r.get::<i64, _>("n") as u64);
+            counts.insert(
+                parse(r.get::<&str, _>("split"))?,
+                r.get::<i64, _>("n") as u64,
+            );
         }
         Ok(counts)
     }
@@ -239,7 +257,9 @@ impl Store {
         rows.iter()
             .map(|r| {
                 let mut item = json_of(r.get("public"))?;
-                if let (Some(obj), Value::Object(truth)) = (item.as_object_mut(), json_of(r.get("truth"))?) {
+                if let (Some(obj), Value::Object(truth)) =
+                    (item.as_object_mut(), json_of(r.get("truth"))?)
+                {
                     for key in ["split", "domain", "horizon"] {
                         obj.remove(key);
                     }
@@ -313,11 +333,13 @@ impl Store {
 
     /// Where a media file of a version is kept.
     pub async fn media(&self, version_pk: i64, path: &str) -> Result<Option<MediaFile>> {
-        let row = sqlx::query("SELECT path, stored_as, bytes FROM media WHERE version_pk = ? AND path = ?")
-            .bind(version_pk)
-            .bind(path)
-            .fetch_optional(&self.pool)
-            .await?;
+        let row = sqlx::query(
+            "SELECT path, stored_as, bytes FROM media WHERE version_pk = ? AND path = ?",
+        )
+        .bind(version_pk)
+        .bind(path)
+        .fetch_optional(&self.pool)
+        .await?;
         Ok(row.map(|r| MediaFile {
             path: r.get("path"),
             stored_as: r.get("stored_as"),

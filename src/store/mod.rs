@@ -11,7 +11,9 @@ pub use submissions::{NewSubmission, StoredScore, SubmissionRecord};
 pub use teams::Team;
 
 use crate::error::{Error, Result};
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::sqlite::{
+    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
+};
 use std::path::Path;
 use std::str::FromStr;
 use std::time::Duration;
@@ -39,7 +41,9 @@ impl Store {
             .max_connections(8)
             .connect_with(options)
             .await
-            .map_err(|e| Error::internal(format!("cannot open the database {}: {e}", path.display())))?;
+            .map_err(|e| {
+                Error::internal(format!("cannot open the database {}: {e}", path.display()))
+            })?;
         MIGRATOR.run(&pool).await?;
         Ok(Store { pool })
     }
@@ -65,7 +69,10 @@ impl Store {
 /// A time as stored: RFC 3339 in UTC, whole seconds (`2026-12-12T21:55:00Z`), so that stored
 /// times sort as text.
 pub fn timestamp(t: time::OffsetDateTime) -> String {
-    let t = t.to_offset(time::UtcOffset::UTC).replace_nanosecond(0).unwrap_or(t);
+    let t = t
+        .to_offset(time::UtcOffset::UTC)
+        .replace_nanosecond(0)
+        .unwrap_or(t);
     t.format(&time::format_description::well_known::Rfc3339)
         .unwrap_or_else(|_| t.unix_timestamp().to_string())
 }

@@ -61,13 +61,17 @@ pub struct SubmissionRecord {
 /// A query of submissions with their team's name: `select!("WHERE ...")`.
 macro_rules! select {
     ($rest:literal) => {
-        concat!("SELECT s.*, t.name AS team FROM submissions s JOIN teams t ON t.pk = s.team_pk ", $rest)
+        concat!(
+            "SELECT s.*, t.name AS team FROM submissions s JOIN teams t ON t.pk = s.team_pk ",
+            $rest
+        )
     };
 }
 
 fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
     let json = |col: &str| -> Result<Value> {
-        serde_json::from_str(r.get::<&str, _>(col)).map_err(|e| Error::internal(format!("stored {col}: {e}")))
+        serde_json::from_str(r.get::<&str, _>(col))
+            .map_err(|e| Error::internal(format!("stored {col}: {e}")))
     };
     let parse = |col: &str| r.get::<&str, _>(col).to_string();
     Ok(SubmissionRecord {
@@ -97,7 +101,9 @@ async fn insert_scores(
 ) -> Result<()> {
     // Batched: SQLite allows 32,766 parameters a statement; 5 a row.
     for chunk in scores.chunks(500) {
-        let mut sql = String::from("INSERT INTO item_scores (submission_pk, pos, item, missing, score, answer) VALUES ");
+        let mut sql = String::from(
+            "INSERT INTO item_scores (submission_pk, pos, item, missing, score, answer) VALUES ",
+        );
         sql.push_str(&vec!["(?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
         // Safe: the statement is built from fixed fragments only; every value is bound.
         let mut q = sqlx::query(sqlx::AssertSqlSafe(sql));
@@ -162,7 +168,11 @@ impl Store {
     }
 
     /// The submission a team made with an idempotency key, if any.
-    pub async fn submission_by_key(&self, team_pk: i64, key: &str) -> Result<Option<SubmissionRecord>> {
+    pub async fn submission_by_key(
+        &self,
+        team_pk: i64,
+        key: &str,
+    ) -> Result<Option<SubmissionRecord>> {
         sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
             .bind(team_pk)
             .bind(key)
@@ -184,10 +194,12 @@ impl Store {
 
     /// The per-item scores of a submission, in item order.
     pub async fn item_scores(&self, submission_pk: i64) -> Result<Vec<StoredScore>> {
-        let rows = sqlx::query("SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos")
-            .bind(submission_pk)
-            .fetch_all(&self.pool)
-            .await?;
+        let rows = sqlx::query(
+            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos",
+        )
+        .bind(submission_pk)
+        .fetch_all(&self.pool)
+        .await?;
         rows.iter()
             .map(|r| {
                 Ok(StoredScore {
@@ -213,7 +225,9 @@ impl Store {
 
     /// The submissions a leaderboard may rank: public, not hidden, of one version and split.
     pub async fn board(&self, version_pk: i64, split: Split) -> Result<Vec<SubmissionRecord>> {
-        let rows = sqlx::query(select!("WHERE s.version_pk = ? AND s.split = ? AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"))
+        let rows = sqlx::query(select!(
+            "WHERE s.version_pk = ? AND s.split = ? AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"
+        ))
         .bind(version_pk)
         .bind(split.as_str())
         .fetch_all(&self.pool)
@@ -222,9 +236,18 @@ impl Store {
     }
 
     /// Makes a submission public or private, renames its model.
-    pub async fn update_submission(&self, pk: i64, public: Option<bool>, model: Option<&Value>) -> Result<()> {
+    pub async fn update_submission(
+        &self,
+        pk: i64,
+        public: Option<bool>,
+        model: Option<&Value>,
+    ) -> Result<()> {
         if let Some(p) = public {
-            sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?").bind(p).bind(pk).execute(&self.pool).await?;
+            sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?")
+                .bind(p)
+                .bind(pk)
+                .execute(&self.pool)
+                .await?;
         }
         if let Some(m) = model {
             sqlx::query("UPDATE submissions SET model = ? WHERE pk = ?")
@@ -237,12 +260,25 @@ impl Store {
     }
 
     /// Sets the flags only an administrator may set.
-    pub async fn set_flags(&self, pk: i64, baseline: Option<bool>, hidden: Option<bool>) -> Result<()> {
+    pub async fn set_flags(
+        &self,
+        pk: i64,
+        baseline: Option<bool>,
+        hidden: Option<bool>,
+    ) -> Result<()> {
         if let Some(b) = baseline {
-            sqlx::query("UPDATE submissions SET baseline = ? WHERE pk = ?").bind(b).bind(pk).execute(&self.pool).await?;
+            sqlx::query("UPDATE submissions SET baseline = ? WHERE pk = ?")
+                .bind(b)
+                .bind(pk)
+                .execute(&self.pool)
+                .await?;
         }
         if let Some(h) = hidden {
-            sqlx::query("UPDATE submissions SET hidden = ? WHERE pk = ?").bind(h).bind(pk).execute(&self.pool).await?;
+            sqlx::query("UPDATE submissions SET hidden = ? WHERE pk = ?")
+                .bind(h)
+                .bind(pk)
+                .execute(&self.pool)
+                .await?;
         }
         Ok(())
     }
@@ -261,7 +297,9 @@ impl Store {
                     r.get("pk"),
                     r.get("version_pk"),
                     r.get::<&str, _>("split").parse().map_err(Error::internal)?,
-                    r.get::<&str, _>("coord_mode").parse().map_err(Error::internal)?,
+                    r.get::<&str, _>("coord_mode")
+                        .parse()
+                        .map_err(Error::internal)?,
                     r.get("records"),
                 ))
             })
@@ -269,9 +307,18 @@ impl Store {
     }
 
     /// Replaces a submission's scores (after a parameter change), in one transaction.
-    pub async fn replace_scores(&self, pk: i64, fingerprint: &str, row: &Row, scores: &[StoredScore]) -> Result<()> {
+    pub async fn replace_scores(
+        &self,
+        pk: i64,
+        fingerprint: &str,
+        row: &Row,
+        scores: &[StoredScore],
+    ) -> Result<()> {
         let mut tx = self.pool.begin().await?;
-        sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?").bind(pk).execute(&mut *tx).await?;
+        sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?")
+            .bind(pk)
+            .execute(&mut *tx)
+            .await?;
         insert_scores(&mut tx, pk, scores).await?;
         sqlx::query("UPDATE submissions SET fingerprint = ?, row = ?, metrics = ? WHERE pk = ?")
             .bind(fingerprint)

@@ -21,7 +21,8 @@ const TOKEN_PREFIX: &str = "cgt_";
 /// A new random token: the prefix and 256 bits in hex.
 pub fn new_token() -> Result<String> {
     let mut bytes = [0u8; 32];
-    getrandom::fill(&mut bytes).map_err(|e| Error::internal(format!("no randomness for a token: {e}")))?;
+    getrandom::fill(&mut bytes)
+        .map_err(|e| Error::internal(format!("no randomness for a token: {e}")))?;
     Ok(format!("{TOKEN_PREFIX}{}", hex::encode(bytes)))
 }
 
@@ -41,7 +42,9 @@ fn team_of(r: &sqlx::sqlite::SqliteRow) -> Team {
 pub fn check_team_name(name: &str) -> Result<()> {
     let ok = !name.trim().is_empty()
         && name.chars().count() <= 64
-        && name.chars().all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '.' | ' '));
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '.' | ' '));
     if ok {
         Ok(())
     } else {
@@ -61,18 +64,20 @@ impl Store {
     pub async fn create_team(&self, name: &str) -> Result<(Team, String)> {
         check_team_name(name)?;
         let token = new_token()?;
-        let row = sqlx::query("INSERT INTO teams (name, token_hash, created_at) VALUES (?, ?, ?) RETURNING *")
-            .bind(name)
-            .bind(token_hash(&token))
-            .bind(now())
-            .fetch_one(&self.pool)
-            .await
-            .map_err(|e| match e {
-                sqlx::Error::Database(d) if d.is_unique_violation() => {
-                    Error::Conflict(format!("a team named `{name}` exists already"))
-                }
-                other => other.into(),
-            })?;
+        let row = sqlx::query(
+            "INSERT INTO teams (name, token_hash, created_at) VALUES (?, ?, ?) RETURNING *",
+        )
+        .bind(name)
+        .bind(token_hash(&token))
+        .bind(now())
+        .fetch_one(&self.pool)
+        .await
+        .map_err(|e| match e {
+            sqlx::Error::Database(d) if d.is_unique_violation() => {
+                Error::Conflict(format!("a team named `{name}` exists already"))
+            }
+            other => other.into(),
+        })?;
         Ok((team_of(&row), token))
     }
 
@@ -100,10 +105,11 @@ impl Store {
     /// The team a token belongs to, if any.
     pub async fn team_by_token(&self, token: &str) -> Result<Option<Team>> {
         let hash = token_hash(token);
-        let row = sqlx::query("SELECT pk, name, created_at, token_hash FROM teams WHERE token_hash = ?")
-            .bind(&hash)
-            .fetch_optional(&self.pool)
-            .await?;
+        let row =
+            sqlx::query("SELECT pk, name, created_at, token_hash FROM teams WHERE token_hash = ?")
+                .bind(&hash)
+                .fetch_optional(&self.pool)
+                .await?;
         Ok(row.and_then(|r| {
             let stored: Vec<u8> = r.get("token_hash");
             bool::from(stored.ct_eq(&hash)).then(|| team_of(&r))

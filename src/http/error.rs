@@ -1,0 +1,81 @@
+//! Errors as HTTP answers: one JSON shape, `{"error": {"code", "message", "details"}}`, and a
+//! status by an exhaustive match. An internal error's cause goes to the log only.
+
+use crate::error::{Detail, Error};
+use axum::Json;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct Body<'a> {
+    error: Inner<'a>,
+}
+
+#[derive(Serialize)]
+struct Inner<'a> {
+    code: &'static str,
+    message: String,
+    details: &'a [Detail],
+}
+
+/// The status and code of an error.
+pub fn status_of(e: &Error) -> (StatusCode, &'static str) {
+    match e {
+        Error::BadRequest(_) => (StatusCode::BAD_REQUEST, "bad_request"),
+        Error::Unauthenticated => (StatusCode::UNAUTHORIZED, "unauthenticated"),
+        Error::Forbidden(_) => (StatusCode::FORBIDDEN, "forbidden"),
+        Error::NotFound(_) => (StatusCode::NOT_FOUND, "not_found"),
+        Error::Conflict(_) => (StatusCode::CONFLICT, "conflict"),
+        Error::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large"),
+        Error::Invalid { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "invalid"),
+        Error::QuotaExceeded { .. } => (StatusCode::TOO_MANY_REQUESTS, "quota_exceeded"),
+        Error::Internal(_) => (StatusCode::INTERNAL_SERVER_ERROR, "internal"),
+    }
+}
+
+/// An error as the API answers it.
+pub struct ApiError(pub Error);
+
+impl From<Error> for ApiError {
+    fn from(e: Error) -> Self {
+        ApiError(e)
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let (status, code) = status_of(&self.0);
+        let (message, details): (String, &[Detail]) = match &self.0 {
+            Error::Internal(cause) => {
+                tracing::error!(%cause, "internal error");
+                ("an internal error occurred; it has been logged".into(), &[])
+            }
+            Error::Invalid { message, details } => (message.clone(), details),
+            other => (other.to_string(), &[]),
+        };
+        let mut response = (
+            status,
+            Json(Body {
+                error: Inner {
+                    code,
+                    message,
+                    details,
+                },
+            }),
+        )
+            .into_response();
+        if let Error::QuotaExceeded {
+            retry_after: Some(seconds),
+            ..
+        } = &self.0
+        {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(*seconds));
+        }
+        response
+    }
+}
+
+pub type ApiResult<T> = Result<T, ApiError>;

@@ -1,0 +1,186 @@
+//! What handlers take from a request, refused in the one error shape: the bearer token, query
+//! parameters (unknown ones refused, so a typo is not silently ignored), and bodies read within
+//! the size limit, gunzipped when they say so, and parsed as strict JSON or NDJSON.
+
+use super::error::ApiError;
+use crate::error::{Detail, Error};
+use axum::body::Body;
+use axum::extract::FromRequestParts;
+use axum::http::{HeaderMap, header, request::Parts};
+use serde_json::Value;
+use std::collections::HashMap;
+use std::io::Read;
+use std::str::FromStr;
+
+/// The `Authorization: Bearer …` token, if the request has one.
+pub struct Bearer(pub Option<String>);
+
+impl<S: Send + Sync> FromRequestParts<S> for Bearer {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
+        let Some(value) = parts.headers.get(header::AUTHORIZATION) else {
+            return Ok(Bearer(None));
+        };
+        let token = value
+            .to_str()
+            .ok()
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .map(str::trim)
+            .filter(|t| !t.is_empty())
+            .ok_or(Error::Unauthenticated)?;
+        Ok(Bearer(Some(token.to_string())))
+    }
+}
+
+/// Query parameters, each allowed name at most once.
+pub struct Params(HashMap<String, String>);
+
+impl<S: Send + Sync> FromRequestParts<S> for Params {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
+        let mut map = HashMap::new();
+        if let Some(q) = parts.uri.query() {
+            let pairs: Vec<(String, String)> = serde_urlencoded::from_str(q)
+                .map_err(|e| Error::BadRequest(format!("malformed query string: {e}")))?;
+            for (k, v) in pairs {
+                if map.insert(k.clone(), v).is_some() {
+                    return Err(
+                        Error::BadRequest(format!("query parameter `{k}` is given twice")).into(),
+                    );
+                }
+            }
+        }
+        Ok(Params(map))
+    }
+}
+
+impl Params {
+    /// Refuses parameters other than `allowed`.
+    pub fn only(&self, allowed: &[&str]) -> Result<(), Error> {
+        let mut unknown: Vec<&str> = self
+            .0
+            .keys()
+            .map(String::as_str)
+            .filter(|k| !allowed.contains(k))
+            .collect();
+        unknown.sort_unstable();
+        match unknown.first() {
+            None => Ok(()),
+            Some(k) => Err(Error::BadRequest(format!(
+                "unknown query parameter `{k}` (this route takes {})",
+                allowed
+                    .iter()
+                    .map(|a| format!("`{a}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))),
+        }
+    }
+
+    pub fn get(&self, name: &str) -> Option<&str> {
+        self.0.get(name).map(String::as_str)
+    }
+
+    /// A parameter parsed with `FromStr`; a bad value is a 400 naming it.
+    pub fn parse<T: FromStr>(&self, name: &str) -> Result<Option<T>, Error>
+    where
+        T::Err: std::fmt::Display,
+    {
+        self.get(name)
+            .map(|v| {
+                v.parse::<T>()
+                    .map_err(|e| Error::BadRequest(format!("query parameter `{name}`: {e}")))
+            })
+            .transpose()
+    }
+}
+
+/// Reads a body of at most `limit` bytes, decompressing it if it is gzip-encoded (and then
+/// holding the decompressed size to the same limit, so that a small bomb cannot blow up).
+pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Vec<u8>, Error> {
+    let too_large = || Error::TooLarge(format!("the body is larger than {} MiB", limit >> 20));
+    let raw = axum::body::to_bytes(body, limit)
+        .await
+        .map_err(|_| too_large())?;
+    let encoding = headers
+        .get(header::CONTENT_ENCODING)
+        .and_then(|v| v.to_str().ok())
+        .map(|v| v.trim().to_ascii_lowercase());
+    match encoding.as_deref() {
+        None | Some("identity") => Ok(raw.to_vec()),
+        Some("gzip") => {
+            let mut out = Vec::new();
+            flate2::read::GzDecoder::new(&raw[..])
+                .take(limit as u64 + 1)
+                .read_to_end(&mut out)
+                .map_err(|e| Error::BadRequest(format!("the gzip body cannot be read: {e}")))?;
+            if out.len() > limit {
+                return Err(too_large());
+            }
+            Ok(out)
+        }
+        Some(other) => Err(Error::BadRequest(format!(
+            "Content-Encoding `{other}` is not supported (use gzip or none)"
+        ))),
+    }
+}
+
+/// Parses a body as one strict JSON document.
+pub fn json_body(bytes: &[u8]) -> Result<Value, Error> {
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        Error::BadRequest(format!("the body is not UTF-8 (byte {})", e.valid_up_to()))
+    })?;
+    crate::bundle::validate::parse_json(text).map_err(|e| {
+        Error::BadRequest(format!(
+            "the body is not valid JSON: {} (line {}, column {})",
+            e.message, e.line, e.column
+        ))
+    })
+}
+
+/// Parses an NDJSON body: its non-blank lines, each a strict JSON document.
+pub fn ndjson_body(bytes: &[u8]) -> Result<Vec<Value>, Error> {
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        Error::BadRequest(format!("the body is not UTF-8 (byte {})", e.valid_up_to()))
+    })?;
+    let mut values = Vec::new();
+    let mut details = Vec::new();
+    for (line, raw) in crate::bundle::validate::json_lines(text) {
+        match crate::bundle::validate::parse_json(raw) {
+            Ok(v) => values.push(v),
+            Err(e) => details.push(Detail {
+                record: format!("line {line}"),
+                field: "record".into(),
+                message: format!("not valid JSON: {} (column {})", e.message, e.column),
+            }),
+        }
+    }
+    if details.is_empty() {
+        Ok(values)
+    } else {
+        Err(Error::BadRequest(format!(
+            "the NDJSON body has lines that are not JSON: {}",
+            details
+                .iter()
+                .map(|d| format!("{}: {}", d.record, d.message))
+                .collect::<Vec<_>>()
+                .join("; ")
+        )))
+    }
+}
+
+/// Deserializes a typed part of a request; a mismatch is a 422 naming the part.
+pub fn typed<T: serde::de::DeserializeOwned>(value: Value, part: &str) -> Result<T, Error> {
+    serde_json::from_value(value).map_err(|e| {
+        Error::invalid(
+            format!("the {part} is not of the expected shape"),
+            vec![Detail {
+                record: part.into(),
+                field: part.into(),
+                message: e.to_string(),
+            }],
+        )
+    })
+}

@@ -1,0 +1,317 @@
+//! The HTTP transport (axum): routes under `/api/v1`, health, media. Handlers only translate
+//! between HTTP and `service`; every rule lives there.
+
+pub mod error;
+pub mod extract;
+
+use crate::domain::{CoordMode, Split};
+use crate::error::Error;
+use crate::service::{BoardFilter, ModelInfo, Service, SubmissionPatch, SubmitRequest, Submitted};
+use crate::store::ItemFilter;
+use axum::Json;
+use axum::Router;
+use axum::body::Body;
+use axum::extract::{Path, Request, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use error::{ApiError, ApiResult};
+use extract::{Bearer, Params};
+use serde::Deserialize;
+use serde_json::{Value, json};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::TraceLayer;
+
+/// The whole HTTP surface over one shared service.
+pub fn router(service: Service) -> Router {
+    let api = Router::new()
+        .route("/benchmarks", get(benchmarks))
+        .route("/benchmarks/{b}/items", get(items))
+        .route("/benchmarks/{b}/items/{id}", get(item))
+        .route("/benchmarks/{b}/submissions", axum::routing::post(submit))
+        .route("/benchmarks/{b}/leaderboard", get(leaderboard))
+        .route("/benchmarks/{b}/compare", get(compare))
+        .route("/benchmarks/{b}/score", axum::routing::post(score))
+        .route("/submissions/{id}", get(submission).patch(patch_submission))
+        .route("/media/{b}/{*path}", get(media))
+        .fallback(not_found);
+    let request_id = axum::http::HeaderName::from_static("x-request-id");
+    Router::new()
+        .nest("/api/v1", api)
+        .route("/healthz", get(|| async { "ok" }))
+        .route("/readyz", get(readyz))
+        .fallback(not_found)
+        .with_state(service)
+        .layer(
+            TraceLayer::new_for_http().make_span_with(|req: &Request| {
+                let id = req
+                    .headers()
+                    .get("x-request-id")
+                    .and_then(|v| v.to_str().ok())
+                    .unwrap_or("-");
+                // The path only: query strings may carry tokens (OpenRLHF's `?token=`).
+                tracing::info_span!("request", id = %id, method = %req.method(), path = %req.uri().path())
+            }),
+        )
+        .layer(PropagateRequestIdLayer::new(request_id.clone()))
+        .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+}
+
+async fn not_found() -> ApiError {
+    Error::NotFound("no such route".into()).into()
+}
+
+async fn readyz(State(s): State<Service>) -> Response {
+    if s.ready().await {
+        (StatusCode::OK, "ready").into_response()
+    } else {
+        (
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the database does not answer",
+        )
+            .into_response()
+    }
+}
+
+async fn benchmarks(State(s): State<Service>, params: Params) -> ApiResult<Json<Value>> {
+    params.only(&[])?;
+    Ok(Json(json!({ "benchmarks": s.benchmarks().await? })))
+}
+
+async fn items(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    params: Params,
+) -> ApiResult<Json<Value>> {
+    params.only(&[
+        "split", "setting", "category", "domain", "horizon", "cursor", "limit",
+    ])?;
+    let filter = ItemFilter {
+        split: params.parse("split")?,
+        setting: params.parse("setting")?,
+        category: params.parse("category")?,
+        domain: params.parse("domain")?,
+        horizon: params.parse("horizon")?,
+    };
+    let page = s
+        .items(&b, &filter, params.get("cursor"), params.parse("limit")?)
+        .await?;
+    Ok(Json(serde_json::to_value(page).map_err(Error::internal)?))
+}
+
+async fn item(
+    State(s): State<Service>,
+    Path((b, id)): Path<(String, String)>,
+) -> ApiResult<Json<Value>> {
+    Ok(Json(s.item(&b, &id).await?))
+}
+
+async fn media(
+    State(s): State<Service>,
+    Path((b, path)): Path<(String, String)>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let file = s.media_file(&b, &path).await?;
+    let request = axum::http::Request::builder()
+        .uri("/")
+        .body(Body::empty())
+        .map_err(Error::internal)?;
+    let (mut parts, body) = request.into_parts();
+    parts.headers = headers;
+    let served = tower::ServiceExt::oneshot(
+        tower_http::services::ServeFile::new(file),
+        axum::http::Request::from_parts(parts, body),
+    )
+    .await
+    .map_err(Error::internal)?;
+    Ok(served.into_response())
+}
+
+/// The metadata of a submission (all but its predictions).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SubmissionMeta {
+    split: Split,
+    /// Required for submissions (the service refuses an empty name); `score` needs none.
+    #[serde(default)]
+    model: ModelInfo,
+    #[serde(default = "norm01")]
+    coord_mode: CoordMode,
+    #[serde(default)]
+    public: bool,
+}
+
+fn norm01() -> CoordMode {
+    CoordMode::Norm01
+}
+
+fn is_ndjson(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| {
+            v.starts_with("application/x-ndjson") || v.starts_with("application/jsonl")
+        })
+}
+
+/// The metadata and records of a submission body: JSON `{..., "predictions": [...]}`, or NDJSON
+/// whose first line is the metadata and every other line a record.
+fn submission_body(
+    headers: &HeaderMap,
+    bytes: &[u8],
+) -> Result<(SubmissionMeta, Vec<Value>), Error> {
+    if is_ndjson(headers) {
+        let mut lines = extract::ndjson_body(bytes)?.into_iter();
+        let meta = lines.next().ok_or_else(|| {
+            Error::BadRequest(
+                "the NDJSON body is empty: its first line is the submission's metadata".into(),
+            )
+        })?;
+        Ok((extract::typed(meta, "metadata line")?, lines.collect()))
+    } else {
+        let mut body = extract::json_body(bytes)?;
+        let predictions = match body.as_object_mut().map(|o| o.remove("predictions")) {
+            Some(Some(Value::Array(p))) => p,
+            Some(Some(_)) => return Err(Error::invalid("`predictions` must be an array", vec![])),
+            Some(None) => {
+                return Err(Error::invalid(
+                    "the submission has no `predictions`",
+                    vec![],
+                ));
+            }
+            None => return Err(Error::BadRequest("the body must be a JSON object".into())),
+        };
+        Ok((extract::typed(body, "submission")?, predictions))
+    }
+}
+
+fn body_limit(s: &Service) -> usize {
+    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
+}
+
+async fn submit(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Response> {
+    let team = s.authenticate(token.as_deref()).await?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let (meta, predictions) = submission_body(&headers, &bytes)?;
+    let key = headers
+        .get("idempotency-key")
+        .map(|v| {
+            v.to_str()
+                .map_err(|_| Error::BadRequest("Idempotency-Key must be ASCII".into()))
+        })
+        .transpose()?;
+    let request = SubmitRequest {
+        split: meta.split,
+        model: meta.model,
+        coord_mode: meta.coord_mode,
+        public: meta.public,
+        predictions,
+    };
+    Ok(match s.submit(&team, &b, request, key).await? {
+        Submitted::Created(reply) => (StatusCode::CREATED, Json(reply)).into_response(),
+        Submitted::Replayed(reply) => (
+            StatusCode::OK,
+            [("idempotent-replayed", "true")],
+            Json(reply),
+        )
+            .into_response(),
+    })
+}
+
+async fn submission(
+    State(s): State<Service>,
+    Path(id): Path<String>,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<Value>> {
+    let caller = match token {
+        Some(t) => Some(s.authenticate(Some(&t)).await?),
+        None => None,
+    };
+    let view = s.submission(&id, caller.as_ref()).await?;
+    Ok(Json(serde_json::to_value(view).map_err(Error::internal)?))
+}
+
+async fn patch_submission(
+    State(s): State<Service>,
+    Path(id): Path<String>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<Value>> {
+    let team = s.authenticate(token.as_deref()).await?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let patch: SubmissionPatch = extract::typed(extract::json_body(&bytes)?, "change")?;
+    let view = s.patch_submission(&id, &team, patch).await?;
+    Ok(Json(serde_json::to_value(view).map_err(Error::internal)?))
+}
+
+async fn leaderboard(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    params: Params,
+) -> ApiResult<Response> {
+    params.only(&["split", "domain", "horizon", "format"])?;
+    let split = params.parse("split")?.unwrap_or(Split::Eval);
+    let filter = BoardFilter {
+        domain: params.parse("domain")?,
+        horizon: params.parse("horizon")?,
+    };
+    let board = s.leaderboard(&b, split, filter).await?;
+    let format = params.get("format").unwrap_or("json");
+    let (content_type, text) = match format {
+        "json" => return Ok(Json(&*board).into_response()),
+        "csv" => ("text/csv; charset=utf-8", crate::report::board_csv(&board)),
+        "md" => (
+            "text/markdown; charset=utf-8",
+            crate::report::board_markdown(&board),
+        ),
+        "latex" => (
+            "application/x-latex; charset=utf-8",
+            crate::report::board_latex(&board),
+        ),
+        other => {
+            return Err(Error::BadRequest(format!(
+                "query parameter `format`: `{other}` is not one of `json`, `csv`, `md`, `latex`"
+            ))
+            .into());
+        }
+    };
+    Ok(([(header::CONTENT_TYPE, content_type)], text).into_response())
+}
+
+async fn compare(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    params: Params,
+) -> ApiResult<Json<Value>> {
+    params.only(&["a", "b"])?;
+    let (Some(a), Some(other)) = (params.get("a"), params.get("b")) else {
+        return Err(Error::BadRequest("compare takes two submissions: `?a=…&b=…`".into()).into());
+    };
+    let comparison = s.compare(&b, a, other).await?;
+    Ok(Json(
+        serde_json::to_value(comparison).map_err(Error::internal)?,
+    ))
+}
+
+async fn score(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<Value>> {
+    let team = s.authenticate(token.as_deref()).await?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let (meta, predictions) = submission_body(&headers, &bytes)?;
+    let reply = s
+        .score(&team, &b, meta.split, meta.coord_mode, predictions)
+        .await?;
+    Ok(Json(serde_json::to_value(reply).map_err(Error::internal)?))
+}

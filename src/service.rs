@@ -1,0 +1,946 @@
+//! The use cases of chronograph, the one place both transports (and the command line) call:
+//! listing benchmarks and items, submitting and reading submissions, leaderboards and
+//! comparisons, scoring without storing. Every rule that protects the benchmark is enforced
+//! here: eval truth is never returned, quotas and ownership are checked, scores are computed
+//! only by `metrics`.
+
+use crate::config::Config;
+use crate::domain::{
+    Cell, CoordMode, Domain, Horizon, ItemScore, PredictionBody, Row, Setting, Split,
+};
+use crate::error::{Detail, Error, Result};
+use crate::metrics::aggregate::{self, Scored};
+use crate::metrics::{self, ScoringSet};
+use crate::store::{
+    BenchmarkVersion, ItemFilter, NewSubmission, Store, StoredScore, SubmissionRecord, Team,
+};
+use crate::submission;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use tokio::sync::Mutex;
+
+/// The splits whose items may be shown with their ground truth.
+pub const OPEN_SPLITS: [Split; 2] = [Split::Sft, Split::Rl];
+
+/// The state every request shares: cloned into the HTTP router and the gRPC services.
+#[derive(Clone)]
+pub struct Service {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    store: Store,
+    config: Config,
+    /// Scoring sets by benchmark version, built on first use (versions never change).
+    sets: Mutex<HashMap<i64, Arc<ScoringSet>>>,
+    /// One lock per team, so that a quota check and the insert it allows are not interleaved.
+    team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
+    /// Bumped by every write this process makes; cached leaderboards of an older one are stale.
+    generation: AtomicU64,
+    boards: Mutex<HashMap<BoardKey, (u64, Arc<Leaderboard>)>>,
+}
+
+/// A benchmark version and its item counts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BenchmarkSummary {
+    pub id: String,
+    pub name: String,
+    pub version: String,
+    pub description: String,
+    pub metrics: String,
+    pub splits: BTreeMap<Split, u64>,
+}
+
+/// A page of items.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ItemsPage {
+    pub items: Vec<Value>,
+    pub next_cursor: Option<String>,
+}
+
+/// The model a submission is for.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelInfo {
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub url: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+}
+
+/// A submission as a client sends it (data.md §6); predictions are raw JSON records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubmitRequest {
+    pub split: Split,
+    pub model: ModelInfo,
+    pub coord_mode: CoordMode,
+    pub public: bool,
+    pub predictions: Vec<Value>,
+}
+
+/// The reply to a stored submission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubmitReply {
+    pub id: String,
+    pub row: Row,
+    pub fingerprint: String,
+}
+
+/// What `submit` did: stored a new submission, or found the first one for a retried key.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Submitted {
+    Created(SubmitReply),
+    Replayed(SubmitReply),
+}
+
+/// A submission as its reader may see it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubmissionView {
+    pub id: String,
+    pub benchmark: String,
+    pub version: String,
+    pub team: String,
+    pub split: Split,
+    pub model: Value,
+    pub coord_mode: CoordMode,
+    pub public: bool,
+    pub baseline: bool,
+    pub created_at: String,
+    pub metrics: String,
+    pub fingerprint: String,
+    pub row: Row,
+    /// Per-item scores: only for the owner, and never for the eval split.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub items: Option<Vec<ItemScore>>,
+}
+
+/// A change to a submission by its owner.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SubmissionPatch {
+    #[serde(default)]
+    pub public: Option<bool>,
+    /// A new model name (the other model fields stay).
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+/// Which part of a split a leaderboard ranks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct BoardFilter {
+    pub domain: Option<Domain>,
+    pub horizon: Option<Horizon>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct BoardKey {
+    version_pk: i64,
+    split: Split,
+    filter: BoardFilter,
+}
+
+/// One ranked row.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoardRow {
+    pub rank: u32,
+    pub submission: String,
+    pub team: String,
+    pub model: Value,
+    pub baseline: bool,
+    pub row: Row,
+    /// 95% intervals (×100) of `overall`, each track and each cell, keyed like the row.
+    pub ci: BTreeMap<String, [f64; 2]>,
+}
+
+/// A leaderboard (data.md §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Leaderboard {
+    pub benchmark: String,
+    pub version: String,
+    pub split: Split,
+    pub fingerprint: String,
+    pub rows: Vec<BoardRow>,
+}
+
+/// One figure compared between two submissions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FigureDelta {
+    pub a: f64,
+    pub b: f64,
+    /// `a - b`, ×100.
+    pub delta: f64,
+    /// Paired-bootstrap two-sided p-value.
+    pub p_value: f64,
+    pub significant: bool,
+}
+
+/// Two submissions side by side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    pub a: String,
+    pub b: String,
+    pub split: Split,
+    pub figures: BTreeMap<String, FigureDelta>,
+}
+
+/// Scores of predictions that are not stored (`POST /score`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScoreReply {
+    pub items: Vec<ItemScore>,
+    pub row: Row,
+    pub fingerprint: String,
+}
+
+/// The cursor of the item after position `pos`.
+fn cursor_after(pos: i64) -> String {
+    format!("p{pos}")
+}
+
+fn parse_cursor(cursor: &str) -> Result<i64> {
+    cursor
+        .strip_prefix('p')
+        .and_then(|n| n.parse::<i64>().ok())
+        .filter(|&n| n >= 0)
+        .ok_or_else(|| {
+            Error::BadRequest(format!("`{cursor}` is not a cursor this server gave out"))
+        })
+}
+
+/// The largest page of items.
+pub const MAX_PAGE: u32 = 500;
+
+/// The page size when none is asked for.
+pub const DEFAULT_PAGE: u32 = 50;
+
+fn new_submission_id() -> Result<String> {
+    let mut bytes = [0u8; 12];
+    getrandom::fill(&mut bytes).map_err(Error::internal)?;
+    Ok(format!("sub_{}", hex::encode(bytes)))
+}
+
+/// The figures of a row and their item filters: `overall`, each track, each cell.
+fn figures() -> Vec<(String, Box<dyn Fn(Cell) -> bool>)> {
+    let mut out: Vec<(String, Box<dyn Fn(Cell) -> bool>)> =
+        vec![("overall".into(), Box::new(|_| true))];
+    for &setting in Setting::ALL {
+        out.push((
+            setting.to_string(),
+            Box::new(move |c: Cell| c.setting == setting),
+        ));
+    }
+    for cell in Cell::all() {
+        out.push((cell.to_string(), Box::new(move |c: Cell| c == cell)));
+    }
+    out
+}
+
+impl Service {
+    pub fn new(store: Store, config: Config) -> Service {
+        Service {
+            inner: Arc::new(Inner {
+                store,
+                config,
+                sets: Mutex::new(HashMap::new()),
+                team_locks: Mutex::new(HashMap::new()),
+                generation: AtomicU64::new(0),
+                boards: Mutex::new(HashMap::new()),
+            }),
+        }
+    }
+
+    pub fn store(&self) -> &Store {
+        &self.inner.store
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.inner.config
+    }
+
+    fn bump(&self) {
+        self.inner.generation.fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// The scoring set of a version, built on first use.
+    pub async fn scoring_set(&self, version: &BenchmarkVersion) -> Result<Arc<ScoringSet>> {
+        let mut sets = self.inner.sets.lock().await;
+        if let Some(set) = sets.get(&version.pk) {
+            return Ok(set.clone());
+        }
+        let items = self.inner.store.bench_items(version.pk).await?;
+        let params = self.inner.config.metrics.clone();
+        let set = tokio::task::spawn_blocking(move || ScoringSet::new(&items, params))
+            .await
+            .map_err(Error::internal)?;
+        let set = Arc::new(set);
+        sets.insert(version.pk, set.clone());
+        Ok(set)
+    }
+
+    /// Whether the database answers (readiness).
+    pub async fn ready(&self) -> bool {
+        self.inner.store.ping().await
+    }
+
+    pub async fn benchmarks(&self) -> Result<Vec<BenchmarkSummary>> {
+        let mut out = Vec::new();
+        for v in self.inner.store.versions().await? {
+            out.push(BenchmarkSummary {
+                splits: self.inner.store.split_counts(v.pk).await?,
+                id: v.benchmark,
+                name: v.name,
+                version: v.version,
+                description: v.description,
+                metrics: v.metrics,
+            });
+        }
+        Ok(out)
+    }
+
+    /// A page of items, eval items without their truth.
+    pub async fn items(
+        &self,
+        benchmark: &str,
+        filter: &ItemFilter,
+        cursor: Option<&str>,
+        limit: Option<u32>,
+    ) -> Result<ItemsPage> {
+        let limit = limit.unwrap_or(DEFAULT_PAGE);
+        if limit == 0 || limit > MAX_PAGE {
+            return Err(Error::BadRequest(format!(
+                "limit must be 1 to {MAX_PAGE}, not {limit}"
+            )));
+        }
+        let after = cursor.map(parse_cursor).transpose()?;
+        let version = self.inner.store.version(benchmark, None).await?;
+        // One more than asked tells whether there is a next page.
+        let mut rows = self
+            .inner
+            .store
+            .items(version.pk, filter, after, limit + 1, &OPEN_SPLITS)
+            .await?;
+        let next_cursor = if rows.len() > limit as usize {
+            rows.truncate(limit as usize);
+            rows.last().map(|r| cursor_after(r.pos))
+        } else {
+            None
+        };
+        Ok(ItemsPage {
+            items: rows.into_iter().map(item_json).collect(),
+            next_cursor,
+        })
+    }
+
+    pub async fn item(&self, benchmark: &str, id: &str) -> Result<Value> {
+        let version = self.inner.store.version(benchmark, None).await?;
+        Ok(item_json(
+            self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?,
+        ))
+    }
+
+    /// Where a media file of the newest version of a benchmark is kept on disk.
+    pub async fn media_file(&self, benchmark: &str, path: &str) -> Result<std::path::PathBuf> {
+        crate::bundle::validate::check_media_path(path).map_err(Error::NotFound)?;
+        let version = self.inner.store.version(benchmark, None).await?;
+        let file = self
+            .inner
+            .store
+            .media(version.pk, path)
+            .await?
+            .ok_or_else(|| Error::NotFound(format!("no media `{path}`")))?;
+        Ok(std::path::Path::new(&self.inner.config.media.root).join(file.stored_as))
+    }
+
+    /// The team a bearer token belongs to.
+    pub async fn authenticate(&self, token: Option<&str>) -> Result<Team> {
+        let token = token.ok_or(Error::Unauthenticated)?;
+        self.inner
+            .store
+            .team_by_token(token)
+            .await?
+            .ok_or(Error::Unauthenticated)
+    }
+
+    /// Checks the records of a request and matches them to the items of its split.
+    fn read_records(
+        set: &ScoringSet,
+        split: Split,
+        values: Vec<Value>,
+    ) -> Result<Vec<(usize, PredictionBody)>> {
+        let ids: Vec<Option<String>> = values
+            .iter()
+            .map(|v| v.get("item").and_then(Value::as_str).map(str::to_string))
+            .collect();
+        let detail = |e: crate::bundle::FieldError| Detail {
+            record: ids
+                .get(e.line.saturating_sub(1))
+                .cloned()
+                .flatten()
+                .unwrap_or_else(|| format!("predictions[{}]", e.line.saturating_sub(1))),
+            field: e.field,
+            message: e.message,
+        };
+        let mut records = Vec::with_capacity(values.len());
+        let mut errors = Vec::new();
+        for (i, v) in values.into_iter().enumerate() {
+            match submission::record_from_value(v, "predictions", i + 1) {
+                Ok(prediction) => records.push(submission::Record {
+                    line: i + 1,
+                    prediction,
+                }),
+                Err(e) => errors.extend(e),
+            }
+        }
+        if !errors.is_empty() {
+            return Err(Error::invalid(
+                "some predictions are invalid; nothing was scored",
+                errors.into_iter().map(detail).collect(),
+            ));
+        }
+        let by_item =
+            submission::match_records("predictions", &records, set, split).map_err(|e| {
+                Error::invalid(
+                    "some predictions do not fit this split; nothing was scored",
+                    e.into_iter().map(detail).collect(),
+                )
+            })?;
+        let mut bodies: Vec<Option<PredictionBody>> = records
+            .into_iter()
+            .map(|r| Some(r.prediction.body))
+            .collect();
+        Ok(by_item
+            .into_iter()
+            .filter_map(|(pos, r)| bodies[r].take().map(|b| (pos, b)))
+            .collect())
+    }
+
+    async fn score_blocking(
+        set: Arc<ScoringSet>,
+        split: Split,
+        bodies: Vec<(usize, PredictionBody)>,
+        coord_mode: CoordMode,
+    ) -> Result<metrics::SplitScores> {
+        tokio::task::spawn_blocking(move || {
+            let predictions: HashMap<usize, &PredictionBody> =
+                bodies.iter().map(|(pos, b)| (*pos, b)).collect();
+            metrics::score_split(&set, split, &predictions, coord_mode)
+        })
+        .await
+        .map_err(Error::internal)
+    }
+
+    /// Scores and stores a submission, in one transaction, before it is acknowledged.
+    pub async fn submit(
+        &self,
+        team: &Team,
+        benchmark: &str,
+        request: SubmitRequest,
+        idempotency_key: Option<&str>,
+    ) -> Result<Submitted> {
+        if request.model.name.trim().is_empty() {
+            return Err(Error::invalid(
+                "the submission names no model",
+                vec![Detail {
+                    record: "model".into(),
+                    field: "model.name".into(),
+                    message: "must not be empty".into(),
+                }],
+            ));
+        }
+        let version = self.inner.store.version(benchmark, None).await?;
+        let request_hash = request_hash(&request);
+        let team_lock = {
+            let mut locks = self.inner.team_locks.lock().await;
+            locks.entry(team.pk).or_default().clone()
+        };
+        let _serialized = team_lock.lock().await;
+
+        if let Some(key) = idempotency_key {
+            if key.is_empty() || key.len() > 200 {
+                return Err(Error::BadRequest(
+                    "Idempotency-Key must be 1 to 200 characters".into(),
+                ));
+            }
+            if let Some(first) = self.inner.store.submission_by_key(team.pk, key).await? {
+                return if first.request_hash.as_deref() == Some(request_hash.as_str()) {
+                    Ok(Submitted::Replayed(SubmitReply {
+                        id: first.id,
+                        row: first.row,
+                        fingerprint: first.fingerprint,
+                    }))
+                } else {
+                    Err(Error::Conflict(format!(
+                        "Idempotency-Key `{key}` was used for another request ({})",
+                        first.id
+                    )))
+                };
+            }
+        }
+        if request.split == Split::Eval {
+            self.check_quota(team).await?;
+        }
+
+        let set = self.scoring_set(&version).await?;
+        let records_json = Value::Array(request.predictions.clone()).to_string();
+        let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        let scores =
+            Self::score_blocking(set.clone(), request.split, bodies, request.coord_mode).await?;
+        let stored = stored_scores(&set, request.split, &scores);
+        let record = self
+            .inner
+            .store
+            .insert_submission(&NewSubmission {
+                id: new_submission_id()?,
+                version_pk: version.pk,
+                team_pk: team.pk,
+                split: request.split,
+                model: serde_json::to_value(&request.model).map_err(Error::internal)?,
+                coord_mode: request.coord_mode,
+                public: request.public,
+                baseline: false,
+                metrics: metrics::METRICS_VERSION.into(),
+                fingerprint: set.fingerprint.clone(),
+                row: scores.row,
+                records: records_json,
+                scores: stored,
+                idempotency_key: idempotency_key.map(str::to_string),
+                request_hash: Some(request_hash),
+            })
+            .await?;
+        self.bump();
+        tracing::info!(submission = %record.id, team = %team.name, split = %record.split, "submission stored");
+        Ok(Submitted::Created(SubmitReply {
+            id: record.id,
+            row: record.row,
+            fingerprint: record.fingerprint,
+        }))
+    }
+
+    async fn check_quota(&self, team: &Team) -> Result<()> {
+        let quotas = &self.inner.config.quotas;
+        let now = time::OffsetDateTime::now_utc();
+        let day_start = now.replace_time(time::Time::MIDNIGHT);
+        let (today, total) = self
+            .inner
+            .store
+            .eval_counts(team.pk, &crate::store::timestamp(day_start))
+            .await?;
+        if total >= u64::from(quotas.eval_total) {
+            return Err(Error::QuotaExceeded {
+                message: format!(
+                    "team `{}` has made all {} evaluation submissions it may make",
+                    team.name, quotas.eval_total
+                ),
+                retry_after: None,
+            });
+        }
+        if today >= u64::from(quotas.eval_per_day) {
+            let next_day = day_start + time::Duration::DAY;
+            let wait = (next_day - now).whole_seconds().max(1) as u64;
+            return Err(Error::QuotaExceeded {
+                message: format!(
+                    "team `{}` has made its {} evaluation submissions of today (UTC); the next one is allowed at {}",
+                    team.name,
+                    quotas.eval_per_day,
+                    crate::store::timestamp(next_day)
+                ),
+                retry_after: Some(wait),
+            });
+        }
+        Ok(())
+    }
+
+    /// A submission: public ones for anyone, private ones for their team alone (404 to others);
+    /// per-item scores only for the owner and never for the eval split.
+    pub async fn submission(&self, id: &str, caller: Option<&Team>) -> Result<SubmissionView> {
+        let record = self.inner.store.submission(id).await?;
+        let owner = caller.is_some_and(|t| t.pk == record.team_pk);
+        if !owner && (!record.public || record.hidden) {
+            return Err(Error::NotFound(format!("no submission `{id}`")));
+        }
+        let items = if owner && record.split != Split::Eval {
+            Some(
+                self.inner
+                    .store
+                    .item_scores(record.pk)
+                    .await?
+                    .into_iter()
+                    .map(|s| s.score)
+                    .collect(),
+            )
+        } else {
+            None
+        };
+        self.view(record, items).await
+    }
+
+    async fn view(
+        &self,
+        r: SubmissionRecord,
+        items: Option<Vec<ItemScore>>,
+    ) -> Result<SubmissionView> {
+        let version = self
+            .inner
+            .store
+            .versions()
+            .await?
+            .into_iter()
+            .find(|v| v.pk == r.version_pk)
+            .ok_or_else(|| Error::internal("a submission of no version"))?;
+        Ok(SubmissionView {
+            id: r.id,
+            benchmark: version.benchmark,
+            version: version.version,
+            team: r.team,
+            split: r.split,
+            model: r.model,
+            coord_mode: r.coord_mode,
+            public: r.public,
+            baseline: r.baseline,
+            created_at: r.created_at,
+            metrics: r.metrics,
+            fingerprint: r.fingerprint,
+            row: r.row,
+            items,
+        })
+    }
+
+    /// Changes a submission; only its team may.
+    pub async fn patch_submission(
+        &self,
+        id: &str,
+        team: &Team,
+        patch: SubmissionPatch,
+    ) -> Result<SubmissionView> {
+        let record = self.inner.store.submission(id).await?;
+        if record.team_pk != team.pk {
+            return Err(Error::Forbidden(format!(
+                "submission `{id}` is not your team's"
+            )));
+        }
+        let model = match &patch.name {
+            Some(name) if name.trim().is_empty() => {
+                return Err(Error::invalid(
+                    "invalid change",
+                    vec![Detail {
+                        record: id.into(),
+                        field: "name".into(),
+                        message: "must not be empty".into(),
+                    }],
+                ));
+            }
+            Some(name) => {
+                let mut m = record.model.clone();
+                if let Some(o) = m.as_object_mut() {
+                    o.insert("name".into(), Value::String(name.clone()));
+                }
+                Some(m)
+            }
+            None => None,
+        };
+        self.inner
+            .store
+            .update_submission(record.pk, patch.public, model.as_ref())
+            .await?;
+        self.bump();
+        self.submission(id, Some(team)).await
+    }
+
+    /// Administrator flags: a baseline, or hidden from the leaderboard.
+    pub async fn set_flags(
+        &self,
+        id: &str,
+        baseline: Option<bool>,
+        hidden: Option<bool>,
+    ) -> Result<()> {
+        let record = self.inner.store.submission(id).await?;
+        self.inner
+            .store
+            .set_flags(record.pk, baseline, hidden)
+            .await?;
+        self.bump();
+        Ok(())
+    }
+
+    /// The per-item answers and cells of a submission, restricted by a filter.
+    async fn board_items(
+        &self,
+        set: &ScoringSet,
+        record: &SubmissionRecord,
+        filter: BoardFilter,
+    ) -> Result<Vec<(Cell, StoredScore)>> {
+        Ok(self
+            .inner
+            .store
+            .item_scores(record.pk)
+            .await?
+            .into_iter()
+            .filter_map(|s| {
+                let item = set.items.get(usize::try_from(s.pos).ok()?)?;
+                let keep = filter.domain.is_none_or(|d| d == item.domain)
+                    && filter.horizon.is_none_or(|h| h == item.horizon);
+                keep.then_some((item.cell, s))
+            })
+            .collect())
+    }
+
+    /// The leaderboard: public rows of the parameters in force, ranked by `overall`, with CIs.
+    pub async fn leaderboard(
+        &self,
+        benchmark: &str,
+        split: Split,
+        filter: BoardFilter,
+    ) -> Result<Arc<Leaderboard>> {
+        let version = self.inner.store.version(benchmark, None).await?;
+        let key = BoardKey {
+            version_pk: version.pk,
+            split,
+            filter,
+        };
+        let generation = self.inner.generation.load(Ordering::SeqCst);
+        if let Some((g, board)) = self.inner.boards.lock().await.get(&key)
+            && *g == generation
+        {
+            return Ok(board.clone());
+        }
+        let set = self.scoring_set(&version).await?;
+        let bootstrap = self.inner.config.leaderboard;
+        let mut rows = Vec::new();
+        for record in self.inner.store.board(version.pk, split).await? {
+            if record.fingerprint != set.fingerprint {
+                continue;
+            }
+            let items = self.board_items(&set, &record, filter).await?;
+            let row = if filter == BoardFilter::default() {
+                record.row.clone()
+            } else {
+                aggregate::row(items.iter().map(|(cell, s)| Scored {
+                    cell: *cell,
+                    score: &s.score,
+                    missing: s.missing,
+                }))
+            };
+            let ci = tokio::task::spawn_blocking(move || {
+                let mut ci = BTreeMap::new();
+                for (name, keep) in figures() {
+                    let values: Vec<f64> = items
+                        .iter()
+                        .filter(|(c, _)| keep(*c))
+                        .map(|(_, s)| s.score.answer)
+                        .collect();
+                    if let Some(interval) = bootstrap.interval(&values) {
+                        ci.insert(name, interval);
+                    }
+                }
+                ci
+            })
+            .await
+            .map_err(Error::internal)?;
+            rows.push(BoardRow {
+                rank: 0,
+                submission: record.id,
+                team: record.team,
+                model: record.model,
+                baseline: record.baseline,
+                row,
+                ci,
+            });
+        }
+        rows.sort_by(|a, b| {
+            let (x, y) = (a.row.overall.unwrap_or(0.0), b.row.overall.unwrap_or(0.0));
+            y.total_cmp(&x)
+        });
+        for (i, r) in rows.iter_mut().enumerate() {
+            r.rank = i as u32 + 1;
+        }
+        let board = Arc::new(Leaderboard {
+            benchmark: version.benchmark,
+            version: version.version,
+            split,
+            fingerprint: set.fingerprint.clone(),
+            rows,
+        });
+        self.inner
+            .boards
+            .lock()
+            .await
+            .insert(key, (generation, board.clone()));
+        Ok(board)
+    }
+
+    /// Two public submissions of one benchmark and split, figure by figure.
+    pub async fn compare(&self, benchmark: &str, a: &str, b: &str) -> Result<Comparison> {
+        let version = self.inner.store.version(benchmark, None).await?;
+        let set = self.scoring_set(&version).await?;
+        let mut sides = Vec::new();
+        for id in [a, b] {
+            let r = self.inner.store.submission(id).await?;
+            if !r.public || r.hidden || r.version_pk != version.pk {
+                return Err(Error::NotFound(format!(
+                    "no public submission `{id}` of `{benchmark}`"
+                )));
+            }
+            sides.push(r);
+        }
+        if sides[0].split != sides[1].split {
+            return Err(Error::BadRequest(format!(
+                "`{a}` is of split `{}` and `{b}` of `{}`: only one split compares",
+                sides[0].split, sides[1].split
+            )));
+        }
+        let split = sides[0].split;
+        let xa = self
+            .board_items(&set, &sides[0], BoardFilter::default())
+            .await?;
+        let xb = self
+            .board_items(&set, &sides[1], BoardFilter::default())
+            .await?;
+        let bootstrap = self.inner.config.leaderboard;
+        let figures = tokio::task::spawn_blocking(move || {
+            let mut out = BTreeMap::new();
+            for (name, keep) in figures() {
+                let pick = |xs: &[(Cell, StoredScore)]| -> Vec<f64> {
+                    xs.iter()
+                        .filter(|(c, _)| keep(*c))
+                        .map(|(_, s)| s.score.answer)
+                        .collect()
+                };
+                let (va, vb) = (pick(&xa), pick(&xb));
+                if va.is_empty() || va.len() != vb.len() {
+                    continue;
+                }
+                let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * 100.0;
+                let p_value = bootstrap.paired_p_value(&va, &vb).unwrap_or(1.0);
+                out.insert(
+                    name,
+                    FigureDelta {
+                        a: mean(&va),
+                        b: mean(&vb),
+                        delta: mean(&va) - mean(&vb),
+                        p_value,
+                        significant: p_value < 0.05,
+                    },
+                );
+            }
+            out
+        })
+        .await
+        .map_err(Error::internal)?;
+        Ok(Comparison {
+            a: a.into(),
+            b: b.into(),
+            split,
+            figures,
+        })
+    }
+
+    /// Recomputes every stored submission from its raw predictions with the parameters in
+    /// force; `progress(done, total)` is called after each. Returns how many were rescored.
+    pub async fn rescore(&self, mut progress: impl FnMut(usize, usize)) -> Result<usize> {
+        let all = self.inner.store.all_predictions().await?;
+        let versions = self.inner.store.versions().await?;
+        let total = all.len();
+        progress(0, total);
+        for (done, (pk, version_pk, split, coord_mode, records)) in all.into_iter().enumerate() {
+            let version = versions
+                .iter()
+                .find(|v| v.pk == version_pk)
+                .ok_or_else(|| {
+                    Error::internal(format!("submission {pk} is of no imported version"))
+                })?;
+            let set = self.scoring_set(version).await?;
+            let values: Vec<Value> = serde_json::from_str(&records).map_err(|e| {
+                Error::internal(format!("stored predictions of submission {pk}: {e}"))
+            })?;
+            let bodies = Self::read_records(&set, split, values)?;
+            let scores = Self::score_blocking(set.clone(), split, bodies, coord_mode).await?;
+            let stored = stored_scores(&set, split, &scores);
+            self.inner
+                .store
+                .replace_scores(pk, &set.fingerprint, &scores.row, &stored)
+                .await?;
+            progress(done + 1, total);
+        }
+        self.bump();
+        Ok(total)
+    }
+
+    /// Scores predictions for sft or rl items and stores nothing; eval is refused.
+    pub async fn score(
+        &self,
+        _team: &Team,
+        benchmark: &str,
+        split: Split,
+        coord_mode: CoordMode,
+        predictions: Vec<Value>,
+    ) -> Result<ScoreReply> {
+        if split == Split::Eval {
+            return Err(Error::Forbidden(
+                "eval predictions are scored only as submissions (they count against the quota)"
+                    .into(),
+            ));
+        }
+        let version = self.inner.store.version(benchmark, None).await?;
+        let set = self.scoring_set(&version).await?;
+        let bodies = Self::read_records(&set, split, predictions)?;
+        let scores = Self::score_blocking(set.clone(), split, bodies, coord_mode).await?;
+        Ok(ScoreReply {
+            items: scores.items,
+            row: scores.row,
+            fingerprint: set.fingerprint.clone(),
+        })
+    }
+}
+
+/// The scores of a split as stored: each with its item's position in the set.
+fn stored_scores(
+    set: &ScoringSet,
+    split: Split,
+    scores: &metrics::SplitScores,
+) -> Vec<StoredScore> {
+    let positions = set
+        .items
+        .iter()
+        .enumerate()
+        .filter(move |(_, it)| it.split == split)
+        .map(|(pos, _)| pos as i64);
+    positions
+        .zip(scores.items.iter().zip(&scores.missing))
+        .map(|(pos, (score, &missing))| StoredScore {
+            pos,
+            missing,
+            score: score.clone(),
+        })
+        .collect()
+}
+
+/// An item as the API shows it: its public part, with its truth for the open splits.
+fn item_json(row: crate::store::ItemRow) -> Value {
+    let mut item = row.public;
+    if let (Some(obj), Some(Value::Object(truth))) = (item.as_object_mut(), row.truth) {
+        obj.extend(truth);
+    }
+    item
+}
+
+/// The hash an idempotency key is bound to: the whole request, canonically.
+fn request_hash(r: &SubmitRequest) -> String {
+    let v = serde_json::json!({
+        "split": r.split,
+        "model": r.model,
+        "coord_mode": r.coord_mode,
+        "public": r.public,
+        "predictions": r.predictions,
+    });
+    hex::encode(Sha256::digest(
+        metrics::fingerprint::canonical_json(&v).as_bytes(),
+    ))
+}
