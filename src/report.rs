@@ -2,7 +2,7 @@
 //! (understanding cells and average, planning cells as history/static pairs, grounding and
 //! the planning average, overall), followed by the counts and graph means of a row.
 
-use crate::domain::{Category, Cell, Row, Setting};
+use crate::domain::{Category, Cell, Figure, Row, Setting};
 use crate::metrics::aggregate::display;
 use crate::service::Leaderboard;
 
@@ -10,7 +10,7 @@ use crate::service::Leaderboard;
 struct Column {
     group: &'static str,
     header: &'static str,
-    value: fn(&Row) -> String,
+    value: Render,
 }
 
 fn figure(v: Option<&f64>) -> String {
@@ -208,22 +208,22 @@ fn model_name(model: &serde_json::Value) -> String {
         .to_string()
 }
 
+/// How a column of Table 1 renders a row.
+type Render = fn(&Row) -> String;
+
 /// The figures of a row in Table 1 order, with their header, as plain strings.
-fn figure_columns() -> Vec<(&'static str, fn(&Row) -> String)> {
+fn figure_columns() -> Vec<(&'static str, Render)> {
     columns().into_iter().map(|c| (c.header, c.value)).collect()
 }
 
 /// The leaderboard as CSV: one line a row, every figure unrounded (×100) with its interval.
 pub fn board_csv(board: &Leaderboard) -> String {
-    let keys: Vec<String> = std::iter::once("overall".to_string())
-        .chain(Setting::ALL.iter().map(|s| s.to_string()))
-        .chain(Cell::all().map(|c| c.to_string()))
-        .collect();
+    let keys: Vec<(Figure, String)> = Figure::all().map(|f| (f, f.key())).collect();
     let mut header = vec!["rank", "submission", "team", "model", "baseline"]
         .into_iter()
         .map(String::from)
         .collect::<Vec<_>>();
-    for k in &keys {
+    for (_, k) in &keys {
         header.push(k.clone());
         header.push(format!("{k}.ci_low"));
         header.push(format!("{k}.ci_high"));
@@ -245,20 +245,13 @@ pub fn board_csv(board: &Leaderboard) -> String {
             quote(&model_name(&r.model)),
             r.baseline.to_string(),
         ];
-        for k in &keys {
-            let value = match k.as_str() {
-                "overall" => r.row.overall,
-                key => key
-                    .parse::<Setting>()
-                    .ok()
-                    .and_then(|s| r.row.tracks.get(&s).copied())
-                    .or_else(|| {
-                        key.parse::<Cell>()
-                            .ok()
-                            .and_then(|c| r.row.cells.get(&c).copied())
-                    }),
-            };
-            fields.push(value.map(|v| v.to_string()).unwrap_or_default());
+        for (figure, k) in &keys {
+            fields.push(
+                r.row
+                    .figure(*figure)
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
+            );
             let ci = r.ci.get(k);
             fields.push(ci.map(|c| c[0].to_string()).unwrap_or_default());
             fields.push(ci.map(|c| c[1].to_string()).unwrap_or_default());

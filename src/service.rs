@@ -6,7 +6,7 @@
 
 use crate::config::Config;
 use crate::domain::{
-    Cell, CoordMode, Domain, Horizon, ItemScore, PredictionBody, Row, Setting, Split,
+    Cell, CoordMode, Domain, Figure, Horizon, ItemScore, PredictionBody, Row, Split,
 };
 use crate::error::{Detail, Error, Result};
 use crate::metrics::aggregate::{self, Scored};
@@ -225,22 +225,6 @@ fn new_submission_id() -> Result<String> {
     let mut bytes = [0u8; 12];
     getrandom::fill(&mut bytes).map_err(Error::internal)?;
     Ok(format!("sub_{}", hex::encode(bytes)))
-}
-
-/// The figures of a row and their item filters: `overall`, each track, each cell.
-fn figures() -> Vec<(String, Box<dyn Fn(Cell) -> bool>)> {
-    let mut out: Vec<(String, Box<dyn Fn(Cell) -> bool>)> =
-        vec![("overall".into(), Box::new(|_| true))];
-    for &setting in Setting::ALL {
-        out.push((
-            setting.to_string(),
-            Box::new(move |c: Cell| c.setting == setting),
-        ));
-    }
-    for cell in Cell::all() {
-        out.push((cell.to_string(), Box::new(move |c: Cell| c == cell)));
-    }
-    out
 }
 
 impl Service {
@@ -730,14 +714,14 @@ impl Service {
             };
             let ci = tokio::task::spawn_blocking(move || {
                 let mut ci = BTreeMap::new();
-                for (name, keep) in figures() {
+                for figure in Figure::all() {
                     let values: Vec<f64> = items
                         .iter()
-                        .filter(|(c, _)| keep(*c))
+                        .filter(|(c, _)| figure.includes(*c))
                         .map(|(_, s)| s.score.answer)
                         .collect();
                     if let Some(interval) = bootstrap.interval(&values) {
-                        ci.insert(name, interval);
+                        ci.insert(figure.key(), interval);
                     }
                 }
                 ci
@@ -806,10 +790,10 @@ impl Service {
         let bootstrap = self.inner.config.leaderboard;
         let figures = tokio::task::spawn_blocking(move || {
             let mut out = BTreeMap::new();
-            for (name, keep) in figures() {
+            for figure in Figure::all() {
                 let pick = |xs: &[(Cell, StoredScore)]| -> Vec<f64> {
                     xs.iter()
-                        .filter(|(c, _)| keep(*c))
+                        .filter(|(c, _)| figure.includes(*c))
                         .map(|(_, s)| s.score.answer)
                         .collect()
                 };
@@ -820,7 +804,7 @@ impl Service {
                 let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * 100.0;
                 let p_value = bootstrap.paired_p_value(&va, &vb).unwrap_or(1.0);
                 out.insert(
-                    name,
+                    figure.key(),
                     FigureDelta {
                         a: mean(&va),
                         b: mean(&vb),

@@ -126,3 +126,49 @@ pub struct Row {
     pub counts: BTreeMap<Cell, CellCounts>,
     pub graph: GraphMeans,
 }
+
+/// One figure of a row: `overall`, a track average, or a cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Figure {
+    Overall,
+    Track(Setting),
+    Cell(Cell),
+}
+
+impl Figure {
+    /// Every figure: overall, the three tracks, the 13 cells.
+    pub fn all() -> impl Iterator<Item = Figure> {
+        std::iter::once(Figure::Overall)
+            .chain(Setting::ALL.iter().map(|&s| Figure::Track(s)))
+            .chain(Cell::all().map(Figure::Cell))
+    }
+
+    /// Whether an item of `cell` counts in this figure.
+    pub fn includes(self, cell: Cell) -> bool {
+        match self {
+            Figure::Overall => true,
+            Figure::Track(s) => cell.setting == s,
+            Figure::Cell(c) => cell == c,
+        }
+    }
+
+    /// The key of the figure in rows, intervals and comparisons: `overall`, `static`, `static.action`.
+    pub fn key(self) -> String {
+        match self {
+            Figure::Overall => "overall".into(),
+            Figure::Track(s) => s.to_string(),
+            Figure::Cell(c) => c.to_string(),
+        }
+    }
+}
+
+impl Row {
+    /// The value (×100) of a figure, if the row has it.
+    pub fn figure(&self, f: Figure) -> Option<f64> {
+        match f {
+            Figure::Overall => self.overall,
+            Figure::Track(s) => self.tracks.get(&s).copied(),
+            Figure::Cell(c) => self.cells.get(&c).copied(),
+        }
+    }
+}

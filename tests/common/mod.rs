@@ -1,0 +1,188 @@
+//! A real chronograph server for tests: a temporary SQLite file, a bundle imported through the
+//! store, teams with tokens, the HTTP server on port 0, and a reqwest client.
+
+#![allow(dead_code)]
+
+use chronograph::config::Config;
+use chronograph::service::Service;
+use chronograph::store::Store;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+pub fn conformance(case: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/conformance")
+        .join(case)
+}
+
+/// The records of a JSON Lines file.
+pub fn read_jsonl(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+pub struct TestServer {
+    pub base: String,
+    pub client: reqwest::Client,
+    pub service: Service,
+    pub dir: tempfile::TempDir,
+    pub tokens: Vec<String>,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    task: Option<tokio::task::JoinHandle<std::io::Result<()>>>,
+}
+
+impl TestServer {
+    /// A server over `bundles` (conformance case names or paths), with `teams` teams named
+    /// `team-0`, `team-1`, …; `tune` adjusts the configuration first.
+    pub async fn start(
+        bundles: &[PathBuf],
+        teams: usize,
+        tune: impl FnOnce(&mut Config),
+    ) -> TestServer {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = Config::default();
+        config.database.path = dir
+            .path()
+            .join("chronograph.db")
+            .to_string_lossy()
+            .into_owned();
+        config.media.root = dir.path().join("media").to_string_lossy().into_owned();
+        config.server.http_addr = "127.0.0.1:0".into();
+        tune(&mut config);
+        let store = Store::open(Path::new(&config.database.path)).await.unwrap();
+        for path in bundles {
+            let bundle = chronograph::bundle::load(path).unwrap();
+            let prefix = format!("{}/{}", bundle.info.id, bundle.info.version);
+            let media = chronograph::bundle::copy_media(
+                path,
+                &bundle,
+                &Path::new(&config.media.root).join(&prefix),
+                &prefix,
+                |_| {},
+            )
+            .unwrap();
+            store.import(&bundle, &media).await.unwrap();
+        }
+        let mut tokens = Vec::new();
+        for i in 0..teams {
+            tokens.push(store.create_team(&format!("team-{i}")).await.unwrap().1);
+        }
+        let service = Service::new(store, config);
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let base = format!("http://{}", listener.local_addr().unwrap());
+        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+        let task = tokio::spawn(chronograph::server::run(listener, service.clone(), async {
+            let _ = stopped.await;
+        }));
+        TestServer {
+            base,
+            client: reqwest::Client::new(),
+            service,
+            dir,
+            tokens,
+            stop: Some(stop),
+            task: Some(task),
+        }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{}", self.base, path)
+    }
+
+    pub async fn get(&self, path: &str) -> (u16, Value) {
+        let r = self.client.get(self.url(path)).send().await.unwrap();
+        let status = r.status().as_u16();
+        let text = r.text().await.unwrap();
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(Value::String(text)),
+        )
+    }
+
+    pub async fn get_as(&self, path: &str, token: &str) -> (u16, Value) {
+        let r = self
+            .client
+            .get(self.url(path))
+            .bearer_auth(token)
+            .send()
+            .await
+            .unwrap();
+        let status = r.status().as_u16();
+        (status, r.json().await.unwrap_or(Value::Null))
+    }
+
+    /// POSTs JSON with a token; returns status, headers and body.
+    pub async fn post(
+        &self,
+        path: &str,
+        token: Option<&str>,
+        body: &Value,
+    ) -> (u16, reqwest::header::HeaderMap, Value) {
+        let mut req = self.client.post(self.url(path)).json(body);
+        if let Some(t) = token {
+            req = req.bearer_auth(t);
+        }
+        let r = req.send().await.unwrap();
+        let status = r.status().as_u16();
+        let headers = r.headers().clone();
+        (status, headers, r.json().await.unwrap_or(Value::Null))
+    }
+
+    /// Stops the server, draining requests in flight.
+    pub async fn stop(mut self) {
+        if let Some(s) = self.stop.take() {
+            let _ = s.send(());
+        }
+        if let Some(t) = self.task.take() {
+            t.await.unwrap().unwrap();
+        }
+    }
+}
+
+/// A submission body for a conformance case's predictions of a split.
+pub fn submission_body(case: &str, split: &str, public: bool, model: &str) -> Value {
+    let dir = conformance(case);
+    let file = match split {
+        "eval" => "predictions.jsonl".to_string(),
+        other => format!("predictions-{other}.jsonl"),
+    };
+    let coord_mode =
+        std::fs::read_to_string(dir.join("coord_mode")).unwrap_or_else(|_| "norm01".into());
+    json!({
+        "split": split,
+        "model": {"name": model, "params": "9B", "kind": "open"},
+        "coord_mode": coord_mode.trim(),
+        "public": public,
+        "predictions": read_jsonl(&dir.join(file)),
+    })
+}
+
+/// Compares numbers to 1e-9 and everything else exactly, key by key; returns the differences.
+pub fn differences(path: &str, expected: &Value, actual: &Value) -> Vec<String> {
+    let mut out = Vec::new();
+    match (expected, actual) {
+        (Value::Number(e), Value::Number(a)) => {
+            if (e.as_f64().unwrap() - a.as_f64().unwrap()).abs() > 1e-9 {
+                out.push(format!("{path}: {e} != {a}"));
+            }
+        }
+        (Value::Object(e), Value::Object(a)) => {
+            for (k, v) in e {
+                match a.get(k) {
+                    Some(av) => out.extend(differences(&format!("{path}.{k}"), v, av)),
+                    None => out.push(format!("{path}.{k} missing")),
+                }
+            }
+            for k in a.keys().filter(|k| !e.contains_key(*k)) {
+                out.push(format!("{path}.{k} unexpected"));
+            }
+        }
+        (e, a) if e == a => {}
+        (e, a) => out.push(format!("{path}: {e} != {a}")),
+    }
+    out
+}
