@@ -1,0 +1,271 @@
+//! The commands around the server, run as a user runs them: `import` (all or nothing, every
+//! error with file:line, the last line naming id and version, a second import refused),
+//! `team create|list`, `token rotate`, `leaderboard` in every format, `rescore` after a
+//! parameter change; and that a running server sees what they did without a restart.
+
+mod common;
+
+use common::{conformance, submission_body};
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn chronograph(dir: &Path, args: &[&str]) -> Output {
+    command(dir).args(args).output().unwrap()
+}
+
+fn command(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_chronograph"));
+    c.current_dir(dir)
+        .env("CHRONOGRAPH__DATABASE__PATH", dir.join("cg.db"))
+        .env("CHRONOGRAPH__MEDIA__ROOT", dir.join("media"))
+        .env("CHRONOGRAPH__SERVER__HTTP_ADDR", "127.0.0.1:0")
+        .env("CHRONOGRAPH__LOG__LEVEL", "warn")
+        .arg("--config")
+        .arg(dir.join("absent.toml"));
+    c
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn import_is_all_or_nothing_and_names_every_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = conformance("invalid/CH10-index-from-1/bundle");
+    let out = chronograph(dir.path(), &["import", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains(
+            "items.jsonl:1: reference.trace.states[0].index: is 1, but must equal its position 0"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("items.jsonl:1: reference.trace.states[1].index"),
+        "every error is listed: {err}"
+    );
+
+    let good = conformance("case-101/bundle");
+    let out = chronograph(dir.path(), &["import", good.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(
+        text(&out.stdout).lines().last(),
+        Some("imported cgtest 1.0")
+    );
+    let out = chronograph(dir.path(), &["import", good.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("imported already"));
+}
+
+#[test]
+fn every_invalid_bundle_case_is_refused_by_import() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut refused = 0;
+    for case in std::fs::read_dir(conformance("invalid")).unwrap().flatten() {
+        let bundle = case.path().join("bundle");
+        if !bundle.is_dir() {
+            continue;
+        }
+        // Cases whose bundle is fine (the error is in the predictions) import; the others not.
+        let scored = Command::new(env!("CARGO_BIN_EXE_chronograph"))
+            .args([
+                "score",
+                "--bundle",
+                bundle.to_str().unwrap(),
+                "--predictions",
+                "/dev/null",
+            ])
+            .output()
+            .unwrap();
+        let bundle_is_bad = text(&scored.stderr).contains("the bundle is invalid");
+        let out = chronograph(dir.path(), &["import", bundle.to_str().unwrap()]);
+        if bundle_is_bad {
+            assert_eq!(
+                out.status.code(),
+                Some(2),
+                "{}: {}",
+                case.path().display(),
+                text(&out.stderr)
+            );
+            refused += 1;
+        }
+    }
+    assert!(refused >= 20, "{refused}");
+}
+
+#[test]
+fn teams_tokens_and_a_running_server_that_sees_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = command(dir.path())
+        .arg("serve")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let base = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .to_string();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let client = reqwest::Client::new();
+    let get = |path: &str| {
+        let r = rt
+            .block_on(client.get(format!("{base}{path}")).send())
+            .unwrap();
+        (
+            r.status().as_u16(),
+            rt.block_on(r.json::<Value>()).unwrap_or(Value::Null),
+        )
+    };
+
+    // Imported while the server runs: fetched at once.
+    assert_eq!(get("/api/v1/benchmarks/cgtest/items").0, 404);
+    let out = chronograph(
+        dir.path(),
+        &["import", conformance("case-101/bundle").to_str().unwrap()],
+    );
+    assert!(out.status.success());
+    assert_eq!(get("/api/v1/benchmarks/cgtest/items").0, 200);
+
+    // A team created from the command line submits at once; its token is stdout alone.
+    let out = chronograph(dir.path(), &["team", "create", "vision-lab"]);
+    assert!(out.status.success());
+    let token = text(&out.stdout).trim().to_string();
+    assert!(token.starts_with("cgt_") && !token.contains(char::is_whitespace));
+    let duplicate = chronograph(dir.path(), &["team", "create", "vision-lab"]);
+    assert_eq!(duplicate.status.code(), Some(1));
+    let body = submission_body("case-101", "eval", true, "cli model");
+    let post = |token: &str| {
+        let r = rt
+            .block_on(
+                client
+                    .post(format!("{base}/api/v1/benchmarks/cgtest/submissions"))
+                    .bearer_auth(token)
+                    .json(&body)
+                    .send(),
+            )
+            .unwrap();
+        r.status().as_u16()
+    };
+    assert_eq!(post(&token), 201);
+    let listed = text(&chronograph(dir.path(), &["team", "list"]).stdout);
+    assert!(listed.contains("vision-lab"));
+
+    // A rotated token replaces the old one at once.
+    let out = chronograph(dir.path(), &["token", "rotate", "vision-lab"]);
+    let new_token = text(&out.stdout).trim().to_string();
+    assert_ne!(new_token, token);
+    assert_eq!(post(&token), 401);
+    assert_eq!(post(&new_token), 201);
+    assert_eq!(
+        chronograph(dir.path(), &["token", "rotate", "nobody"])
+            .status
+            .code(),
+        Some(1)
+    );
+
+    // The leaderboard in every format.
+    let table = text(&chronograph(dir.path(), &["leaderboard"]).stdout);
+    assert!(
+        table.contains("1. cli model") && table.contains("Overall"),
+        "{table}"
+    );
+    for (format, needle) in [
+        ("csv", "rank,submission"),
+        ("md", "| # | Model |"),
+        ("latex", "\\toprule"),
+    ] {
+        let out = text(&chronograph(dir.path(), &["leaderboard", "--format", format]).stdout);
+        assert!(out.contains(needle), "{format}: {out}");
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
+#[test]
+fn rescore_recomputes_every_submission_with_the_parameters_in_force() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(
+        chronograph(
+            dir.path(),
+            &["import", conformance("case-101/bundle").to_str().unwrap()]
+        )
+        .status
+        .success()
+    );
+    let token = text(&chronograph(dir.path(), &["team", "create", "t"]).stdout)
+        .trim()
+        .to_string();
+    let mut child = command(dir.path())
+        .arg("serve")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let base = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .to_string();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let client = reqwest::Client::new();
+    let r = rt
+        .block_on(
+            client
+                .post(format!("{base}/api/v1/benchmarks/cgtest/submissions"))
+                .bearer_auth(&token)
+                .json(&submission_body("case-101", "eval", true, "m"))
+                .send(),
+        )
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    let first: Value = rt.block_on(r.json()).unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+
+    let out = command(dir.path())
+        .env("CHRONOGRAPH__METRICS__ALPHA_2D", "2.0")
+        .arg("rescore")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("rescored 1 submissions"));
+    let board = command(dir.path())
+        .env("CHRONOGRAPH__METRICS__ALPHA_2D", "2.0")
+        .args(["leaderboard", "--format", "csv"])
+        .output()
+        .unwrap();
+    let csv = text(&board.stdout);
+    assert!(
+        csv.lines().count() == 2,
+        "the rescored submission is ranked under the new fingerprint: {csv}"
+    );
+    let old_grounding = first["row"]["cells"]["static.grounding"].as_f64().unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let values: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let at = header
+        .iter()
+        .position(|h| *h == "static.grounding")
+        .unwrap();
+    let new_grounding: f64 = values[at].parse().unwrap();
+    assert!(
+        new_grounding > old_grounding,
+        "a smaller alpha scores grounding higher: {old_grounding} -> {new_grounding}"
+    );
+    // Under the old parameters the rescored submission is not ranked (another fingerprint).
+    let old = text(&chronograph(dir.path(), &["leaderboard", "--format", "csv"]).stdout);
+    assert_eq!(old.lines().count(), 1, "{old}");
+}
