@@ -26,3 +26,5 @@ pub mod service;
 pub mod store;
 /// Predictions files read into records and checked against a split.
 pub mod submission;
+/// The server's Prometheus metrics.
+pub mod telemetry;

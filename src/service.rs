@@ -42,6 +42,7 @@ struct Inner {
     /// Bumped by every write this process makes; cached leaderboards of an older one are stale.
     generation: AtomicU64,
     boards: Mutex<HashMap<BoardKey, (u64, Arc<Leaderboard>)>>,
+    telemetry: crate::telemetry::Telemetry,
 }
 
 /// A benchmark version and its item counts.
@@ -237,6 +238,7 @@ impl Service {
                 team_locks: Mutex::new(HashMap::new()),
                 generation: AtomicU64::new(0),
                 boards: Mutex::new(HashMap::new()),
+                telemetry: crate::telemetry::Telemetry::default(),
             }),
         }
     }
@@ -247,6 +249,11 @@ impl Service {
 
     pub fn config(&self) -> &Config {
         &self.inner.config
+    }
+
+    /// The metrics the transports record into and `/metrics` renders.
+    pub fn telemetry(&self) -> &crate::telemetry::Telemetry {
+        &self.inner.telemetry
     }
 
     fn bump(&self) {
@@ -407,18 +414,24 @@ impl Service {
     }
 
     async fn score_blocking(
+        &self,
         set: Arc<ScoringSet>,
         split: Split,
         bodies: Vec<(usize, PredictionBody)>,
         coord_mode: CoordMode,
     ) -> Result<metrics::SplitScores> {
-        tokio::task::spawn_blocking(move || {
+        let scores = tokio::task::spawn_blocking(move || {
             let predictions: HashMap<usize, &PredictionBody> =
                 bodies.iter().map(|(pos, b)| (*pos, b)).collect();
             metrics::score_split(&set, split, &predictions, coord_mode)
         })
         .await
-        .map_err(Error::internal)
+        .map_err(Error::internal)?;
+        self.inner
+            .telemetry
+            .items_scored
+            .inc_by(scores.items.len() as u64);
+        Ok(scores)
     }
 
     /// Scores and stores a submission, in one transaction, before it is acknowledged.
@@ -475,8 +488,9 @@ impl Service {
         let set = self.scoring_set(&version).await?;
         let records_json = Value::Array(request.predictions.clone()).to_string();
         let bodies = Self::read_records(&set, request.split, request.predictions)?;
-        let scores =
-            Self::score_blocking(set.clone(), request.split, bodies, request.coord_mode).await?;
+        let scores = self
+            .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
+            .await?;
         let stored = stored_scores(&set, request.split, &scores);
         let record = self
             .inner
@@ -500,6 +514,13 @@ impl Service {
             })
             .await?;
         self.bump();
+        self.inner
+            .telemetry
+            .submissions
+            .get_or_create(&crate::telemetry::SplitLabels {
+                split: record.split.to_string(),
+            })
+            .inc();
         tracing::info!(submission = %record.id, team = %team.name, split = %record.split, "submission stored");
         Ok(Submitted::Created(SubmitReply {
             id: record.id,
@@ -636,6 +657,39 @@ impl Service {
             .await?;
         self.bump();
         self.submission(id, Some(team)).await
+    }
+
+    /// Checks an administrator's bearer token against `admin.token` (in constant time).
+    pub fn authorize_admin(&self, token: Option<&str>) -> Result<()> {
+        use subtle::ConstantTimeEq;
+        let expected = self.inner.config.admin.token.as_bytes();
+        if expected.is_empty() {
+            return Err(Error::Forbidden(
+                "administration over HTTP is disabled: set admin.token (the command line always works)".into(),
+            ));
+        }
+        let given = token.ok_or(Error::Unauthenticated)?.as_bytes();
+        let expected_hash = Sha256::digest(expected);
+        let given_hash = Sha256::digest(given);
+        if bool::from(expected_hash.ct_eq(&given_hash)) {
+            Ok(())
+        } else {
+            Err(Error::Unauthenticated)
+        }
+    }
+
+    /// Creates a team; returns its token, which is not stored.
+    pub async fn create_team(&self, name: &str) -> Result<(Team, String)> {
+        self.inner.store.create_team(name).await
+    }
+
+    pub async fn teams(&self) -> Result<Vec<Team>> {
+        self.inner.store.teams().await
+    }
+
+    /// Gives a team a new token; the old one stops working at once.
+    pub async fn rotate_token(&self, name: &str) -> Result<String> {
+        self.inner.store.rotate_token(name).await
     }
 
     /// Administrator flags: a baseline, or hidden from the leaderboard.
@@ -845,7 +899,9 @@ impl Service {
                 Error::internal(format!("stored predictions of submission {pk}: {e}"))
             })?;
             let bodies = Self::read_records(&set, split, values)?;
-            let scores = Self::score_blocking(set.clone(), split, bodies, coord_mode).await?;
+            let scores = self
+                .score_blocking(set.clone(), split, bodies, coord_mode)
+                .await?;
             let stored = stored_scores(&set, split, &scores);
             self.inner
                 .store
@@ -875,7 +931,9 @@ impl Service {
         let version = self.inner.store.version(benchmark, None).await?;
         let set = self.scoring_set(&version).await?;
         let bodies = Self::read_records(&set, split, predictions)?;
-        let scores = Self::score_blocking(set.clone(), split, bodies, coord_mode).await?;
+        let scores = self
+            .score_blocking(set.clone(), split, bodies, coord_mode)
+            .await?;
         Ok(ScoreReply {
             items: scores.items,
             row: scores.row,

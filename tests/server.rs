@@ -742,3 +742,153 @@ async fn media_are_served_with_ranges_and_never_outside_the_root() {
     }
     s.stop().await;
 }
+
+#[tokio::test]
+async fn metrics_count_requests_by_route_status_and_submissions() {
+    let s = case101().await;
+    s.get(&format!("{B}/items?limit=1")).await;
+    s.get(&format!("{B}/items/nope")).await;
+    let (status, _, _) = s
+        .post(
+            &format!("{B}/submissions"),
+            Some(&s.tokens[0]),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    assert_eq!(status, 201);
+    let r = s.client.get(s.url("/metrics")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    let text = r.text().await.unwrap();
+    for needle in [
+        r#"chronograph_http_requests_total{method="GET",route="/api/v1/benchmarks/{b}/items",status="200"} 1"#,
+        r#"chronograph_http_requests_total{method="GET",route="/api/v1/benchmarks/{b}/items/{id}",status="404"} 1"#,
+        r#"chronograph_http_request_duration_seconds_bucket{"#,
+        r#"chronograph_submissions_total{split="eval"} 1"#,
+        "chronograph_items_scored_total 180",
+    ] {
+        assert!(text.contains(needle), "{needle} missing from:\n{text}");
+    }
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn admin_routes_need_the_admin_token_and_manage_teams_and_flags() {
+    let disabled = case101().await;
+    let (status, _, body) = disabled
+        .post(
+            "/api/v1/admin/teams",
+            Some("anything"),
+            &json!({"name": "x"}),
+        )
+        .await;
+    assert_eq!(
+        (status, body["error"]["code"].as_str()),
+        (403, Some("forbidden"))
+    );
+    disabled.stop().await;
+
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.admin.token = "admin-secret".into()
+    })
+    .await;
+    assert_eq!(
+        s.post("/api/v1/admin/teams", None, &json!({"name": "x"}))
+            .await
+            .0,
+        401
+    );
+    assert_eq!(
+        s.post("/api/v1/admin/teams", Some("wrong"), &json!({"name": "x"}))
+            .await
+            .0,
+        401
+    );
+    let (status, _, created) = s
+        .post(
+            "/api/v1/admin/teams",
+            Some("admin-secret"),
+            &json!({"name": "new lab"}),
+        )
+        .await;
+    assert_eq!(status, 201, "{created}");
+    let token = created["token"].as_str().unwrap().to_string();
+    assert_eq!(
+        s.post(
+            "/api/v1/admin/teams",
+            Some("admin-secret"),
+            &json!({"name": "new lab"})
+        )
+        .await
+        .0,
+        409
+    );
+    assert_eq!(
+        s.post(
+            "/api/v1/admin/teams",
+            Some("admin-secret"),
+            &json!({"name": ""})
+        )
+        .await
+        .0,
+        422
+    );
+    let (status, listed) = s.get_as("/api/v1/admin/teams", "admin-secret").await;
+    assert_eq!(status, 200);
+    assert!(
+        listed["teams"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["name"] == "new lab")
+    );
+
+    let (status, _, reply) = s
+        .post(
+            &format!("{B}/submissions"),
+            Some(&token),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    assert_eq!(status, 201);
+    let id = reply["id"].as_str().unwrap();
+    let (status, _, _) = s
+        .post(
+            &format!("/api/v1/admin/submissions/{id}"),
+            Some("admin-secret"),
+            &json!({"baseline": true}),
+        )
+        .await;
+    assert_eq!(status, 200);
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    assert_eq!(board["rows"][0]["baseline"], true);
+    s.post(
+        &format!("/api/v1/admin/submissions/{id}"),
+        Some("admin-secret"),
+        &json!({"hidden": true}),
+    )
+    .await;
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    assert_eq!(board["rows"], json!([]));
+    assert_eq!(s.get(&format!("/api/v1/submissions/{id}")).await.0, 404);
+    assert_eq!(
+        s.post(
+            "/api/v1/admin/submissions/sub_nope",
+            Some("admin-secret"),
+            &json!({"hidden": true})
+        )
+        .await
+        .0,
+        404
+    );
+
+    let (status, _, rotated) = s
+        .post(
+            "/api/v1/admin/teams/new lab/token",
+            Some("admin-secret"),
+            &json!({}),
+        )
+        .await;
+    assert_eq!(status, 200);
+    assert_ne!(rotated["token"], created["token"]);
+    s.stop().await;
+}

@@ -34,13 +34,21 @@ pub fn router(service: Service) -> Router {
         .route("/benchmarks/{b}/score", axum::routing::post(score))
         .route("/submissions/{id}", get(submission).patch(patch_submission))
         .route("/media/{b}/{*path}", get(media))
+        .route("/admin/teams", get(admin_teams).post(admin_create_team))
+        .route(
+            "/admin/teams/{name}/token",
+            axum::routing::post(admin_rotate_token),
+        )
+        .route("/admin/submissions/{id}", axum::routing::post(admin_flags))
         .fallback(not_found);
     let request_id = axum::http::HeaderName::from_static("x-request-id");
     Router::new()
         .nest("/api/v1", api)
         .route("/healthz", get(|| async { "ok" }))
         .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics_text))
         .fallback(not_found)
+        .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
         .with_state(service)
         .layer(
             TraceLayer::new_for_http().make_span_with(|req: &Request| {
@@ -55,6 +63,47 @@ pub fn router(service: Service) -> Router {
         )
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+}
+
+/// Counts a request and its latency under its route template.
+async fn record_request(
+    State(s): State<Service>,
+    request: Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let route = request
+        .extensions()
+        .get::<axum::extract::MatchedPath>()
+        .map_or_else(|| "unmatched".to_string(), |p| p.as_str().to_string());
+    let method = request.method().to_string();
+    let started = std::time::Instant::now();
+    let response = next.run(request).await;
+    let t = s.telemetry();
+    t.latency
+        .get_or_create(&crate::telemetry::RouteLabels {
+            method: method.clone(),
+            route: route.clone(),
+        })
+        .observe(started.elapsed().as_secs_f64());
+    t.requests
+        .get_or_create(&crate::telemetry::RequestLabels {
+            method,
+            route,
+            status: response.status().as_u16(),
+        })
+        .inc();
+    response
+}
+
+async fn metrics_text(State(s): State<Service>) -> Response {
+    (
+        [(
+            header::CONTENT_TYPE,
+            "application/openmetrics-text; version=1.0.0; charset=utf-8",
+        )],
+        s.telemetry().render(),
+    )
+        .into_response()
 }
 
 async fn not_found() -> ApiError {
@@ -314,4 +363,74 @@ async fn score(
         .score(&team, &b, meta.split, meta.coord_mode, predictions)
         .await?;
     Ok(Json(serde_json::to_value(reply).map_err(Error::internal)?))
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NewTeam {
+    name: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Flags {
+    #[serde(default)]
+    baseline: Option<bool>,
+    #[serde(default)]
+    hidden: Option<bool>,
+}
+
+async fn admin_teams(State(s): State<Service>, Bearer(token): Bearer) -> ApiResult<Json<Value>> {
+    s.authorize_admin(token.as_deref())?;
+    let teams: Vec<Value> = s
+        .teams()
+        .await?
+        .into_iter()
+        .map(|t| json!({"name": t.name, "created_at": t.created_at}))
+        .collect();
+    Ok(Json(json!({ "teams": teams })))
+}
+
+async fn admin_create_team(
+    State(s): State<Service>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Response> {
+    s.authorize_admin(token.as_deref())?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let new: NewTeam = extract::typed(extract::json_body(&bytes)?, "team")?;
+    let (team, token) = s.create_team(&new.name).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(json!({"name": team.name, "token": token})),
+    )
+        .into_response())
+}
+
+async fn admin_rotate_token(
+    State(s): State<Service>,
+    Path(name): Path<String>,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<Value>> {
+    s.authorize_admin(token.as_deref())?;
+    Ok(Json(
+        json!({"name": name, "token": s.rotate_token(&name).await?}),
+    ))
+}
+
+async fn admin_flags(
+    State(s): State<Service>,
+    Path(id): Path<String>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<Value>> {
+    s.authorize_admin(token.as_deref())?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let flags: Flags = extract::typed(extract::json_body(&bytes)?, "flags")?;
+    s.set_flags(&id, flags.baseline, flags.hidden).await?;
+    Ok(Json(
+        json!({"id": id, "baseline": flags.baseline, "hidden": flags.hidden}),
+    ))
 }
