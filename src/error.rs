@@ -6,7 +6,7 @@ use crate::bundle::FieldError;
 use std::fmt;
 
 /// One invalid field of a request: the record (an item id, or a line), the field, the problem.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 pub struct Detail {
     /// The record the problem is in: an item id, or `line N` of a predictions file.
     pub record: String,

@@ -46,25 +46,30 @@ struct Inner {
 }
 
 /// A benchmark version and its item counts.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct BenchmarkSummary {
     pub id: String,
     pub name: String,
     pub version: String,
     pub description: String,
     pub metrics: String,
+    /// Item counts by split.
+    #[schema(value_type = BTreeMap<String, u64>)]
     pub splits: BTreeMap<Split, u64>,
 }
 
 /// A page of items.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ItemsPage {
+    /// Items as in data.md §3 with `split`, `domain`, `horizon`; eval items without
+    /// `answer`, `target`, `reference`.
+    #[schema(value_type = Vec<Object>)]
     pub items: Vec<Value>,
     pub next_cursor: Option<String>,
 }
 
 /// The model a submission is for.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelInfo {
     pub name: String,
@@ -89,7 +94,7 @@ pub struct SubmitRequest {
 }
 
 /// The reply to a stored submission.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SubmitReply {
     pub id: String,
     pub row: Row,
@@ -104,13 +109,14 @@ pub enum Submitted {
 }
 
 /// A submission as its reader may see it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SubmissionView {
     pub id: String,
     pub benchmark: String,
     pub version: String,
     pub team: String,
     pub split: Split,
+    #[schema(value_type = ModelInfo)]
     pub model: Value,
     pub coord_mode: CoordMode,
     pub public: bool,
@@ -125,7 +131,7 @@ pub struct SubmissionView {
 }
 
 /// A change to a submission by its owner.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SubmissionPatch {
     #[serde(default)]
@@ -150,20 +156,22 @@ struct BoardKey {
 }
 
 /// One ranked row.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct BoardRow {
     pub rank: u32,
     pub submission: String,
     pub team: String,
+    #[schema(value_type = ModelInfo)]
     pub model: Value,
     pub baseline: bool,
     pub row: Row,
     /// 95% intervals (×100) of `overall`, each track and each cell, keyed like the row.
+    #[schema(value_type = BTreeMap<String, Vec<f64>>)]
     pub ci: BTreeMap<String, [f64; 2]>,
 }
 
 /// A leaderboard (data.md §6).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Leaderboard {
     pub benchmark: String,
     pub version: String,
@@ -173,7 +181,7 @@ pub struct Leaderboard {
 }
 
 /// One figure compared between two submissions.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct FigureDelta {
     pub a: f64,
     pub b: f64,
@@ -185,7 +193,7 @@ pub struct FigureDelta {
 }
 
 /// Two submissions side by side.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Comparison {
     pub a: String,
     pub b: String,
@@ -194,7 +202,7 @@ pub struct Comparison {
 }
 
 /// Scores of predictions that are not stored (`POST /score`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ScoreReply {
     pub items: Vec<ItemScore>,
     pub row: Row,

@@ -892,3 +892,44 @@ async fn admin_routes_need_the_admin_token_and_manage_teams_and_flags() {
     assert_ne!(rotated["token"], created["token"]);
     s.stop().await;
 }
+
+#[tokio::test]
+async fn the_openapi_document_covers_every_route() {
+    let s = case101().await;
+    let (status, doc) = s.get("/openapi.json").await;
+    assert_eq!(status, 200);
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
+    let paths = doc["paths"].as_object().unwrap();
+    for (path, method) in [
+        ("/api/v1/benchmarks", "get"),
+        ("/api/v1/benchmarks/{b}/items", "get"),
+        ("/api/v1/benchmarks/{b}/items/{id}", "get"),
+        ("/api/v1/benchmarks/{b}/submissions", "post"),
+        ("/api/v1/submissions/{id}", "get"),
+        ("/api/v1/submissions/{id}", "patch"),
+        ("/api/v1/benchmarks/{b}/leaderboard", "get"),
+        ("/api/v1/benchmarks/{b}/compare", "get"),
+        ("/api/v1/benchmarks/{b}/score", "post"),
+        ("/api/v1/media/{b}/{path}", "get"),
+        ("/api/v1/admin/teams", "post"),
+        ("/readyz", "get"),
+        ("/metrics", "get"),
+    ] {
+        assert!(
+            paths.get(path).and_then(|p| p.get(method)).is_some(),
+            "{method} {path} is not documented"
+        );
+    }
+    let schemas = doc["components"]["schemas"].as_object().unwrap();
+    for name in [
+        "Row",
+        "ItemScore",
+        "Leaderboard",
+        "SubmitReply",
+        "ErrorBody",
+        "Components",
+    ] {
+        assert!(schemas.contains_key(name), "schema {name}");
+    }
+    s.stop().await;
+}

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// The graph-reward components of one item; `None` where a component has nothing to measure.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Components {
     pub node_f1: Option<f64>,
     pub edge_f1: Option<f64>,
@@ -84,7 +84,7 @@ impl Components {
 }
 
 /// The score of one item.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ItemScore {
     pub item: String,
     /// The leaderboard score: 0/1 for multiple choice, exp(-alpha d) for grounding.
@@ -98,7 +98,7 @@ pub struct ItemScore {
 }
 
 /// Item counts of one cell.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CellCounts {
     pub items: u64,
     pub missing: u64,
@@ -106,23 +106,31 @@ pub struct CellCounts {
 }
 
 /// Means (×100) over the items with a reference trace.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct GraphMeans {
     pub items: u64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub format: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub graph: Option<f64>,
+    /// Means of each component over the items where it applies.
     #[serde(default, flatten)]
+    #[schema(value_type = BTreeMap<String, f64>)]
     pub components: BTreeMap<String, f64>,
 }
 
 /// A submission's leaderboard row: values ×100, unrounded; a cell with no items is absent.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Row {
+    /// By `setting.category`.
+    #[schema(value_type = BTreeMap<String, f64>)]
     pub cells: BTreeMap<Cell, f64>,
+    /// By setting.
+    #[schema(value_type = BTreeMap<String, f64>)]
     pub tracks: BTreeMap<Setting, f64>,
     pub overall: Option<f64>,
+    /// By `setting.category`.
+    #[schema(value_type = BTreeMap<String, CellCounts>)]
     pub counts: BTreeMap<Cell, CellCounts>,
     pub graph: GraphMeans,
 }

@@ -3,6 +3,7 @@
 
 pub mod error;
 pub mod extract;
+pub mod openapi;
 
 use crate::domain::{CoordMode, Split};
 use crate::error::Error;
@@ -47,6 +48,7 @@ pub fn router(service: Service) -> Router {
         .route("/healthz", get(|| async { "ok" }))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics_text))
+        .route("/openapi.json", get(openapi::document))
         .fallback(not_found)
         .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
         .with_state(service)
@@ -95,6 +97,8 @@ async fn record_request(
     response
 }
 
+#[utoipa::path(get, path = "/metrics", tag = "operations",
+    responses((status = 200, description = "Prometheus metrics (OpenMetrics text)")))]
 async fn metrics_text(State(s): State<Service>) -> Response {
     (
         [(
@@ -110,6 +114,8 @@ async fn not_found() -> ApiError {
     Error::NotFound("no such route".into()).into()
 }
 
+#[utoipa::path(get, path = "/readyz", tag = "operations",
+    responses((status = 200, description = "The database answers"), (status = 503, description = "It does not")))]
 async fn readyz(State(s): State<Service>) -> Response {
     if s.ready().await {
         (StatusCode::OK, "ready").into_response()
@@ -122,11 +128,23 @@ async fn readyz(State(s): State<Service>) -> Response {
     }
 }
 
+#[utoipa::path(get, path = "/api/v1/benchmarks", tag = "benchmarks",
+    responses((status = 200, description = "Benchmarks, versions, item counts by split", body = openapi::BenchmarkList)))]
 async fn benchmarks(State(s): State<Service>, params: Params) -> ApiResult<Json<Value>> {
     params.only(&[])?;
     Ok(Json(json!({ "benchmarks": s.benchmarks().await? })))
 }
 
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items", tag = "benchmarks",
+    params(("b" = String, Path, description = "Benchmark id"),
+        ("split" = Option<Split>, Query), ("setting" = Option<crate::domain::Setting>, Query),
+        ("category" = Option<crate::domain::Category>, Query), ("domain" = Option<crate::domain::Domain>, Query),
+        ("horizon" = Option<crate::domain::Horizon>, Query),
+        ("cursor" = Option<String>, Query, description = "`next_cursor` of the previous page"),
+        ("limit" = Option<u32>, Query, description = "1 to 500, default 50")),
+    responses((status = 200, description = "A page of items; eval items carry no answer, target or reference", body = crate::service::ItemsPage),
+        (status = 400, description = "A bad parameter or cursor", body = openapi::ErrorBody),
+        (status = 404, description = "No such benchmark", body = openapi::ErrorBody)))]
 async fn items(
     State(s): State<Service>,
     Path(b): Path<String>,
@@ -148,6 +166,10 @@ async fn items(
     Ok(Json(serde_json::to_value(page).map_err(Error::internal)?))
 }
 
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}", tag = "benchmarks",
+    params(("b" = String, Path), ("id" = String, Path)),
+    responses((status = 200, description = "One item, as in the listing", body = Object),
+        (status = 404, description = "No such item", body = openapi::ErrorBody)))]
 async fn item(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
@@ -155,6 +177,10 @@ async fn item(
     Ok(Json(s.item(&b, &id).await?))
 }
 
+#[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",
+    params(("b" = String, Path), ("path" = String, Path, description = "The media path as the item gives it")),
+    responses((status = 200, description = "The file (range requests answer 206)"),
+        (status = 404, description = "No such file (or a path outside the media root)", body = openapi::ErrorBody)))]
 async fn media(
     State(s): State<Service>,
     Path((b, path)): Path<(String, String)>,
@@ -238,6 +264,16 @@ fn body_limit(s: &Service) -> usize {
     (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
 }
 
+#[utoipa::path(post, path = "/api/v1/benchmarks/{b}/submissions", tag = "submissions",
+    params(("b" = String, Path), ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first result")),
+    request_body(content = openapi::SubmitBody, description = "JSON; or application/x-ndjson whose first line is the metadata; gzip with Content-Encoding"),
+    responses((status = 201, description = "Scored and stored", body = crate::service::SubmitReply),
+        (status = 200, description = "A retried Idempotency-Key: the first result", body = crate::service::SubmitReply),
+        (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 404, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, description = "Invalid records, each named", body = openapi::ErrorBody),
+        (status = 429, description = "Quota used up (Retry-After)", body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
 async fn submit(
     State(s): State<Service>,
     Path(b): Path<String>,
@@ -273,6 +309,11 @@ async fn submit(
     })
 }
 
+#[utoipa::path(get, path = "/api/v1/submissions/{id}", tag = "submissions",
+    params(("id" = String, Path)),
+    responses((status = 200, description = "The row; per-item scores for the owner of a non-eval submission", body = crate::service::SubmissionView),
+        (status = 404, description = "No such submission, or another team's private one", body = openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
 async fn submission(
     State(s): State<Service>,
     Path(id): Path<String>,
@@ -286,6 +327,12 @@ async fn submission(
     Ok(Json(serde_json::to_value(view).map_err(Error::internal)?))
 }
 
+#[utoipa::path(patch, path = "/api/v1/submissions/{id}", tag = "submissions",
+    params(("id" = String, Path)), request_body = crate::service::SubmissionPatch,
+    responses((status = 200, body = crate::service::SubmissionView), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Not your team's", body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody),
+        (status = 422, body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
 async fn patch_submission(
     State(s): State<Service>,
     Path(id): Path<String>,
@@ -300,6 +347,12 @@ async fn patch_submission(
     Ok(Json(serde_json::to_value(view).map_err(Error::internal)?))
 }
 
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard", tag = "leaderboard",
+    params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
+        ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
+        ("format" = Option<String>, Query, description = "json (default), csv, md or latex")),
+    responses((status = 200, description = "Public rows ranked by overall, with 95% CIs", body = crate::service::Leaderboard),
+        (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 async fn leaderboard(
     State(s): State<Service>,
     Path(b): Path<String>,
@@ -334,6 +387,10 @@ async fn leaderboard(
     Ok(([(header::CONTENT_TYPE, content_type)], text).into_response())
 }
 
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/compare", tag = "leaderboard",
+    params(("b" = String, Path), ("a" = String, Query), ("b" = String, Query)),
+    responses((status = 200, description = "Per-figure deltas and paired-bootstrap p-values", body = crate::service::Comparison),
+        (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 async fn compare(
     State(s): State<Service>,
     Path(b): Path<String>,
@@ -349,6 +406,12 @@ async fn compare(
     ))
 }
 
+#[utoipa::path(post, path = "/api/v1/benchmarks/{b}/score", tag = "submissions",
+    params(("b" = String, Path)), request_body = openapi::SubmitBody,
+    responses((status = 200, description = "Per-item scores and the row; nothing is stored", body = crate::service::ScoreReply),
+        (status = 401, body = openapi::ErrorBody), (status = 403, description = "eval is refused", body = openapi::ErrorBody),
+        (status = 422, body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
 async fn score(
     State(s): State<Service>,
     Path(b): Path<String>,
@@ -380,6 +443,9 @@ struct Flags {
     hidden: Option<bool>,
 }
 
+#[utoipa::path(get, path = "/api/v1/admin/teams", tag = "admin",
+    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 403, body = openapi::ErrorBody)),
+    security(("admin" = [])))]
 async fn admin_teams(State(s): State<Service>, Bearer(token): Bearer) -> ApiResult<Json<Value>> {
     s.authorize_admin(token.as_deref())?;
     let teams: Vec<Value> = s
@@ -391,6 +457,10 @@ async fn admin_teams(State(s): State<Service>, Bearer(token): Bearer) -> ApiResu
     Ok(Json(json!({ "teams": teams })))
 }
 
+#[utoipa::path(post, path = "/api/v1/admin/teams", tag = "admin", request_body = openapi::NewTeamBody,
+    responses((status = 201, description = "The team and its token (shown once)", body = Object), (status = 401, body = openapi::ErrorBody),
+        (status = 403, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    security(("admin" = [])))]
 async fn admin_create_team(
     State(s): State<Service>,
     Bearer(token): Bearer,
@@ -408,6 +478,9 @@ async fn admin_create_team(
         .into_response())
 }
 
+#[utoipa::path(post, path = "/api/v1/admin/teams/{name}/token", tag = "admin", params(("name" = String, Path)),
+    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)),
+    security(("admin" = [])))]
 async fn admin_rotate_token(
     State(s): State<Service>,
     Path(name): Path<String>,
@@ -419,6 +492,10 @@ async fn admin_rotate_token(
     ))
 }
 
+#[utoipa::path(post, path = "/api/v1/admin/submissions/{id}", tag = "admin", params(("id" = String, Path)),
+    request_body = openapi::FlagsBody,
+    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)),
+    security(("admin" = [])))]
 async fn admin_flags(
     State(s): State<Service>,
     Path(id): Path<String>,
