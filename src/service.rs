@@ -461,7 +461,8 @@ impl Service {
             ));
         }
         let version = self.inner.store.version(benchmark, None).await?;
-        let request_hash = request_hash(&request);
+        // Only a request with a key can be replayed, so only it needs the hash.
+        let request_hash = idempotency_key.map(|_| request_hash(&request));
         let team_lock = {
             let mut locks = self.inner.team_locks.lock().await;
             locks.entry(team.pk).or_default().clone()
@@ -475,7 +476,7 @@ impl Service {
                 ));
             }
             if let Some(first) = self.inner.store.submission_by_key(team.pk, key).await? {
-                return if first.request_hash.as_deref() == Some(request_hash.as_str()) {
+                return if first.request_hash == request_hash {
                     Ok(Submitted::Replayed(SubmitReply {
                         id: first.id,
                         row: first.row,
@@ -494,7 +495,7 @@ impl Service {
         }
 
         let set = self.scoring_set(&version).await?;
-        let records_json = Value::Array(request.predictions.clone()).to_string();
+        let records_json = serde_json::to_string(&request.predictions).map_err(Error::internal)?;
         let bodies = Self::read_records(&set, request.split, request.predictions)?;
         let scores = self
             .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
@@ -518,7 +519,7 @@ impl Service {
                 records: records_json,
                 scores: stored,
                 idempotency_key: idempotency_key.map(str::to_string),
-                request_hash: Some(request_hash),
+                request_hash,
             })
             .await?;
         self.bump();
