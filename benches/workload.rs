@@ -305,4 +305,3 @@ pub fn prediction(rng: &mut Rng, item: &Item) -> PredictionBody {
         }
     }
 }
-

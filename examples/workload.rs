@@ -11,12 +11,16 @@ use serde_json::json;
 use std::io::Write;
 
 fn main() -> std::io::Result<()> {
-    let out = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "workload".into()));
+    let out =
+        std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "workload".into()));
     let bundle = out.join("bundle");
     std::fs::create_dir_all(&bundle)?;
     let mut rng = workload::Rng(2027);
     let items = workload::items(&mut rng);
-    let predictions: Vec<_> = items.iter().map(|b| workload::prediction(&mut rng, &b.item)).collect();
+    let predictions: Vec<_> = items
+        .iter()
+        .map(|b| workload::prediction(&mut rng, &b.item))
+        .collect();
 
     std::fs::write(
         bundle.join("benchmark.json"),
@@ -25,7 +29,11 @@ fn main() -> std::io::Result<()> {
         .to_string(),
     )?;
     let mut samples = std::fs::File::create(bundle.join("samples.jsonl"))?;
-    writeln!(samples, "{}", json!({"id": "s", "split": "eval", "domain": "human", "horizon": "short"}))?;
+    writeln!(
+        samples,
+        "{}",
+        json!({"id": "s", "split": "eval", "domain": "human", "horizon": "short"})
+    )?;
     let mut file = std::fs::File::create(bundle.join("items.jsonl"))?;
     for b in &items {
         writeln!(file, "{}", serde_json::to_string(&b.item)?)?;
@@ -35,7 +43,9 @@ fn main() -> std::io::Result<()> {
     for (b, p) in items.iter().zip(&predictions) {
         let record = json!({"item": b.item.id, "body": p});
         let mut flat = serde_json::to_value(p)?;
-        flat.as_object_mut().expect("a body is an object").insert("item".into(), record["item"].clone());
+        flat.as_object_mut()
+            .expect("a body is an object")
+            .insert("item".into(), record["item"].clone());
         writeln!(lines, "{flat}")?;
         records.push(flat);
     }
@@ -43,6 +53,10 @@ fn main() -> std::io::Result<()> {
         out.join("submission.json"),
         json!({"split": "eval", "model": {"name": "workload"}, "public": false, "predictions": records}).to_string(),
     )?;
-    eprintln!("wrote {} items and predictions to {}", items.len(), out.display());
+    eprintln!(
+        "wrote {} items and predictions to {}",
+        items.len(),
+        out.display()
+    );
     Ok(())
 }

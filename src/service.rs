@@ -20,7 +20,6 @@ use serde_json::Value;
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 use tokio::sync::Mutex;
 
 /// The splits whose items may be shown with their ground truth.
@@ -39,9 +38,8 @@ struct Inner {
     sets: Mutex<HashMap<i64, Arc<ScoringSet>>>,
     /// One lock per team, so that a quota check and the insert it allows are not interleaved.
     team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
-    /// Bumped by every write this process makes; cached leaderboards of an older one are stale.
-    generation: AtomicU64,
-    boards: Mutex<HashMap<BoardKey, (u64, Arc<Leaderboard>)>>,
+    /// Leaderboards by what they rank, with the store generation they were computed at.
+    boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
     telemetry: crate::telemetry::Telemetry,
 }
 
@@ -244,7 +242,6 @@ impl Service {
                 config,
                 sets: Mutex::new(HashMap::new()),
                 team_locks: Mutex::new(HashMap::new()),
-                generation: AtomicU64::new(0),
                 boards: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),
             }),
@@ -262,10 +259,6 @@ impl Service {
     /// The metrics the transports record into and `/metrics` renders.
     pub fn telemetry(&self) -> &crate::telemetry::Telemetry {
         &self.inner.telemetry
-    }
-
-    fn bump(&self) {
-        self.inner.generation.fetch_add(1, Ordering::SeqCst);
     }
 
     /// The scoring set of a version, built on first use.
@@ -522,7 +515,6 @@ impl Service {
                 request_hash,
             })
             .await?;
-        self.bump();
         self.inner
             .telemetry
             .submissions
@@ -664,7 +656,6 @@ impl Service {
             .store
             .update_submission(record.pk, patch.public, model.as_ref())
             .await?;
-        self.bump();
         self.submission(id, Some(team)).await
     }
 
@@ -713,7 +704,6 @@ impl Service {
             .store
             .set_flags(record.pk, baseline, hidden)
             .await?;
-        self.bump();
         Ok(())
     }
 
@@ -752,7 +742,8 @@ impl Service {
             split,
             filter,
         };
-        let generation = self.inner.generation.load(Ordering::SeqCst);
+        // The store's generation changes with every change to submissions, from any process.
+        let generation = version.generation;
         if let Some((g, board)) = self.inner.boards.lock().await.get(&key)
             && *g == generation
         {
@@ -918,7 +909,6 @@ impl Service {
                 .await?;
             progress(done + 1, total);
         }
-        self.bump();
         Ok(total)
     }
 

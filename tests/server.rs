@@ -933,3 +933,33 @@ async fn the_openapi_document_covers_every_route() {
     }
     s.stop().await;
 }
+
+#[tokio::test]
+async fn the_cached_leaderboard_follows_changes_made_by_other_processes() {
+    let s = case101().await;
+    let (status, _, _) = s
+        .post(
+            &format!("{B}/submissions"),
+            Some(&s.tokens[0]),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    assert_eq!(status, 201);
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    assert_eq!(board["rows"].as_array().unwrap().len(), 1);
+    // Another connection (as `chronograph rescore` or an operator would) changes the store.
+    let pool = sqlx::SqlitePool::connect(&format!(
+        "sqlite://{}",
+        s.dir.path().join("chronograph.db").display()
+    ))
+    .await
+    .unwrap();
+    sqlx::query("UPDATE submissions SET public = 0")
+        .execute(&pool)
+        .await
+        .unwrap();
+    pool.close().await;
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    assert_eq!(board["rows"], json!([]), "the cached board is stale");
+    s.stop().await;
+}

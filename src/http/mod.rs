@@ -63,6 +63,8 @@ pub fn router(service: Service) -> Router {
                 tracing::info_span!("request", id = %id, method = %req.method(), path = %req.uri().path())
             }),
         )
+        // A bug must still answer in the error shape (and be logged), never drop the connection.
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(panic_response))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
 }
@@ -108,6 +110,15 @@ async fn metrics_text(State(s): State<Service>) -> Response {
         s.telemetry().render(),
     )
         .into_response()
+}
+
+fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let cause = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("a panic");
+    ApiError(Error::Internal(format!("panic in a handler: {cause}"))).into_response()
 }
 
 async fn not_found() -> ApiError {

@@ -19,6 +19,8 @@ pub struct BenchmarkVersion {
     pub description: String,
     pub metrics: String,
     pub imported_at: String,
+    /// The store's generation when this was read: it changes with every change to submissions.
+    pub generation: i64,
 }
 
 /// A media file of a version: the path items give, where it is kept, its size.
@@ -57,7 +59,18 @@ fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
         description: row.get("description"),
         metrics: row.get("metrics"),
         imported_at: row.get("imported_at"),
+        generation: row.get("generation"),
     }
+}
+
+/// Versions with the store's generation, read in the same statement.
+macro_rules! versions {
+    ($rest:literal) => {
+        concat!(
+            "SELECT v.*, (SELECT value FROM meta WHERE key = 'generation') AS generation FROM benchmark_versions v ",
+            $rest
+        )
+    };
 }
 
 fn parse<T: std::str::FromStr<Err = String>>(s: &str) -> Result<T> {
@@ -185,7 +198,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
-        let version = sqlx::query("SELECT * FROM benchmark_versions WHERE pk = ?")
+        let version = sqlx::query(versions!("WHERE v.pk = ?"))
             .bind(pk)
             .fetch_one(&mut *tx)
             .await?;
@@ -195,7 +208,7 @@ impl Store {
 
     /// Every imported version, newest first.
     pub async fn versions(&self) -> Result<Vec<BenchmarkVersion>> {
-        let rows = sqlx::query("SELECT * FROM benchmark_versions ORDER BY pk DESC")
+        let rows = sqlx::query(versions!("ORDER BY v.pk DESC"))
             .fetch_all(&self.pool)
             .await?;
         Ok(rows.iter().map(version_of).collect())
@@ -209,16 +222,16 @@ impl Store {
     ) -> Result<BenchmarkVersion> {
         let row = match version {
             Some(v) => {
-                sqlx::query("SELECT * FROM benchmark_versions WHERE benchmark = ? AND version = ?")
+                sqlx::query(versions!("WHERE v.benchmark = ? AND v.version = ?"))
                     .bind(benchmark)
                     .bind(v)
                     .fetch_optional(&self.pool)
                     .await?
             }
             None => {
-                sqlx::query(
-                    "SELECT * FROM benchmark_versions WHERE benchmark = ? ORDER BY pk DESC LIMIT 1",
-                )
+                sqlx::query(versions!(
+                    "WHERE v.benchmark = ? ORDER BY v.pk DESC LIMIT 1"
+                ))
                 .bind(benchmark)
                 .fetch_optional(&self.pool)
                 .await?
