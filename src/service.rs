@@ -137,6 +137,10 @@ pub struct SubmissionPatch {
     /// A new model name (the other model fields stay).
     #[serde(default)]
     pub name: Option<String>,
+    /// Makes this (public) submission the team's entry for its model name: the leaderboard then
+    /// shows it alone for the team and model name. `false` unmarks it.
+    #[serde(default)]
+    pub entry: Option<bool>,
 }
 
 /// Which part of a split a leaderboard ranks.
@@ -277,9 +281,15 @@ impl Service {
         Ok(set)
     }
 
-    /// Whether the database answers (readiness).
+    /// Readiness: the database answers and a benchmark is loaded.
     pub async fn ready(&self) -> bool {
         self.inner.store.ping().await
+            && self
+                .inner
+                .store
+                .versions()
+                .await
+                .is_ok_and(|v| !v.is_empty())
     }
 
     pub async fn benchmarks(&self) -> Result<Vec<BenchmarkSummary>> {
@@ -652,10 +662,24 @@ impl Service {
             }
             None => None,
         };
+        if patch.entry == Some(true) && !(patch.public.unwrap_or(record.public)) {
+            return Err(Error::invalid(
+                "invalid change",
+                vec![Detail {
+                    record: id.into(),
+                    field: "entry".into(),
+                    message: "only a public submission can be an entry".into(),
+                }],
+            ));
+        }
         self.inner
             .store
             .update_submission(record.pk, patch.public, model.as_ref())
             .await?;
+        if let Some(entry) = patch.entry {
+            let updated = self.inner.store.submission(id).await?;
+            self.inner.store.set_entry(&updated, entry).await?;
+        }
         self.submission(id, Some(team)).await
     }
 
@@ -752,8 +776,24 @@ impl Service {
         let set = self.scoring_set(&version).await?;
         let bootstrap = self.inner.config.leaderboard;
         let mut rows = Vec::new();
-        for record in self.inner.store.board(version.pk, split).await? {
-            if record.fingerprint != set.fingerprint {
+        let records = self.inner.store.board(version.pk, split).await?;
+        // Where a team marked an entry for a model name, that one stands alone for it.
+        let model_name = |r: &SubmissionRecord| {
+            r.model
+                .get("name")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .to_string()
+        };
+        let entries: std::collections::HashSet<(i64, String)> = records
+            .iter()
+            .filter(|r| r.entry)
+            .map(|r| (r.team_pk, model_name(r)))
+            .collect();
+        for record in records {
+            if record.fingerprint != set.fingerprint
+                || (!record.entry && entries.contains(&(record.team_pk, model_name(&record))))
+            {
                 continue;
             }
             let items = self.board_items(&set, &record, filter).await?;

@@ -963,3 +963,69 @@ async fn the_cached_leaderboard_follows_changes_made_by_other_processes() {
     assert_eq!(board["rows"], json!([]), "the cached board is stale");
     s.stop().await;
 }
+
+#[tokio::test]
+async fn a_team_entry_stands_alone_for_its_model_name() {
+    let s = case101().await;
+    let a = s.tokens[0].clone();
+    let path = format!("{B}/submissions");
+    let mut ids = Vec::new();
+    for _ in 0..2 {
+        let (_, _, r) = s
+            .post(
+                &path,
+                Some(&a),
+                &submission_body("case-101", "eval", true, "same model"),
+            )
+            .await;
+        ids.push(r["id"].as_str().unwrap().to_string());
+    }
+    let (_, _, other) = s
+        .post(
+            &path,
+            Some(&a),
+            &submission_body("case-101", "eval", true, "other model"),
+        )
+        .await;
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    assert_eq!(board["rows"].as_array().unwrap().len(), 3);
+    let r = s
+        .client
+        .patch(s.url(&format!("/api/v1/submissions/{}", ids[1])))
+        .bearer_auth(&a)
+        .json(&json!({"entry": true}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    let shown: Vec<&str> = board["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["submission"].as_str().unwrap())
+        .collect();
+    assert_eq!(shown.len(), 2, "{shown:?}");
+    assert!(shown.contains(&ids[1].as_str()) && shown.contains(&other["id"].as_str().unwrap()));
+    // A private submission cannot be an entry.
+    let (_, _, private) = s
+        .post(
+            &path,
+            Some(&a),
+            &submission_body("case-101", "eval", false, "same model"),
+        )
+        .await;
+    let r = s
+        .client
+        .patch(s.url(&format!(
+            "/api/v1/submissions/{}",
+            private["id"].as_str().unwrap()
+        )))
+        .bearer_auth(&a)
+        .json(&json!({"entry": true}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422);
+    s.stop().await;
+}

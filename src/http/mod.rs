@@ -126,7 +126,7 @@ async fn not_found() -> ApiError {
 }
 
 #[utoipa::path(get, path = "/readyz", tag = "operations",
-    responses((status = 200, description = "The database answers"), (status = 503, description = "It does not")))]
+    responses((status = 200, description = "The database answers and a benchmark is loaded"), (status = 503, description = "Not yet")))]
 async fn readyz(State(s): State<Service>) -> Response {
     if s.ready().await {
         (StatusCode::OK, "ready").into_response()

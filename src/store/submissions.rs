@@ -51,6 +51,8 @@ pub struct SubmissionRecord {
     pub public: bool,
     pub baseline: bool,
     pub hidden: bool,
+    /// The team's entry for this model name.
+    pub entry: bool,
     pub created_at: String,
     pub metrics: String,
     pub fingerprint: String,
@@ -86,6 +88,7 @@ fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
         public: r.get::<i64, _>("public") != 0,
         baseline: r.get::<i64, _>("baseline") != 0,
         hidden: r.get::<i64, _>("hidden") != 0,
+        entry: r.get::<i64, _>("entry") != 0,
         created_at: r.get("created_at"),
         metrics: r.get("metrics"),
         fingerprint: r.get("fingerprint"),
@@ -256,6 +259,31 @@ impl Store {
                 .execute(&self.pool)
                 .await?;
         }
+        Ok(())
+    }
+
+    /// Makes a submission its team's entry for its model name, and no other of the team's
+    /// submissions of that model name, version and split; or stops it being the entry.
+    pub async fn set_entry(&self, record: &SubmissionRecord, entry: bool) -> Result<()> {
+        let mut tx = self.pool.begin().await?;
+        if entry {
+            sqlx::query(
+                "UPDATE submissions SET entry = 0 WHERE team_pk = ? AND version_pk = ? AND split = ?
+                 AND json_extract(model, '$.name') = json_extract(?, '$.name')",
+            )
+            .bind(record.team_pk)
+            .bind(record.version_pk)
+            .bind(record.split.as_str())
+            .bind(record.model.to_string())
+            .execute(&mut *tx)
+            .await?;
+        }
+        sqlx::query("UPDATE submissions SET entry = ? WHERE pk = ?")
+            .bind(entry)
+            .bind(record.pk)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
         Ok(())
     }
 
