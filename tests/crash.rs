@@ -165,3 +165,62 @@ async fn acknowledged_submissions_survive_sigkill() {
         acknowledged.len()
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_drains_requests_in_flight_and_exits_0() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = chronograph(dir.path())
+        .arg("import")
+        .arg(conformance("case-101").join("bundle"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let out = chronograph(dir.path())
+        .args(["team", "create", "t"])
+        .output()
+        .unwrap();
+    let token = String::from_utf8(out.stdout).unwrap().trim().to_string();
+    let (mut child, base) = start(dir.path());
+    let body = submission_body("case-101", "eval", true, "m");
+    let client = reqwest::Client::new();
+    // Several submissions in flight, then SIGTERM while they are being scored and stored.
+    let mut tasks = Vec::new();
+    for _ in 0..4 {
+        let (client, url, token, body) = (
+            client.clone(),
+            format!("{base}/api/v1/benchmarks/cgtest/submissions"),
+            token.clone(),
+            body.clone(),
+        );
+        tasks.push(tokio::spawn(async move {
+            client
+                .post(&url)
+                .bearer_auth(&token)
+                .json(&body)
+                .send()
+                .await
+                .map(|r| r.status().as_u16())
+        }));
+    }
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let mut drained = 0;
+    for t in tasks {
+        // A request the server had accepted completes; one it had not yet accepted is refused
+        // by the closed listener. None is cut off half-way.
+        if let Ok(status) = t.await.unwrap() {
+            assert_eq!(status, 201);
+            drained += 1;
+        }
+    }
+    assert!(drained >= 1, "no request was in flight at SIGTERM");
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exit status {status:?}");
+}

@@ -79,3 +79,45 @@ impl IntoResponse for ApiError {
 }
 
 pub type ApiResult<T> = Result<T, ApiError>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn an_internal_error_tells_the_client_nothing() {
+        let response =
+            ApiError(Error::Internal("disk full at /var/lib/secret.db".into())).into_response();
+        assert_eq!(response.status(), StatusCode::INTERNAL_SERVER_ERROR);
+        let body = axum::body::to_bytes(response.into_body(), 1 << 16)
+            .await
+            .unwrap();
+        let text = String::from_utf8(body.to_vec()).unwrap();
+        assert!(text.contains("\"code\":\"internal\""), "{text}");
+        assert!(!text.contains("disk") && !text.contains("secret"), "{text}");
+    }
+
+    #[test]
+    fn every_error_has_its_status() {
+        let cases = [
+            (Error::BadRequest(String::new()), 400),
+            (Error::Unauthenticated, 401),
+            (Error::Forbidden(String::new()), 403),
+            (Error::NotFound(String::new()), 404),
+            (Error::Conflict(String::new()), 409),
+            (Error::TooLarge(String::new()), 413),
+            (Error::invalid("", vec![]), 422),
+            (
+                Error::QuotaExceeded {
+                    message: String::new(),
+                    retry_after: Some(5),
+                },
+                429,
+            ),
+            (Error::Internal(String::new()), 500),
+        ];
+        for (e, status) in cases {
+            assert_eq!(status_of(&e).0.as_u16(), status, "{e:?}");
+        }
+    }
+}
