@@ -17,7 +17,7 @@ use workload::{Rng, items, prediction};
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn bench(c: &mut Criterion) {
-    let mut rng = Rng(2027);
+    let mut rng = Rng::new(2027);
     let items = items(&mut rng);
     assert_eq!(items.len(), 1811);
     let with_trace = items

@@ -6,22 +6,22 @@
 #![allow(dead_code)]
 
 use chronograph::domain::*;
+use chronograph::metrics::bootstrap::SplitMix;
 use serde_json::{Value, json};
 
 pub fn round3(x: f64) -> f64 {
     (x * 1000.0).round() / 1000.0
 }
 
-/// splitmix64: a small deterministic generator, so the bench needs no seed files.
-pub struct Rng(pub u64);
+/// A small deterministic generator over the library's splitmix64, so the bench needs no seed files.
+pub struct Rng(SplitMix);
 
 impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(SplitMix(seed))
+    }
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize

@@ -15,7 +15,7 @@ fn main() -> std::io::Result<()> {
         std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "workload".into()));
     let bundle = out.join("bundle");
     std::fs::create_dir_all(&bundle)?;
-    let mut rng = workload::Rng(2027);
+    let mut rng = workload::Rng::new(2027);
     let items = workload::items(&mut rng);
     let predictions: Vec<_> = items
         .iter()

@@ -5,26 +5,13 @@
 
 mod common;
 
-use common::{conformance, submission_body};
+use common::{command, conformance, start_server, submission_body};
 use serde_json::Value;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 
 fn chronograph(dir: &Path, args: &[&str]) -> Output {
     command(dir).args(args).output().unwrap()
-}
-
-fn command(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_chronograph"));
-    c.current_dir(dir)
-        .env("CHRONOGRAPH__DATABASE__PATH", dir.join("cg.db"))
-        .env("CHRONOGRAPH__MEDIA__ROOT", dir.join("media"))
-        .env("CHRONOGRAPH__SERVER__HTTP_ADDR", "127.0.0.1:0")
-        .env("CHRONOGRAPH__LOG__LEVEL", "warn")
-        .arg("--config")
-        .arg(dir.join("absent.toml"));
-    c
 }
 
 fn text(b: &[u8]) -> String {
@@ -100,21 +87,7 @@ fn every_invalid_bundle_case_is_refused_by_import() {
 #[test]
 fn teams_tokens_and_a_running_server_that_sees_them() {
     let dir = tempfile::tempdir().unwrap();
-    let mut child = command(dir.path())
-        .arg("serve")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let base = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap()
-        .to_string();
+    let (mut child, base) = start_server(dir.path());
     let rt = tokio::runtime::Runtime::new().unwrap();
     let client = reqwest::Client::new();
     let get = |path: &str| {
@@ -205,21 +178,7 @@ fn rescore_recomputes_every_submission_with_the_parameters_in_force() {
     let token = text(&chronograph(dir.path(), &["team", "create", "t"]).stdout)
         .trim()
         .to_string();
-    let mut child = command(dir.path())
-        .arg("serve")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let base = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap()
-        .to_string();
+    let (mut child, base) = start_server(dir.path());
     let rt = tokio::runtime::Runtime::new().unwrap();
     let client = reqwest::Client::new();
     let r = rt

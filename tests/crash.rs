@@ -5,69 +5,15 @@
 
 mod common;
 
-use common::{conformance, submission_body};
+use common::{import_with_teams, start_server as start, submission_body};
 use serde_json::Value;
-use std::io::{BufRead, BufReader};
-use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
-
-fn chronograph(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_chronograph"));
-    c.current_dir(dir)
-        .env("CHRONOGRAPH__DATABASE__PATH", dir.join("cg.db"))
-        .env("CHRONOGRAPH__MEDIA__ROOT", dir.join("media"))
-        .env("CHRONOGRAPH__SERVER__HTTP_ADDR", "127.0.0.1:0")
-        .env("CHRONOGRAPH__QUOTAS__EVAL_PER_DAY", "100000")
-        .env("CHRONOGRAPH__QUOTAS__EVAL_TOTAL", "100000")
-        .env("CHRONOGRAPH__LOG__LEVEL", "warn")
-        .arg("--config")
-        .arg(dir.join("absent.toml"));
-    c
-}
-
-/// Starts the server and returns it with its base URL (read from its first line of output).
-fn start(dir: &Path) -> (Child, String) {
-    let mut child = chronograph(dir)
-        .arg("serve")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let base = line
-        .trim()
-        .strip_prefix("listening on ")
-        .expect("the address line")
-        .to_string();
-    (child, base)
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn acknowledged_submissions_survive_sigkill() {
     let dir = tempfile::tempdir().unwrap();
-    let out = chronograph(dir.path())
-        .arg("import")
-        .arg(conformance("case-101").join("bundle"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let mut tokens = Vec::new();
-    for t in 0..3 {
-        let out = chronograph(dir.path())
-            .args(["team", "create", &format!("team-{t}")])
-            .output()
-            .unwrap();
-        assert!(out.status.success());
-        tokens.push(String::from_utf8(out.stdout).unwrap().trim().to_string());
-    }
+    let tokens = import_with_teams(dir.path(), "case-101", 3);
     let body = submission_body("case-101", "eval", true, "m");
     let client = reqwest::Client::new();
     let mut acknowledged: Vec<(String, Value)> = Vec::new();
@@ -169,17 +115,7 @@ async fn acknowledged_submissions_survive_sigkill() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_drains_requests_in_flight_and_exits_0() {
     let dir = tempfile::tempdir().unwrap();
-    let out = chronograph(dir.path())
-        .arg("import")
-        .arg(conformance("case-101").join("bundle"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let out = chronograph(dir.path())
-        .args(["team", "create", "t"])
-        .output()
-        .unwrap();
-    let token = String::from_utf8(out.stdout).unwrap().trim().to_string();
+    let token = import_with_teams(dir.path(), "case-101", 1).remove(0);
     let (mut child, base) = start(dir.path());
     let body = submission_body("case-101", "eval", true, "m");
     let client = reqwest::Client::new();

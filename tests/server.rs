@@ -989,15 +989,14 @@ async fn a_team_entry_stands_alone_for_its_model_name() {
         .await;
     let (_, board) = s.get(&format!("{B}/leaderboard")).await;
     assert_eq!(board["rows"].as_array().unwrap().len(), 3);
-    let r = s
-        .client
-        .patch(s.url(&format!("/api/v1/submissions/{}", ids[1])))
-        .bearer_auth(&a)
-        .json(&json!({"entry": true}))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), 200);
+    let (status, _) = s
+        .patch(
+            &format!("/api/v1/submissions/{}", ids[1]),
+            &a,
+            &json!({"entry": true}),
+        )
+        .await;
+    assert_eq!(status, 200);
     let (_, board) = s.get(&format!("{B}/leaderboard")).await;
     let shown: Vec<&str> = board["rows"]
         .as_array()

@@ -160,7 +160,7 @@ async fn items(
     State(s): State<Service>,
     Path(b): Path<String>,
     params: Params,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<crate::service::ItemsPage>> {
     params.only(&[
         "split", "setting", "category", "domain", "horizon", "cursor", "limit",
     ])?;
@@ -171,10 +171,10 @@ async fn items(
         domain: params.parse("domain")?,
         horizon: params.parse("horizon")?,
     };
-    let page = s
-        .items(&b, &filter, params.get("cursor"), params.parse("limit")?)
-        .await?;
-    Ok(Json(serde_json::to_value(page).map_err(Error::internal)?))
+    Ok(Json(
+        s.items(&b, &filter, params.get("cursor"), params.parse("limit")?)
+            .await?,
+    ))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}", tag = "benchmarks",
@@ -275,6 +275,17 @@ fn body_limit(s: &Service) -> usize {
     (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
 }
 
+/// A JSON body read within the limit and converted to `T`; `part` names it in errors.
+async fn typed_body<T: serde::de::DeserializeOwned>(
+    s: &Service,
+    headers: &HeaderMap,
+    body: Body,
+    part: &str,
+) -> Result<T, Error> {
+    let bytes = extract::read_body(headers, body, body_limit(s)).await?;
+    extract::typed(extract::json_body(&bytes)?, part)
+}
+
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/submissions", tag = "submissions",
     params(("b" = String, Path), ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first result")),
     request_body(content = openapi::SubmitBody, description = "JSON; or application/x-ndjson whose first line is the metadata; gzip with Content-Encoding"),
@@ -329,13 +340,12 @@ async fn submission(
     State(s): State<Service>,
     Path(id): Path<String>,
     Bearer(token): Bearer,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<crate::service::SubmissionView>> {
     let caller = match token {
         Some(t) => Some(s.authenticate(Some(&t)).await?),
         None => None,
     };
-    let view = s.submission(&id, caller.as_ref()).await?;
-    Ok(Json(serde_json::to_value(view).map_err(Error::internal)?))
+    Ok(Json(s.submission(&id, caller.as_ref()).await?))
 }
 
 #[utoipa::path(patch, path = "/api/v1/submissions/{id}", tag = "submissions",
@@ -350,12 +360,10 @@ async fn patch_submission(
     Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<crate::service::SubmissionView>> {
     let team = s.authenticate(token.as_deref()).await?;
-    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
-    let patch: SubmissionPatch = extract::typed(extract::json_body(&bytes)?, "change")?;
-    let view = s.patch_submission(&id, &team, patch).await?;
-    Ok(Json(serde_json::to_value(view).map_err(Error::internal)?))
+    let patch: SubmissionPatch = typed_body(&s, &headers, body, "change").await?;
+    Ok(Json(s.patch_submission(&id, &team, patch).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard", tag = "leaderboard",
@@ -406,15 +414,13 @@ async fn compare(
     State(s): State<Service>,
     Path(b): Path<String>,
     params: Params,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<crate::service::Comparison>> {
     params.only(&["a", "b"])?;
     let (Some(a), Some(other)) = (params.get("a"), params.get("b")) else {
         return Err(Error::BadRequest("compare takes two submissions: `?a=…&b=…`".into()).into());
     };
     let comparison = s.compare(&b, a, other).await?;
-    Ok(Json(
-        serde_json::to_value(comparison).map_err(Error::internal)?,
-    ))
+    Ok(Json(comparison))
 }
 
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/score", tag = "submissions",
@@ -429,14 +435,14 @@ async fn score(
     Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<crate::service::ScoreReply>> {
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
     let (meta, predictions) = submission_body(&headers, &bytes)?;
     let reply = s
         .score(&team, &b, meta.split, meta.coord_mode, predictions)
         .await?;
-    Ok(Json(serde_json::to_value(reply).map_err(Error::internal)?))
+    Ok(Json(reply))
 }
 
 #[derive(Deserialize)]
@@ -479,8 +485,7 @@ async fn admin_create_team(
     body: Body,
 ) -> ApiResult<Response> {
     s.authorize_admin(token.as_deref())?;
-    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
-    let new: NewTeam = extract::typed(extract::json_body(&bytes)?, "team")?;
+    let new: NewTeam = typed_body(&s, &headers, body, "team").await?;
     let (team, token) = s.create_team(&new.name).await?;
     Ok((
         StatusCode::CREATED,
@@ -515,8 +520,7 @@ async fn admin_flags(
     body: Body,
 ) -> ApiResult<Json<Value>> {
     s.authorize_admin(token.as_deref())?;
-    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
-    let flags: Flags = extract::typed(extract::json_body(&bytes)?, "flags")?;
+    let flags: Flags = typed_body(&s, &headers, body, "flags").await?;
     s.set_flags(&id, flags.baseline, flags.hidden).await?;
     Ok(Json(
         json!({"id": id, "baseline": flags.baseline, "hidden": flags.hidden}),

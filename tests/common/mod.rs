@@ -7,7 +7,9 @@ use chronograph::config::Config;
 use chronograph::service::Service;
 use chronograph::store::Store;
 use serde_json::{Value, json};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 
 pub fn conformance(case: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -132,6 +134,20 @@ impl TestServer {
         (status, headers, r.json().await.unwrap_or(Value::Null))
     }
 
+    /// PATCHes JSON with a token; returns status and body.
+    pub async fn patch(&self, path: &str, token: &str, body: &Value) -> (u16, Value) {
+        let r = self
+            .client
+            .patch(self.url(path))
+            .bearer_auth(token)
+            .json(body)
+            .send()
+            .await
+            .unwrap();
+        let status = r.status().as_u16();
+        (status, r.json().await.unwrap_or(Value::Null))
+    }
+
     /// Stops the server, draining requests in flight.
     pub async fn stop(mut self) {
         if let Some(s) = self.stop.take() {
@@ -185,4 +201,63 @@ pub fn differences(path: &str, expected: &Value, actual: &Value) -> Vec<String> 
         (e, a) => out.push(format!("{path}: {e} != {a}")),
     }
     out
+}
+
+/// The `chronograph` binary working on a database and media root in `dir`, listening on port 0.
+pub fn command(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_chronograph"));
+    c.current_dir(dir)
+        .env("CHRONOGRAPH__DATABASE__PATH", dir.join("cg.db"))
+        .env("CHRONOGRAPH__MEDIA__ROOT", dir.join("media"))
+        .env("CHRONOGRAPH__SERVER__HTTP_ADDR", "127.0.0.1:0")
+        .env("CHRONOGRAPH__QUOTAS__EVAL_PER_DAY", "100000")
+        .env("CHRONOGRAPH__QUOTAS__EVAL_TOTAL", "100000")
+        .env("CHRONOGRAPH__LOG__LEVEL", "warn")
+        .arg("--config")
+        .arg(dir.join("absent.toml"));
+    c
+}
+
+/// Runs `chronograph serve` in `dir`; returns the process and its base URL (from its first line).
+pub fn start_server(dir: &Path) -> (Child, String) {
+    let mut child = command(dir)
+        .arg("serve")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let base = line
+        .trim()
+        .strip_prefix("listening on ")
+        .expect("the address line")
+        .to_string();
+    (child, base)
+}
+
+/// Imports a conformance case's bundle and creates teams with the binary; returns their tokens.
+pub fn import_with_teams(dir: &Path, case: &str, teams: usize) -> Vec<String> {
+    let out = command(dir)
+        .arg("import")
+        .arg(conformance(case).join("bundle"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (0..teams)
+        .map(|t| {
+            let out = command(dir)
+                .args(["team", "create", &format!("team-{t}")])
+                .output()
+                .unwrap();
+            assert!(out.status.success());
+            String::from_utf8(out.stdout).unwrap().trim().to_string()
+        })
+        .collect()
 }
