@@ -281,11 +281,31 @@ async fn serve(config: Config) -> Result<(), Failure> {
     let addr = listener
         .local_addr()
         .map_err(|e| Failure::Failed(e.to_string()))?;
-    tracing::info!(%addr, database = %config.database.path, "listening");
-    println!("listening on http://{addr}");
-    crate::server::run(listener, service.clone(), crate::server::shutdown_signal())
+    let grpc = tokio::net::TcpListener::bind(&config.server.grpc_addr)
         .await
-        .map_err(|e| Failure::Failed(format!("the server stopped: {e}")))?;
+        .map_err(|e| {
+            Failure::Failed(format!("cannot listen on {}: {e}", config.server.grpc_addr))
+        })?;
+    let grpc_addr = grpc
+        .local_addr()
+        .map_err(|e| Failure::Failed(e.to_string()))?;
+    tracing::info!(%addr, %grpc_addr, database = %config.database.path, "listening");
+    // Scripts read these two lines for the addresses (port 0 picks free ones); a closed
+    // standard output must not stop the server.
+    {
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "listening on http://{addr}");
+        let _ = writeln!(out, "grpc on http://{grpc_addr}");
+        let _ = out.flush();
+    }
+    crate::server::run(
+        listener,
+        grpc,
+        service.clone(),
+        crate::server::shutdown_signal(),
+    )
+    .await
+    .map_err(|e| Failure::Failed(format!("the server stopped: {e}")))?;
     service.store().close().await;
     Ok(())
 }

@@ -12,6 +12,8 @@ pub mod config;
 pub mod domain;
 /// The one error type of the use cases, mapped by each transport.
 pub mod error;
+/// The gRPC transport: the same use cases over tonic.
+pub mod grpc;
 /// The HTTP transport: routes, extractors, error mapping.
 pub mod http;
 /// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.

@@ -7,16 +7,45 @@ use crate::service::Service;
 use std::future::Future;
 use tokio::net::TcpListener;
 
-/// Serves HTTP on `http` until `shutdown` completes, then drains in-flight requests.
+/// Serves HTTP on `http` and gRPC on `grpc` until `shutdown` completes, then drains the
+/// requests in flight on both.
 pub async fn run(
     http: TcpListener,
+    grpc: TcpListener,
     service: Service,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
+    let (stop, stopped) = tokio::sync::watch::channel(false);
+    tokio::spawn(async move {
+        shutdown.await;
+        let _ = stop.send(true);
+    });
+    let signal = move || {
+        let mut stopped = stopped.clone();
+        async move {
+            let _ = stopped.wait_for(|s| *s).await;
+        }
+    };
+    let grpc_router = crate::grpc::router(service.clone())
+        .await
+        .map_err(std::io::Error::other)?;
+    let grpc_signal = signal();
+    let grpc_task = tokio::spawn(async move {
+        grpc_router
+            .serve_with_incoming_shutdown(
+                tokio_stream::wrappers::TcpListenerStream::new(grpc),
+                grpc_signal,
+            )
+            .await
+    });
     let app = crate::http::router(service);
     axum::serve(http, app)
-        .with_graceful_shutdown(shutdown)
+        .with_graceful_shutdown(signal())
+        .await?;
+    grpc_task
         .await
+        .map_err(std::io::Error::other)?
+        .map_err(std::io::Error::other)
 }
 
 /// Completes on SIGINT (Ctrl-C) or SIGTERM.

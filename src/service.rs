@@ -920,6 +920,79 @@ impl Service {
         })
     }
 
+    /// Rewards for a batch of rollouts `(item, completion)`, in request order, from the items
+    /// held in memory: no database work per rollout (one lookup of the benchmark's newest
+    /// version per request). Only sft and rl items; an eval item is refused, an unknown one is
+    /// not found, naming it. `weights` override the configured reward weights.
+    pub async fn rewards(
+        &self,
+        _team: &Team,
+        benchmark: &str,
+        rollouts: Vec<(String, String)>,
+        weights: Option<crate::metrics::params::RewardWeights>,
+        coord_mode: CoordMode,
+    ) -> Result<Vec<ItemScore>> {
+        if let Some(w) = &weights {
+            w.validate().map_err(|m| {
+                Error::invalid(
+                    "invalid reward weights",
+                    vec![Detail {
+                        record: "weights".into(),
+                        field: "weights".into(),
+                        message: m,
+                    }],
+                )
+            })?;
+        }
+        let version = self.inner.store.version(benchmark, None).await?;
+        let set = self.scoring_set(&version).await?;
+        let mut positions = Vec::with_capacity(rollouts.len());
+        for (item, _) in &rollouts {
+            let pos = set
+                .position(item)
+                .ok_or_else(|| Error::NotFound(format!("no item `{item}` in `{benchmark}`")))?;
+            if set.items[pos].split == Split::Eval {
+                return Err(Error::Forbidden(format!(
+                    "`{item}` is an eval item: rewards are given for sft and rl items only"
+                )));
+            }
+            positions.push(pos);
+        }
+        let n = rollouts.len();
+        let scores = tokio::task::spawn_blocking(move || {
+            let bodies: Vec<PredictionBody> = rollouts
+                .into_iter()
+                .map(|(_, c)| PredictionBody::output(c))
+                .collect();
+            let entries: Vec<metrics::BatchEntry<'_>> = positions
+                .iter()
+                .zip(&bodies)
+                .map(|(&pos, b)| (pos, Some(b)))
+                .collect();
+            metrics::score_batch(&set, &entries, coord_mode, weights.as_ref())
+        })
+        .await
+        .map_err(Error::internal)?;
+        self.inner.telemetry.items_scored.inc_by(n as u64);
+        Ok(scores)
+    }
+
+    /// Every item that passes `filter`, in order (eval items without their truth).
+    pub async fn all_items(&self, benchmark: &str, filter: &ItemFilter) -> Result<Vec<Value>> {
+        let mut out = Vec::new();
+        let mut cursor: Option<String> = None;
+        loop {
+            let page = self
+                .items(benchmark, filter, cursor.as_deref(), Some(MAX_PAGE))
+                .await?;
+            out.extend(page.items);
+            match page.next_cursor {
+                Some(c) => cursor = Some(c),
+                None => return Ok(out),
+            }
+        }
+    }
+
     /// Recomputes every stored submission from its raw predictions with the parameters in
     /// force; `progress(done, total)` is called after each. Returns how many were rescored.
     pub async fn rescore(&self, mut progress: impl FnMut(usize, usize)) -> Result<usize> {

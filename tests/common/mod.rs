@@ -29,6 +29,8 @@ pub fn read_jsonl(path: &Path) -> Vec<Value> {
 
 pub struct TestServer {
     pub base: String,
+    /// The gRPC endpoint, `http://127.0.0.1:PORT`.
+    pub grpc: String,
     pub client: reqwest::Client,
     pub service: Service,
     pub dir: tempfile::TempDir,
@@ -75,13 +77,21 @@ impl TestServer {
         }
         let service = Service::new(store, config);
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let grpc = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let base = format!("http://{}", listener.local_addr().unwrap());
+        let grpc_base = format!("http://{}", grpc.local_addr().unwrap());
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-        let task = tokio::spawn(chronograph::server::run(listener, service.clone(), async {
-            let _ = stopped.await;
-        }));
+        let task = tokio::spawn(chronograph::server::run(
+            listener,
+            grpc,
+            service.clone(),
+            async {
+                let _ = stopped.await;
+            },
+        ));
         TestServer {
             base,
+            grpc: grpc_base,
             client: reqwest::Client::new(),
             service,
             dir,
@@ -210,6 +220,7 @@ pub fn command(dir: &Path) -> Command {
         .env("CHRONOGRAPH__DATABASE__PATH", dir.join("cg.db"))
         .env("CHRONOGRAPH__MEDIA__ROOT", dir.join("media"))
         .env("CHRONOGRAPH__SERVER__HTTP_ADDR", "127.0.0.1:0")
+        .env("CHRONOGRAPH__SERVER__GRPC_ADDR", "127.0.0.1:0")
         .env("CHRONOGRAPH__QUOTAS__EVAL_PER_DAY", "100000")
         .env("CHRONOGRAPH__QUOTAS__EVAL_TOTAL", "100000")
         .env("CHRONOGRAPH__LOG__LEVEL", "warn")
@@ -218,24 +229,33 @@ pub fn command(dir: &Path) -> Command {
     c
 }
 
-/// Runs `chronograph serve` in `dir`; returns the process and its base URL (from its first line).
+/// Runs `chronograph serve` in `dir`; returns the process and its HTTP base URL.
 pub fn start_server(dir: &Path) -> (Child, String) {
+    let (child, http, _) = start_server_with_grpc(dir);
+    (child, http)
+}
+
+/// Runs `chronograph serve` in `dir`; returns the process and its HTTP and gRPC base URLs
+/// (from the two lines it prints first).
+pub fn start_server_with_grpc(dir: &Path) -> (Child, String, String) {
     let mut child = command(dir)
         .arg("serve")
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let base = line
-        .trim()
-        .strip_prefix("listening on ")
-        .expect("the address line")
-        .to_string();
-    (child, base)
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut read = |prefix: &str| {
+        let mut line = String::new();
+        out.read_line(&mut line).unwrap();
+        line.trim()
+            .strip_prefix(prefix)
+            .expect("an address line")
+            .to_string()
+    };
+    let http = read("listening on ");
+    let grpc = read("grpc on ");
+    (child, http, grpc)
 }
 
 /// Imports a conformance case's bundle and creates teams with the binary; returns their tokens.

@@ -1,0 +1,64 @@
+//! The gRPC transport (tonic), package `chronograph.v1`: the same use cases as HTTP, through
+//! the same `Service`. Errors map to status codes by an exhaustive match; conversions
+//! destructure messages without `..`, so a new field breaks the build until it is handled.
+
+pub mod pb {
+    //! The generated messages and services.
+    #![allow(clippy::all, clippy::pedantic, missing_docs)]
+    tonic::include_proto!("chronograph.v1");
+}
+
+/// The encoded descriptor set, for server reflection.
+pub const DESCRIPTOR_SET: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/chronograph_descriptor.bin"));
+
+pub mod services;
+
+use crate::service::Service;
+use tonic::transport::server::Router;
+
+/// Every gRPC service over one shared `Service`, with `grpc.health.v1` and server reflection.
+pub async fn router(service: Service) -> Result<Router, Box<dyn std::error::Error + Send + Sync>> {
+    let (health, health_service) = tonic_health::server::health_reporter();
+    health
+        .set_serving::<pb::reward_service_server::RewardServiceServer<services::Rewards>>()
+        .await;
+    health
+        .set_serving::<pb::benchmark_service_server::BenchmarkServiceServer<services::Benchmarks>>()
+        .await;
+    health
+        .set_serving::<pb::submission_service_server::SubmissionServiceServer<services::Submissions>>()
+        .await;
+    health
+        .set_serving::<pb::leaderboard_service_server::LeaderboardServiceServer<services::Leaderboards>>()
+        .await;
+    let reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()?;
+    let limit = (service.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
+    Ok(tonic::transport::Server::builder()
+        .add_service(health_service)
+        .add_service(reflection)
+        .add_service(
+            pb::benchmark_service_server::BenchmarkServiceServer::new(services::Benchmarks(
+                service.clone(),
+            ))
+            .max_decoding_message_size(limit),
+        )
+        .add_service(
+            pb::submission_service_server::SubmissionServiceServer::new(services::Submissions(
+                service.clone(),
+            ))
+            .max_decoding_message_size(limit),
+        )
+        .add_service(
+            pb::leaderboard_service_server::LeaderboardServiceServer::new(services::Leaderboards(
+                service.clone(),
+            )),
+        )
+        .add_service(
+            pb::reward_service_server::RewardServiceServer::new(services::Rewards(service))
+                .max_decoding_message_size(limit),
+        ))
+}

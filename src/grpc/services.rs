@@ -1,0 +1,773 @@
+//! The four services over the shared `Service`: benchmarks and items, submissions (client
+//! streaming), leaderboards, and rewards for RL trainers.
+
+use super::pb;
+use crate::domain::{CellCounts, CoordMode, ItemScore, Row, Split};
+use crate::error::Error;
+use crate::service::{BoardFilter, ModelInfo, Service, SubmitRequest, Submitted};
+use crate::store::ItemFilter;
+use serde_json::{Value, json};
+use std::pin::Pin;
+use tokio_stream::{Stream, StreamExt};
+use tonic::{Request, Response, Status, Streaming};
+
+/// A domain error as a gRPC status. Internal causes go to the log only.
+pub fn status(e: Error) -> Status {
+    match e {
+        Error::BadRequest(m) => Status::invalid_argument(m),
+        Error::Unauthenticated => {
+            Status::unauthenticated("a valid `authorization: Bearer <token>` is required")
+        }
+        Error::Forbidden(m) => Status::permission_denied(m),
+        Error::NotFound(m) => Status::not_found(m),
+        Error::Conflict(m) => Status::already_exists(m),
+        Error::TooLarge(m) => Status::resource_exhausted(m),
+        Error::Invalid { message, details } => {
+            let listed: Vec<String> = details
+                .iter()
+                .map(|d| format!("{}: {}: {}", d.record, d.field, d.message))
+                .collect();
+            Status::invalid_argument(if listed.is_empty() {
+                message
+            } else {
+                format!("{message}: {}", listed.join("; "))
+            })
+        }
+        Error::QuotaExceeded {
+            message,
+            retry_after,
+        } => {
+            let mut s = Status::resource_exhausted(message);
+            if let Some(seconds) = retry_after
+                && let Ok(v) = seconds.to_string().parse()
+            {
+                s.metadata_mut().insert("retry-after", v);
+            }
+            s
+        }
+        Error::Internal(cause) => {
+            tracing::error!(%cause, "internal error");
+            Status::internal("an internal error occurred; it has been logged")
+        }
+    }
+}
+
+/// The bearer token of a request's metadata.
+fn bearer<T>(request: &Request<T>) -> Option<String> {
+    request
+        .metadata()
+        .get("authorization")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .map(|t| t.trim().to_string())
+        .filter(|t| !t.is_empty())
+}
+
+fn parse<T: std::str::FromStr<Err = String>>(field: &str, value: &str) -> Result<T, Status> {
+    value
+        .parse()
+        .map_err(|e| Status::invalid_argument(format!("{field}: {e}")))
+}
+
+fn optional<T: std::str::FromStr<Err = String>>(
+    field: &str,
+    value: Option<String>,
+) -> Result<Option<T>, Status> {
+    value.map(|v| parse(field, &v)).transpose()
+}
+
+fn coord_mode(value: &str) -> Result<CoordMode, Status> {
+    if value.is_empty() {
+        Ok(CoordMode::Norm01)
+    } else {
+        parse("coord_mode", value)
+    }
+}
+
+// ---- conversions -------------------------------------------------------------------------
+
+fn row_message(row: &Row) -> pb::LeaderboardRow {
+    let Row {
+        cells,
+        tracks,
+        overall,
+        counts,
+        graph,
+    } = row;
+    let crate::domain::GraphMeans {
+        items,
+        format,
+        graph: graph_mean,
+        components,
+    } = graph;
+    pb::LeaderboardRow {
+        cells: cells.iter().map(|(c, v)| (c.to_string(), *v)).collect(),
+        tracks: tracks.iter().map(|(s, v)| (s.to_string(), *v)).collect(),
+        overall: *overall,
+        counts: counts
+            .iter()
+            .map(|(c, n)| {
+                let CellCounts {
+                    items,
+                    missing,
+                    unparsed,
+                } = *n;
+                (
+                    c.to_string(),
+                    pb::CellCounts {
+                        items,
+                        missing,
+                        unparsed,
+                    },
+                )
+            })
+            .collect(),
+        graph: Some(pb::GraphMeans {
+            items: *items,
+            format: *format,
+            graph: *graph_mean,
+            components: components.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+        }),
+    }
+}
+
+fn components_map(score: &ItemScore) -> std::collections::HashMap<String, f64> {
+    score
+        .components
+        .map(|c| c.applicable().map(|(k, v)| (k.to_string(), v)).collect())
+        .unwrap_or_default()
+}
+
+fn item_score_message(score: &ItemScore) -> pb::ItemScore {
+    let ItemScore {
+        item,
+        answer,
+        parsed,
+        format,
+        graph,
+        components: _,
+        reward,
+    } = score;
+    pb::ItemScore {
+        item: item.clone(),
+        answer: *answer,
+        parsed: *parsed,
+        format: *format,
+        graph: *graph,
+        components: components_map(score),
+        reward: *reward,
+    }
+}
+
+fn reward_message(score: &ItemScore) -> pb::Reward {
+    let ItemScore {
+        item,
+        answer,
+        parsed,
+        format,
+        graph,
+        components: _,
+        reward,
+    } = score;
+    pb::Reward {
+        item: item.clone(),
+        reward: *reward,
+        answer: *answer,
+        parsed: *parsed,
+        format: *format,
+        graph: *graph,
+        components: components_map(score),
+    }
+}
+
+fn model_message(model: &Value) -> pb::ModelInfo {
+    let m: ModelInfo = serde_json::from_value(model.clone()).unwrap_or_default();
+    let ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    } = m;
+    pb::ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    }
+}
+
+fn model_info(m: pb::ModelInfo) -> ModelInfo {
+    let pb::ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    } = m;
+    ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    }
+}
+
+fn trace_message(t: crate::domain::Trace) -> pb::Trace {
+    let crate::domain::Trace { states, actions } = t;
+    pb::Trace {
+        states: states
+            .into_iter()
+            .map(|s| {
+                let crate::domain::State {
+                    index,
+                    description,
+                    nodes,
+                    edges,
+                } = s;
+                pb::State {
+                    index,
+                    description,
+                    nodes: nodes
+                        .into_iter()
+                        .map(|n| {
+                            let crate::domain::Node {
+                                name,
+                                kind,
+                                state,
+                                center,
+                            } = n;
+                            pb::Node {
+                                name,
+                                kind: kind.map(|k| match k {
+                                    crate::domain::NodeKind::Object => "object".into(),
+                                    crate::domain::NodeKind::Part => "part".into(),
+                                }),
+                                state,
+                                center: center.map(|c| c.to_vec()).unwrap_or_default(),
+                            }
+                        })
+                        .collect(),
+                    edges: edges
+                        .into_iter()
+                        .map(|e| {
+                            let crate::domain::Edge {
+                                source,
+                                relation,
+                                target,
+                            } = e;
+                            pb::Edge {
+                                source,
+                                relation,
+                                target,
+                            }
+                        })
+                        .collect(),
+                }
+            })
+            .collect(),
+        actions: actions
+            .into_iter()
+            .map(|a| {
+                let crate::domain::Action {
+                    index,
+                    verb,
+                    target,
+                } = a;
+                pb::Action {
+                    index,
+                    verb,
+                    target,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// An item as the API gives it (JSON) as a message.
+fn item_message(v: Value) -> Result<pb::Item, Status> {
+    let inherited = |k: &str| v.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+    let (split, domain, horizon) = (
+        inherited("split"),
+        inherited("domain"),
+        inherited("horizon"),
+    );
+    let item: crate::domain::Item = serde_json::from_value(v)
+        .map_err(|e| status(Error::internal(format!("a stored item: {e}"))))?;
+    let crate::domain::Item {
+        id,
+        sample,
+        setting,
+        category,
+        template,
+        question,
+        choices,
+        answer,
+        target,
+        input,
+        reference,
+    } = item;
+    let crate::domain::ItemInput {
+        image,
+        image_size,
+        frames,
+        goal,
+    } = input;
+    Ok(pb::Item {
+        id,
+        sample,
+        split,
+        setting: setting.to_string(),
+        category: category.to_string(),
+        domain,
+        horizon,
+        template,
+        question,
+        choices: choices.map(|c| c.to_vec()).unwrap_or_default(),
+        input: Some(pb::ItemInput {
+            image,
+            image_size: image_size.map(|s| s.to_vec()).unwrap_or_default(),
+            frames,
+            goal,
+        }),
+        answer: answer.map(|l| l.as_char().to_string()),
+        target: target.map(|t| match t {
+            crate::domain::Target::Box2d { min, max } => pb::Target {
+                kind: "box2d".into(),
+                min: min.to_vec(),
+                max: max.to_vec(),
+            },
+            crate::domain::Target::Box3d { min, max } => pb::Target {
+                kind: "box3d".into(),
+                min: min.to_vec(),
+                max: max.to_vec(),
+            },
+        }),
+        reference: reference.map(|r| {
+            let crate::domain::Reference { trace, evidence } = r;
+            pb::Reference {
+                trace: trace.map(trace_message),
+                evidence: evidence
+                    .into_iter()
+                    .map(|e| {
+                        let crate::domain::Evidence { label, content } = e;
+                        pb::Evidence { label, content }
+                    })
+                    .collect(),
+            }
+        }),
+    })
+}
+
+/// A prediction message as the JSON record of data.md §4 (so both transports share one reader).
+fn prediction_record(p: pb::Prediction) -> Result<Value, Status> {
+    let pb::Prediction { item, body } = p;
+    let json_field = |field: &str, text: Option<String>| -> Result<Option<Value>, Status> {
+        text.map(|t| {
+            crate::bundle::validate::parse_json(&t).map_err(|e| {
+                Status::invalid_argument(format!(
+                    "prediction `{item}`: {field}: not valid JSON: {}",
+                    e.message
+                ))
+            })
+        })
+        .transpose()
+    };
+    Ok(match body {
+        None => json!({ "item": item }),
+        Some(pb::prediction::Body::Output(output)) => json!({ "item": item, "output": output }),
+        Some(pb::prediction::Body::Structured(s)) => {
+            let pb::StructuredPrediction {
+                answer_json,
+                trace_json,
+                evidence_json,
+            } = s;
+            let mut record = serde_json::Map::new();
+            record.insert("item".into(), Value::String(item.clone()));
+            for (field, value) in [
+                ("answer", json_field("answer_json", answer_json)?),
+                ("trace", json_field("trace_json", trace_json)?),
+                ("evidence", json_field("evidence_json", evidence_json)?),
+            ] {
+                if let Some(v) = value {
+                    record.insert(field.into(), v);
+                }
+            }
+            Value::Object(record)
+        }
+    })
+}
+
+// ---- services ----------------------------------------------------------------------------
+
+/// `BenchmarkService`.
+#[derive(Clone)]
+pub struct Benchmarks(pub Service);
+
+type ItemStream = Pin<Box<dyn Stream<Item = Result<pb::Item, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
+    async fn list_benchmarks(
+        &self,
+        _request: Request<pb::ListBenchmarksRequest>,
+    ) -> Result<Response<pb::ListBenchmarksResponse>, Status> {
+        let benchmarks = self.0.benchmarks().await.map_err(status)?;
+        Ok(Response::new(pb::ListBenchmarksResponse {
+            benchmarks: benchmarks
+                .into_iter()
+                .map(|b| {
+                    let crate::service::BenchmarkSummary {
+                        id,
+                        name,
+                        version,
+                        description,
+                        metrics,
+                        splits,
+                    } = b;
+                    pb::Benchmark {
+                        id,
+                        name,
+                        version,
+                        description,
+                        metrics,
+                        splits: splits
+                            .into_iter()
+                            .map(|(s, n)| (s.to_string(), n))
+                            .collect(),
+                    }
+                })
+                .collect(),
+        }))
+    }
+
+    type ListItemsStream = ItemStream;
+
+    async fn list_items(
+        &self,
+        request: Request<pb::ListItemsRequest>,
+    ) -> Result<Response<ItemStream>, Status> {
+        let pb::ListItemsRequest {
+            benchmark,
+            split,
+            setting,
+            category,
+            domain,
+            horizon,
+        } = request.into_inner();
+        let filter = ItemFilter {
+            split: optional("split", split)?,
+            setting: optional("setting", setting)?,
+            category: optional("category", category)?,
+            domain: optional("domain", domain)?,
+            horizon: optional("horizon", horizon)?,
+        };
+        let items = self
+            .0
+            .all_items(&benchmark, &filter)
+            .await
+            .map_err(status)?;
+        let stream = tokio_stream::iter(items.into_iter().map(item_message));
+        Ok(Response::new(Box::pin(stream)))
+    }
+
+    async fn get_item(
+        &self,
+        request: Request<pb::GetItemRequest>,
+    ) -> Result<Response<pb::Item>, Status> {
+        let pb::GetItemRequest { benchmark, id } = request.into_inner();
+        let item = self.0.item(&benchmark, &id).await.map_err(status)?;
+        Ok(Response::new(item_message(item)?))
+    }
+}
+
+/// `SubmissionService`.
+#[derive(Clone)]
+pub struct Submissions(pub Service);
+
+#[tonic::async_trait]
+impl pb::submission_service_server::SubmissionService for Submissions {
+    async fn submit(
+        &self,
+        request: Request<Streaming<pb::SubmitRequest>>,
+    ) -> Result<Response<pb::SubmitResponse>, Status> {
+        let team = self
+            .0
+            .authenticate(bearer(&request).as_deref())
+            .await
+            .map_err(status)?;
+        let mut stream = request.into_inner();
+        let header = match stream.next().await {
+            Some(Ok(pb::SubmitRequest {
+                kind: Some(pb::submit_request::Kind::Header(h)),
+            })) => h,
+            Some(Err(e)) => return Err(e),
+            _ => {
+                return Err(Status::invalid_argument(
+                    "the first message of Submit is the header",
+                ));
+            }
+        };
+        let pb::SubmissionHeader {
+            benchmark,
+            split,
+            model,
+            coord_mode: mode,
+            public,
+            idempotency_key,
+        } = header;
+        let mut predictions = Vec::new();
+        while let Some(message) = stream.next().await {
+            match message? {
+                pb::SubmitRequest {
+                    kind: Some(pb::submit_request::Kind::Prediction(p)),
+                } => predictions.push(prediction_record(p)?),
+                pb::SubmitRequest {
+                    kind: Some(pb::submit_request::Kind::Header(_)),
+                } => return Err(Status::invalid_argument("Submit takes one header, first")),
+                pb::SubmitRequest { kind: None } => {}
+            }
+        }
+        let request = SubmitRequest {
+            split: parse("split", &split)?,
+            model: model.map(model_info).unwrap_or_default(),
+            coord_mode: coord_mode(&mode)?,
+            public,
+            predictions,
+        };
+        let reply = match self
+            .0
+            .submit(&team, &benchmark, request, idempotency_key.as_deref())
+            .await
+            .map_err(status)?
+        {
+            Submitted::Created(r) | Submitted::Replayed(r) => r,
+        };
+        Ok(Response::new(pb::SubmitResponse {
+            row: Some(row_message(&reply.row)),
+            id: reply.id,
+            fingerprint: reply.fingerprint,
+        }))
+    }
+
+    async fn get_submission(
+        &self,
+        request: Request<pb::GetSubmissionRequest>,
+    ) -> Result<Response<pb::Submission>, Status> {
+        let caller = match bearer(&request) {
+            Some(t) => Some(self.0.authenticate(Some(&t)).await.map_err(status)?),
+            None => None,
+        };
+        let pb::GetSubmissionRequest { id } = request.into_inner();
+        let view = self
+            .0
+            .submission(&id, caller.as_ref())
+            .await
+            .map_err(status)?;
+        let crate::service::SubmissionView {
+            id,
+            benchmark,
+            version,
+            team,
+            split,
+            model,
+            coord_mode,
+            public,
+            baseline,
+            created_at,
+            metrics,
+            fingerprint,
+            row,
+            items,
+        } = view;
+        Ok(Response::new(pb::Submission {
+            id,
+            benchmark,
+            version,
+            team,
+            split: split.to_string(),
+            model: Some(model_message(&model)),
+            coord_mode: coord_mode.to_string(),
+            public,
+            baseline,
+            created_at,
+            metrics,
+            fingerprint,
+            row: Some(row_message(&row)),
+            items: items
+                .unwrap_or_default()
+                .iter()
+                .map(item_score_message)
+                .collect(),
+        }))
+    }
+}
+
+/// `LeaderboardService`.
+#[derive(Clone)]
+pub struct Leaderboards(pub Service);
+
+#[tonic::async_trait]
+impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
+    async fn get_leaderboard(
+        &self,
+        request: Request<pb::GetLeaderboardRequest>,
+    ) -> Result<Response<pb::Leaderboard>, Status> {
+        let pb::GetLeaderboardRequest {
+            benchmark,
+            split,
+            domain,
+            horizon,
+        } = request.into_inner();
+        let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
+        let filter = BoardFilter {
+            domain: optional("domain", domain)?,
+            horizon: optional("horizon", horizon)?,
+        };
+        let board = self
+            .0
+            .leaderboard(&benchmark, split, filter)
+            .await
+            .map_err(status)?;
+        let crate::service::Leaderboard {
+            benchmark,
+            version,
+            split,
+            fingerprint,
+            rows,
+        } = &*board;
+        Ok(Response::new(pb::Leaderboard {
+            benchmark: benchmark.clone(),
+            version: version.clone(),
+            split: split.to_string(),
+            fingerprint: fingerprint.clone(),
+            rows: rows
+                .iter()
+                .map(|r| {
+                    let crate::service::BoardRow {
+                        rank,
+                        submission,
+                        team,
+                        model,
+                        baseline,
+                        row,
+                        ci,
+                    } = r;
+                    pb::RankedRow {
+                        rank: *rank,
+                        submission: submission.clone(),
+                        team: team.clone(),
+                        model: Some(model_message(model)),
+                        baseline: *baseline,
+                        row: Some(row_message(row)),
+                        ci: ci
+                            .iter()
+                            .map(|(k, [low, high])| {
+                                (
+                                    k.clone(),
+                                    pb::Interval {
+                                        low: *low,
+                                        high: *high,
+                                    },
+                                )
+                            })
+                            .collect(),
+                    }
+                })
+                .collect(),
+        }))
+    }
+}
+
+/// `RewardService`: what a GRPO trainer calls for each group of rollouts.
+#[derive(Clone)]
+pub struct Rewards(pub Service);
+
+impl Rewards {
+    async fn score(
+        &self,
+        token: Option<&str>,
+        request: pb::ScoreRequest,
+    ) -> Result<pb::ScoreResponse, Status> {
+        let team = self.0.authenticate(token).await.map_err(status)?;
+        let pb::ScoreRequest {
+            benchmark,
+            rollouts,
+            weights,
+            coord_mode: mode,
+        } = request;
+        let weights = weights.map(|w| {
+            let pb::RewardWeights {
+                format,
+                graph,
+                mc,
+                grounding,
+            } = w;
+            crate::metrics::params::RewardWeights {
+                format,
+                graph,
+                mc,
+                grounding,
+            }
+        });
+        let rollouts = rollouts
+            .into_iter()
+            .map(|r| {
+                let pb::Rollout { item, completion } = r;
+                (item, completion)
+            })
+            .collect();
+        let scores = self
+            .0
+            .rewards(&team, &benchmark, rollouts, weights, coord_mode(&mode)?)
+            .await
+            .map_err(status)?;
+        Ok(pb::ScoreResponse {
+            rewards: scores.iter().map(reward_message).collect(),
+        })
+    }
+}
+
+type ScoreStream = Pin<Box<dyn Stream<Item = Result<pb::ScoreResponse, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl pb::reward_service_server::RewardService for Rewards {
+    async fn score(
+        &self,
+        request: Request<pb::ScoreRequest>,
+    ) -> Result<Response<pb::ScoreResponse>, Status> {
+        let token = bearer(&request);
+        Ok(Response::new(
+            Rewards::score(self, token.as_deref(), request.into_inner()).await?,
+        ))
+    }
+
+    type ScoreStreamStream = ScoreStream;
+
+    async fn score_stream(
+        &self,
+        request: Request<Streaming<pb::ScoreRequest>>,
+    ) -> Result<Response<ScoreStream>, Status> {
+        let token = bearer(&request);
+        let this = self.clone();
+        let mut input = request.into_inner();
+        let (tx, rx) = tokio::sync::mpsc::channel(16);
+        tokio::spawn(async move {
+            while let Some(message) = input.next().await {
+                let reply = match message {
+                    Ok(req) => this.score(token.as_deref(), req).await,
+                    Err(e) => Err(e),
+                };
+                let failed = reply.is_err();
+                if tx.send(reply).await.is_err() || failed {
+                    break;
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(
+            tokio_stream::wrappers::ReceiverStream::new(rx),
+        )))
+    }
+}
