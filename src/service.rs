@@ -977,6 +977,47 @@ impl Service {
         Ok(scores)
     }
 
+    /// Rewards for rollouts labelled `item` or `benchmark/item` (OpenRLHF's remote reward
+    /// model): a bare item id belongs to the only benchmark imported, or to the newest one.
+    /// Returns the scores in the order of the labels.
+    pub async fn labelled_rewards(
+        &self,
+        team: &Team,
+        labelled: Vec<(String, String)>,
+    ) -> Result<Vec<ItemScore>> {
+        let versions = self.inner.store.versions().await?;
+        let default = versions
+            .first()
+            .map(|v| v.benchmark.clone())
+            .ok_or_else(|| Error::NotFound("no benchmark is imported".into()))?;
+        let mut groups: Vec<(String, Vec<(usize, String, String)>)> = Vec::new();
+        for (i, (label, completion)) in labelled.into_iter().enumerate() {
+            let (benchmark, item) = match label.split_once('/') {
+                Some((b, item)) if versions.iter().any(|v| v.benchmark == b) => {
+                    (b.to_string(), item.to_string())
+                }
+                _ => (default.clone(), label),
+            };
+            match groups.iter_mut().find(|(b, _)| *b == benchmark) {
+                Some((_, g)) => g.push((i, item, completion)),
+                None => groups.push((benchmark, vec![(i, item, completion)])),
+            }
+        }
+        let total: usize = groups.iter().map(|(_, g)| g.len()).sum();
+        let mut out: Vec<Option<ItemScore>> = vec![None; total];
+        for (benchmark, group) in groups {
+            let order: Vec<usize> = group.iter().map(|(i, _, _)| *i).collect();
+            let rollouts = group.into_iter().map(|(_, item, c)| (item, c)).collect();
+            let scores = self
+                .rewards(team, &benchmark, rollouts, None, CoordMode::Norm01)
+                .await?;
+            for (i, score) in order.into_iter().zip(scores) {
+                out[i] = Some(score);
+            }
+        }
+        Ok(out.into_iter().flatten().collect())
+    }
+
     /// Every item that passes `filter`, in order (eval items without their truth).
     pub async fn all_items(&self, benchmark: &str, filter: &ItemFilter) -> Result<Vec<Value>> {
         let mut out = Vec::new();

@@ -484,3 +484,73 @@ async fn rewards_equal_the_scorers_in_request_order() {
     assert!(replies.message().await.unwrap().is_none());
     s.stop().await;
 }
+
+#[tokio::test]
+async fn openrlhf_get_reward_gives_the_reward_service_rewards() {
+    let s = case101().await;
+    let token = s.tokens[0].clone();
+    let rollouts = rl_rollouts();
+    let prompt = "<|user|>Which part should be acted on next?<|assistant|>";
+    let body = serde_json::json!({
+        "query": rollouts.iter().map(|(r, _)| format!("{prompt}{}", r.completion)).collect::<Vec<_>>(),
+        "prompts": rollouts.iter().map(|_| prompt).collect::<Vec<_>>(),
+        // Both label forms: `item` and `benchmark/item`.
+        "labels": rollouts.iter().enumerate().map(|(i, (r, _))| if i % 2 == 0 { r.item.clone() } else { format!("cgtest/{}", r.item) }).collect::<Vec<_>>(),
+    });
+    // No headers: the token in the URL, as OpenRLHF sends it.
+    let (status, _, reply) = s
+        .post(&format!("/get_reward?token={token}"), None, &body)
+        .await;
+    assert_eq!(status, 200, "{reply}");
+    let mut client = RewardServiceClient::new(channel(&s).await);
+    let coord_mode = std::fs::read_to_string(conformance("case-101").join("coord_mode"))
+        .unwrap()
+        .trim()
+        .to_string();
+    let grpc = client
+        .score(authorized(
+            pb::ScoreRequest {
+                benchmark: "cgtest".into(),
+                rollouts: rollouts.iter().map(|(r, _)| r.clone()).collect(),
+                weights: None,
+                coord_mode,
+            },
+            &token,
+        ))
+        .await
+        .unwrap()
+        .into_inner();
+    let rewards = reply["rewards"].as_array().unwrap();
+    assert_eq!(rewards.len(), grpc.rewards.len());
+    for ((http, g), (r, e)) in rewards.iter().zip(&grpc.rewards).zip(&rollouts) {
+        assert_eq!(
+            http.as_f64().unwrap(),
+            g.reward,
+            "{} expected {} grpc {:?} completion {:?}",
+            r.item,
+            e,
+            g,
+            &r.completion[r.completion.len().saturating_sub(80)..]
+        );
+    }
+    assert_eq!(reply["scores"], reply["rewards"]);
+    for key in ["answer", "format", "graph", "node_f1", "motion"] {
+        assert_eq!(
+            reply["extra_logs"][key].as_array().unwrap().len(),
+            rewards.len(),
+            "{key}"
+        );
+    }
+    assert_eq!(s.post("/get_reward", None, &body).await.0, 401);
+    assert_eq!(
+        s.post(
+            &format!("/get_reward?token={token}"),
+            None,
+            &serde_json::json!({"query": ["x"], "labels": []})
+        )
+        .await
+        .0,
+        422
+    );
+    s.stop().await;
+}

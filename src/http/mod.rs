@@ -49,6 +49,7 @@ pub fn router(service: Service) -> Router {
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics_text))
         .route("/openapi.json", get(openapi::document))
+        .route("/get_reward", axum::routing::post(get_reward))
         .fallback(not_found)
         .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
         .with_state(service)
@@ -524,5 +525,96 @@ async fn admin_flags(
     s.set_flags(&id, flags.baseline, flags.hidden).await?;
     Ok(Json(
         json!({"id": id, "baseline": flags.baseline, "hidden": flags.hidden}),
+    ))
+}
+
+/// OpenRLHF's remote reward model request.
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RewardModelRequest {
+    /// The full texts: prompt followed by completion.
+    query: Vec<String>,
+    /// The prompts, removed from the front of each query to leave the completion.
+    #[serde(default)]
+    prompts: Vec<String>,
+    /// One per query: an item id, or `benchmark/item`.
+    labels: Vec<String>,
+}
+
+#[utoipa::path(post, path = "/get_reward", tag = "rewards",
+    params(("token" = Option<String>, Query, description = "The team token, for clients that send no headers (redacted from logs)")),
+    request_body = RewardModelRequest,
+    responses((status = 200, description = "`rewards` and `scores` per query, `extra_logs` per component", body = Object),
+        (status = 401, body = openapi::ErrorBody), (status = 403, description = "an eval item", body = openapi::ErrorBody),
+        (status = 404, description = "an unknown item", body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
+/// OpenRLHF's remote reward model protocol (`--remote_rm_url http://host:port/get_reward`):
+/// each completion is its query with its prompt removed from the front; each label names the
+/// item. The token may come as a bearer header or as `?token=` (OpenRLHF sends no headers).
+async fn get_reward(
+    State(s): State<Service>,
+    Bearer(header_token): Bearer,
+    params: Params,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<Value>> {
+    params.only(&["token"])?;
+    let token = header_token.or_else(|| params.get("token").map(str::to_string));
+    let team = s.authenticate(token.as_deref()).await?;
+    let request: RewardModelRequest = typed_body(&s, &headers, body, "reward request").await?;
+    let RewardModelRequest {
+        query,
+        prompts,
+        labels,
+    } = request;
+    if labels.len() != query.len() || (!prompts.is_empty() && prompts.len() != query.len()) {
+        return Err(Error::invalid(
+            "`query`, `prompts` and `labels` must be as long as each other",
+            vec![crate::error::Detail {
+                record: "request".into(),
+                field: "labels".into(),
+                message: format!(
+                    "{} queries, {} prompts, {} labels",
+                    query.len(),
+                    prompts.len(),
+                    labels.len()
+                ),
+            }],
+        )
+        .into());
+    }
+    let labelled: Vec<(String, String)> = query
+        .into_iter()
+        .enumerate()
+        .map(|(i, q)| {
+            let completion = match prompts.get(i) {
+                Some(p) => q.strip_prefix(p.as_str()).map(str::to_string).unwrap_or(q),
+                None => q,
+            };
+            (labels[i].clone(), completion)
+        })
+        .collect();
+    let scores = s.labelled_rewards(&team, labelled).await?;
+    let rewards: Vec<f64> = scores.iter().map(|x| x.reward).collect();
+    let mut logs: std::collections::BTreeMap<&str, Vec<f64>> = std::collections::BTreeMap::new();
+    for x in &scores {
+        logs.entry("answer").or_default().push(x.answer);
+        logs.entry("parsed")
+            .or_default()
+            .push(if x.parsed { 1.0 } else { 0.0 });
+        logs.entry("format")
+            .or_default()
+            .push(x.format.unwrap_or(0.0));
+        logs.entry("graph")
+            .or_default()
+            .push(x.graph.unwrap_or(0.0));
+        // Lists must stay numeric for the trainer: a component that does not apply logs 0.
+        let values = x.components.map(|c| c.values()).unwrap_or_default();
+        for (name, v) in crate::domain::COMPONENT_NAMES.iter().zip(values) {
+            logs.entry(name).or_default().push(v.unwrap_or(0.0));
+        }
+    }
+    Ok(Json(
+        json!({ "rewards": rewards, "scores": rewards, "extra_logs": logs }),
     ))
 }

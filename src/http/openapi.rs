@@ -78,7 +78,7 @@ impl utoipa::Modify for Security {
         super::benchmarks, super::items, super::item, super::media, super::submit, super::submission,
         super::patch_submission, super::leaderboard, super::compare, super::score, super::admin_teams,
         super::admin_create_team, super::admin_rotate_token, super::admin_flags, super::readyz,
-        super::metrics_text,
+        super::metrics_text, super::get_reward,
     ),
     components(schemas(ErrorBody, ErrorInner, BenchmarkList, SubmitBody, NewTeamBody, FlagsBody)),
     modifiers(&Security)

@@ -850,6 +850,17 @@ mod tests {
     }
 
     #[test]
+    fn numbers_are_read_correctly_rounded() {
+        // serde_json's default float reading is "best effort"; scores must match an independent
+        // implementation to the bit, so float_roundtrip is on.
+        let t = read_trace_json(r#"{"states": [{"nodes": [{"name": "a", "center": [0.9600000000000001, 1e-170, 2.2250738585072014e-308]}]}]}"#).unwrap();
+        let c = t.states[0].nodes[0].center.unwrap();
+        assert_eq!(c[0].to_bits(), 0.9600000000000001f64.to_bits());
+        assert_ne!(c[0], 0.96);
+        assert_eq!(c[2], f64::MIN_POSITIVE);
+    }
+
+    #[test]
     fn values_that_are_dropped_are_still_checked() {
         // A lone surrogate, an out-of-range number or 128 levels anywhere void the document.
         for junk in [
