@@ -990,7 +990,8 @@ impl Service {
             .first()
             .map(|v| v.benchmark.clone())
             .ok_or_else(|| Error::NotFound("no benchmark is imported".into()))?;
-        let mut groups: Vec<(String, Vec<(usize, String, String)>)> = Vec::new();
+        // Rollouts by benchmark, each with its position in the request.
+        let mut groups: Vec<(String, Vec<LabelledRollout>)> = Vec::new();
         for (i, (label, completion)) in labelled.into_iter().enumerate() {
             let (benchmark, item) = match label.split_once('/') {
                 Some((b, item)) if versions.iter().any(|v| v.benchmark == b) => {
@@ -1094,6 +1095,9 @@ impl Service {
         })
     }
 }
+
+/// A rollout of a labelled request: its position, its item, its completion.
+type LabelledRollout = (usize, String, String);
 
 /// The scores of a split as stored: each with its item's position in the set.
 fn stored_scores(
