@@ -32,14 +32,19 @@ pub async fn router(service: Service) -> Result<Router, Box<dyn std::error::Erro
     health
         .set_serving::<pb::leaderboard_service_server::LeaderboardServiceServer<services::Leaderboards>>()
         .await;
-    let reflection = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
-        .build_v1()?;
+    // Both reflection versions: grpcurl speaks v1, many clients (grpcio-reflection) v1alpha.
+    let reflection = || {
+        tonic_reflection::server::Builder::configure()
+            .register_encoded_file_descriptor_set(DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+    };
+    let reflection_v1 = reflection().build_v1()?;
+    let reflection_v1alpha = reflection().build_v1alpha()?;
     let limit = (service.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
     Ok(tonic::transport::Server::builder()
         .add_service(health_service)
-        .add_service(reflection)
+        .add_service(reflection_v1)
+        .add_service(reflection_v1alpha)
         .add_service(
             pb::benchmark_service_server::BenchmarkServiceServer::new(services::Benchmarks(
                 service.clone(),

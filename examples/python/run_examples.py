@@ -1,0 +1,89 @@
+"""Runs the examples against a live server and checks what they print: CI's end-to-end test of
+the Python clients. Starts `chronograph serve` (the binary built by cargo) on free ports over a
+temporary database with a conformance case imported, then:
+
+- check_server.py: reflection lists every service, health is SERVING;
+- reward_client.py: the rewards of the case's rl completions equal expected-rl.jsonl;
+- verl_reward.py: compute_score gives the same rewards;
+- submit_http.py: the eval row equals expected-row.json.
+
+    python3 examples/python/run_examples.py target/debug/chronograph
+"""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CASE = ROOT / "tests" / "conformance" / "case-101"
+HERE = pathlib.Path(__file__).resolve().parent
+
+
+def close(a, b, path=""):
+    if isinstance(a, dict):
+        return all(close(v, b.get(k), f"{path}.{k}") for k, v in a.items())
+    if isinstance(a, (int, float)) and not isinstance(a, bool):
+        return b is not None and abs(a - b) <= 1e-9
+    return a == b
+
+
+def main():
+    binary = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else ROOT / "target" / "debug" / "chronograph").resolve()
+    work = pathlib.Path(tempfile.mkdtemp(prefix="chronograph-examples-"))
+    env = dict(os.environ, CHRONOGRAPH__DATABASE__PATH=str(work / "cg.db"), CHRONOGRAPH__MEDIA__ROOT=str(work / "media"),
+               CHRONOGRAPH__SERVER__HTTP_ADDR="127.0.0.1:0", CHRONOGRAPH__SERVER__GRPC_ADDR="127.0.0.1:0",
+               CHRONOGRAPH__LOG__LEVEL="warn")
+    cli = [str(binary), "--config", str(work / "absent.toml")]
+    subprocess.run(cli + ["import", str(CASE / "bundle")], env=env, check=True, capture_output=True)
+    token = subprocess.run(cli + ["team", "create", "examples"], env=env, check=True, capture_output=True, text=True).stdout.strip()
+    server = subprocess.Popen(cli + ["serve"], env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        http = server.stdout.readline().strip().removeprefix("listening on ")
+        grpc = server.stdout.readline().strip().removeprefix("grpc on http://")
+        env.update(CHRONOGRAPH_HTTP=http, CHRONOGRAPH_GRPC=grpc, CHRONOGRAPH_TOKEN=token)
+        run = lambda *args: subprocess.run([sys.executable, *map(str, args)], env=env, cwd=HERE, check=True,
+                                           capture_output=True, text=True).stdout
+        failures = []
+
+        print(run(HERE / "check_server.py").strip())
+
+        expected = {e["item"]: e for e in map(json.loads, open(CASE / "expected-rl.jsonl"))}
+        rollouts = [p for p in map(json.loads, open(CASE / "predictions-rl.jsonl")) if isinstance(p.get("output"), str)]
+        batch = work / "rollouts.jsonl"
+        batch.write_text("".join(json.dumps({"item": p["item"], "completion": p["output"]}) + "\n" for p in rollouts))
+        rewards = [json.loads(line) for line in run(HERE / "reward_client.py", "cgtest", batch).splitlines()]
+        if [r["item"] for r in rewards] != [p["item"] for p in rollouts]:
+            failures.append("reward_client: rewards out of order")
+        failures += [f"reward_client: {r['item']}: {r['reward']} != {expected[r['item']]['reward']}"
+                     for r in rewards if not close(expected[r["item"]]["reward"], r["reward"])]
+        print(f"reward_client: {len(rewards)} rewards equal expected-rl.jsonl")
+
+        sys.path.insert(0, str(HERE))
+        os.environ.update(CHRONOGRAPH_GRPC=grpc, CHRONOGRAPH_TOKEN=token)
+        import verl_reward
+        for p in rollouts[:10]:
+            got = verl_reward.compute_score("cgtest", p["output"], p["item"], {})
+            if not close(expected[p["item"]]["reward"], got["score"]):
+                failures.append(f"verl_reward: {p['item']}: {got['score']}")
+        print("verl_reward: compute_score gives the same rewards")
+
+        coord_mode = (CASE / "coord_mode").read_text().strip()
+        reply = json.loads(run(HERE / "submit_http.py", "cgtest", CASE / "predictions.jsonl", "examples model", "eval", coord_mode))
+        expected_row = json.load(open(CASE / "expected-row.json"))
+        if not all(close(expected_row[k], reply["row"][k]) for k in ["cells", "tracks", "overall", "graph", "counts"]):
+            failures.append("submit_http: the row differs from expected-row.json")
+        print("submit_http: the row equals expected-row.json")
+
+        if failures:
+            sys.exit("\n".join(failures))
+        print("examples: 4 passed, 0 failed")
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+
+
+if __name__ == "__main__":
+    main()
