@@ -2,7 +2,8 @@
 //! (`bundle/`) with its 1,811 evaluation items, the predictions (`predictions.jsonl`), and a
 //! ready submission body (`submission.json`).
 //!
-//!     cargo run --release --example workload -- /tmp/workload
+//!     cargo run --release --example workload -- /tmp/workload        # eval items (submissions)
+//!     cargo run --release --example workload -- /tmp/rl-workload rl  # rl items (rewards)
 
 #[path = "../benches/workload.rs"]
 mod workload;
@@ -13,6 +14,7 @@ use std::io::Write;
 fn main() -> std::io::Result<()> {
     let out =
         std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "workload".into()));
+    let split = std::env::args().nth(2).unwrap_or_else(|| "eval".into());
     let bundle = out.join("bundle");
     std::fs::create_dir_all(&bundle)?;
     let mut rng = workload::Rng::new(2027);
@@ -32,7 +34,7 @@ fn main() -> std::io::Result<()> {
     writeln!(
         samples,
         "{}",
-        json!({"id": "s", "split": "eval", "domain": "human", "horizon": "short"})
+        json!({"id": "s", "split": split, "domain": "human", "horizon": "short"})
     )?;
     let mut file = std::fs::File::create(bundle.join("items.jsonl"))?;
     for b in &items {
@@ -51,7 +53,7 @@ fn main() -> std::io::Result<()> {
     }
     std::fs::write(
         out.join("submission.json"),
-        json!({"split": "eval", "model": {"name": "workload"}, "public": false, "predictions": records}).to_string(),
+        json!({"split": split, "model": {"name": "workload"}, "public": false, "predictions": records}).to_string(),
     )?;
     eprintln!(
         "wrote {} items and predictions to {}",

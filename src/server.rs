@@ -30,15 +30,26 @@ pub async fn run(
         .await
         .map_err(std::io::Error::other)?;
     let grpc_signal = signal();
+    // TCP_NODELAY on every connection: small replies (a 64-rollout reward) must not wait
+    // for Nagle's algorithm and the peer's delayed ACK (~40 ms).
+    let incoming = tokio_stream::StreamExt::map(
+        tokio_stream::wrappers::TcpListenerStream::new(grpc),
+        |stream| {
+            stream.and_then(|s| {
+                s.set_nodelay(true)?;
+                Ok(s)
+            })
+        },
+    );
     let grpc_task = tokio::spawn(async move {
         grpc_router
-            .serve_with_incoming_shutdown(
-                tokio_stream::wrappers::TcpListenerStream::new(grpc),
-                grpc_signal,
-            )
+            .serve_with_incoming_shutdown(incoming, grpc_signal)
             .await
     });
     let app = crate::http::router(service);
+    let http = axum::serve::ListenerExt::tap_io(http, |tcp| {
+        let _ = tcp.set_nodelay(true);
+    });
     axum::serve(http, app)
         .with_graceful_shutdown(signal())
         .await?;
