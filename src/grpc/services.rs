@@ -771,3 +771,37 @@ impl pb::reward_service_server::RewardService for Rewards {
         )))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_error_has_its_code_and_internal_causes_stay_in_the_log() {
+        let cases = [
+            (Error::BadRequest("x".into()), tonic::Code::InvalidArgument),
+            (Error::Unauthenticated, tonic::Code::Unauthenticated),
+            (Error::Forbidden("x".into()), tonic::Code::PermissionDenied),
+            (Error::NotFound("x".into()), tonic::Code::NotFound),
+            (Error::Conflict("x".into()), tonic::Code::AlreadyExists),
+            (Error::TooLarge("x".into()), tonic::Code::ResourceExhausted),
+            (Error::invalid("x", vec![]), tonic::Code::InvalidArgument),
+            (
+                Error::QuotaExceeded {
+                    message: "x".into(),
+                    retry_after: Some(60),
+                },
+                tonic::Code::ResourceExhausted,
+            ),
+            (
+                Error::Internal("disk full at /secret".into()),
+                tonic::Code::Internal,
+            ),
+        ];
+        for (e, code) in cases {
+            let s = status(e);
+            assert_eq!(s.code(), code);
+            assert!(!s.message().contains("secret"), "{}", s.message());
+        }
+    }
+}
