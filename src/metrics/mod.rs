@@ -402,8 +402,9 @@ fn score_answer(
 /// One item to score in a batch: its position in the set and its prediction (`None`: missing).
 pub type BatchEntry<'p> = (usize, Option<&'p PredictionBody>);
 
-/// Batches at least this large are spread across cores by `score_batch`.
-pub const PARALLEL_BATCH: usize = 256;
+/// Batches at least this large are spread across cores by `score_batch`. 32: a GRPO group of
+/// 64 rollouts is split over two cores (p50 2.4 -> 1.6 ms over gRPC, docs/benchmarks.md).
+pub const PARALLEL_BATCH: usize = 32;
 
 /// Scores a batch in order. Batches of `PARALLEL_BATCH` items or more run on the rayon pool
 /// (one memo per worker); smaller ones on the calling thread.
