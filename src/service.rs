@@ -603,14 +603,7 @@ impl Service {
         r: SubmissionRecord,
         items: Option<Vec<ItemScore>>,
     ) -> Result<SubmissionView> {
-        let version = self
-            .inner
-            .store
-            .versions()
-            .await?
-            .into_iter()
-            .find(|v| v.pk == r.version_pk)
-            .ok_or_else(|| Error::internal("a submission of no version"))?;
+        let version = self.inner.store.version_by_pk(r.version_pk).await?;
         Ok(SubmissionView {
             id: r.id,
             benchmark: version.benchmark,

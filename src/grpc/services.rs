@@ -160,23 +160,23 @@ fn item_score_message(score: &ItemScore) -> pb::ItemScore {
 }
 
 fn reward_message(score: &ItemScore) -> pb::Reward {
-    let ItemScore {
+    let pb::ItemScore {
         item,
         answer,
         parsed,
         format,
         graph,
-        components: _,
+        components,
         reward,
-    } = score;
+    } = item_score_message(score);
     pb::Reward {
-        item: item.clone(),
-        reward: *reward,
-        answer: *answer,
-        parsed: *parsed,
-        format: *format,
-        graph: *graph,
-        components: components_map(score),
+        item,
+        reward,
+        answer,
+        parsed,
+        format,
+        graph,
+        components,
     }
 }
 

@@ -170,10 +170,6 @@ impl ScoringSet {
         }
     }
 
-    pub fn get(&self, id: &str) -> Option<&ScoringItem> {
-        self.index.get(id).map(|&i| &self.items[i])
-    }
-
     pub fn position(&self, id: &str) -> Option<usize> {
         self.index.get(id).copied()
     }

@@ -243,6 +243,15 @@ impl Store {
         })
     }
 
+    /// A version by its key.
+    pub async fn version_by_pk(&self, pk: i64) -> Result<BenchmarkVersion> {
+        let row = sqlx::query(versions!("WHERE v.pk = ?"))
+            .bind(pk)
+            .fetch_one(&self.pool)
+            .await?;
+        Ok(version_of(&row))
+    }
+
     /// Item counts per split of a version.
     pub async fn split_counts(&self, version_pk: i64) -> Result<BTreeMap<Split, u64>> {
         let rows = sqlx::query(

@@ -53,14 +53,6 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
     }
 
-    /// `PRAGMA integrity_check`: "ok" when the file is sound.
-    pub async fn integrity_check(&self) -> Result<String> {
-        let (result,): (String,) = sqlx::query_as("PRAGMA integrity_check")
-            .fetch_one(&self.pool)
-            .await?;
-        Ok(result)
-    }
-
     pub async fn close(&self) {
         self.pool.close().await;
     }

@@ -115,15 +115,6 @@ impl Store {
             bool::from(stored.ct_eq(&hash)).then(|| team_of(&r))
         }))
     }
-
-    pub async fn team_by_name(&self, name: &str) -> Result<Team> {
-        sqlx::query("SELECT pk, name, created_at FROM teams WHERE name = ?")
-            .bind(name)
-            .fetch_optional(&self.pool)
-            .await?
-            .map(|r| team_of(&r))
-            .ok_or_else(|| Error::NotFound(format!("no team `{name}`")))
-    }
 }
 
 #[cfg(test)]
