@@ -42,6 +42,15 @@ pub enum Command {
     Score(ScoreArgs),
     /// Recomputes every stored submission's scores with the parameters in force.
     Rescore,
+    /// Writes the synthetic demo bundle (and its baselines' predictions) into a folder.
+    Demo {
+        /// The folder to write; created if needed.
+        #[arg(long)]
+        out: PathBuf,
+        /// The generator's seed: the same seed gives the same bundle, byte for byte.
+        #[arg(long, default_value_t = crate::demo::DEFAULT_SEED)]
+        seed: u64,
+    },
     /// Manages teams.
     #[command(subcommand)]
     Team(TeamCommand),
@@ -152,6 +161,7 @@ fn execute(cli: Cli) -> Result<(), Failure> {
     let config = Config::load(&cli.config).map_err(Failure::Failed)?;
     match cli.command {
         Command::Score(args) => score(&config, args),
+        Command::Demo { out, seed } => demo(&out, seed),
         other => {
             let runtime = tokio::runtime::Runtime::new()
                 .map_err(|e| Failure::Failed(format!("cannot start the runtime: {e}")))?;
@@ -182,7 +192,9 @@ async fn open_service(config: &Config) -> Result<Service, Failure> {
 
 async fn execute_async(config: Config, command: Command) -> Result<(), Failure> {
     match command {
-        Command::Score(_) => unreachable!("scored without a runtime"),
+        Command::Score(_) | Command::Demo { .. } => {
+            unreachable!("run without a runtime")
+        }
         Command::Serve => serve(config).await,
         Command::Import { bundle } => import(&config, &bundle).await,
         Command::Rescore => rescore(&config).await,
@@ -298,6 +310,14 @@ async fn serve(config: Config) -> Result<(), Failure> {
         let _ = writeln!(out, "grpc on http://{grpc_addr}");
         let _ = out.flush();
     }
+    // The demo loads while the server already answers (/healthz live, /readyz not yet).
+    let loader = service.clone();
+    tokio::spawn(async move {
+        match loader.load_demo_if_empty().await {
+            Ok(true) | Ok(false) => {}
+            Err(e) => tracing::error!(error = %e, "the demo benchmark could not be loaded"),
+        }
+    });
     crate::server::run(
         listener,
         grpc,
@@ -322,54 +342,55 @@ async fn import(config: &Config, path: &Path) -> Result<(), Failure> {
         }
     };
     let service = open_service(config).await?;
-    if service
-        .store()
-        .version(&bundle.info.id, Some(&bundle.info.version))
-        .await
-        .is_ok()
-    {
-        spinner.finish_and_clear();
-        return Err(Failure::Failed(format!(
-            "benchmark `{}` version `{}` is imported already; give the bundle a new version",
-            bundle.info.id, bundle.info.version
-        )));
-    }
     spinner.finish_and_clear();
-    let prefix = format!("{}/{}", bundle.info.id, bundle.info.version);
-    let dest = Path::new(&config.media.root).join(&prefix);
     let bar = indicatif::ProgressBar::new(bundle.media.len() as u64).with_style(
         indicatif::ProgressStyle::with_template("copying media {bar:30} {pos}/{len} files")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let media = bundle::copy_media(path, &bundle, &dest, &prefix, |_| bar.inc(1))?;
-    bar.finish_and_clear();
     let missing = bundle::referenced_media(&bundle)
         .into_iter()
         .filter(|p| !bundle.media.contains(p))
         .count();
+    let version = service
+        .import_bundle(path, &bundle, |_| bar.inc(1))
+        .await
+        .map_err(Failure::from)?;
+    bar.finish_and_clear();
     if missing > 0 {
         eprintln!("note: {missing} media paths the records name are not in the bundle");
     }
-    let spinner = indicatif::ProgressBar::new_spinner();
-    spinner.set_message(format!("storing {} items", bundle.items.len()));
-    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-    let stored = service.store().import(&bundle, &media).await;
-    spinner.finish_and_clear();
-    let version = match stored {
-        Ok(v) => v,
-        Err(e) => {
-            // All or nothing: the copied media go too.
-            let _ = std::fs::remove_dir_all(&dest);
-            return Err(e.into());
-        }
-    };
     eprintln!(
         "{} samples, {} items, {} media files",
         bundle.samples.len(),
         bundle.items.len(),
-        media.len()
+        bundle.media.len()
     );
     println!("imported {} {}", version.benchmark, version.version);
+    Ok(())
+}
+
+fn demo(out: &Path, seed: u64) -> Result<(), Failure> {
+    let spinner = indicatif::ProgressBar::new_spinner();
+    spinner.set_message(format!("generating the demo benchmark (seed {seed})"));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let bundle = crate::demo::generate(seed);
+    spinner.set_message(format!("writing {}", out.display()));
+    let written = crate::demo::write(&bundle, out);
+    spinner.finish_and_clear();
+    written.map_err(|e| Failure::Failed(format!("cannot write {}: {e}", out.display())))?;
+    eprintln!(
+        "{} samples, {} items, {} frames, {} baselines",
+        bundle.samples.len(),
+        bundle.items.len(),
+        bundle.media.len(),
+        bundle.baselines.len()
+    );
+    println!(
+        "wrote {} {} to {}",
+        bundle.info.id,
+        bundle.info.version,
+        out.display()
+    );
     Ok(())
 }
 

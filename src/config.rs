@@ -21,6 +21,26 @@ pub struct Config {
     pub metrics: MetricParams,
     /// The leaderboard's confidence intervals (metrics.md §6).
     pub leaderboard: Bootstrap,
+    pub demo: DemoConfig,
+}
+
+/// The built-in demo benchmark that `serve` loads on an empty database.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DemoConfig {
+    /// Load the demo benchmark and its baselines when the database holds no benchmark.
+    pub load: bool,
+    /// The generator's seed.
+    pub seed: u64,
+}
+
+impl Default for DemoConfig {
+    fn default() -> Self {
+        DemoConfig {
+            load: true,
+            seed: crate::demo::DEFAULT_SEED,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

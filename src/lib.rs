@@ -8,6 +8,8 @@ pub mod bundle;
 pub mod cli;
 /// Configuration: `config.toml` and `CHRONOGRAPH__…` environment overrides.
 pub mod config;
+/// The built-in demo benchmark: generated ChronoGraphs, the template question engine, frames.
+pub mod demo;
 /// The benchmark's own types: vocabularies, traces, items, predictions, scores.
 pub mod domain;
 /// The one error type of the use cases, mapped by each transport.

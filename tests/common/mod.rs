@@ -224,6 +224,7 @@ pub fn command(dir: &Path) -> Command {
         .env("CHRONOGRAPH__QUOTAS__EVAL_PER_DAY", "100000")
         .env("CHRONOGRAPH__QUOTAS__EVAL_TOTAL", "100000")
         .env("CHRONOGRAPH__LOG__LEVEL", "warn")
+        .env("CHRONOGRAPH__DEMO__LOAD", "false")
         .arg("--config")
         .arg(dir.join("absent.toml"));
     c
@@ -238,7 +239,12 @@ pub fn start_server(dir: &Path) -> (Child, String) {
 /// Runs `chronograph serve` in `dir`; returns the process and its HTTP and gRPC base URLs
 /// (from the two lines it prints first).
 pub fn start_server_with_grpc(dir: &Path) -> (Child, String, String) {
-    let mut child = command(dir)
+    spawn_server(command(dir))
+}
+
+/// Runs `serve` with a prepared command; returns the process and its HTTP and gRPC base URLs.
+pub fn spawn_server(mut command: Command) -> (Child, String, String) {
+    let mut child = command
         .arg("serve")
         .stdout(Stdio::piped())
         .stderr(Stdio::null())

@@ -22,6 +22,8 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 use tokio::sync::Mutex;
 
+mod loading;
+
 /// The splits whose items may be shown with their ground truth.
 pub const OPEN_SPLITS: [Split; 2] = [Split::Sft, Split::Rl];
 
@@ -41,6 +43,8 @@ struct Inner {
     /// Leaderboards by what they rank, with the store generation they were computed at.
     boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
     telemetry: crate::telemetry::Telemetry,
+    /// Set while the demo benchmark is being loaded: not ready yet.
+    loading: std::sync::atomic::AtomicBool,
 }
 
 /// A benchmark version and its item counts.
@@ -248,6 +252,7 @@ impl Service {
                 team_locks: Mutex::new(HashMap::new()),
                 boards: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),
+                loading: std::sync::atomic::AtomicBool::new(false),
             }),
         }
     }
@@ -281,9 +286,10 @@ impl Service {
         Ok(set)
     }
 
-    /// Readiness: the database answers and a benchmark is loaded.
+    /// Readiness: the database answers, a benchmark is loaded and no demo load is under way.
     pub async fn ready(&self) -> bool {
-        self.inner.store.ping().await
+        !self.inner.loading.load(std::sync::atomic::Ordering::SeqCst)
+            && self.inner.store.ping().await
             && self
                 .inner
                 .store
@@ -453,6 +459,19 @@ impl Service {
         request: SubmitRequest,
         idempotency_key: Option<&str>,
     ) -> Result<Submitted> {
+        self.store_submission(team, benchmark, request, idempotency_key, false)
+            .await
+    }
+
+    /// `submit`, or a baseline's submission (no quota, marked as a baseline).
+    async fn store_submission(
+        &self,
+        team: &Team,
+        benchmark: &str,
+        request: SubmitRequest,
+        idempotency_key: Option<&str>,
+        baseline: bool,
+    ) -> Result<Submitted> {
         if request.model.name.trim().is_empty() {
             return Err(Error::invalid(
                 "the submission names no model",
@@ -493,7 +512,7 @@ impl Service {
                 };
             }
         }
-        if request.split == Split::Eval {
+        if request.split == Split::Eval && !baseline {
             self.check_quota(team).await?;
         }
 
@@ -515,7 +534,7 @@ impl Service {
                 model: serde_json::to_value(&request.model).map_err(Error::internal)?,
                 coord_mode: request.coord_mode,
                 public: request.public,
-                baseline: false,
+                baseline,
                 metrics: metrics::METRICS_VERSION.into(),
                 fingerprint: set.fingerprint.clone(),
                 row: scores.row,
