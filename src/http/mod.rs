@@ -4,6 +4,7 @@
 pub mod error;
 pub mod extract;
 pub mod openapi;
+pub mod page;
 
 use crate::domain::{CoordMode, Split};
 use crate::error::Error;
@@ -45,6 +46,9 @@ pub fn router(service: Service) -> Router {
     let request_id = axum::http::HeaderName::from_static("x-request-id");
     Router::new()
         .nest("/api/v1", api)
+        .route("/", get(page::index))
+        .route("/static/app.js", get(page::script))
+        .route("/static/style.css", get(page::style))
         .route("/healthz", get(|| async { "ok" }))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics_text))
