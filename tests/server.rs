@@ -297,7 +297,11 @@ async fn submissions_score_store_and_read_back() {
             (r.status().as_u16(), r.json::<Value>().await.unwrap())
         }
     };
-    assert_eq!(patch(&b, json!({"public": true})).await.0, 403);
+    assert_eq!(
+        patch(&b, json!({"public": true})).await.0,
+        404,
+        "another team's private submission does not exist for it"
+    );
     let (status, body) = patch(&a, json!({"colour": "red"})).await;
     assert_eq!(
         (status, body["error"]["code"].as_str()),

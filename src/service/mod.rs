@@ -649,6 +649,10 @@ impl Service {
         patch: SubmissionPatch,
     ) -> Result<SubmissionView> {
         let record = self.inner.store.submission(id).await?;
+        // Another team's private submission does not exist for the caller (as for reading).
+        if record.team_pk != team.pk && !record.public {
+            return Err(Error::NotFound(format!("no submission `{id}`")));
+        }
         if record.team_pk != team.pk {
             return Err(Error::Forbidden(format!(
                 "submission `{id}` is not your team's"

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod load;
+
 use chronograph::config::Config;
 use chronograph::service::Service;
 use chronograph::store::Store;
