@@ -7,6 +7,8 @@ FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY src src
+COPY proto proto
+COPY static static
 COPY migrations migrations
 COPY benches benches
 RUN cargo build --release --locked --bin chronograph
@@ -18,7 +20,6 @@ RUN apt-get update \
  && useradd --system --uid 10001 --home-dir /var/lib/chronograph --create-home chronograph
 COPY --from=build /src/target/release/chronograph /usr/local/bin/chronograph
 COPY config.toml /etc/chronograph/config.toml
-COPY static /usr/share/chronograph/static
 
 # Every setting can be overridden with CHRONOGRAPH__SECTION__KEY.
 ENV CHRONOGRAPH__SERVER__HTTP_ADDR=0.0.0.0:8080 \

@@ -40,6 +40,24 @@ pub enum Command {
     },
     /// Scores a predictions file against a bundle, offline: no server, no database.
     Score(ScoreArgs),
+    /// Prints an item's prompt offline, from a bundle: the same text the server serves.
+    Prompt {
+        /// The benchmark bundle: a folder, a .tar or a .tar.gz.
+        #[arg(long)]
+        bundle: PathBuf,
+        /// The item id.
+        #[arg(long)]
+        item: String,
+        /// direct, think or graph (Graph-as-Chain-of-Thought).
+        #[arg(long, default_value = "direct")]
+        style: crate::protocol::Style,
+        /// The coordinate convention a grounding prompt asks for.
+        #[arg(long, default_value = "norm01")]
+        coord_mode: CoordMode,
+        /// Prints the prompt with its media list as JSON instead of the text alone.
+        #[arg(long)]
+        json: bool,
+    },
     /// Recomputes every stored submission's scores with the parameters in force.
     Rescore,
     /// Writes the synthetic demo bundle (and its baselines' predictions) into a folder.
@@ -50,6 +68,13 @@ pub enum Command {
         /// The generator's seed: the same seed gives the same bundle, byte for byte.
         #[arg(long, default_value_t = crate::demo::DEFAULT_SEED)]
         seed: u64,
+    },
+    /// Writes a consistent copy of the database (`VACUUM INTO`), safe while `serve` runs, and
+    /// checks the copy's integrity.
+    Backup {
+        /// The backup file to create; it must not exist yet.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Manages teams.
     #[command(subcommand)]
@@ -162,6 +187,13 @@ fn execute(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Score(args) => score(&config, args),
         Command::Demo { out, seed } => demo(&out, seed),
+        Command::Prompt {
+            bundle,
+            item,
+            style,
+            coord_mode,
+            json,
+        } => prompt(&bundle, &item, style, coord_mode, json),
         other => {
             let runtime = tokio::runtime::Runtime::new()
                 .map_err(|e| Failure::Failed(format!("cannot start the runtime: {e}")))?;
@@ -192,15 +224,35 @@ async fn open_service(config: &Config) -> Result<Service, Failure> {
 
 async fn execute_async(config: Config, command: Command) -> Result<(), Failure> {
     match command {
-        Command::Score(_) | Command::Demo { .. } => {
+        Command::Score(_) | Command::Demo { .. } | Command::Prompt { .. } => {
             unreachable!("run without a runtime")
         }
         Command::Serve => serve(config).await,
         Command::Import { bundle } => import(&config, &bundle).await,
         Command::Rescore => rescore(&config).await,
+        Command::Backup { out } => {
+            let service = open_service(&config).await?;
+            service.store().backup(&out).await?;
+            let copy = Store::open(&out).await?;
+            let check = copy.integrity_check().await?;
+            copy.close().await;
+            if check != "ok" {
+                return Err(Failure::Failed(format!(
+                    "the backup {} failed its integrity check: {check}",
+                    out.display()
+                )));
+            }
+            let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+            eprintln!(
+                "backup written to {} ({:.1} MB, integrity ok)",
+                out.display(),
+                bytes as f64 / 1e6
+            );
+            Ok(())
+        }
         Command::Team(TeamCommand::Create { name }) => {
             let service = open_service(&config).await?;
-            let (_, token) = service.store().create_team(&name).await?;
+            let (_, token) = service.create_team(&name).await?;
             println!("{token}");
             eprintln!("team `{name}` created; keep the token above, it is not shown again");
             Ok(())
@@ -216,7 +268,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         }
         Command::Token(TokenCommand::Rotate { name }) => {
             let service = open_service(&config).await?;
-            let token = service.store().rotate_token(&name).await?;
+            let token = service.rotate_token(&name).await?;
             println!("{token}");
             eprintln!("team `{name}` has a new token; the old one no longer works");
             Ok(())
@@ -280,6 +332,41 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             Ok(())
         }
     }
+}
+
+fn prompt(
+    bundle: &Path,
+    id: &str,
+    style: crate::protocol::Style,
+    coord_mode: CoordMode,
+    json: bool,
+) -> Result<(), Failure> {
+    let bundle = bundle::load(bundle)?;
+    let found = bundle
+        .items
+        .iter()
+        .find(|b| b.item.id == id)
+        .ok_or_else(|| Failure::Failed(format!("the bundle has no item `{id}`")))?;
+    let benchmark = bundle.info.id.clone();
+    let url = |p: &str| crate::service::media_url(&benchmark, p);
+    let prompt = crate::protocol::render(
+        &found.item,
+        style,
+        coord_mode,
+        crate::protocol::Context {
+            domain: found.domain,
+            dims: found.item.target.as_ref().map(crate::protocol::Dims::of),
+            media_url: &url,
+        },
+    );
+    if json {
+        let text =
+            serde_json::to_string_pretty(&prompt).map_err(|e| Failure::Failed(e.to_string()))?;
+        println!("{text}");
+    } else {
+        println!("{}", prompt.text);
+    }
+    Ok(())
 }
 
 async fn serve(config: Config) -> Result<(), Failure> {

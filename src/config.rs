@@ -52,6 +52,10 @@ pub struct ServerConfig {
     pub grpc_addr: String,
     /// Largest request body, in MiB.
     pub body_limit_mb: u64,
+    /// A read-only replica (docs/operations.md): serves items, leaderboards, scores and rewards
+    /// from its copy of the database, refuses every change (submissions, teams, imports) with
+    /// 403 / PERMISSION_DENIED, and never loads the demo.
+    pub read_only: bool,
 }
 
 impl Default for ServerConfig {
@@ -60,6 +64,7 @@ impl Default for ServerConfig {
             http_addr: "127.0.0.1:8080".into(),
             grpc_addr: "127.0.0.1:50051".into(),
             body_limit_mb: 64,
+            read_only: false,
         }
     }
 }

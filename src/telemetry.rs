@@ -1,6 +1,6 @@
-//! The server's Prometheus metrics: requests by route and status, latency histograms by route,
-//! submissions stored and items scored. One registry per service (no global state), rendered
-//! in the text exposition format at `/metrics`.
+//! The server's Prometheus metrics: HTTP requests by route and status, gRPC calls by method and
+//! code, latency histograms for both, submissions stored and items scored. One registry per
+//! service (no global state), rendered in the text exposition format at `/metrics`.
 
 use prometheus_client::encoding::EncodeLabelSet;
 use prometheus_client::metrics::counter::Counter;
@@ -23,6 +23,19 @@ pub struct RouteLabels {
 }
 
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct GrpcLabels {
+    /// The full method path (`/chronograph.v1.RewardService/ComputeRewards`).
+    pub method: String,
+    /// The gRPC status code name (`OK`, `INVALID_ARGUMENT`, …).
+    pub code: String,
+}
+
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct GrpcMethodLabels {
+    pub method: String,
+}
+
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct SplitLabels {
     pub split: String,
 }
@@ -32,6 +45,8 @@ pub struct Telemetry {
     registry: Registry,
     pub requests: Family<RequestLabels, Counter>,
     pub latency: Family<RouteLabels, Histogram>,
+    pub grpc_requests: Family<GrpcLabels, Counter>,
+    pub grpc_latency: Family<GrpcMethodLabels, Histogram>,
     pub submissions: Family<SplitLabels, Counter>,
     pub items_scored: Counter,
 }
@@ -44,6 +59,11 @@ impl Default for Telemetry {
             // 0.5 ms to ~16 s.
             Histogram::new(exponential_buckets(0.0005, 2.0, 16))
         });
+        let grpc_requests = Family::<GrpcLabels, Counter>::default();
+        let grpc_latency = Family::<GrpcMethodLabels, Histogram>::new_with_constructor(|| {
+            // 0.1 ms to ~3 s: a reward group is scored in milliseconds.
+            Histogram::new(exponential_buckets(0.0001, 2.0, 16))
+        });
         let submissions = Family::<SplitLabels, Counter>::default();
         let items_scored = Counter::default();
         registry.register(
@@ -55,6 +75,16 @@ impl Default for Telemetry {
             "http_request_duration_seconds",
             "HTTP request latency by route and method",
             latency.clone(),
+        );
+        registry.register(
+            "grpc_requests",
+            "gRPC calls by method and status code",
+            grpc_requests.clone(),
+        );
+        registry.register(
+            "grpc_request_duration_seconds",
+            "gRPC latency by method, until the response headers (a stream's first message)",
+            grpc_latency.clone(),
         );
         registry.register(
             "submissions",
@@ -70,6 +100,8 @@ impl Default for Telemetry {
             registry,
             requests,
             latency,
+            grpc_requests,
+            grpc_latency,
             submissions,
             items_scored,
         }

@@ -12,13 +12,20 @@ pub mod pb {
 pub const DESCRIPTOR_SET: &[u8] =
     include_bytes!(concat!(env!("OUT_DIR"), "/chronograph_descriptor.bin"));
 
+pub mod metrics;
 pub mod services;
 
 use crate::service::Service;
 use tonic::transport::server::Router;
+use tower::layer::util::{Identity, Stack};
+
+/// The gRPC router: every service behind the metrics layer.
+pub type GrpcRouter = Router<Stack<metrics::MetricsLayer, Identity>>;
 
 /// Every gRPC service over one shared `Service`, with `grpc.health.v1` and server reflection.
-pub async fn router(service: Service) -> Result<Router, Box<dyn std::error::Error + Send + Sync>> {
+pub async fn router(
+    service: Service,
+) -> Result<GrpcRouter, Box<dyn std::error::Error + Send + Sync>> {
     let (health, health_service) = tonic_health::server::health_reporter();
     health
         .set_serving::<pb::reward_service_server::RewardServiceServer<services::Rewards>>()
@@ -42,6 +49,7 @@ pub async fn router(service: Service) -> Result<Router, Box<dyn std::error::Erro
     let reflection_v1alpha = reflection().build_v1alpha()?;
     let limit = (service.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
     Ok(tonic::transport::Server::builder()
+        .layer(metrics::MetricsLayer(service.clone()))
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)

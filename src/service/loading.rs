@@ -24,6 +24,7 @@ impl Service {
         bundle: &Bundle,
         progress: impl FnMut(u64),
     ) -> Result<BenchmarkVersion> {
+        self.writable()?;
         let store = &self.inner.store;
         if store
             .version(&bundle.info.id, Some(&bundle.info.version))
@@ -53,7 +54,10 @@ impl Service {
     /// returns whether it did. Readiness is withheld while it runs.
     pub async fn load_demo_if_empty(&self) -> Result<bool> {
         let config = &self.inner.config.demo;
-        if !config.load || !self.inner.store.versions().await?.is_empty() {
+        if !config.load
+            || self.inner.config.server.read_only
+            || !self.inner.store.versions().await?.is_empty()
+        {
             return Ok(false);
         }
         self.inner.loading.store(true, Ordering::SeqCst);

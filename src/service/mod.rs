@@ -23,6 +23,8 @@ use std::sync::Arc;
 use tokio::sync::Mutex;
 
 mod loading;
+mod prompts;
+pub use prompts::media_url;
 
 /// The splits whose items may be shown with their ground truth.
 pub const OPEN_SPLITS: [Split; 2] = [Split::Sft, Split::Rl];
@@ -266,6 +268,19 @@ impl Service {
     }
 
     /// The metrics the transports record into and `/metrics` renders.
+    /// Refuses a change on a read-only replica (`server.read_only`).
+    pub fn writable(&self) -> Result<()> {
+        if self.inner.config.server.read_only {
+            Err(Error::Forbidden(
+                "this server is a read-only replica (server.read_only): send submissions and \
+                 other changes to the writer"
+                    .into(),
+            ))
+        } else {
+            Ok(())
+        }
+    }
+
     pub fn telemetry(&self) -> &crate::telemetry::Telemetry {
         &self.inner.telemetry
     }
@@ -459,6 +474,7 @@ impl Service {
         request: SubmitRequest,
         idempotency_key: Option<&str>,
     ) -> Result<Submitted> {
+        self.writable()?;
         self.store_submission(team, benchmark, request, idempotency_key, false)
             .await
     }
@@ -648,6 +664,7 @@ impl Service {
         team: &Team,
         patch: SubmissionPatch,
     ) -> Result<SubmissionView> {
+        self.writable()?;
         let record = self.inner.store.submission(id).await?;
         // Another team's private submission does not exist for the caller (as for reading).
         if record.team_pk != team.pk && !record.public {
@@ -720,6 +737,7 @@ impl Service {
 
     /// Creates a team; returns its token, which is not stored.
     pub async fn create_team(&self, name: &str) -> Result<(Team, String)> {
+        self.writable()?;
         self.inner.store.create_team(name).await
     }
 
@@ -729,6 +747,7 @@ impl Service {
 
     /// Gives a team a new token; the old one stops working at once.
     pub async fn rotate_token(&self, name: &str) -> Result<String> {
+        self.writable()?;
         self.inner.store.rotate_token(name).await
     }
 
@@ -739,6 +758,7 @@ impl Service {
         baseline: Option<bool>,
         hidden: Option<bool>,
     ) -> Result<()> {
+        self.writable()?;
         let record = self.inner.store.submission(id).await?;
         self.inner
             .store
@@ -1054,6 +1074,7 @@ impl Service {
     /// Recomputes every stored submission from its raw predictions with the parameters in
     /// force; `progress(done, total)` is called after each. Returns how many were rescored.
     pub async fn rescore(&self, mut progress: impl FnMut(usize, usize)) -> Result<usize> {
+        self.writable()?;
         let all = self.inner.store.all_predictions().await?;
         let versions = self.inner.store.versions().await?;
         let total = all.len();

@@ -53,6 +53,39 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
     }
 
+    /// Writes a consistent copy of the database to `path` with `VACUUM INTO`, while the server
+    /// keeps serving: the copy is one read transaction's view, compacted, with no WAL beside it.
+    /// `path` must not exist yet.
+    pub async fn backup(&self, path: &Path) -> Result<()> {
+        if path.exists() {
+            return Err(Error::Conflict(format!(
+                "the backup file {} already exists; choose a new path",
+                path.display()
+            )));
+        }
+        let target = path.to_str().ok_or_else(|| {
+            Error::BadRequest(format!("the backup path {} is not UTF-8", path.display()))
+        })?;
+        sqlx::query("VACUUM INTO ?")
+            .bind(target)
+            .execute(&self.pool)
+            .await
+            .map_err(|e| Error::internal(format!("backup to {target} failed: {e}")))?;
+        Ok(())
+    }
+
+    /// `PRAGMA integrity_check`: `ok`, or the problems SQLite found.
+    pub async fn integrity_check(&self) -> Result<String> {
+        let rows: Vec<(String,)> = sqlx::query_as("PRAGMA integrity_check")
+            .fetch_all(&self.pool)
+            .await?;
+        Ok(rows
+            .into_iter()
+            .map(|(r,)| r)
+            .collect::<Vec<_>>()
+            .join("; "))
+    }
+
     pub async fn close(&self) {
         self.pool.close().await;
     }
