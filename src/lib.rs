@@ -20,6 +20,8 @@ pub mod grpc;
 pub mod http;
 /// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.
 pub mod metrics;
+/// The evaluation protocol: prompt templates in three styles and the media of each item.
+pub mod protocol;
 /// Leaderboard rows rendered for people, in the paper's Table 1 layout.
 pub mod report;
 /// Running the server: listeners and shutdown signal as arguments, logging.

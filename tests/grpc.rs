@@ -194,6 +194,7 @@ async fn benchmarks_and_items_without_eval_truth() {
         .get_item(pb::GetItemRequest {
             benchmark: "cgtest".into(),
             id: first.id.clone(),
+            ..Default::default()
         })
         .await
         .unwrap()
@@ -204,6 +205,7 @@ async fn benchmarks_and_items_without_eval_truth() {
         .get_item(pb::GetItemRequest {
             benchmark: "cgtest".into(),
             id: "nope".into(),
+            ..Default::default()
         })
         .await
         .unwrap_err();

@@ -1218,8 +1218,10 @@ fn ground(subject: &str, question: String, node: &Node, three_d: bool, label: &s
     })
 }
 
-const POINT_2D: &str = "Answer with its centre as [u, v] image coordinates.";
-const POINT_3D: &str = "Answer with its centre as [x, y, z] in metres in the camera frame.";
+// The coordinate convention is the prompt's (src/protocol), which names the one a submission
+// uses; the question only says whether a point in the image or in 3D is asked for.
+const POINT_2D: &str = "Give its centre as a point in the image.";
+const POINT_3D: &str = "Give its centre as a 3D point in the camera frame.";
 
 fn g_next_part(v: &View, three_d: bool) -> Vec<Ask> {
     let Some((a, _)) = v.next() else {

@@ -286,6 +286,62 @@ fn trace_message(t: crate::domain::Trace) -> pb::Trace {
     }
 }
 
+/// The prompt a request asks for: a style (and a coordinate convention, norm01 by default), or
+/// none. A coord_mode without a style is refused, as it would be silently ignored.
+fn prompt_request(
+    style: Option<String>,
+    coord_mode: Option<String>,
+) -> Result<Option<(crate::protocol::Style, crate::domain::CoordMode)>, Status> {
+    match (style, coord_mode) {
+        (None, None) => Ok(None),
+        (None, Some(_)) => Err(status(Error::BadRequest(
+            "coord_mode is given without prompt_style; name a style (direct, think or graph)"
+                .into(),
+        ))),
+        (Some(style), mode) => {
+            let style = style
+                .parse()
+                .map_err(|e: String| status(Error::BadRequest(format!("prompt_style: {e}"))))?;
+            let mode = match mode {
+                Some(m) => m
+                    .parse()
+                    .map_err(|e| status(Error::BadRequest(format!("coord_mode: {e}"))))?,
+                None => crate::domain::CoordMode::Norm01,
+            };
+            Ok(Some((style, mode)))
+        }
+    }
+}
+
+/// A rendered prompt as a message.
+fn prompt_message(p: crate::protocol::Prompt) -> pb::Prompt {
+    let crate::protocol::Prompt {
+        item: _,
+        style,
+        version,
+        coord_mode,
+        text,
+        media,
+    } = p;
+    pb::Prompt {
+        style: style.to_string(),
+        version: version.to_string(),
+        coord_mode: coord_mode.to_string(),
+        text,
+        media: media
+            .into_iter()
+            .map(|m| {
+                let crate::protocol::MediaInput { kind, path, url } = m;
+                pb::MediaInput {
+                    kind: kind.to_string(),
+                    path,
+                    url,
+                }
+            })
+            .collect(),
+    }
+}
+
 /// An item as the API gives it (JSON) as a message.
 fn item_message(v: Value) -> Result<pb::Item, Status> {
     let inherited = |k: &str| v.get(k).and_then(Value::as_str).unwrap_or("").to_string();
@@ -358,6 +414,8 @@ fn item_message(v: Value) -> Result<pb::Item, Status> {
                     .collect(),
             }
         }),
+        // Filled in by the caller when the request asks for it.
+        prompt: None,
     })
 }
 
@@ -456,7 +514,10 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
             category,
             domain,
             horizon,
+            prompt_style,
+            coord_mode,
         } = request.into_inner();
+        let asked = prompt_request(prompt_style, coord_mode)?;
         let filter = ItemFilter {
             split: optional("split", split)?,
             setting: optional("setting", setting)?,
@@ -469,7 +530,27 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
             .all_items(&benchmark, &filter)
             .await
             .map_err(status)?;
-        let stream = tokio_stream::iter(items.into_iter().map(item_message));
+        let prompts = match asked {
+            Some((style, mode)) => Some(
+                self.0
+                    .prompts(&benchmark, &items, style, mode)
+                    .await
+                    .map_err(status)?,
+            ),
+            None => None,
+        };
+        let mut prompts = prompts.map(Vec::into_iter);
+        let messages: Vec<Result<pb::Item, Status>> = items
+            .into_iter()
+            .map(|v| {
+                let prompt = prompts.as_mut().and_then(Iterator::next);
+                item_message(v).map(|mut m| {
+                    m.prompt = prompt.map(prompt_message);
+                    m
+                })
+            })
+            .collect();
+        let stream = tokio_stream::iter(messages);
         Ok(Response::new(Box::pin(stream)))
     }
 
@@ -477,9 +558,26 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
         &self,
         request: Request<pb::GetItemRequest>,
     ) -> Result<Response<pb::Item>, Status> {
-        let pb::GetItemRequest { benchmark, id } = request.into_inner();
+        let pb::GetItemRequest {
+            benchmark,
+            id,
+            prompt_style,
+            coord_mode,
+        } = request.into_inner();
+        let asked = prompt_request(prompt_style, coord_mode)?;
         let item = self.0.item(&benchmark, &id).await.map_err(status)?;
-        Ok(Response::new(item_message(item)?))
+        let prompt = match asked {
+            Some((style, mode)) => Some(
+                self.0
+                    .prompt(&benchmark, &id, style, mode)
+                    .await
+                    .map_err(status)?,
+            ),
+            None => None,
+        };
+        let mut message = item_message(item)?;
+        message.prompt = prompt.map(prompt_message);
+        Ok(Response::new(message))
     }
 }
 

@@ -30,6 +30,7 @@ pub fn router(service: Service) -> Router {
         .route("/benchmarks", get(benchmarks))
         .route("/benchmarks/{b}/items", get(items))
         .route("/benchmarks/{b}/items/{id}", get(item))
+        .route("/benchmarks/{b}/items/{id}/prompt", get(prompt))
         .route("/benchmarks/{b}/submissions", axum::routing::post(submit))
         .route("/benchmarks/{b}/leaderboard", get(leaderboard))
         .route("/benchmarks/{b}/compare", get(compare))
@@ -191,6 +192,26 @@ async fn item(
     Path((b, id)): Path<(String, String)>,
 ) -> ApiResult<Json<Value>> {
     Ok(Json(s.item(&b, &id).await?))
+}
+
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
+    params(("b" = String, Path), ("id" = String, Path),
+        ("style" = Option<String>, Query, description = "direct (default), think or graph"),
+        ("coord_mode" = Option<String>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for")),
+    responses((status = 200, description = "The item's prompt and its media, in order", body = crate::protocol::Prompt),
+        (status = 400, description = "A bad style or coord_mode", body = openapi::ErrorBody),
+        (status = 404, description = "No such item", body = openapi::ErrorBody)))]
+async fn prompt(
+    State(s): State<Service>,
+    Path((b, id)): Path<(String, String)>,
+    params: Params,
+) -> ApiResult<Json<crate::protocol::Prompt>> {
+    params.only(&["style", "coord_mode"])?;
+    let style = params
+        .parse("style")?
+        .unwrap_or(crate::protocol::Style::Direct);
+    let coord_mode = params.parse("coord_mode")?.unwrap_or(CoordMode::Norm01);
+    Ok(Json(s.prompt(&b, &id, style, coord_mode).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",

@@ -75,12 +75,13 @@ impl utoipa::Modify for Security {
 #[openapi(
     info(title = "chronograph", description = "The evaluation server of ChronoGraphBench"),
     paths(
-        super::benchmarks, super::items, super::item, super::media, super::submit, super::submission,
+        super::benchmarks, super::items, super::item, super::prompt, super::media, super::submit, super::submission,
         super::patch_submission, super::leaderboard, super::compare, super::score, super::admin_teams,
         super::admin_create_team, super::admin_rotate_token, super::admin_flags, super::readyz,
         super::metrics_text, super::get_reward,
     ),
-    components(schemas(ErrorBody, ErrorInner, BenchmarkList, SubmitBody, NewTeamBody, FlagsBody)),
+    components(schemas(ErrorBody, ErrorInner, BenchmarkList, SubmitBody, NewTeamBody, FlagsBody,
+        crate::protocol::Prompt, crate::protocol::MediaInput)),
     modifiers(&Security)
 )]
 struct ApiDoc;

@@ -1,0 +1,338 @@
+//! The evaluation protocol served with every item (docs/protocol.md): the prompt in one of three
+//! answer styles — `direct`, `think` and `graph` (Graph-as-Chain-of-Thought) — and the ordered
+//! media the model is shown (the frames at 4 FPS for understanding and history-conditioned
+//! planning, the current image for static-conditioned planning). The templates are the files of
+//! `src/protocol/templates/`, versioned together (`VERSION`); this module only fills them in,
+//! so HTTP, gRPC and the command line render the same text. Pure: no I/O.
+
+use crate::domain::{CoordMode, Domain, Item, Setting, Target};
+use minijinja::value::Serde;
+use minijinja::{Environment, Value, context};
+use serde::Serialize;
+use std::fmt;
+use std::str::FromStr;
+use std::sync::LazyLock;
+
+/// The version of the templates, stamped on every rendered prompt.
+pub static PROMPTS_VERSION: LazyLock<&'static str> =
+    LazyLock::new(|| include_str!("templates/VERSION").trim());
+
+/// The templates, parsed once.
+static TEMPLATES: LazyLock<Environment<'static>> = LazyLock::new(|| {
+    let mut env = Environment::new();
+    // The templates control their white space with `-` markers alone; the newline after a
+    // tag is kept, as in plain Jinja.
+    let files = [
+        ("task.j2", include_str!("templates/task.j2")),
+        ("answer.j2", include_str!("templates/answer.j2")),
+        ("direct.j2", include_str!("templates/direct.j2")),
+        ("think.j2", include_str!("templates/think.j2")),
+        ("graph.j2", include_str!("templates/graph.j2")),
+    ];
+    for (name, source) in files {
+        env.add_template(name, source)
+            .unwrap_or_else(|e| panic!("template {name}: {e}"));
+    }
+    env
+});
+
+/// How the model is asked to answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Style {
+    /// The answer only.
+    Direct,
+    /// Free-form thinking in `<think>`, then the answer.
+    Think,
+    /// Graph-as-Chain-of-Thought: `<graph>`, `<evidence>`, then `<answer>`.
+    Graph,
+}
+
+impl Style {
+    pub const ALL: [Style; 3] = [Style::Direct, Style::Think, Style::Graph];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Style::Direct => "direct",
+            Style::Think => "think",
+            Style::Graph => "graph",
+        }
+    }
+
+    fn template(self) -> &'static str {
+        match self {
+            Style::Direct => "direct.j2",
+            Style::Think => "think.j2",
+            Style::Graph => "graph.j2",
+        }
+    }
+}
+
+impl fmt::Display for Style {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Style {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Style, String> {
+        Style::ALL
+            .into_iter()
+            .find(|style| style.as_str() == s)
+            .ok_or_else(|| format!("unknown prompt style `{s}`; expected direct, think or graph"))
+    }
+}
+
+/// Whether a grounding item asks for a 2D point or a 3D one (from its target's kind, which
+/// the server knows for every split).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dims {
+    Two,
+    Three,
+}
+
+impl Dims {
+    pub fn of(target: &Target) -> Dims {
+        match target {
+            Target::Box2d { .. } => Dims::Two,
+            Target::Box3d { .. } => Dims::Three,
+        }
+    }
+}
+
+/// One input the model is shown, in order.
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct MediaInput {
+    /// `frame` (a video frame, 4 FPS) or `image` (the current image).
+    pub kind: &'static str,
+    /// The path the item gives (inside the bundle).
+    pub path: String,
+    /// Where the server serves it, relative to the server's root; empty offline.
+    pub url: String,
+}
+
+/// A rendered prompt: the text to send, the media to send with it, in order.
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct Prompt {
+    pub item: String,
+    #[schema(value_type = String, example = "graph")]
+    pub style: Style,
+    /// The templates' version (`chronograph-prompts-v1`).
+    pub version: &'static str,
+    /// The coordinate convention the text asks for, which the submission must then name.
+    #[schema(value_type = String, example = "norm01")]
+    pub coord_mode: CoordMode,
+    pub text: String,
+    pub media: Vec<MediaInput>,
+}
+
+/// What an item needs to be rendered, besides its public fields.
+#[derive(Clone, Copy)]
+pub struct Context<'a> {
+    /// Inherited from the item's sample.
+    pub domain: Domain,
+    /// For a grounding item: 2D or 3D (`None` for multiple choice).
+    pub dims: Option<Dims>,
+    /// Maps a media path to its URL (`|_| String::new()` offline).
+    pub media_url: &'a dyn Fn(&str) -> String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+struct ChoiceView<'a> {
+    letter: char,
+    text: &'a str,
+}
+
+#[derive(Clone, Debug, Serialize)]
+struct GroundingView {
+    dims: u8,
+    coord_mode: &'static str,
+    width: Option<u32>,
+    height: Option<u32>,
+}
+
+/// The slot of the reply skeleton inside `<answer>`: `X` for a letter, `[u, v]`, `[x, y]` or
+/// `[x, y, z]` for a point.
+pub fn answer_slot(dims: Option<Dims>, coord_mode: CoordMode) -> &'static str {
+    match (dims, coord_mode) {
+        (None, _) => "X",
+        (Some(Dims::Three), _) => "[x, y, z]",
+        (Some(Dims::Two), CoordMode::Norm01) => "[u, v]",
+        (Some(Dims::Two), CoordMode::Rel1000 | CoordMode::Pixels) => "[x, y]",
+    }
+}
+
+/// The ordered media of an item under the protocol: its frames for understanding and
+/// history-conditioned planning, its current image for static-conditioned planning.
+pub fn media(item: &Item, media_url: &dyn Fn(&str) -> String) -> Vec<MediaInput> {
+    let (kind, paths): (&'static str, Vec<&String>) = match item.setting {
+        Setting::Understanding | Setting::History => ("frame", item.input.frames.iter().collect()),
+        Setting::Static => ("image", item.input.image.iter().collect()),
+    };
+    paths
+        .into_iter()
+        .filter(|p| !p.is_empty())
+        .map(|p| MediaInput {
+            kind,
+            path: p.clone(),
+            url: media_url(p),
+        })
+        .collect()
+}
+
+/// Renders an item's prompt in `style`, asking for points in `coord_mode`.
+pub fn render(item: &Item, style: Style, coord_mode: CoordMode, cx: Context<'_>) -> Prompt {
+    let media = media(item, cx.media_url);
+    let choices: Option<Vec<ChoiceView<'_>>> = item.choices.as_ref().map(|c| {
+        c.iter()
+            .zip(['A', 'B', 'C', 'D'])
+            .map(|(text, letter)| ChoiceView { letter, text })
+            .collect()
+    });
+    let dims = if item.is_grounding() {
+        Some(cx.dims.unwrap_or(Dims::Two))
+    } else {
+        None
+    };
+    let grounding = dims.map(|d| GroundingView {
+        dims: match d {
+            Dims::Two => 2,
+            Dims::Three => 3,
+        },
+        coord_mode: coord_mode.as_str(),
+        width: item.input.image_size.map(|s| s[0]),
+        height: item.input.image_size.map(|s| s[1]),
+    });
+    let goal = item.input.goal.as_deref().filter(|g| !g.trim().is_empty());
+    let template = TEMPLATES
+        .get_template(style.template())
+        .expect("every style has its template");
+    let text = template
+        .render(context! {
+            setting => item.setting.as_str(),
+            domain => cx.domain.as_str(),
+            n_frames => media.len(),
+            goal => goal,
+            question => item.question.trim(),
+            choices => Value::from(Serde(&choices)),
+            grounding => Value::from(Serde(&grounding)),
+            answer_slot => answer_slot(dims, coord_mode),
+        })
+        .expect("the templates render every item");
+    Prompt {
+        item: item.id.clone(),
+        style,
+        version: *PROMPTS_VERSION,
+        coord_mode,
+        text: text.trim().to_owned(),
+        media,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::{Category, ItemInput};
+
+    fn item(setting: Setting, category: Category) -> Item {
+        Item {
+            id: "it1".into(),
+            sample: "s1".into(),
+            setting,
+            category,
+            template: String::new(),
+            question: "Which part should be acted on next?".into(),
+            choices: (category != Category::Grounding).then(|| {
+                [
+                    "drawer handle".into(),
+                    "oven knob".into(),
+                    "cabinet door".into(),
+                    "kettle lid".into(),
+                ]
+            }),
+            answer: None,
+            target: None,
+            input: ItemInput {
+                image: Some("media/s1/017.png".into()),
+                image_size: Some([320, 240]),
+                frames: vec!["media/s1/000.png".into(), "media/s1/001.png".into()],
+                goal: Some("retrieve the kettle".into()),
+            },
+            reference: None,
+        }
+    }
+
+    fn cx(dims: Option<Dims>) -> Context<'static> {
+        Context {
+            domain: Domain::Human,
+            dims,
+            media_url: &|p| format!("/m/{p}"),
+        }
+    }
+
+    #[test]
+    fn media_follow_the_setting() {
+        let u = render(
+            &item(Setting::Understanding, Category::Action),
+            Style::Direct,
+            CoordMode::Norm01,
+            cx(None),
+        );
+        assert_eq!(u.media.len(), 2);
+        assert!(u.media.iter().all(|m| m.kind == "frame"));
+        assert!(u.text.contains("2 frames"), "{}", u.text);
+        let s = render(
+            &item(Setting::Static, Category::Affordance),
+            Style::Direct,
+            CoordMode::Norm01,
+            cx(None),
+        );
+        assert_eq!(s.media.len(), 1);
+        assert_eq!(s.media[0].kind, "image");
+        assert_eq!(s.media[0].url, "/m/media/s1/017.png");
+    }
+
+    #[test]
+    fn every_style_lists_the_choices_and_ends_with_its_skeleton() {
+        for style in Style::ALL {
+            let p = render(
+                &item(Setting::History, Category::Affordance),
+                style,
+                CoordMode::Norm01,
+                cx(None),
+            );
+            assert!(
+                p.text.contains("\nA. drawer handle\nB. oven knob\n"),
+                "{}",
+                p.text
+            );
+            assert!(p.text.contains("Goal: retrieve the kettle"));
+            assert!(p.text.ends_with("<answer>X</answer>"), "{}", p.text);
+            assert_eq!(p.text.contains("<graph>"), style == Style::Graph);
+            assert_eq!(p.text.contains("<think>"), style == Style::Think);
+        }
+    }
+
+    #[test]
+    fn grounding_names_the_convention() {
+        let g = item(Setting::Static, Category::Grounding);
+        let p = render(&g, Style::Direct, CoordMode::Pixels, cx(Some(Dims::Two)));
+        assert!(p.text.contains("320x240"), "{}", p.text);
+        assert!(p.text.ends_with("<answer>[x, y]</answer>"));
+        let p = render(&g, Style::Direct, CoordMode::Norm01, cx(Some(Dims::Three)));
+        assert!(p.text.contains("metres"), "{}", p.text);
+        assert!(p.text.ends_with("<answer>[x, y, z]</answer>"));
+    }
+
+    #[test]
+    fn styles_parse() {
+        assert_eq!("graph".parse::<Style>(), Ok(Style::Graph));
+        assert!(
+            "cot"
+                .parse::<Style>()
+                .unwrap_err()
+                .contains("direct, think or graph")
+        );
+    }
+}

@@ -1,0 +1,112 @@
+//! The protocol use case (docs/protocol.md): an item's prompt in a style and its media, rendered
+//! from the public item. A grounding item's 2D or 3D comes from the scoring set, which knows the
+//! target of every split; nothing else of the truth reaches the text.
+
+use super::Service;
+use crate::domain::{CoordMode, Domain, Item};
+use crate::error::{Error, Result};
+use crate::metrics::{AnswerKey, ScoringSet};
+use crate::protocol::{self, Dims, Prompt, Style};
+use serde_json::Value;
+
+impl Service {
+    /// One item's prompt.
+    pub async fn prompt(
+        &self,
+        benchmark: &str,
+        id: &str,
+        style: Style,
+        coord_mode: CoordMode,
+    ) -> Result<Prompt> {
+        let item = self.item(benchmark, id).await?;
+        let mut prompts = self
+            .prompts(benchmark, std::slice::from_ref(&item), style, coord_mode)
+            .await?;
+        prompts
+            .pop()
+            .ok_or_else(|| Error::internal("no prompt rendered"))
+    }
+
+    /// The prompts of items as the API gives them (the newest version's, as the item routes).
+    pub async fn prompts(
+        &self,
+        benchmark: &str,
+        items: &[Value],
+        style: Style,
+        coord_mode: CoordMode,
+    ) -> Result<Vec<Prompt>> {
+        let version = self.inner.store.version(benchmark, None).await?;
+        let set = self.scoring_set(&version).await?;
+        items
+            .iter()
+            .map(|v| render_public(v, &set, benchmark, style, coord_mode))
+            .collect()
+    }
+}
+
+/// Where the server serves a media path of `benchmark` (relative to its root).
+pub fn media_url(benchmark: &str, path: &str) -> String {
+    format!(
+        "/api/v1/media/{}/{}",
+        encode(benchmark, false),
+        encode(path, true)
+    )
+}
+
+/// Percent-encodes all but the unreserved characters (and `/` between path segments).
+fn encode(s: &str, keep_slash: bool) -> String {
+    let mut out = String::with_capacity(s.len());
+    for b in s.bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~".contains(&b) || (keep_slash && b == b'/') {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+fn render_public(
+    v: &Value,
+    set: &ScoringSet,
+    benchmark: &str,
+    style: Style,
+    coord_mode: CoordMode,
+) -> Result<Prompt> {
+    let item: Item = serde_json::from_value(v.clone())
+        .map_err(|e| Error::internal(format!("a stored item: {e}")))?;
+    let domain: Domain = v
+        .get("domain")
+        .and_then(Value::as_str)
+        .unwrap_or("")
+        .parse()
+        .map_err(|e| Error::internal(format!("a stored item's domain: {e}")))?;
+    let dims = set
+        .position(&item.id)
+        .and_then(|pos| match &set.items[pos].key {
+            AnswerKey::Grounding { target, .. } => Some(Dims::of(target)),
+            AnswerKey::Choice { .. } => None,
+        });
+    let url = |p: &str| media_url(benchmark, p);
+    Ok(protocol::render(
+        &item,
+        style,
+        coord_mode,
+        protocol::Context {
+            domain,
+            dims,
+            media_url: &url,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn media_urls_are_encoded() {
+        assert_eq!(
+            super::media_url("demo", "media/a b/001.png"),
+            "/api/v1/media/demo/media/a%20b/001.png"
+        );
+    }
+}
