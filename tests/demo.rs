@@ -535,6 +535,28 @@ async fn a_fresh_server_loads_the_demo_with_its_baselines_once() {
     assert_eq!(r.headers()["content-type"], "image/png");
     let bytes = r.bytes().await.unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+
+    // The protocol's media for each setting, by the URLs the prompt gives, are served.
+    for setting in ["understanding", "history", "static"] {
+        let (_, page) = get(format!(
+            "/api/v1/benchmarks/chronograph-demo/items?split=eval&setting={setting}&limit=1"
+        ))
+        .await;
+        let id = page["items"][0]["id"].as_str().unwrap().to_string();
+        let (code, prompt) = get(format!(
+            "/api/v1/benchmarks/chronograph-demo/items/{id}/prompt?style=graph"
+        ))
+        .await;
+        assert_eq!(code, 200, "{prompt}");
+        let media = prompt["media"].as_array().unwrap();
+        assert!(!media.is_empty(), "{setting}: {prompt}");
+        for m in media {
+            let url = m["url"].as_str().unwrap();
+            let r = client.get(format!("{base}{url}")).send().await.unwrap();
+            assert_eq!(r.status(), 200, "{url}");
+            assert_eq!(r.headers()["content-type"], "image/png");
+        }
+    }
     child.kill().unwrap();
     child.wait().unwrap();
 

@@ -5,7 +5,9 @@ temporary database with a conformance case imported, then:
 - check_server.py: reflection lists every service, health is SERVING;
 - reward_client.py: the rewards of the case's rl completions equal expected-rl.jsonl;
 - verl_reward.py: compute_score gives the same rewards;
-- submit_http.py: the eval row equals expected-row.json.
+- submit_http.py: the eval row equals expected-row.json;
+- eval_loop.py: fetching every eval item with its prompt and media and submitting the stub
+  model's completions gives the same row as submitting those completions directly.
 
     python3 examples/python/run_examples.py target/debug/chronograph
 """
@@ -77,9 +79,21 @@ def main():
             failures.append("submit_http: the row differs from expected-row.json")
         print("submit_http: the row equals expected-row.json")
 
+        outputs = [p for p in map(json.loads, open(CASE / "predictions.jsonl")) if isinstance(p.get("output"), str)]
+        answers = work / "answers.jsonl"
+        answers.write_text("".join(json.dumps(p) + "\n" for p in outputs))
+        direct = json.loads(run(HERE / "submit_http.py", "cgtest", answers, "completions only", "eval", coord_mode))
+        loop = json.loads(run(HERE / "eval_loop.py", "cgtest", "--style", "graph", "--coord-mode", coord_mode,
+                              "--answers", answers, "--model", "eval loop"))
+        if loop["predictions"] != len(outputs) or loop["items"] != sum(c["items"] for c in direct["row"]["counts"].values()):
+            failures.append(f"eval_loop: {loop['items']} items, {loop['predictions']} predictions")
+        if not all(close(direct["row"][k], loop["row"][k]) for k in ["cells", "tracks", "overall", "graph", "counts"]):
+            failures.append("eval_loop: the row differs from the direct submission's")
+        print(f"eval_loop: {loop['items']} items with prompts, {loop['predictions']} completions, the same row")
+
         if failures:
             sys.exit("\n".join(failures))
-        print("examples: 4 passed, 0 failed")
+        print("examples: 5 passed, 0 failed")
     finally:
         server.terminate()
         server.wait(timeout=30)

@@ -196,11 +196,11 @@ async fn item(
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
     params(("b" = String, Path), ("id" = String, Path),
-        ("style" = Option<String>, Query, description = "direct (default), think or graph"),
-        ("coord_mode" = Option<String>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for")),
+        ("style" = Option<crate::protocol::Style>, Query, description = "direct (default), think or graph"),
+        ("coord_mode" = Option<CoordMode>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for")),
     responses((status = 200, description = "The item's prompt and its media, in order", body = crate::protocol::Prompt),
         (status = 400, description = "A bad style or coord_mode", body = openapi::ErrorBody),
-        (status = 404, description = "No such item", body = openapi::ErrorBody)))]
+        (status = 404, description = "No such benchmark or item", body = openapi::ErrorBody)))]
 async fn prompt(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
@@ -216,7 +216,10 @@ async fn prompt(
 
 #[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",
     params(("b" = String, Path), ("path" = String, Path, description = "The media path as the item gives it")),
-    responses((status = 200, description = "The file (range requests answer 206)"),
+    responses((status = 200, description = "The file"),
+        (status = 206, description = "The requested range of the file"),
+        (status = 304, description = "Not modified since the client's copy"),
+        (status = 416, description = "A range outside the file"),
         (status = 404, description = "No such file (or a path outside the media root)", body = openapi::ErrorBody)))]
 async fn media(
     State(s): State<Service>,
@@ -318,6 +321,7 @@ async fn typed_body<T: serde::de::DeserializeOwned>(
     responses((status = 201, description = "Scored and stored", body = crate::service::SubmitReply),
         (status = 200, description = "A retried Idempotency-Key: the first result", body = crate::service::SubmitReply),
         (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "A read-only replica", body = openapi::ErrorBody),
         (status = 404, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody),
         (status = 413, body = openapi::ErrorBody), (status = 422, description = "Invalid records, each named", body = openapi::ErrorBody),
         (status = 429, description = "Quota used up (Retry-After)", body = openapi::ErrorBody)),
@@ -376,9 +380,10 @@ async fn submission(
 
 #[utoipa::path(patch, path = "/api/v1/submissions/{id}", tag = "submissions",
     params(("id" = String, Path)), request_body = crate::service::SubmissionPatch,
-    responses((status = 200, body = crate::service::SubmissionView), (status = 401, body = openapi::ErrorBody),
-        (status = 403, description = "Not your team's", body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody),
-        (status = 422, body = openapi::ErrorBody)),
+    responses((status = 200, body = crate::service::SubmissionView),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Not your team's, or a read-only replica", body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security(("bearer" = [])))]
 async fn patch_submission(
     State(s): State<Service>,
@@ -452,8 +457,10 @@ async fn compare(
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/score", tag = "submissions",
     params(("b" = String, Path)), request_body = openapi::SubmitBody,
     responses((status = 200, description = "Per-item scores and the row; nothing is stored", body = crate::service::ScoreReply),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody),
         (status = 401, body = openapi::ErrorBody), (status = 403, description = "eval is refused", body = openapi::ErrorBody),
-        (status = 422, body = openapi::ErrorBody)),
+        (status = 404, description = "No such benchmark", body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security(("bearer" = [])))]
 async fn score(
     State(s): State<Service>,
@@ -501,8 +508,10 @@ async fn admin_teams(State(s): State<Service>, Bearer(token): Bearer) -> ApiResu
 }
 
 #[utoipa::path(post, path = "/api/v1/admin/teams", tag = "admin", request_body = openapi::NewTeamBody,
-    responses((status = 201, description = "The team and its token (shown once)", body = Object), (status = 401, body = openapi::ErrorBody),
-        (status = 403, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    responses((status = 201, description = "The team and its token (shown once)", body = Object),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security(("admin" = [])))]
 async fn admin_create_team(
     State(s): State<Service>,
@@ -521,7 +530,9 @@ async fn admin_create_team(
 }
 
 #[utoipa::path(post, path = "/api/v1/admin/teams/{name}/token", tag = "admin", params(("name" = String, Path)),
-    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)),
+    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Administration over HTTP is disabled, or a read-only replica", body = openapi::ErrorBody),
+        (status = 404, body = openapi::ErrorBody)),
     security(("admin" = [])))]
 async fn admin_rotate_token(
     State(s): State<Service>,
@@ -536,7 +547,10 @@ async fn admin_rotate_token(
 
 #[utoipa::path(post, path = "/api/v1/admin/submissions/{id}", tag = "admin", params(("id" = String, Path)),
     request_body = openapi::FlagsBody,
-    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)),
+    responses((status = 200, body = Object),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Administration over HTTP is disabled, or a read-only replica", body = openapi::ErrorBody),
+        (status = 404, body = openapi::ErrorBody), (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security(("admin" = [])))]
 async fn admin_flags(
     State(s): State<Service>,
@@ -570,8 +584,10 @@ pub struct RewardModelRequest {
     params(("token" = Option<String>, Query, description = "The team token, for clients that send no headers (redacted from logs)")),
     request_body = RewardModelRequest,
     responses((status = 200, description = "`rewards` and `scores` per query, `extra_logs` per component", body = Object),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody),
         (status = 401, body = openapi::ErrorBody), (status = 403, description = "an eval item", body = openapi::ErrorBody),
-        (status = 404, description = "an unknown item", body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+        (status = 404, description = "an unknown item", body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 /// OpenRLHF's remote reward model protocol (`--remote_rm_url http://host:port/get_reward`):
 /// each completion is its query with its prompt removed from the front; each label names the

@@ -81,7 +81,9 @@ impl utoipa::Modify for Security {
         super::metrics_text, super::get_reward,
     ),
     components(schemas(ErrorBody, ErrorInner, BenchmarkList, SubmitBody, NewTeamBody, FlagsBody,
-        crate::protocol::Prompt, crate::protocol::MediaInput)),
+        crate::protocol::Prompt, crate::protocol::MediaInput, crate::protocol::Style,
+        crate::domain::Split, crate::domain::Setting, crate::domain::Category, crate::domain::Domain,
+        crate::domain::Horizon, crate::domain::CoordMode)),
     modifiers(&Security)
 )]
 struct ApiDoc;

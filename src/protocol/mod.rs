@@ -37,7 +37,7 @@ static TEMPLATES: LazyLock<Environment<'static>> = LazyLock::new(|| {
 });
 
 /// How the model is asked to answer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Style {
     /// The answer only.
@@ -116,12 +116,10 @@ pub struct MediaInput {
 #[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Prompt {
     pub item: String,
-    #[schema(value_type = String, example = "graph")]
     pub style: Style,
     /// The templates' version (`chronograph-prompts-v1`).
     pub version: &'static str,
     /// The coordinate convention the text asks for, which the submission must then name.
-    #[schema(value_type = String, example = "norm01")]
     pub coord_mode: CoordMode,
     pub text: String,
     pub media: Vec<MediaInput>,

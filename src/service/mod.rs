@@ -44,6 +44,8 @@ struct Inner {
     team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
     /// Leaderboards by what they rank, with the store generation they were computed at.
     boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
+    /// One lock per leaderboard, so that concurrent requests for a stale one compute it once.
+    board_locks: Mutex<HashMap<BoardKey, Arc<Mutex<()>>>>,
     telemetry: crate::telemetry::Telemetry,
     /// Set while the demo benchmark is being loaded: not ready yet.
     loading: std::sync::atomic::AtomicBool,
@@ -253,6 +255,7 @@ impl Service {
                 sets: Mutex::new(HashMap::new()),
                 team_locks: Mutex::new(HashMap::new()),
                 boards: Mutex::new(HashMap::new()),
+                board_locks: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),
             }),
@@ -802,12 +805,33 @@ impl Service {
             split,
             filter,
         };
-        // The store's generation changes with every change to submissions, from any process.
-        let generation = version.generation;
-        if let Some((g, board)) = self.inner.boards.lock().await.get(&key)
-            && *g == generation
-        {
-            return Ok(board.clone());
+        // The split's generation changes with every change to its submissions, from any process.
+        let cached = |generation: i64| async move {
+            self.inner
+                .boards
+                .lock()
+                .await
+                .get(&key)
+                .filter(|(g, _)| *g == generation)
+                .map(|(_, board)| board.clone())
+        };
+        let generation = self.inner.store.board_generation(version.pk, split).await?;
+        if let Some(board) = cached(generation).await {
+            return Ok(board);
+        }
+        // One computation per stale board: the others wait for it and take its result.
+        let lock = self
+            .inner
+            .board_locks
+            .lock()
+            .await
+            .entry(key)
+            .or_default()
+            .clone();
+        let _computing = lock.lock().await;
+        let generation = self.inner.store.board_generation(version.pk, split).await?;
+        if let Some(board) = cached(generation).await {
+            return Ok(board);
         }
         let set = self.scoring_set(&version).await?;
         let bootstrap = self.inner.config.leaderboard;

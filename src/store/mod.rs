@@ -74,6 +74,23 @@ impl Store {
         Ok(())
     }
 
+    /// The generation of a version's leaderboards for a split: it changes with every change to
+    /// that split's submissions, from any process (migration 0004).
+    pub async fn board_generation(
+        &self,
+        version_pk: i64,
+        split: crate::domain::Split,
+    ) -> Result<i64> {
+        let value: Option<(i64,)> = sqlx::query_as(
+            "SELECT value FROM board_generations WHERE version_pk = ? AND split = ?",
+        )
+        .bind(version_pk)
+        .bind(split.as_str())
+        .fetch_optional(&self.pool)
+        .await?;
+        Ok(value.map_or(0, |(v,)| v))
+    }
+
     /// `PRAGMA integrity_check`: `ok`, or the problems SQLite found.
     pub async fn integrity_check(&self) -> Result<String> {
         let rows: Vec<(String,)> = sqlx::query_as("PRAGMA integrity_check")
