@@ -193,6 +193,40 @@ fn media_follow_the_protocol() {
     }
 }
 
+#[test]
+fn the_rendered_examples_in_the_docs_are_current() {
+    let docs =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/protocol.md")).unwrap();
+    let bundle = demo::generate(demo::DEFAULT_SEED);
+    let all = bench_items(&bundle);
+    let render = |id: &str, style: Style, mode: CoordMode| {
+        let b = all.iter().find(|b| b.item.id == id).unwrap();
+        protocol::render(
+            &b.item,
+            style,
+            mode,
+            protocol::Context {
+                domain: b.domain,
+                dims: b.item.target.as_ref().map(Dims::of),
+                media_url: &|p| p.to_string(),
+            },
+        )
+        .text
+    };
+    let mut examples: Vec<String> = Style::ALL
+        .iter()
+        .map(|&style| render("cgd-00711", style, CoordMode::Norm01))
+        .collect();
+    examples.push(render("cgd-00011", Style::Direct, CoordMode::Pixels));
+    examples.push(render("cgd-00012", Style::Direct, CoordMode::Norm01));
+    for text in examples {
+        assert!(
+            docs.contains(&format!("```text\n{text}\n```")),
+            "docs/protocol.md does not show, as rendered now:\n{text}"
+        );
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_text_is_the_same_over_http_grpc_and_the_command_line() {
     let case = common::conformance("case-101").join("bundle");
