@@ -106,22 +106,8 @@ const VERBS: &[&str] = &[
     "pull", "push", "open", "close", "turn", "press", "lift", "place", "grasp", "rotate",
 ];
 
-/// The paper's evaluation cells and their item counts.
-const CELLS: &[(Setting, Category, usize)] = &[
-    (Setting::Understanding, Category::Action, 258),
-    (Setting::Understanding, Category::Affordance, 62),
-    (Setting::Understanding, Category::Spatial, 184),
-    (Setting::Understanding, Category::StateChange, 194),
-    (Setting::History, Category::Action, 41),
-    (Setting::History, Category::Affordance, 37),
-    (Setting::History, Category::Spatial, 96),
-    (Setting::History, Category::StateChange, 34),
-    (Setting::Static, Category::Action, 144),
-    (Setting::Static, Category::Affordance, 93),
-    (Setting::Static, Category::Spatial, 211),
-    (Setting::Static, Category::StateChange, 58),
-    (Setting::Static, Category::Grounding, 399),
-];
+/// The paper's evaluation cells and their item counts (the demo benchmark's, too).
+const CELLS: &[(Setting, Category, usize)] = &chronograph::demo::EVAL_CELLS;
 
 /// A trace that evolves as a ChronoGraph does: each action changes one node's state (and
 /// moves it), and now and then adds or removes one edge.

@@ -17,6 +17,8 @@ import urllib.error
 import urllib.parse
 import urllib.request
 
+from submit_http import submit
+
 BASE = os.environ.get("CHRONOGRAPH_HTTP", "http://127.0.0.1:8080").rstrip("/")
 
 
@@ -72,20 +74,6 @@ class StubModel:
         return self.answers.get(item_id)
 
 
-def submit(benchmark, split, model_name, coord_mode, predictions):
-    body = json.dumps({"split": split, "model": {"name": model_name}, "coord_mode": coord_mode,
-                       "public": True, "predictions": predictions}).encode()
-    request = urllib.request.Request(
-        f"{BASE}/api/v1/benchmarks/{urllib.parse.quote(benchmark)}/submissions", data=body, method="POST",
-        headers={"Content-Type": "application/json", "Authorization": "Bearer " + os.environ["CHRONOGRAPH_TOKEN"]})
-    try:
-        with urllib.request.urlopen(request) as reply:
-            return json.load(reply)
-    except urllib.error.HTTPError as e:
-        error = json.load(e)["error"]
-        sys.exit(f"refused ({e.code} {error['code']}): {error['message']} {error['details']}")
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("benchmark")
@@ -106,7 +94,7 @@ def main():
         completion = model(item["id"], text, media)
         if completion is not None:
             predictions.append({"item": item["id"], "output": completion})
-    reply = submit(args.benchmark, args.split, args.model, args.coord_mode, predictions)
+    reply = submit(args.benchmark, predictions, args.model, args.split, args.coord_mode)
     print(json.dumps({"items": shown, "media": frames, "predictions": len(predictions),
                       "id": reply["id"], "row": reply["row"]}))
 

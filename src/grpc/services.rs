@@ -566,13 +566,14 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
         } = request.into_inner();
         let asked = prompt_request(prompt_style, coord_mode)?;
         let item = self.0.item(&benchmark, &id).await.map_err(status)?;
+        // The prompt is rendered from the item just read, not fetched a second time.
         let prompt = match asked {
-            Some((style, mode)) => Some(
-                self.0
-                    .prompt(&benchmark, &id, style, mode)
-                    .await
-                    .map_err(status)?,
-            ),
+            Some((style, mode)) => self
+                .0
+                .prompts(&benchmark, std::slice::from_ref(&item), style, mode)
+                .await
+                .map_err(status)?
+                .pop(),
             None => None,
         };
         let mut message = item_message(item)?;
