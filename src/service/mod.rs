@@ -42,7 +42,8 @@ struct Inner {
     sets: Mutex<HashMap<i64, Arc<ScoringSet>>>,
     /// One lock per team, so that a quota check and the insert it allows are not interleaved.
     team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
-    /// Leaderboards by what they rank, with the store generation they were computed at.
+    /// Leaderboards by what they rank, with the board generation (of their version and split)
+    /// they were computed at.
     boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
     /// One lock per leaderboard, so that concurrent requests for a stale one compute it once.
     board_locks: Mutex<HashMap<BoardKey, Arc<Mutex<()>>>>,

@@ -19,8 +19,6 @@ pub struct BenchmarkVersion {
     pub description: String,
     pub metrics: String,
     pub imported_at: String,
-    /// The store's generation when this was read: it changes with every change to submissions.
-    pub generation: i64,
 }
 
 /// A media file of a version: the path items give, where it is kept, its size.
@@ -59,17 +57,13 @@ fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
         description: row.get("description"),
         metrics: row.get("metrics"),
         imported_at: row.get("imported_at"),
-        generation: row.get("generation"),
     }
 }
 
-/// Versions with the store's generation, read in the same statement.
+/// Versions, with the rest of the statement.
 macro_rules! versions {
     ($rest:literal) => {
-        concat!(
-            "SELECT v.*, (SELECT value FROM meta WHERE key = 'generation') AS generation FROM benchmark_versions v ",
-            $rest
-        )
+        concat!("SELECT v.* FROM benchmark_versions v ", $rest)
     };
 }
 
