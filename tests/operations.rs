@@ -241,8 +241,13 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
     child.kill().unwrap();
     child.wait().unwrap();
 
-    // The replica changed nothing in its copy: the writer's database still has every row.
-    let rows = s.service.store().integrity_check().await.unwrap();
-    assert_eq!(rows, "ok");
+    // The writer, which kept serving through both backups, has every acknowledged submission
+    // and an intact file.
+    for id in &acknowledged {
+        let (code, _) = s.get(&format!("/api/v1/submissions/{id}")).await;
+        assert_eq!(code, 200, "submission {id} on the writer");
+    }
+    let check = s.service.store().integrity_check().await.unwrap();
+    assert_eq!(check, "ok");
     s.stop().await;
 }
