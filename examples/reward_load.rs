@@ -17,6 +17,7 @@ fn request(rollouts: &[pb::Rollout], batch: usize, at: usize) -> pb::ScoreReques
             .collect(),
         weights: None,
         coord_mode: "norm01".into(),
+        version: Default::default(),
     }
 }
 

@@ -82,6 +82,9 @@ pub enum Command {
     /// Manages tokens.
     #[command(subcommand)]
     Token(TokenCommand),
+    /// Manages benchmark versions.
+    #[command(subcommand)]
+    Benchmark(BenchmarkCommand),
     /// Prints or exports a leaderboard.
     Leaderboard {
         /// The benchmark (the only one, if there is one).
@@ -105,7 +108,29 @@ pub enum TeamCommand {
 #[derive(Debug, Subcommand)]
 pub enum TokenCommand {
     /// Gives a team a new token (printed alone on standard output); the old one stops working.
-    Rotate { name: String },
+    /// With `--scope reward`, revokes the team's reward tokens and prints a new one.
+    Rotate {
+        name: String,
+        #[arg(long, value_parser = ["reward"])]
+        scope: Option<String>,
+    },
+    /// Gives a team a scoped token (printed alone on standard output) beside its others:
+    /// `--scope reward` reaches RewardService and /get_reward only, so it can go in a
+    /// trainer's URL or config without the power to submit.
+    Create {
+        name: String,
+        #[arg(long, value_parser = ["reward"])]
+        scope: String,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchmarkCommand {
+    /// Makes a version the one served to every request that names none (items, leaderboards,
+    /// prompts, rewards), from the next request on, in every server on the database.
+    Promote { id: String, version: String },
+    /// Lists the imported versions, the current one of each marked.
+    List,
 }
 
 /// How `leaderboard` prints.
@@ -266,11 +291,60 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             }
             Ok(())
         }
-        Command::Token(TokenCommand::Rotate { name }) => {
+        Command::Token(TokenCommand::Rotate { name, scope: None }) => {
             let service = open_service(&config).await?;
             let token = service.rotate_token(&name).await?;
             println!("{token}");
             eprintln!("team `{name}` has a new token; the old one no longer works");
+            Ok(())
+        }
+        Command::Token(TokenCommand::Rotate {
+            name,
+            scope: Some(scope),
+        }) => {
+            let service = open_service(&config).await?;
+            let scope = scope.parse().map_err(Failure::Failed)?;
+            let (revoked, token) = service.rotate_scoped_tokens(&name, scope).await?;
+            println!("{token}");
+            eprintln!(
+                "team `{name}` has a new {} token; {revoked} earlier one(s) no longer work",
+                scope.as_str()
+            );
+            Ok(())
+        }
+        Command::Token(TokenCommand::Create { name, scope }) => {
+            let service = open_service(&config).await?;
+            let scope: crate::store::Scope = scope.parse().map_err(Failure::Failed)?;
+            let token = service.create_scoped_token(&name, scope).await?;
+            println!("{token}");
+            eprintln!(
+                "team `{name}` has a new {} token (for RewardService and /get_reward only); \
+                 keep it, it is not shown again",
+                scope.as_str()
+            );
+            Ok(())
+        }
+        Command::Benchmark(BenchmarkCommand::Promote { id, version }) => {
+            let service = open_service(&config).await?;
+            let v = service.promote(&id, &version).await?;
+            println!("{} {}", v.benchmark, v.version);
+            eprintln!(
+                "`{id}` version `{version}` is current: requests that name no version are \
+                 served it from now on"
+            );
+            Ok(())
+        }
+        Command::Benchmark(BenchmarkCommand::List) => {
+            let service = open_service(&config).await?;
+            println!(
+                "{:<24} {:<16} {:<8} items",
+                "benchmark", "version", "current"
+            );
+            for b in service.benchmarks().await? {
+                let items: u64 = b.splits.values().sum();
+                let mark = if b.current { "yes" } else { "" };
+                println!("{:<24} {:<16} {:<8} {items}", b.id, b.version, mark);
+            }
             Ok(())
         }
         Command::Leaderboard {
@@ -302,7 +376,11 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
                 }
             };
             let board = service
-                .leaderboard(&benchmark, split, BoardFilter::default())
+                .leaderboard(
+                    &crate::service::BenchmarkRef::parse(&benchmark, None)?,
+                    split,
+                    BoardFilter::default(),
+                )
                 .await?;
             let text = match format {
                 BoardFormat::Table => {
@@ -348,7 +426,7 @@ fn prompt(
         .find(|b| b.item.id == id)
         .ok_or_else(|| Failure::Failed(format!("the bundle has no item `{id}`")))?;
     let benchmark = bundle.info.id.clone();
-    let url = |p: &str| crate::service::media_url(&benchmark, p);
+    let url = |p: &str| crate::service::media_url(&benchmark, None, p);
     let prompt = crate::protocol::render(
         &found.item,
         style,

@@ -18,6 +18,7 @@ pub struct Config {
     pub admin: AdminConfig,
     pub quotas: QuotaConfig,
     pub log: LogConfig,
+    pub rewards: RewardsConfig,
     pub metrics: MetricParams,
     /// The leaderboard's confidence intervals (metrics.md §6).
     pub leaderboard: Bootstrap,
@@ -120,6 +121,15 @@ impl Default for QuotaConfig {
             eval_total: 100,
         }
     }
+}
+
+/// How `/get_reward` reads labels.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardsConfig {
+    /// The benchmark (an id, or `id@version` to pin it) that a bare item id on `/get_reward`
+    /// belongs to. Empty: the one benchmark whose current version holds an item of that id.
+    pub default_benchmark: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

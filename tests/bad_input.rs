@@ -440,6 +440,7 @@ async fn bad_grpc_requests_get_the_matching_status_and_change_nothing() {
             rollouts,
             weights: None,
             coord_mode: coord.into(),
+            version: Default::default(),
         });
         if let Some(t) = token {
             r.metadata_mut().insert("authorization", t.clone());
@@ -529,6 +530,7 @@ async fn bad_grpc_requests_get_the_matching_status_and_change_nothing() {
             coord_mode: "norm01".into(),
             public: false,
             idempotency_key: None,
+            version: None,
         })),
     };
     let mut req = tonic::Request::new(tokio_stream::iter(vec![header]));

@@ -65,6 +65,7 @@ fn submit_stream(split: &str, public: bool, records: &[Value]) -> Vec<pb::Submit
             coord_mode: coord_mode.trim().into(),
             public,
             idempotency_key: None,
+            version: None,
         })),
     }];
     messages.extend(records.iter().map(|r| pb::SubmitRequest {
@@ -376,6 +377,7 @@ async fn rewards_equal_the_scorers_in_request_order() {
         rollouts: rollouts.iter().map(|(r, _)| r.clone()).collect(),
         weights: None,
         coord_mode: coord_mode.clone(),
+        version: Default::default(),
     };
     let reply = client
         .score(authorized(request.clone(), &token))
@@ -516,6 +518,7 @@ async fn openrlhf_get_reward_gives_the_reward_service_rewards() {
                 rollouts: rollouts.iter().map(|(r, _)| r.clone()).collect(),
                 weights: None,
                 coord_mode,
+                version: Default::default(),
             },
             &token,
         ))

@@ -177,6 +177,7 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
                 rollouts: rollouts.clone(),
                 weights: None,
                 coord_mode: coord_mode.clone(),
+                version: Default::default(),
             },
             &s.tokens[1],
         ))
@@ -199,6 +200,7 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
             coord_mode: coord_mode.clone(),
             public: true,
             idempotency_key: None,
+            version: None,
         })),
     };
     let refused = submissions
@@ -214,6 +216,7 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
                 rollouts: rollouts[..1].to_vec(),
                 weights: None,
                 coord_mode,
+                version: Default::default(),
             },
             &s.tokens[1],
         ))

@@ -258,6 +258,7 @@ async fn the_text_is_the_same_over_http_grpc_and_the_command_line() {
                         id: b.item.id.clone(),
                         prompt_style: Some(style.to_string()),
                         coord_mode: Some(mode.to_string()),
+                        version: Default::default(),
                     })
                     .await
                     .unwrap()
@@ -337,6 +338,7 @@ async fn the_text_is_the_same_over_http_grpc_and_the_command_line() {
             id: id.clone(),
             prompt_style: None,
             coord_mode: Some("pixels".into()),
+            version: Default::default(),
         })
         .await
         .unwrap_err();

@@ -4,7 +4,7 @@
 use super::pb;
 use crate::domain::{CellCounts, CoordMode, ItemScore, Row, Split};
 use crate::error::Error;
-use crate::service::{BoardFilter, ModelInfo, Service, SubmitRequest, Submitted};
+use crate::service::{BenchmarkRef, BoardFilter, ModelInfo, Service, SubmitRequest, Submitted};
 use crate::store::ItemFilter;
 use serde_json::{Value, json};
 use std::pin::Pin;
@@ -74,6 +74,11 @@ fn optional<T: std::str::FromStr<Err = String>>(
     value: Option<String>,
 ) -> Result<Option<T>, Status> {
     value.map(|v| parse(field, &v)).transpose()
+}
+
+/// The benchmark of a request: `benchmark` (an id or `id@version`) and its `version` field.
+fn benchmark_ref(benchmark: &str, version: Option<&str>) -> Result<BenchmarkRef, Status> {
+    BenchmarkRef::parse(benchmark, version).map_err(status)
 }
 
 fn coord_mode(value: &str) -> Result<CoordMode, Status> {
@@ -483,6 +488,7 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
                         version,
                         description,
                         metrics,
+                        current,
                         splits,
                     } = b;
                     pb::Benchmark {
@@ -491,6 +497,7 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
                         version,
                         description,
                         metrics,
+                        current,
                         splits: splits
                             .into_iter()
                             .map(|(s, n)| (s.to_string(), n))
@@ -516,7 +523,9 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
             horizon,
             prompt_style,
             coord_mode,
+            version,
         } = request.into_inner();
+        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
         let asked = prompt_request(prompt_style, coord_mode)?;
         let filter = ItemFilter {
             split: optional("split", split)?,
@@ -563,7 +572,9 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
             id,
             prompt_style,
             coord_mode,
+            version,
         } = request.into_inner();
+        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
         let asked = prompt_request(prompt_style, coord_mode)?;
         let item = self.0.item(&benchmark, &id).await.map_err(status)?;
         // The prompt is rendered from the item just read, not fetched a second time.
@@ -616,7 +627,9 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             coord_mode: mode,
             public,
             idempotency_key,
+            version,
         } = header;
+        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
         let mut predictions = Vec::new();
         while let Some(message) = stream.next().await {
             match message? {
@@ -719,7 +732,9 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
             split,
             domain,
             horizon,
+            version,
         } = request.into_inner();
+        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
         let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
         let filter = BoardFilter {
             domain: optional("domain", domain)?,
@@ -790,13 +805,15 @@ impl Rewards {
         token: Option<&str>,
         request: pb::ScoreRequest,
     ) -> Result<pb::ScoreResponse, Status> {
-        let team = self.0.authenticate(token).await.map_err(status)?;
+        let team = self.0.authenticate_reward(token).await.map_err(status)?;
         let pb::ScoreRequest {
             benchmark,
             rollouts,
             weights,
             coord_mode: mode,
+            version,
         } = request;
+        let benchmark = benchmark_ref(&benchmark, Some(&version))?;
         let weights = weights.map(|w| {
             let pb::RewardWeights {
                 format,
@@ -818,13 +835,21 @@ impl Rewards {
                 (item, completion)
             })
             .collect();
-        let scores = self
+        let reply = self
             .0
             .rewards(&team, &benchmark, rollouts, weights, coord_mode(&mode)?)
             .await
             .map_err(status)?;
+        let crate::service::VersionUsed {
+            benchmark,
+            version,
+            fingerprint,
+        } = reply.used;
         Ok(pb::ScoreResponse {
-            rewards: scores.iter().map(reward_message).collect(),
+            rewards: reply.scores.iter().map(reward_message).collect(),
+            benchmark,
+            version,
+            fingerprint,
         })
     }
 }

@@ -4,11 +4,14 @@
 pub mod error;
 pub mod extract;
 pub mod openapi;
+mod openrlhf;
 pub mod page;
 
 use crate::domain::{CoordMode, Split};
 use crate::error::Error;
-use crate::service::{BoardFilter, ModelInfo, Service, SubmissionPatch, SubmitRequest, Submitted};
+use crate::service::{
+    BenchmarkRef, BoardFilter, ModelInfo, Service, SubmissionPatch, SubmitRequest, Submitted,
+};
 use crate::store::ItemFilter;
 use axum::Json;
 use axum::Router;
@@ -43,6 +46,14 @@ pub fn router(service: Service) -> Router {
             axum::routing::post(admin_rotate_token),
         )
         .route("/admin/submissions/{id}", axum::routing::post(admin_flags))
+        .route(
+            "/admin/teams/{name}/tokens",
+            axum::routing::post(admin_create_token),
+        )
+        .route(
+            "/admin/benchmarks/{b}/promote",
+            axum::routing::post(admin_promote),
+        )
         .fallback(not_found);
     let request_id = axum::http::HeaderName::from_static("x-request-id");
     Router::new()
@@ -54,7 +65,7 @@ pub fn router(service: Service) -> Router {
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics_text))
         .route("/openapi.json", get(openapi::document))
-        .route("/get_reward", axum::routing::post(get_reward))
+        .route("/get_reward", axum::routing::post(openrlhf::get_reward))
         .fallback(not_found)
         .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
         .with_state(service)
@@ -145,6 +156,11 @@ async fn readyz(State(s): State<Service>) -> Response {
     }
 }
 
+/// The benchmark of a route: its path segment (`id` or `id@version`) and `?version=`.
+fn benchmark(b: &str, params: &Params) -> Result<BenchmarkRef, Error> {
+    BenchmarkRef::parse(b, params.get("version"))
+}
+
 #[utoipa::path(get, path = "/api/v1/benchmarks", tag = "benchmarks",
     responses((status = 200, description = "Benchmarks, versions, item counts by split", body = openapi::BenchmarkList)))]
 async fn benchmarks(State(s): State<Service>, params: Params) -> ApiResult<Json<Value>> {
@@ -158,7 +174,8 @@ async fn benchmarks(State(s): State<Service>, params: Params) -> ApiResult<Json<
         ("category" = Option<crate::domain::Category>, Query), ("domain" = Option<crate::domain::Domain>, Query),
         ("horizon" = Option<crate::domain::Horizon>, Query),
         ("cursor" = Option<String>, Query, description = "`next_cursor` of the previous page"),
-        ("limit" = Option<u32>, Query, description = "1 to 500, default 50")),
+        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "A page of items; eval items carry no answer, target or reference", body = crate::service::ItemsPage),
         (status = 400, description = "A bad parameter or cursor", body = openapi::ErrorBody),
         (status = 404, description = "No such benchmark", body = openapi::ErrorBody)))]
@@ -168,7 +185,7 @@ async fn items(
     params: Params,
 ) -> ApiResult<Json<crate::service::ItemsPage>> {
     params.only(&[
-        "split", "setting", "category", "domain", "horizon", "cursor", "limit",
+        "split", "setting", "category", "domain", "horizon", "cursor", "limit", "version",
     ])?;
     let filter = ItemFilter {
         split: params.parse("split")?,
@@ -178,26 +195,36 @@ async fn items(
         horizon: params.parse("horizon")?,
     };
     Ok(Json(
-        s.items(&b, &filter, params.get("cursor"), params.parse("limit")?)
-            .await?,
+        s.items(
+            &benchmark(&b, &params)?,
+            &filter,
+            params.get("cursor"),
+            params.parse("limit")?,
+        )
+        .await?,
     ))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}", tag = "benchmarks",
-    params(("b" = String, Path), ("id" = String, Path)),
+    params(("b" = String, Path), ("id" = String, Path),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "One item, as in the listing", body = Object),
+        (status = 400, description = "A bad parameter", body = openapi::ErrorBody),
         (status = 404, description = "No such item", body = openapi::ErrorBody)))]
 async fn item(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
+    params: Params,
 ) -> ApiResult<Json<Value>> {
-    Ok(Json(s.item(&b, &id).await?))
+    params.only(&["version"])?;
+    Ok(Json(s.item(&benchmark(&b, &params)?, &id).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
     params(("b" = String, Path), ("id" = String, Path),
         ("style" = Option<crate::protocol::Style>, Query, description = "direct (default), think or graph"),
-        ("coord_mode" = Option<CoordMode>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for")),
+        ("coord_mode" = Option<CoordMode>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "The item's prompt and its media, in order", body = crate::protocol::Prompt),
         (status = 400, description = "A bad style or coord_mode", body = openapi::ErrorBody),
         (status = 404, description = "No such benchmark or item", body = openapi::ErrorBody)))]
@@ -206,27 +233,34 @@ async fn prompt(
     Path((b, id)): Path<(String, String)>,
     params: Params,
 ) -> ApiResult<Json<crate::protocol::Prompt>> {
-    params.only(&["style", "coord_mode"])?;
+    params.only(&["style", "coord_mode", "version"])?;
     let style = params
         .parse("style")?
         .unwrap_or(crate::protocol::Style::Direct);
     let coord_mode = params.parse("coord_mode")?.unwrap_or(CoordMode::Norm01);
-    Ok(Json(s.prompt(&b, &id, style, coord_mode).await?))
+    Ok(Json(
+        s.prompt(&benchmark(&b, &params)?, &id, style, coord_mode)
+            .await?,
+    ))
 }
 
 #[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",
-    params(("b" = String, Path), ("path" = String, Path, description = "The media path as the item gives it")),
+    params(("b" = String, Path), ("path" = String, Path, description = "The media path as the item gives it"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "The file"),
         (status = 206, description = "The requested range of the file"),
         (status = 304, description = "Not modified since the client's copy"),
         (status = 416, description = "A range outside the file"),
+        (status = 400, description = "A bad parameter", body = openapi::ErrorBody),
         (status = 404, description = "No such file (or a path outside the media root)", body = openapi::ErrorBody)))]
 async fn media(
     State(s): State<Service>,
     Path((b, path)): Path<(String, String)>,
+    params: Params,
     headers: HeaderMap,
 ) -> ApiResult<Response> {
-    let file = s.media_file(&b, &path).await?;
+    params.only(&["version"])?;
+    let file = s.media_file(&benchmark(&b, &params)?, &path).await?;
     let request = axum::http::Request::builder()
         .uri("/")
         .body(Body::empty())
@@ -316,7 +350,8 @@ async fn typed_body<T: serde::de::DeserializeOwned>(
 }
 
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/submissions", tag = "submissions",
-    params(("b" = String, Path), ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first result")),
+    params(("b" = String, Path), ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first result"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     request_body(content = openapi::SubmitBody, description = "JSON; or application/x-ndjson whose first line is the metadata; gzip with Content-Encoding"),
     responses((status = 201, description = "Scored and stored", body = crate::service::SubmitReply),
         (status = 200, description = "A retried Idempotency-Key: the first result", body = crate::service::SubmitReply),
@@ -330,9 +365,12 @@ async fn submit(
     State(s): State<Service>,
     Path(b): Path<String>,
     Bearer(token): Bearer,
+    params: Params,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Response> {
+    params.only(&["version"])?;
+    let benchmark = benchmark(&b, &params)?;
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
     let (meta, predictions) = submission_body(&headers, &bytes)?;
@@ -350,7 +388,7 @@ async fn submit(
         public: meta.public,
         predictions,
     };
-    Ok(match s.submit(&team, &b, request, key).await? {
+    Ok(match s.submit(&team, &benchmark, request, key).await? {
         Submitted::Created(reply) => (StatusCode::CREATED, Json(reply)).into_response(),
         Submitted::Replayed(reply) => (
             StatusCode::OK,
@@ -400,7 +438,8 @@ async fn patch_submission(
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard", tag = "leaderboard",
     params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
         ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
-        ("format" = Option<String>, Query, description = "json (default), csv, md or latex")),
+        ("format" = Option<String>, Query, description = "json (default), csv, md or latex"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "Public rows ranked by overall, with 95% CIs", body = crate::service::Leaderboard),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 async fn leaderboard(
@@ -408,13 +447,15 @@ async fn leaderboard(
     Path(b): Path<String>,
     params: Params,
 ) -> ApiResult<Response> {
-    params.only(&["split", "domain", "horizon", "format"])?;
+    params.only(&["split", "domain", "horizon", "format", "version"])?;
     let split = params.parse("split")?.unwrap_or(Split::Eval);
     let filter = BoardFilter {
         domain: params.parse("domain")?,
         horizon: params.parse("horizon")?,
     };
-    let board = s.leaderboard(&b, split, filter).await?;
+    let board = s
+        .leaderboard(&benchmark(&b, &params)?, split, filter)
+        .await?;
     let format = params.get("format").unwrap_or("json");
     let (content_type, text) = match format {
         "json" => return Ok(Json(&*board).into_response()),
@@ -438,7 +479,8 @@ async fn leaderboard(
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/compare", tag = "leaderboard",
-    params(("b" = String, Path), ("a" = String, Query), ("b" = String, Query)),
+    params(("b" = String, Path), ("a" = String, Query), ("b" = String, Query),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "Per-figure deltas and paired-bootstrap p-values", body = crate::service::Comparison),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 async fn compare(
@@ -446,16 +488,18 @@ async fn compare(
     Path(b): Path<String>,
     params: Params,
 ) -> ApiResult<Json<crate::service::Comparison>> {
-    params.only(&["a", "b"])?;
+    params.only(&["a", "b", "version"])?;
     let (Some(a), Some(other)) = (params.get("a"), params.get("b")) else {
         return Err(Error::BadRequest("compare takes two submissions: `?a=…&b=…`".into()).into());
     };
-    let comparison = s.compare(&b, a, other).await?;
+    let comparison = s.compare(&benchmark(&b, &params)?, a, other).await?;
     Ok(Json(comparison))
 }
 
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/score", tag = "submissions",
-    params(("b" = String, Path)), request_body = openapi::SubmitBody,
+    params(("b" = String, Path),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    request_body = openapi::SubmitBody,
     responses((status = 200, description = "Per-item scores and the row; nothing is stored", body = crate::service::ScoreReply),
         (status = 400, description = "The body is not JSON", body = openapi::ErrorBody),
         (status = 401, body = openapi::ErrorBody), (status = 403, description = "eval is refused", body = openapi::ErrorBody),
@@ -466,14 +510,17 @@ async fn score(
     State(s): State<Service>,
     Path(b): Path<String>,
     Bearer(token): Bearer,
+    params: Params,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Json<crate::service::ScoreReply>> {
+    params.only(&["version"])?;
+    let benchmark = benchmark(&b, &params)?;
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
     let (meta, predictions) = submission_body(&headers, &bytes)?;
     let reply = s
-        .score(&team, &b, meta.split, meta.coord_mode, predictions)
+        .score(&team, &benchmark, meta.split, meta.coord_mode, predictions)
         .await?;
     Ok(Json(reply))
 }
@@ -567,95 +614,63 @@ async fn admin_flags(
     ))
 }
 
-/// OpenRLHF's remote reward model request.
-#[derive(Deserialize, utoipa::ToSchema)]
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RewardModelRequest {
-    /// The full texts: prompt followed by completion.
-    query: Vec<String>,
-    /// The prompts, removed from the front of each query to leave the completion.
-    #[serde(default)]
-    prompts: Vec<String>,
-    /// One per query: an item id, or `benchmark/item`.
-    labels: Vec<String>,
+struct NewToken {
+    scope: String,
 }
 
-#[utoipa::path(post, path = "/get_reward", tag = "rewards",
-    params(("token" = Option<String>, Query, description = "The team token, for clients that send no headers (redacted from logs)")),
-    request_body = RewardModelRequest,
-    responses((status = 200, description = "`rewards` and `scores` per query, `extra_logs` per component", body = Object),
-        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody),
-        (status = 401, body = openapi::ErrorBody), (status = 403, description = "an eval item", body = openapi::ErrorBody),
-        (status = 404, description = "an unknown item", body = openapi::ErrorBody),
-        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
-    security((), ("bearer" = [])))]
-/// OpenRLHF's remote reward model protocol (`--remote_rm_url http://host:port/get_reward`):
-/// each completion is its query with its prompt removed from the front; each label names the
-/// item. The token may come as a bearer header or as `?token=` (OpenRLHF sends no headers).
-async fn get_reward(
+#[utoipa::path(post, path = "/api/v1/admin/teams/{name}/tokens", tag = "admin", params(("name" = String, Path)),
+    request_body = openapi::NewTokenBody,
+    responses((status = 201, description = "The new scoped token (shown once); the team's other tokens keep working", body = Object),
+        (status = 400, description = "The body is not JSON, or not a scope", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Administration over HTTP is disabled, or a read-only replica", body = openapi::ErrorBody),
+        (status = 404, body = openapi::ErrorBody), (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    security(("admin" = [])))]
+async fn admin_create_token(
     State(s): State<Service>,
-    Bearer(header_token): Bearer,
-    params: Params,
+    Path(name): Path<String>,
+    Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
-) -> ApiResult<Json<Value>> {
-    params.only(&["token"])?;
-    let token = header_token.or_else(|| params.get("token").map(str::to_string));
-    let team = s.authenticate(token.as_deref()).await?;
-    let request: RewardModelRequest = typed_body(&s, &headers, body, "reward request").await?;
-    let RewardModelRequest {
-        query,
-        prompts,
-        labels,
-    } = request;
-    if labels.len() != query.len() || (!prompts.is_empty() && prompts.len() != query.len()) {
-        return Err(Error::invalid(
-            "`query`, `prompts` and `labels` must be as long as each other",
-            vec![crate::error::Detail {
-                record: "request".into(),
-                field: "labels".into(),
-                message: format!(
-                    "{} queries, {} prompts, {} labels",
-                    query.len(),
-                    prompts.len(),
-                    labels.len()
-                ),
-            }],
-        )
-        .into());
-    }
-    let labelled: Vec<(String, String)> = query
-        .into_iter()
-        .enumerate()
-        .map(|(i, q)| {
-            let completion = match prompts.get(i) {
-                Some(p) => q.strip_prefix(p.as_str()).map(str::to_string).unwrap_or(q),
-                None => q,
-            };
-            (labels[i].clone(), completion)
-        })
-        .collect();
-    let scores = s.labelled_rewards(&team, labelled).await?;
-    let rewards: Vec<f64> = scores.iter().map(|x| x.reward).collect();
-    let mut logs: std::collections::BTreeMap<&str, Vec<f64>> = std::collections::BTreeMap::new();
-    for x in &scores {
-        logs.entry("answer").or_default().push(x.answer);
-        logs.entry("parsed")
-            .or_default()
-            .push(if x.parsed { 1.0 } else { 0.0 });
-        logs.entry("format")
-            .or_default()
-            .push(x.format.unwrap_or(0.0));
-        logs.entry("graph")
-            .or_default()
-            .push(x.graph.unwrap_or(0.0));
-        // Lists must stay numeric for the trainer: a component that does not apply logs 0.
-        let values = x.components.map(|c| c.values()).unwrap_or_default();
-        for (name, v) in crate::domain::COMPONENT_NAMES.iter().zip(values) {
-            logs.entry(name).or_default().push(v.unwrap_or(0.0));
-        }
-    }
-    Ok(Json(
-        json!({ "rewards": rewards, "scores": rewards, "extra_logs": logs }),
-    ))
+) -> ApiResult<Response> {
+    s.authorize_admin(token.as_deref())?;
+    let new: NewToken = typed_body(&s, &headers, body, "token").await?;
+    let scope: crate::store::Scope = new
+        .scope
+        .parse()
+        .map_err(|m| Error::BadRequest(format!("scope: {m}")))?;
+    let token = s.create_scoped_token(&name, scope).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(json!({"name": name, "scope": scope.as_str(), "token": token})),
+    )
+        .into_response())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Promotion {
+    version: String,
+}
+
+#[utoipa::path(post, path = "/api/v1/admin/benchmarks/{b}/promote", tag = "admin", params(("b" = String, Path)),
+    request_body = openapi::PromoteBody,
+    responses((status = 200, description = "The version now current", body = crate::service::BenchmarkSummary),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Administration over HTTP is disabled, or a read-only replica", body = openapi::ErrorBody),
+        (status = 404, description = "No such benchmark or version", body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    security(("admin" = [])))]
+async fn admin_promote(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<crate::service::BenchmarkSummary>> {
+    s.authorize_admin(token.as_deref())?;
+    let promotion: Promotion = typed_body(&s, &headers, body, "promotion").await?;
+    let version = s.promote(&b, &promotion.version).await?;
+    Ok(Json(s.summary(version).await?))
 }

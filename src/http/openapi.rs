@@ -48,6 +48,22 @@ pub struct NewTeamBody {
     name: String,
 }
 
+/// `POST /admin/teams/{name}/tokens`.
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)]
+pub struct NewTokenBody {
+    /// `reward`: RewardService and `/get_reward` only.
+    scope: String,
+}
+
+/// `POST /admin/benchmarks/{b}/promote`.
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)]
+pub struct PromoteBody {
+    /// The imported version to make current.
+    version: String,
+}
+
 #[derive(utoipa::ToSchema)]
 #[allow(dead_code)]
 pub struct FlagsBody {
@@ -77,10 +93,12 @@ impl utoipa::Modify for Security {
     paths(
         super::benchmarks, super::items, super::item, super::prompt, super::media, super::submit, super::submission,
         super::patch_submission, super::leaderboard, super::compare, super::score, super::admin_teams,
-        super::admin_create_team, super::admin_rotate_token, super::admin_flags, super::readyz,
-        super::metrics_text, super::get_reward,
+        super::admin_create_team, super::admin_rotate_token, super::admin_flags,
+        super::admin_create_token, super::admin_promote, super::readyz,
+        super::metrics_text, super::openrlhf::get_reward,
     ),
     components(schemas(ErrorBody, ErrorInner, BenchmarkList, SubmitBody, NewTeamBody, FlagsBody,
+        NewTokenBody, PromoteBody,
         crate::protocol::Prompt, crate::protocol::MediaInput, crate::protocol::Style,
         crate::domain::Split, crate::domain::Setting, crate::domain::Category, crate::domain::Domain,
         crate::domain::Horizon, crate::domain::CoordMode)),

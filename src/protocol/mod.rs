@@ -13,6 +13,8 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::LazyLock;
 
+pub mod query;
+
 /// The version of the templates, stamped on every rendered prompt.
 pub static PROMPTS_VERSION: LazyLock<&'static str> =
     LazyLock::new(|| include_str!("templates/VERSION").trim());

@@ -103,7 +103,16 @@ impl Service {
                 predictions,
             };
             match self
-                .store_submission(&team, &version.benchmark, request, None, true)
+                .store_submission(
+                    &team,
+                    &super::BenchmarkRef {
+                        id: version.benchmark.clone(),
+                        version: Some(version.version.clone()),
+                    },
+                    request,
+                    None,
+                    true,
+                )
                 .await?
             {
                 Submitted::Created(reply) | Submitted::Replayed(reply) => {

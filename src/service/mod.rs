@@ -12,7 +12,7 @@ use crate::error::{Detail, Error, Result};
 use crate::metrics::aggregate::{self, Scored};
 use crate::metrics::{self, ScoringSet};
 use crate::store::{
-    BenchmarkVersion, ItemFilter, NewSubmission, Store, StoredScore, SubmissionRecord, Team,
+    BenchmarkVersion, ItemFilter, NewSubmission, Scope, Store, StoredScore, SubmissionRecord, Team,
 };
 use crate::submission;
 use serde::{Deserialize, Serialize};
@@ -24,7 +24,11 @@ use tokio::sync::Mutex;
 
 mod loading;
 mod prompts;
+mod rewards;
+mod versions;
 pub use prompts::media_url;
+pub use rewards::{LabelledReply, RewardReply, VersionUsed};
+pub use versions::BenchmarkRef;
 
 /// The splits whose items may be shown with their ground truth.
 pub const OPEN_SPLITS: [Split; 2] = [Split::Sft, Split::Rl];
@@ -60,6 +64,8 @@ pub struct BenchmarkSummary {
     pub version: String,
     pub description: String,
     pub metrics: String,
+    /// Whether requests that name no version are served this one (`benchmark promote`).
+    pub current: bool,
     /// Item counts by split.
     #[schema(value_type = BTreeMap<String, u64>)]
     pub splits: BTreeMap<Split, u64>,
@@ -317,25 +323,32 @@ impl Service {
                 .is_ok_and(|v| !v.is_empty())
     }
 
+    /// Every imported version, newest first, each saying whether it is current.
     pub async fn benchmarks(&self) -> Result<Vec<BenchmarkSummary>> {
         let mut out = Vec::new();
         for v in self.inner.store.versions().await? {
-            out.push(BenchmarkSummary {
-                splits: self.inner.store.split_counts(v.pk).await?,
-                id: v.benchmark,
-                name: v.name,
-                version: v.version,
-                description: v.description,
-                metrics: v.metrics,
-            });
+            out.push(self.summary(v).await?);
         }
         Ok(out)
+    }
+
+    /// A version with its item counts.
+    pub async fn summary(&self, v: BenchmarkVersion) -> Result<BenchmarkSummary> {
+        Ok(BenchmarkSummary {
+            splits: self.inner.store.split_counts(v.pk).await?,
+            id: v.benchmark,
+            name: v.name,
+            version: v.version,
+            description: v.description,
+            metrics: v.metrics,
+            current: v.current,
+        })
     }
 
     /// A page of items, eval items without their truth.
     pub async fn items(
         &self,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         filter: &ItemFilter,
         cursor: Option<&str>,
         limit: Option<u32>,
@@ -347,7 +360,7 @@ impl Service {
             )));
         }
         let after = cursor.map(parse_cursor).transpose()?;
-        let version = self.inner.store.version(benchmark, None).await?;
+        let version = self.resolve(benchmark).await?;
         // One more than asked tells whether there is a next page.
         let mut rows = self
             .inner
@@ -366,17 +379,21 @@ impl Service {
         })
     }
 
-    pub async fn item(&self, benchmark: &str, id: &str) -> Result<Value> {
-        let version = self.inner.store.version(benchmark, None).await?;
+    pub async fn item(&self, benchmark: &BenchmarkRef, id: &str) -> Result<Value> {
+        let version = self.resolve(benchmark).await?;
         Ok(item_json(
             self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?,
         ))
     }
 
-    /// Where a media file of the newest version of a benchmark is kept on disk.
-    pub async fn media_file(&self, benchmark: &str, path: &str) -> Result<std::path::PathBuf> {
+    /// Where a media file of a benchmark version is kept on disk.
+    pub async fn media_file(
+        &self,
+        benchmark: &BenchmarkRef,
+        path: &str,
+    ) -> Result<std::path::PathBuf> {
         crate::bundle::validate::check_media_path(path).map_err(Error::NotFound)?;
-        let version = self.inner.store.version(benchmark, None).await?;
+        let version = self.resolve(benchmark).await?;
         let file = self
             .inner
             .store
@@ -386,8 +403,23 @@ impl Service {
         Ok(std::path::Path::new(&self.inner.config.media.root).join(file.stored_as))
     }
 
-    /// The team a bearer token belongs to.
+    /// The team a bearer token belongs to, for everything but rewards: a reward-scoped token
+    /// is refused here, so a route reaches a reward token only by asking for it
+    /// (`authenticate_reward`).
     pub async fn authenticate(&self, token: Option<&str>) -> Result<Team> {
+        let team = self.authenticate_reward(token).await?;
+        match team.scope {
+            Scope::Full => Ok(team),
+            Scope::Reward => Err(Error::Forbidden(
+                "this token is scoped to rewards (RewardService, /get_reward): use the team's \
+                 own token"
+                    .into(),
+            )),
+        }
+    }
+
+    /// The team of a token of any scope: for the reward routes only.
+    pub async fn authenticate_reward(&self, token: Option<&str>) -> Result<Team> {
         let token = token.ok_or(Error::Unauthenticated)?;
         self.inner
             .store
@@ -474,7 +506,7 @@ impl Service {
     pub async fn submit(
         &self,
         team: &Team,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         request: SubmitRequest,
         idempotency_key: Option<&str>,
     ) -> Result<Submitted> {
@@ -487,7 +519,7 @@ impl Service {
     async fn store_submission(
         &self,
         team: &Team,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         request: SubmitRequest,
         idempotency_key: Option<&str>,
         baseline: bool,
@@ -502,7 +534,7 @@ impl Service {
                 }],
             ));
         }
-        let version = self.inner.store.version(benchmark, None).await?;
+        let version = self.resolve(benchmark).await?;
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
         let team_lock = {
@@ -750,6 +782,25 @@ impl Service {
     }
 
     /// Gives a team a new token; the old one stops working at once.
+    /// Revokes a team's tokens of a scope and gives it a new one: how many were revoked, and
+    /// the new token.
+    pub async fn rotate_scoped_tokens(&self, name: &str, scope: Scope) -> Result<(u64, String)> {
+        self.writable()?;
+        let token = self.inner.store.create_scoped_token(name, scope).await?;
+        let revoked = self
+            .inner
+            .store
+            .revoke_scoped_tokens_but(name, scope, &token)
+            .await?;
+        Ok((revoked, token))
+    }
+
+    /// A new scoped token for a team (`token create TEAM --scope reward`).
+    pub async fn create_scoped_token(&self, name: &str, scope: Scope) -> Result<String> {
+        self.writable()?;
+        self.inner.store.create_scoped_token(name, scope).await
+    }
+
     pub async fn rotate_token(&self, name: &str) -> Result<String> {
         self.writable()?;
         self.inner.store.rotate_token(name).await
@@ -796,11 +847,11 @@ impl Service {
     /// The leaderboard: public rows of the parameters in force, ranked by `overall`, with CIs.
     pub async fn leaderboard(
         &self,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         split: Split,
         filter: BoardFilter,
     ) -> Result<Arc<Leaderboard>> {
-        let version = self.inner.store.version(benchmark, None).await?;
+        let version = self.resolve(benchmark).await?;
         let key = BoardKey {
             version_pk: version.pk,
             split,
@@ -916,8 +967,8 @@ impl Service {
     }
 
     /// Two public submissions of one benchmark and split, figure by figure.
-    pub async fn compare(&self, benchmark: &str, a: &str, b: &str) -> Result<Comparison> {
-        let version = self.inner.store.version(benchmark, None).await?;
+    pub async fn compare(&self, benchmark: &BenchmarkRef, a: &str, b: &str) -> Result<Comparison> {
+        let version = self.resolve(benchmark).await?;
         let set = self.scoring_set(&version).await?;
         let mut sides = Vec::new();
         for id in [a, b] {
@@ -981,107 +1032,12 @@ impl Service {
         })
     }
 
-    /// Rewards for a batch of rollouts `(item, completion)`, in request order, from the items
-    /// held in memory: no database work per rollout (one lookup of the benchmark's newest
-    /// version per request). Only sft and rl items; an eval item is refused, an unknown one is
-    /// not found, naming it. `weights` override the configured reward weights.
-    pub async fn rewards(
-        &self,
-        _team: &Team,
-        benchmark: &str,
-        rollouts: Vec<(String, String)>,
-        weights: Option<crate::metrics::params::RewardWeights>,
-        coord_mode: CoordMode,
-    ) -> Result<Vec<ItemScore>> {
-        if let Some(w) = &weights {
-            w.validate().map_err(|m| {
-                Error::invalid(
-                    "invalid reward weights",
-                    vec![Detail {
-                        record: "weights".into(),
-                        field: "weights".into(),
-                        message: m,
-                    }],
-                )
-            })?;
-        }
-        let version = self.inner.store.version(benchmark, None).await?;
-        let set = self.scoring_set(&version).await?;
-        let mut positions = Vec::with_capacity(rollouts.len());
-        for (item, _) in &rollouts {
-            let pos = set
-                .position(item)
-                .ok_or_else(|| Error::NotFound(format!("no item `{item}` in `{benchmark}`")))?;
-            if set.items[pos].split == Split::Eval {
-                return Err(Error::Forbidden(format!(
-                    "`{item}` is an eval item: rewards are given for sft and rl items only"
-                )));
-            }
-            positions.push(pos);
-        }
-        let n = rollouts.len();
-        let scores = tokio::task::spawn_blocking(move || {
-            let bodies: Vec<PredictionBody> = rollouts
-                .into_iter()
-                .map(|(_, c)| PredictionBody::output(c))
-                .collect();
-            let entries: Vec<metrics::BatchEntry<'_>> = positions
-                .iter()
-                .zip(&bodies)
-                .map(|(&pos, b)| (pos, Some(b)))
-                .collect();
-            metrics::score_batch(&set, &entries, coord_mode, weights.as_ref())
-        })
-        .await
-        .map_err(Error::internal)?;
-        self.inner.telemetry.items_scored.inc_by(n as u64);
-        Ok(scores)
-    }
-
-    /// Rewards for rollouts labelled `item` or `benchmark/item` (OpenRLHF's remote reward
-    /// model): a bare item id belongs to the only benchmark imported, or to the newest one.
-    /// Returns the scores in the order of the labels.
-    pub async fn labelled_rewards(
-        &self,
-        team: &Team,
-        labelled: Vec<(String, String)>,
-    ) -> Result<Vec<ItemScore>> {
-        let versions = self.inner.store.versions().await?;
-        let default = versions
-            .first()
-            .map(|v| v.benchmark.clone())
-            .ok_or_else(|| Error::NotFound("no benchmark is imported".into()))?;
-        // Rollouts by benchmark, each with its position in the request.
-        let mut groups: Vec<(String, Vec<LabelledRollout>)> = Vec::new();
-        for (i, (label, completion)) in labelled.into_iter().enumerate() {
-            let (benchmark, item) = match label.split_once('/') {
-                Some((b, item)) if versions.iter().any(|v| v.benchmark == b) => {
-                    (b.to_string(), item.to_string())
-                }
-                _ => (default.clone(), label),
-            };
-            match groups.iter_mut().find(|(b, _)| *b == benchmark) {
-                Some((_, g)) => g.push((i, item, completion)),
-                None => groups.push((benchmark, vec![(i, item, completion)])),
-            }
-        }
-        let total: usize = groups.iter().map(|(_, g)| g.len()).sum();
-        let mut out: Vec<Option<ItemScore>> = vec![None; total];
-        for (benchmark, group) in groups {
-            let order: Vec<usize> = group.iter().map(|(i, _, _)| *i).collect();
-            let rollouts = group.into_iter().map(|(_, item, c)| (item, c)).collect();
-            let scores = self
-                .rewards(team, &benchmark, rollouts, None, CoordMode::Norm01)
-                .await?;
-            for (i, score) in order.into_iter().zip(scores) {
-                out[i] = Some(score);
-            }
-        }
-        Ok(out.into_iter().flatten().collect())
-    }
-
     /// Every item that passes `filter`, in order (eval items without their truth).
-    pub async fn all_items(&self, benchmark: &str, filter: &ItemFilter) -> Result<Vec<Value>> {
+    pub async fn all_items(
+        &self,
+        benchmark: &BenchmarkRef,
+        filter: &ItemFilter,
+    ) -> Result<Vec<Value>> {
         let mut out = Vec::new();
         let mut cursor: Option<String> = None;
         loop {
@@ -1133,7 +1089,7 @@ impl Service {
     pub async fn score(
         &self,
         _team: &Team,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         split: Split,
         coord_mode: CoordMode,
         predictions: Vec<Value>,
@@ -1144,7 +1100,7 @@ impl Service {
                     .into(),
             ));
         }
-        let version = self.inner.store.version(benchmark, None).await?;
+        let version = self.resolve(benchmark).await?;
         let set = self.scoring_set(&version).await?;
         let bodies = Self::read_records(&set, split, predictions)?;
         let scores = self
@@ -1157,9 +1113,6 @@ impl Service {
         })
     }
 }
-
-/// A rollout of a labelled request: its position, its item, its completion.
-type LabelledRollout = (usize, String, String);
 
 /// The scores of a split as stored: each with its item's position in the set.
 fn stored_scores(

@@ -2,7 +2,7 @@
 //! from the public item. A grounding item's 2D or 3D comes from the scoring set, which knows the
 //! target of every split; nothing else of the truth reaches the text.
 
-use super::Service;
+use super::{BenchmarkRef, Service};
 use crate::domain::{CoordMode, Domain, Item};
 use crate::error::{Error, Result};
 use crate::metrics::{AnswerKey, ScoringSet};
@@ -13,7 +13,7 @@ impl Service {
     /// One item's prompt.
     pub async fn prompt(
         &self,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         id: &str,
         style: Style,
         coord_mode: CoordMode,
@@ -27,15 +27,15 @@ impl Service {
             .ok_or_else(|| Error::internal("no prompt rendered"))
     }
 
-    /// The prompts of items as the API gives them (the newest version's, as the item routes).
+    /// The prompts of items as the API gives them, of the version the items were read from.
     pub async fn prompts(
         &self,
-        benchmark: &str,
+        benchmark: &BenchmarkRef,
         items: &[Value],
         style: Style,
         coord_mode: CoordMode,
     ) -> Result<Vec<Prompt>> {
-        let version = self.inner.store.version(benchmark, None).await?;
+        let version = self.resolve(benchmark).await?;
         let set = self.scoring_set(&version).await?;
         items
             .iter()
@@ -44,13 +44,19 @@ impl Service {
     }
 }
 
-/// Where the server serves a media path of `benchmark` (relative to its root).
-pub fn media_url(benchmark: &str, path: &str) -> String {
-    format!(
+/// Where the server serves a media path of `benchmark` (relative to its root): of the version
+/// a request pinned, or (with none) of the current one, so that an unpinned prompt is the same
+/// text online and offline.
+pub fn media_url(benchmark: &str, version: Option<&str>, path: &str) -> String {
+    let url = format!(
         "/api/v1/media/{}/{}",
         encode(benchmark, false),
         encode(path, true)
-    )
+    );
+    match version {
+        Some(v) => format!("{url}?version={}", encode(v, false)),
+        None => url,
+    }
 }
 
 /// Percent-encodes all but the unreserved characters (and `/` between path segments).
@@ -69,7 +75,7 @@ fn encode(s: &str, keep_slash: bool) -> String {
 fn render_public(
     v: &Value,
     set: &ScoringSet,
-    benchmark: &str,
+    benchmark: &BenchmarkRef,
     style: Style,
     coord_mode: CoordMode,
 ) -> Result<Prompt> {
@@ -87,7 +93,7 @@ fn render_public(
             AnswerKey::Grounding { target, .. } => Some(Dims::of(target)),
             AnswerKey::Choice { .. } => None,
         });
-    let url = |p: &str| media_url(benchmark, p);
+    let url = |p: &str| media_url(&benchmark.id, benchmark.version.as_deref(), p);
     Ok(protocol::render(
         &item,
         style,
@@ -105,8 +111,12 @@ mod tests {
     #[test]
     fn media_urls_are_encoded() {
         assert_eq!(
-            super::media_url("demo", "media/a b/001.png"),
+            super::media_url("demo", None, "media/a b/001.png"),
             "/api/v1/media/demo/media/a%20b/001.png"
+        );
+        assert_eq!(
+            super::media_url("demo", Some("v 2"), "media/a.png"),
+            "/api/v1/media/demo/media/a.png?version=v%202"
         );
     }
 }

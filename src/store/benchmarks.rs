@@ -19,6 +19,8 @@ pub struct BenchmarkVersion {
     pub description: String,
     pub metrics: String,
     pub imported_at: String,
+    /// Whether requests that name no version are served this one.
+    pub current: bool,
 }
 
 /// A media file of a version: the path items give, where it is kept, its size.
@@ -57,13 +59,18 @@ fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
         description: row.get("description"),
         metrics: row.get("metrics"),
         imported_at: row.get("imported_at"),
+        current: row.get("current"),
     }
 }
 
 /// Versions, with the rest of the statement.
 macro_rules! versions {
     ($rest:literal) => {
-        concat!("SELECT v.* FROM benchmark_versions v ", $rest)
+        concat!(
+            "SELECT v.*, c.version_pk IS NOT NULL AS current FROM benchmark_versions v \
+             LEFT JOIN current_versions c ON c.version_pk = v.pk ",
+            $rest
+        )
     };
 }
 
@@ -192,6 +199,16 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
+        // The first version of an id is current at once; a later one waits for `promote`.
+        sqlx::query(
+            "INSERT INTO current_versions (benchmark, version_pk, since) VALUES (?, ?, ?)
+             ON CONFLICT (benchmark) DO NOTHING",
+        )
+        .bind(&info.id)
+        .bind(pk)
+        .bind(now())
+        .execute(&mut *tx)
+        .await?;
         let version = sqlx::query(versions!("WHERE v.pk = ?"))
             .bind(pk)
             .fetch_one(&mut *tx)
@@ -208,7 +225,22 @@ impl Store {
         Ok(rows.iter().map(version_of).collect())
     }
 
-    /// The newest version of a benchmark, or the one named.
+    /// Makes a version the one served to requests that name none; returns it.
+    pub async fn promote(&self, benchmark: &str, version: &str) -> Result<BenchmarkVersion> {
+        let target = self.version(benchmark, Some(version)).await?;
+        sqlx::query(
+            "INSERT INTO current_versions (benchmark, version_pk, since) VALUES (?, ?, ?)
+             ON CONFLICT (benchmark) DO UPDATE SET version_pk = excluded.version_pk, since = excluded.since",
+        )
+        .bind(benchmark)
+        .bind(target.pk)
+        .bind(now())
+        .execute(&self.pool)
+        .await?;
+        self.version(benchmark, Some(version)).await
+    }
+
+    /// The current version of a benchmark, or the one named.
     pub async fn version(
         &self,
         benchmark: &str,
@@ -223,8 +255,9 @@ impl Store {
                     .await?
             }
             None => {
+                // The current one; were none marked, the newest.
                 sqlx::query(versions!(
-                    "WHERE v.benchmark = ? ORDER BY v.pk DESC LIMIT 1"
+                    "WHERE v.benchmark = ? ORDER BY current DESC, v.pk DESC LIMIT 1"
                 ))
                 .bind(benchmark)
                 .fetch_optional(&self.pool)

@@ -8,7 +8,7 @@ mod teams;
 
 pub use benchmarks::{BenchmarkVersion, ItemFilter, ItemRow, MediaFile};
 pub use submissions::{NewSubmission, StoredScore, SubmissionRecord};
-pub use teams::Team;
+pub use teams::{Scope, Team};
 
 use crate::error::{Error, Result};
 use sqlx::sqlite::{

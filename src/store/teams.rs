@@ -1,5 +1,7 @@
 //! Teams and their tokens. A token is 256 random bits, shown once; the store keeps only its
-//! SHA-256, and a presented token is compared with it in constant time.
+//! SHA-256, and a presented token is compared with it in constant time. A team has one token
+//! that can do everything the team may (`teams.token_hash`) and any number of scoped ones
+//! (`team_tokens`): a `reward` token reaches the reward routes only.
 
 use super::{Store, now};
 use crate::error::{Error, Result};
@@ -7,12 +9,42 @@ use sha2::{Digest, Sha256};
 use sqlx::Row;
 use subtle::ConstantTimeEq;
 
-/// A team as the store knows it.
+/// A team as the store knows it, with the scope of the token it was found by.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Team {
     pub pk: i64,
     pub name: String,
     pub created_at: String,
+    pub scope: Scope,
+}
+
+/// What a token may do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Scope {
+    /// Everything the team may: submit, read its submissions, rewards.
+    Full,
+    /// RewardService and `/get_reward` only: the token a trainer puts in a URL or a config.
+    Reward,
+}
+
+impl std::str::FromStr for Scope {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Scope, String> {
+        match s {
+            "reward" => Ok(Scope::Reward),
+            "full" => Err("a team has one full token: `token rotate` replaces it".into()),
+            other => Err(format!("`{other}` is not a token scope (`reward`)")),
+        }
+    }
+}
+
+impl Scope {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Scope::Full => "full",
+            Scope::Reward => "reward",
+        }
+    }
 }
 
 /// The prefix of every token, so that a leaked one is easy to recognize.
@@ -30,11 +62,12 @@ fn token_hash(token: &str) -> Vec<u8> {
     Sha256::digest(token.as_bytes()).to_vec()
 }
 
-fn team_of(r: &sqlx::sqlite::SqliteRow) -> Team {
+fn team_of(r: &sqlx::sqlite::SqliteRow, scope: Scope) -> Team {
     Team {
         pk: r.get("pk"),
         name: r.get("name"),
         created_at: r.get("created_at"),
+        scope,
     }
 }
 
@@ -78,14 +111,14 @@ impl Store {
             }
             other => other.into(),
         })?;
-        Ok((team_of(&row), token))
+        Ok((team_of(&row, Scope::Full), token))
     }
 
     pub async fn teams(&self) -> Result<Vec<Team>> {
         let rows = sqlx::query("SELECT pk, name, created_at FROM teams ORDER BY name")
             .fetch_all(&self.pool)
             .await?;
-        Ok(rows.iter().map(team_of).collect())
+        Ok(rows.iter().map(|r| team_of(r, Scope::Full)).collect())
     }
 
     /// Replaces a team's token; the old one stops working at once.
@@ -102,17 +135,70 @@ impl Store {
         Ok(token)
     }
 
-    /// The team a token belongs to, if any.
+    /// Gives a team a new scoped token (`token create TEAM --scope reward`); its other tokens
+    /// keep working.
+    pub async fn create_scoped_token(&self, name: &str, scope: Scope) -> Result<String> {
+        if scope == Scope::Full {
+            return Err(Error::BadRequest(
+                "a team has one full token: `token rotate` replaces it".into(),
+            ));
+        }
+        let token = new_token()?;
+        let done = sqlx::query(
+            "INSERT INTO team_tokens (team_pk, scope, token_hash, created_at)
+             SELECT pk, ?, ?, ? FROM teams WHERE name = ?",
+        )
+        .bind(scope.as_str())
+        .bind(token_hash(&token))
+        .bind(now())
+        .bind(name)
+        .execute(&self.pool)
+        .await?;
+        if done.rows_affected() == 0 {
+            return Err(Error::NotFound(format!("no team `{name}`")));
+        }
+        Ok(token)
+    }
+
+    /// Revokes every token of a scope of a team but `keep` (a new one, made first so that the
+    /// team is never left without); returns how many were revoked.
+    pub async fn revoke_scoped_tokens_but(
+        &self,
+        name: &str,
+        scope: Scope,
+        keep: &str,
+    ) -> Result<u64> {
+        let done = sqlx::query(
+            "DELETE FROM team_tokens WHERE scope = ? AND token_hash != ?
+             AND team_pk = (SELECT pk FROM teams WHERE name = ?)",
+        )
+        .bind(scope.as_str())
+        .bind(token_hash(keep))
+        .bind(name)
+        .execute(&self.pool)
+        .await?;
+        Ok(done.rows_affected())
+    }
+
+    /// The team a token belongs to, if any, with the token's scope.
     pub async fn team_by_token(&self, token: &str) -> Result<Option<Team>> {
         let hash = token_hash(token);
-        let row =
-            sqlx::query("SELECT pk, name, created_at, token_hash FROM teams WHERE token_hash = ?")
-                .bind(&hash)
-                .fetch_optional(&self.pool)
-                .await?;
+        let row = sqlx::query(
+            "SELECT pk, name, created_at, token_hash, 'full' AS scope FROM teams WHERE token_hash = ?1
+             UNION ALL
+             SELECT t.pk, t.name, t.created_at, k.token_hash, k.scope
+             FROM team_tokens k JOIN teams t ON t.pk = k.team_pk WHERE k.token_hash = ?1",
+        )
+        .bind(&hash)
+        .fetch_optional(&self.pool)
+        .await?;
         Ok(row.and_then(|r| {
             let stored: Vec<u8> = r.get("token_hash");
-            bool::from(stored.ct_eq(&hash)).then(|| team_of(&r))
+            let scope = match r.get::<&str, _>("scope") {
+                "full" => Scope::Full,
+                _ => Scope::Reward,
+            };
+            bool::from(stored.ct_eq(&hash)).then(|| team_of(&r, scope))
         }))
     }
 }

@@ -219,6 +219,7 @@ pub async fn run(load: Load) -> Report {
                             .collect(),
                         weights: None,
                         coord_mode: "norm01".into(),
+                        version: Default::default(),
                     };
                     let mut req = tonic::Request::new(request);
                     req.metadata_mut().insert("authorization", bearer.clone());

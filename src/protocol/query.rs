@@ -1,0 +1,408 @@
+//! Finding the completion inside an OpenRLHF reward query. The remote reward protocol sends
+//! `query[i]`, the text decoded from the token ids (prompt then completion), next to
+//! `prompts[i]`, the prompt as the dataset had it; only the completion may be scored, because
+//! the prompt holds the reply skeleton (`<answer>X</answer>`) itself. The query rarely starts
+//! with the prompt verbatim: vision processors expand each image placeholder into a run of
+//! pad tokens, long prompts are cut from the left, a BOS token may be added or dropped and the
+//! end-of-turn tokens follow the completion. [`locate_completion`] tries four rules, from the
+//! strictest to the loosest, and gives up (`None`) rather than return prompt text. Pure, `std`
+//! only, linear in the lengths of the texts.
+
+/// Placeholder tokens that processors expand into a run of copies of themselves (Qwen2-VL,
+/// LLaVA, Llama 3.2 Vision, Phi-3 Vision, Gemma 3, MiniCPM); a run counts as one unit.
+const PLACEHOLDERS: &[&str] = &[
+    "<|image_pad|>",
+    "<|video_pad|>",
+    "<image>",
+    "<video>",
+    "<|image|>",
+    "<|placeholder|>",
+    "<image_soft_token>",
+    "<|IMAGE_PLACEHOLDER|>",
+];
+
+/// Tokens a tokenizer may put before the text (or a dataset may keep in its prompt).
+const BOS_TOKENS: &[&str] = &[
+    "<s>",
+    "<|begin_of_text|>",
+    "<|endoftext|>",
+    "<bos>",
+    "<|startoftext|>",
+    "<｜begin▁of▁sentence｜>",
+];
+
+/// End-of-turn, eos and padding tokens that may trail the completion.
+const END_TOKENS: &[&str] = &[
+    "<|im_end|>",
+    "<|endoftext|>",
+    "<|eot_id|>",
+    "<|eom_id|>",
+    "<|end_of_text|>",
+    "<|finetune_right_pad_id|>",
+    "</s>",
+    "<end_of_turn>",
+    "<eos>",
+    "<|end|>",
+    "<|endofturn|>",
+    "<pad>",
+    "<|pad|>",
+    "[PAD]",
+    "<｜end▁of▁sentence｜>",
+];
+
+/// The fewest collapsed characters a left-truncated prompt must share with the start of the
+/// query (or the whole prompt, if shorter): a few characters in common happen by chance.
+pub const MIN_OVERLAP: usize = 32;
+
+/// Which rule found the completion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    /// The query starts with the prompt exactly.
+    Prefix,
+    /// The query starts with the prompt once placeholder runs (and a BOS) are set aside.
+    Expanded,
+    /// The query starts partway into the prompt (OpenRLHF cut it from the left).
+    Truncated,
+    /// The prompt occurs inside the query, after text it lacks (a system prefix).
+    Contained,
+}
+
+impl Rule {
+    /// The rule's name, for logs and metrics.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Rule::Prefix => "prefix",
+            Rule::Expanded => "expanded",
+            Rule::Truncated => "truncated",
+            Rule::Contained => "contained",
+        }
+    }
+}
+
+/// The completion inside `query` (a sub-slice of it, end-of-turn tokens removed), and the rule
+/// that found it; `None` when no rule does (the caller then scores 0, never the query).
+///
+/// A prompt that is empty (or only white space and BOS tokens) gives `None` as well: it says
+/// nothing about where the completion starts, and scoring the whole query is the failure this
+/// module exists to prevent.
+pub fn locate_completion<'q>(prompt: &str, query: &'q str) -> Option<(&'q str, Rule)> {
+    let found = |start: usize, rule| Some((strip_end_of_turn(&query[start..]), rule));
+    let p = Collapsed::new(prompt, skip_preamble(prompt));
+    if p.units.is_empty() {
+        return None;
+    }
+    if let Some(rest) = query.strip_prefix(prompt) {
+        return Some((strip_end_of_turn(rest), Rule::Prefix));
+    }
+    // Leading white space and BOS tokens are set aside on both sides: the first decoded piece
+    // may have gained or lost a space, and either text may carry a BOS the other lacks.
+    let q = Collapsed::new(query, skip_preamble(query));
+    if q.units.starts_with(&p.units) {
+        return found(q.offs[p.units.len()], Rule::Expanded);
+    }
+    // The query lost the start of the prompt: the longest suffix of the prompt that starts
+    // the query is the part that survived (a suffix may start after a lost space as well).
+    let overlap = longest_suffix_prefix(&p.units, &q.units);
+    if overlap >= MIN_OVERLAP.min(p.units.len()) {
+        return found(q.offs[overlap], Rule::Truncated);
+    }
+    find(&p.units, &q.units).and_then(|at| found(q.offs[at + p.units.len()], Rule::Contained))
+}
+
+/// `text` without the end-of-turn, eos and padding tokens (and the white space after them) at
+/// its end.
+pub fn strip_end_of_turn(text: &str) -> &str {
+    let mut rest = text;
+    // Peel tokens off the end one by one; white space is dropped only when a token precedes
+    // it, so the white space before the first token of the tail stays (it is the model's).
+    loop {
+        let trimmed = rest.trim_end();
+        match END_TOKENS.iter().find_map(|t| trimmed.strip_suffix(t)) {
+            Some(shorter) => rest = shorter,
+            None => return rest,
+        }
+    }
+}
+
+/// The byte offset after the white space and BOS tokens that open `text`.
+fn skip_preamble(text: &str) -> usize {
+    let mut rest = text.trim_start();
+    while let Some(after) = BOS_TOKENS.iter().find_map(|t| rest.strip_prefix(t)) {
+        rest = after.trim_start();
+    }
+    text.len() - rest.len()
+}
+
+/// A text as a sequence of units, each a `char` or a whole run of one placeholder token, with
+/// the byte offset of every unit so that a position found among units maps back to the text.
+struct Collapsed {
+    /// A `char` as its scalar value; placeholder `i` as `PLACEHOLDER_BASE + i`, outside the
+    /// range of `char`, so it never equals a character.
+    units: Vec<u32>,
+    /// `offs[i]` is the byte offset where unit `i` starts; `offs[units.len()]` the end.
+    offs: Vec<usize>,
+}
+
+/// The first unit value above every `char`.
+const PLACEHOLDER_BASE: u32 = char::MAX as u32 + 1;
+
+impl Collapsed {
+    /// `text[start..]` collapsed, offsets counted from the start of `text`.
+    fn new(text: &str, start: usize) -> Self {
+        let mut units = Vec::with_capacity(text.len() - start);
+        let mut offs = Vec::with_capacity(text.len() - start + 1);
+        let mut pos = start;
+        while let Some(c) = text[pos..].chars().next() {
+            offs.push(pos);
+            let token = PLACEHOLDERS.iter().position(|t| text[pos..].starts_with(t));
+            let Some(index) = token else {
+                units.push(c as u32);
+                pos += c.len_utf8();
+                continue;
+            };
+            let token = PLACEHOLDERS[index];
+            units.push(PLACEHOLDER_BASE + index as u32);
+            pos += token.len();
+            // Copies of the same token, touching or apart by white space only, join the run;
+            // white space after the last copy is not part of it.
+            loop {
+                let after = text[pos..].trim_start();
+                if !after.starts_with(token) {
+                    break;
+                }
+                pos = text.len() - after.len() + token.len();
+            }
+        }
+        offs.push(pos);
+        Collapsed { units, offs }
+    }
+}
+
+/// The KMP failure function: `fail[i]` is the length of the longest proper border of
+/// `pattern[..=i]`.
+fn failure(pattern: &[u32]) -> Vec<usize> {
+    let mut fail = vec![0; pattern.len()];
+    let mut k = 0;
+    for i in 1..pattern.len() {
+        while k > 0 && pattern[i] != pattern[k] {
+            k = fail[k - 1];
+        }
+        if pattern[i] == pattern[k] {
+            k += 1;
+        }
+        fail[i] = k;
+    }
+    fail
+}
+
+/// The length of the longest suffix of `text` that is a prefix of `pattern`: KMP with
+/// `pattern` run over all of `text`, the state at the end is the answer. Linear.
+fn longest_suffix_prefix(text: &[u32], pattern: &[u32]) -> usize {
+    let fail = failure(pattern);
+    let mut k = 0;
+    for &unit in text {
+        // A full match cannot grow; fall back to its border before reading on.
+        while k > 0 && (k == pattern.len() || pattern[k] != unit) {
+            k = fail[k - 1];
+        }
+        if k < pattern.len() && pattern[k] == unit {
+            k += 1;
+        }
+    }
+    k
+}
+
+/// The index in `text` where `pattern` first occurs (KMP, linear); `None` for an empty pattern.
+fn find(pattern: &[u32], text: &[u32]) -> Option<usize> {
+    if pattern.is_empty() {
+        return None;
+    }
+    let fail = failure(pattern);
+    let mut k = 0;
+    for (i, &unit) in text.iter().enumerate() {
+        while k > 0 && pattern[k] != unit {
+            k = fail[k - 1];
+        }
+        if pattern[k] == unit {
+            k += 1;
+            if k == pattern.len() {
+                return Some(i + 1 - k);
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const COMPLETION: &str =
+        r#"<graph>{"states":[]}</graph><evidence>[]</evidence><answer>B</answer>"#;
+    const PAD: &str = "<|image_pad|>";
+    const SYSTEM: &str = "<|im_start|>system\nYou are a helpful assistant.<|im_end|>\n";
+
+    /// A Qwen2-VL chat-template prompt with one image and the reply skeleton in it.
+    fn qwen_prompt() -> String {
+        let user = "<|im_start|>user\n<|vision_start|><|image_pad|><|vision_end|>\
+                    Which part should the robot act on next to open the bottom drawer?\n\
+                    A. the drawer handle\nB. the kettle\nC. the stove knob\nD. the light switch\n\
+                    Reply with <graph>…</graph><evidence>…</evidence><answer>X</answer>, \
+                    where X is the letter.<|im_end|>\n<|im_start|>assistant\n";
+        format!("{SYSTEM}{user}")
+    }
+
+    /// Asserts that the locator finds exactly `COMPLETION` by `rule`, and no prompt text.
+    fn check(prompt: &str, query: &str, rule: Rule) {
+        let got = locate_completion(prompt, query);
+        assert_eq!(got, Some((COMPLETION, rule)), "query: {query:?}");
+        assert!(!got.unwrap().0.contains("X</answer>"));
+    }
+
+    #[test]
+    fn exact_prefix() {
+        let p = qwen_prompt();
+        check(&p, &format!("{p}{COMPLETION}"), Rule::Prefix);
+        assert_eq!(Rule::Prefix.as_str(), "prefix");
+        assert_eq!(Rule::Contained.as_str(), "contained");
+    }
+
+    #[test]
+    fn qwen_pads_expanded() {
+        let p = qwen_prompt();
+        let q = p.replace(PAD, &PAD.repeat(99)) + COMPLETION + "<|im_end|>";
+        check(&p, &q, Rule::Expanded);
+    }
+
+    #[test]
+    fn llava_image_expanded() {
+        let p = "USER: <image>\nWhich choice? A. x B. y\nReply <answer>X</answer>. ASSISTANT:";
+        let q = p.replace("<image>", &"<image>".repeat(576)) + COMPLETION + "</s>";
+        check(p, &q, Rule::Expanded);
+        // Some tokenizers decode the copies apart by spaces.
+        let spaced = p.replace("<image>", &["<image>"; 576].join(" ")) + COMPLETION;
+        check(p, &spaced, Rule::Expanded);
+    }
+
+    #[test]
+    fn two_media_expanded_differently() {
+        let video = "<|video_pad|>";
+        let p = qwen_prompt().replace(PAD, &format!("{PAD}<|vision_end|><|vision_start|>{video}"));
+        let q = p
+            .replacen(PAD, &PAD.repeat(64), 1)
+            .replacen(video, &video.repeat(310), 1);
+        check(&p, &(q + COMPLETION + "<|im_end|>\n"), Rule::Expanded);
+    }
+
+    #[test]
+    fn bos_added_or_dropped() {
+        let p = qwen_prompt();
+        let expanded = p.replace(PAD, &PAD.repeat(99));
+        let cases = [
+            (p.clone(), format!("<|endoftext|>{expanded}{COMPLETION}")),
+            (format!("<s> {p}"), format!("{expanded}{COMPLETION}")),
+            (p.clone(), format!("<|begin_of_text|>{p}{COMPLETION}")),
+        ];
+        for (prompt, query) in cases {
+            check(&prompt, &query, Rule::Expanded);
+        }
+    }
+
+    #[test]
+    fn truncated_from_the_left() {
+        let p = qwen_prompt();
+        let expanded = p.replace(PAD, &PAD.repeat(99));
+        // Inside the pad run, at a word, and at a word whose leading space was lost.
+        let mid_pads = expanded.find(PAD).unwrap() + 40 * PAD.len();
+        let at_word = expanded.find("Which part").unwrap();
+        let lost_space = expanded.find(" the kettle").unwrap() + 1;
+        for cut in [mid_pads, at_word, lost_space] {
+            let q = format!("{}{COMPLETION}<|im_end|>", &expanded[cut..]);
+            check(&p, &q, Rule::Truncated);
+        }
+        // A space gained by the first decoded piece.
+        let gained = format!(" {}{COMPLETION}", &expanded[at_word..]);
+        check(&p, &gained, Rule::Truncated);
+    }
+
+    #[test]
+    fn every_cut_with_enough_overlap() {
+        let p = qwen_prompt();
+        // Cuts fall at token boundaries: never inside a placeholder token.
+        let pad_at = p.find(PAD).unwrap();
+        let mut tried = 0;
+        for (k, _) in p.char_indices().skip(1) {
+            let rest = &p[k..];
+            let overlap = Collapsed::new(rest, skip_preamble(rest)).units.len();
+            if (pad_at + 1..pad_at + PAD.len()).contains(&k) || overlap < MIN_OVERLAP {
+                continue;
+            }
+            let q = rest.replace(PAD, &PAD.repeat(99)) + COMPLETION + "<|im_end|>";
+            check(&p, &q, Rule::Truncated);
+            tried += 1;
+        }
+        assert!(tried > 300, "{tried}");
+    }
+
+    #[test]
+    fn too_short_an_overlap_is_no_match() {
+        let p = qwen_prompt();
+        let q = format!("assistant\n{COMPLETION}");
+        assert_eq!(locate_completion(&p, &q), None);
+    }
+
+    #[test]
+    fn end_of_turn_tokens_removed() {
+        let p = qwen_prompt();
+        let tails = [
+            "<|im_end|>",
+            "<|im_end|>\n",
+            "<|endoftext|><|endoftext|>",
+            "</s>",
+            "<|eot_id|>",
+            "<pad><pad><pad>",
+            "<|im_end|>\n\n",
+        ];
+        for tail in tails {
+            check(&p, &format!("{p}{COMPLETION}{tail}"), Rule::Prefix);
+        }
+        assert_eq!(strip_end_of_turn("a \n<|im_end|>\n<pad> "), "a \n");
+        assert_eq!(strip_end_of_turn("a \n"), "a \n");
+        assert_eq!(strip_end_of_turn("a</s> mid</s>"), "a</s> mid");
+        assert_eq!(strip_end_of_turn("<eos>"), "");
+    }
+
+    #[test]
+    fn system_prefix_is_contained() {
+        let p = qwen_prompt().replace(SYSTEM, "");
+        let q = format!("<|im_start|>system\nBe brief.<|im_end|>\n{p}{COMPLETION}<|im_end|>");
+        check(&p, &q, Rule::Contained);
+    }
+
+    #[test]
+    fn unrelated_or_empty_is_none() {
+        let p = qwen_prompt();
+        let unrelated = "<|im_start|>user\nWhat is two plus two?<|im_end|>\n<answer>4</answer>";
+        assert_eq!(locate_completion(&p, unrelated), None);
+        assert_eq!(locate_completion(&p, ""), None);
+        assert_eq!(locate_completion("", COMPLETION), None);
+        assert_eq!(locate_completion("", ""), None);
+        assert_eq!(locate_completion(" <s> ", COMPLETION), None);
+        // A query shorter than the prompt, and a query that is only the prompt.
+        assert_eq!(locate_completion(&p, &p[..10]), None);
+        assert_eq!(locate_completion(&p, &p), Some(("", Rule::Prefix)));
+    }
+
+    #[test]
+    fn non_ascii_text() {
+        let p = "<|im_start|>user\n<|vision_start|><|image_pad|><|vision_end|>\
+                 机器人下一步应该操作哪个部件？🤖A. 把手 B. 水壶\n回答 <answer>X</answer><|im_end|>\n<|im_start|>assistant\n";
+        let q = p.replace(PAD, &PAD.repeat(7)) + COMPLETION + "<|im_end|>";
+        check(p, &q, Rule::Expanded);
+        let cut = q.find("应该").unwrap();
+        check(p, &q[cut..], Rule::Truncated);
+        let done = "答案是 <answer>B</answer> 😀";
+        let q = format!("{p}{done}</s>");
+        assert_eq!(locate_completion(p, &q), Some((done, Rule::Prefix)));
+    }
+}

@@ -1,0 +1,94 @@
+//! Which benchmark version a request means, and promoting one. A request names a benchmark by
+//! its id (the current version: set by the first import of the id, then only by `promote`) or
+//! pins a version (`id@version`, `?version=`, a gRPC `version` field). Importing a version never
+//! changes what an unpinned request gets, so rewards do not move under a running trainer.
+
+use super::Service;
+use crate::error::{Error, Result};
+use crate::store::BenchmarkVersion;
+
+/// A benchmark as a request names it: its id, and the version it pins, if any.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct BenchmarkRef {
+    pub id: String,
+    pub version: Option<String>,
+}
+
+impl BenchmarkRef {
+    /// The current version of `id`.
+    pub fn current(id: impl Into<String>) -> BenchmarkRef {
+        BenchmarkRef {
+            id: id.into(),
+            version: None,
+        }
+    }
+
+    /// `id` or `id@version`, with a version given apart (`?version=`, a `version` field) that
+    /// may name it too, but not differently. An empty version is none.
+    pub fn parse(text: &str, version: Option<&str>) -> Result<BenchmarkRef> {
+        let (id, pinned) = match text.split_once('@') {
+            Some((id, v)) => (id, Some(v)),
+            None => (text, None),
+        };
+        let version = version.filter(|v| !v.is_empty());
+        let pinned = pinned.filter(|v| !v.is_empty());
+        if id.is_empty() {
+            return Err(Error::BadRequest("no benchmark named".into()));
+        }
+        let version = match (pinned, version) {
+            (Some(a), Some(b)) if a != b => {
+                return Err(Error::BadRequest(format!(
+                    "`{text}` pins version `{a}` but the request's version is `{b}`"
+                )));
+            }
+            (a, b) => a.or(b).map(str::to_string),
+        };
+        Ok(BenchmarkRef {
+            id: id.to_string(),
+            version,
+        })
+    }
+}
+
+impl std::fmt::Display for BenchmarkRef {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.version {
+            Some(v) => write!(f, "{}@{v}", self.id),
+            None => f.write_str(&self.id),
+        }
+    }
+}
+
+impl Service {
+    /// The version a request means.
+    pub async fn resolve(&self, benchmark: &BenchmarkRef) -> Result<BenchmarkVersion> {
+        self.inner
+            .store
+            .version(&benchmark.id, benchmark.version.as_deref())
+            .await
+    }
+
+    /// Makes a version current: every request that names no version is served it from the
+    /// next request on, in every process on the database.
+    pub async fn promote(&self, benchmark: &str, version: &str) -> Result<BenchmarkVersion> {
+        self.writable()?;
+        self.inner.store.promote(benchmark, version).await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BenchmarkRef;
+
+    #[test]
+    fn a_version_is_pinned_by_the_id_or_apart_but_not_differently() {
+        let r = |t: &str, v: Option<&str>| BenchmarkRef::parse(t, v);
+        assert_eq!(r("demo", None).unwrap(), BenchmarkRef::current("demo"));
+        assert_eq!(r("demo", Some("")).unwrap().version, None);
+        assert_eq!(r("demo@2", None).unwrap().version.as_deref(), Some("2"));
+        assert_eq!(r("demo", Some("2")).unwrap().version.as_deref(), Some("2"));
+        assert_eq!(r("demo@2", Some("2")).unwrap().to_string(), "demo@2");
+        assert!(r("demo@2", Some("3")).is_err());
+        assert!(r("@2", None).is_err());
+    }
+}
