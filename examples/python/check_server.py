@@ -6,7 +6,7 @@ import sys
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha.proto_reflection_descriptor_database import ProtoReflectionDescriptorDatabase
 
-from chronograph_grpc import channel
+from chronograph_client import channel
 
 EXPECTED = {"chronograph.v1.BenchmarkService", "chronograph.v1.SubmissionService",
             "chronograph.v1.LeaderboardService", "chronograph.v1.RewardService", "grpc.health.v1.Health"}

@@ -17,7 +17,7 @@ import urllib.error
 import urllib.parse
 import urllib.request
 
-from submit_http import submit
+from chronograph_client import SubmissionError, submit
 
 BASE = os.environ.get("CHRONOGRAPH_HTTP", "http://127.0.0.1:8080").rstrip("/")
 
@@ -94,7 +94,10 @@ def main():
         completion = model(item["id"], text, media)
         if completion is not None:
             predictions.append({"item": item["id"], "output": completion})
-    reply = submit(args.benchmark, predictions, args.model, args.split, args.coord_mode)
+    try:
+        reply = submit(args.benchmark, predictions, args.model, args.split, args.coord_mode)
+    except SubmissionError as e:
+        sys.exit(str(e))
     print(json.dumps({"items": shown, "media": frames, "predictions": len(predictions),
                       "id": reply["id"], "row": reply["row"]}))
 

@@ -9,6 +9,7 @@ temporary database with a conformance case imported, then:
 - eval_loop.py: fetching every eval item with its prompt and media and submitting the stub
   model's completions gives the same row as submitting those completions directly.
 
+    python3 -m pip install ./python                      # chronograph_client, which the examples use
     python3 examples/python/run_examples.py target/debug/chronograph
 """
 
@@ -33,6 +34,10 @@ def close(a, b, path=""):
 
 
 def main():
+    try:
+        import chronograph_client  # noqa: F401
+    except ImportError:
+        sys.exit("the examples use the chronograph_client package: python3 -m pip install ./python")
     binary = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else ROOT / "target" / "debug" / "chronograph").resolve()
     work = pathlib.Path(tempfile.mkdtemp(prefix="chronograph-examples-"))
     env = dict(os.environ, CHRONOGRAPH__DATABASE__PATH=str(work / "cg.db"), CHRONOGRAPH__MEDIA__ROOT=str(work / "media"),

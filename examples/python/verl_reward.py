@@ -1,30 +1,18 @@
-"""A reward function for verl (`custom_reward_function.path=verl_reward.py`,
-`custom_reward_function.name=compute_score`) that asks chronograph's RewardService.
+"""verl's reward function for ChronoGraphBench, asking chronograph's RewardService. verl loads
+this file by path, from any folder; it needs only the installed package (pip install ./python):
 
-The dataset's `ground_truth` is the item id (or `benchmark/item`); `data_source` names the
-benchmark when the id carries none. Configure with CHRONOGRAPH_GRPC and CHRONOGRAPH_TOKEN.
+    custom_reward_function.path=/abs/path/to/examples/python/verl_reward.py
+    custom_reward_function.name=compute_score          # the reward loop, reward_manager=naive
+    custom_reward_function.name=compute_score_batch    # reward_manager=batch
+    +custom_reward_function.reward_kwargs.benchmark=cgtest@1.0   # optional: or CHRONOGRAPH_BENCHMARK
+
+Each row's `reward_model.ground_truth` is the item id (or `benchmark/item`,
+`benchmark@version/item`). Configure with CHRONOGRAPH_GRPC, CHRONOGRAPH_TOKEN (a reward-only
+token: `chronograph token create TEAM --scope reward`) and CHRONOGRAPH_BENCHMARK, or with
+`reward_kwargs` (address, token, benchmark, timeout). Every item gets the same keys: `score`,
+`answer`, `format`, `graph`, `parsed` and the nine components, 0.0 where one does not apply.
 """
 
-import os
+from chronograph_client.verl import compute_score, compute_score_batch
 
-from chronograph_grpc import channel, metadata, reward_pb2, reward_pb2_grpc
-
-_STUB = None
-
-
-def _stub():
-    global _STUB
-    if _STUB is None:
-        _STUB = reward_pb2_grpc.RewardServiceStub(channel())
-    return _STUB
-
-
-def compute_score(data_source, solution_str, ground_truth, extra_info=None):
-    """The chronograph-v1 reward of one completion, with its components for verl's logs."""
-    benchmark, _, item = str(ground_truth).rpartition("/")
-    benchmark = benchmark or os.environ.get("CHRONOGRAPH_BENCHMARK") or data_source
-    request = reward_pb2.ScoreRequest(benchmark=benchmark, rollouts=[reward_pb2.Rollout(item=item, completion=solution_str)])
-    reward = _stub().Score(request, metadata=metadata()).rewards[0]
-    scores = {"score": reward.reward, "answer": reward.answer, "parsed": float(reward.parsed)}
-    scores.update(dict(reward.components))
-    return scores
+__all__ = ["compute_score", "compute_score_batch"]
