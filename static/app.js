@@ -293,7 +293,7 @@ async function showSubmission(id) {
   }
   let ci = {};
   try {
-    const board = await getJSON(`/benchmarks/${encodeURIComponent(view.benchmark)}/leaderboard?split=${view.split}`);
+    const board = await getJSON(`/benchmarks/${encodeURIComponent(view.benchmark)}/leaderboard?split=${view.split}&version=${encodeURIComponent(view.version)}`);
     const row = board.rows.find((r) => r.submission === id);
     if (row) ci = row.ci;
   } catch (_) { /* intervals are shown when the submission is on the board */ }
@@ -390,7 +390,9 @@ async function start() {
     const ids = [...new Set(list.benchmarks.map((b) => b.id))];
     for (const id of ids) select.append(el("option", { value: id, text: id }));
     state.benchmark = ids[0] || null;
-    const b = list.benchmarks.find((x) => x.id === state.benchmark);
+    // The version the board shows: the current one (an import waits for `benchmark promote`).
+    const b = list.benchmarks.find((x) => x.id === state.benchmark && x.current)
+      || list.benchmarks.find((x) => x.id === state.benchmark);
     if (b) document.getElementById("benchmark-name").textContent = `${b.name} ${b.version}`;
     if (!state.benchmark) status("No benchmark is loaded yet.");
   } catch (e) {
