@@ -1,6 +1,6 @@
 //! The commands around the server, run as a user runs them: `import` (all or nothing, every
 //! error with file:line, the last line naming id and version, a second import refused),
-//! `team create|list`, `token rotate`, `leaderboard` in every format, `rescore` after a
+//! `team create|list`, `token rotate|create`, `benchmark list|promote`, `leaderboard` in every format, `rescore` after a
 //! parameter change; and that a running server sees what they did without a restart.
 
 mod common;
@@ -145,6 +145,44 @@ fn teams_tokens_and_a_running_server_that_sees_them() {
             .code(),
         Some(1)
     );
+
+    // Reward tokens: printed alone, refused for submissions, rotated apart from the team's own.
+    let reward = |args: &[&str]| {
+        let out = chronograph(dir.path(), args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stdout).trim().to_string()
+    };
+    let first = reward(&["token", "create", "vision-lab", "--scope", "reward"]);
+    assert!(first.starts_with("cgt_") && first != new_token);
+    assert_eq!(post(&first), 403);
+    let second = reward(&["token", "rotate", "vision-lab", "--scope", "reward"]);
+    assert_eq!(post(&first), 401, "a rotated reward token stops working");
+    assert_eq!(post(&second), 403);
+    assert_eq!(post(&new_token), 201, "the team's own token is untouched");
+    for (args, code) in [
+        (&["token", "create", "nobody", "--scope", "reward"][..], 1),
+        (&["token", "create", "vision-lab", "--scope", "full"][..], 2),
+        (&["token", "create", "vision-lab"][..], 2),
+    ] {
+        assert_eq!(
+            chronograph(dir.path(), args).status.code(),
+            Some(code),
+            "{args:?}"
+        );
+    }
+
+    // Versions: listed with the current one marked; promoting an unknown one fails, naming it.
+    let listed = text(&chronograph(dir.path(), &["benchmark", "list"]).stdout);
+    assert!(
+        listed.contains("cgtest") && listed.contains("yes"),
+        "{listed}"
+    );
+    let out = chronograph(dir.path(), &["benchmark", "promote", "cgtest", "9.9"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("9.9"), "{}", text(&out.stderr));
+    let out = chronograph(dir.path(), &["benchmark", "promote", "cgtest", "1.0"]);
+    assert!(out.status.success());
+    assert_eq!(text(&out.stdout).trim(), "cgtest 1.0");
 
     // The leaderboard in every format.
     let table = text(&chronograph(dir.path(), &["leaderboard"]).stdout);
