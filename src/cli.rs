@@ -530,6 +530,14 @@ async fn import(config: &Config, path: &Path) -> Result<(), Failure> {
         bundle.items.len(),
         bundle.media.len()
     );
+    if !version.current {
+        eprintln!(
+            "note: `{id}` version `{v}` is not current: requests that name no version are still \
+             served the current one; `chronograph benchmark promote {id} {v}` makes it current",
+            id = version.benchmark,
+            v = version.version
+        );
+    }
     println!("imported {} {}", version.benchmark, version.version);
     Ok(())
 }

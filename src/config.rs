@@ -123,13 +123,24 @@ impl Default for QuotaConfig {
     }
 }
 
-/// How `/get_reward` reads labels.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// How `/get_reward` reads labels and queries.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardsConfig {
     /// The benchmark (an id, or `id@version` to pin it) that a bare item id on `/get_reward`
     /// belongs to. Empty: the one benchmark whose current version holds an item of that id.
     pub default_benchmark: String,
+    /// The largest query or prompt on `/get_reward`, in KiB.
+    pub max_text_kb: usize,
+}
+
+impl Default for RewardsConfig {
+    fn default() -> Self {
+        RewardsConfig {
+            default_benchmark: String::new(),
+            max_text_kb: 1024,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

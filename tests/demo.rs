@@ -66,7 +66,7 @@ fn the_same_seed_gives_a_byte_identical_bundle() {
         assert_eq!(
             String::from_utf8_lossy(&out.stdout).trim(),
             format!(
-                "wrote chronograph-demo 1.0+seed.7 to {}",
+                "wrote chronograph-demo 1.0-seed.7 to {}",
                 dir.path().join(name).display()
             )
         );

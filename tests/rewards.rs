@@ -529,3 +529,103 @@ async fn get_reward_finds_the_completion_in_real_queries() {
     assert_eq!(reply["extra_logs"]["unlocated"], json!([1.0]));
     s.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn no_version_opens_another_versions_eval_and_ids_are_path_segments() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let dir = tempfile::tempdir().unwrap();
+    // Version 2.0 makes eval sample s0000 an rl one: its items would be served with answers.
+    let moved = bundle(dir.path(), "moved", "2.0", "cgtest", "", false);
+    let samples: String = read_jsonl(&moved.join("samples.jsonl"))
+        .into_iter()
+        .map(|mut s| {
+            if s["id"] == "s0000" {
+                assert_eq!(s["split"], "eval");
+                s["split"] = json!("rl");
+            }
+            s.to_string() + "\n"
+        })
+        .collect();
+    std::fs::write(moved.join("samples.jsonl"), samples).unwrap();
+    let b = chronograph::bundle::load(&moved).unwrap();
+    let refused = s.service.store().import(&b, &[]).await.unwrap_err();
+    let text = refused.to_string();
+    assert!(
+        text.contains("s0000") && text.contains("eval") && text.contains("`1.0`"),
+        "{text}"
+    );
+    assert!(
+        s.service
+            .store()
+            .version("cgtest", Some("2.0"))
+            .await
+            .is_err(),
+        "nothing of the refused version is stored"
+    );
+
+    // Ids and versions are one safe path segment each.
+    for (id, version) in [
+        ("cgtest", ".."),
+        ("cgtest", "../../outside"),
+        ("cgtest", "a/b"),
+        ("cgtest", "1.0@x"),
+        ("x@y", "1.0"),
+        ("cgtest", "1.0+seed.7"),
+    ] {
+        let path = bundle(dir.path(), "unsafe", "1.0", "cgtest", "", false);
+        let mut info: Value =
+            serde_json::from_str(&std::fs::read_to_string(path.join("benchmark.json")).unwrap())
+                .unwrap();
+        info["id"] = json!(id);
+        info["version"] = json!(version);
+        std::fs::write(path.join("benchmark.json"), info.to_string()).unwrap();
+        let e = chronograph::bundle::load(&path)
+            .err()
+            .unwrap_or_else(|| panic!("{id} {version} was accepted"));
+        assert!(e.to_string().contains("benchmark.json"), "{e}");
+    }
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn get_reward_refuses_oversized_texts_and_empty_prompts_find_nothing() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.rewards.max_text_kb = 1;
+    })
+    .await;
+    let token = s.tokens[0].clone();
+    let (item, completion) = rollouts().remove(0);
+    let post = |body: Value| {
+        let (s, token) = (&s, token.clone());
+        async move {
+            s.post(&format!("/get_reward?token={token}"), None, &body)
+                .await
+        }
+    };
+    let big = "x".repeat(2048);
+    let (status, _, reply) = post(json!({"query": [big], "labels": [item]})).await;
+    assert_eq!(status, 413, "{reply}");
+    assert!(
+        reply["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("query[0]")
+    );
+    let (status, _, _) = post(json!({
+        "query": [completion], "prompts": ["x".repeat(2048)], "labels": [item]
+    }))
+    .await;
+    assert_eq!(status, 413);
+    // A prompt that is there but empty finds nothing: the query (with its prompt's skeleton)
+    // is never scored.
+    let (status, _, reply) = post(json!({
+        "query": ["Reply as <answer>X</answer>. <answer>A</answer>"],
+        "prompts": [""],
+        "labels": [item],
+    }))
+    .await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["rewards"], json!([0.0]));
+    assert_eq!(reply["extra_logs"]["unlocated"], json!([1.0]));
+    s.stop().await;
+}

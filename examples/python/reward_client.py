@@ -15,6 +15,9 @@ from chronograph_client import RewardClient
 
 def main():
     logging.basicConfig(level=logging.INFO, stream=sys.stderr)  # shows the version that scored the rewards
+    if len(sys.argv) != 3:
+        sys.exit("usage: reward_client.py BENCHMARK[@VERSION] ROLLOUTS.jsonl   "
+                 "(lines {\"item\": ..., \"completion\": ...})")
     benchmark, path = sys.argv[1], sys.argv[2]
     rollouts = [json.loads(line) for line in open(path) if line.strip()]
     with RewardClient(benchmark=benchmark) as client:

@@ -80,7 +80,9 @@ def get_reward(queries: Sequence[str], prompts: Sequence[str], labels: Sequence[
                base: Optional[str] = None, token: Optional[str] = None, timeout: float = 180.0) -> dict:
     """OpenRLHF's remote reward call (`POST /get_reward`): `{"rewards", "scores", "extra_logs",
     "versions"}`. `url` is the whole reward URL (`http://HOST:8080/get_reward?token=T`); without
-    it, `base` + `/get_reward` with the token in the Authorization header."""
+    it, `base` + `/get_reward` with the token in the Authorization header. With `prompts` empty,
+    each query is the completion; with prompts, the server finds the completion after each (an
+    empty prompt finds nothing, so that prompt text is never scored)."""
     headers = {"Content-Type": "application/json"}
     if url is None:
         url = base_url(base) + "/get_reward"

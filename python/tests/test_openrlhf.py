@@ -217,6 +217,6 @@ def test_get_reward_batch_shape(server, reward_url, cases, alone, expected):
 
 def test_completion_alone_over_http(reward_url, cases, alone):
     """The reference the cases compare with: /get_reward on the completion alone is RewardService's."""
-    reply = get_reward([c for _, c, _ in cases], ["" for _ in cases], [i for i, _, _ in cases], url=reward_url[0])
+    reply = get_reward([c for _, c, _ in cases], [], [i for i, _, _ in cases], url=reward_url[0])
     for n, (item, _, _) in enumerate(cases):
         assert_close(reply["rewards"][n], alone[item].reward, item)

@@ -14,7 +14,7 @@ def test_reward_token_scores(server, rollouts, expected):
     item, completion = rollouts[0]
     r = RewardClient(server.grpc, server.reward_token, "cgtest").score_one(item, completion)
     assert_close(r.reward, expected[item]["reward"], item)
-    reply = get_reward([completion], [""], [item], url=f"{server.http}/get_reward?token={server.reward_token}")
+    reply = get_reward([completion], [], [item], url=f"{server.http}/get_reward?token={server.reward_token}")
     assert_close(reply["rewards"][0], expected[item]["reward"], item)
 
 

@@ -51,7 +51,7 @@ def test_imports_change_nothing_until_promote(versioned, tmp_path, rollouts, exp
     pinned = RewardClient(s.grpc, s.reward_token, "cgtest@1.0")
 
     def http(labels):
-        return get_reward([c for _, c in batch], ["" for _ in batch], labels, url=url)
+        return get_reward([c for _, c in batch], [], labels, url=url)
 
     def check(result, version, changed_reward=None):
         assert result.version == version, f"scored by {result.version!r}, expected {version}"

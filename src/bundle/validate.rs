@@ -486,6 +486,29 @@ impl Check<'_> {
     }
 }
 
+/// The longest benchmark id or version.
+pub const MAX_SEGMENT: usize = 64;
+
+/// A benchmark id or version: 1 to 64 of `A-Z a-z 0-9 . _ -`, not `.` or `..`, so that it is
+/// one path segment under `media.root`, one URL segment, and never holds the `@` and `/` that
+/// `id@version/item` labels are split at.
+pub fn check_segment(text: &str) -> Result<(), String> {
+    let ok = (1..=MAX_SEGMENT).contains(&text.len())
+        && text
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
+        && text != "."
+        && text != "..";
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be 1 to {MAX_SEGMENT} of `A-Z a-z 0-9 . _ -`, not `.` or `..` (it names a \
+             folder and is part of URLs)"
+        ))
+    }
+}
+
 /// Why a media path is not inside the bundle, if it is not.
 pub fn check_media_path(p: &str) -> Result<(), String> {
     if p.is_empty() {
@@ -566,13 +589,15 @@ pub fn validate(raw: RawBundle) -> Result<Bundle, Vec<FieldError>> {
                 for name in ["id", "name", "version"] {
                     c.nonempty(o, "", name);
                 }
-                if let Some(id) = o.get("id").and_then(Value::as_str)
-                    && (id.contains('/') || id.chars().any(char::is_whitespace))
-                {
-                    c.err(
-                        "id",
-                        "must not contain `/` or white space (it is part of URLs)",
-                    );
+                // Both name a folder under media.root and are written `id@version` in
+                // requests: one safe path segment each.
+                for name in ["id", "version"] {
+                    if let Some(text) = o.get(name).and_then(Value::as_str)
+                        && !text.is_empty()
+                        && let Err(m) = check_segment(text)
+                    {
+                        c.err(name, m);
+                    }
                 }
                 c.string(o, "", "description", false);
                 if let Some(m) = c.string(o, "", "metrics", true)

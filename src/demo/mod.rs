@@ -541,7 +541,7 @@ pub fn generate(seed: u64) -> DemoBundle {
     let version = if seed == DEFAULT_SEED {
         "1.0".to_string()
     } else {
-        format!("1.0+seed.{seed}")
+        format!("1.0-seed.{seed}")
     };
     let info = BenchmarkInfo {
         id: BENCHMARK_ID.into(),

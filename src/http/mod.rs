@@ -150,7 +150,7 @@ async fn readyz(State(s): State<Service>) -> Response {
     } else {
         (
             StatusCode::SERVICE_UNAVAILABLE,
-            "the database does not answer",
+            "not ready: the database does not answer, or no benchmark is loaded yet",
         )
             .into_response()
     }
@@ -356,7 +356,7 @@ async fn typed_body<T: serde::de::DeserializeOwned>(
     responses((status = 201, description = "Scored and stored", body = crate::service::SubmitReply),
         (status = 200, description = "A retried Idempotency-Key: the first result", body = crate::service::SubmitReply),
         (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
-        (status = 403, description = "A read-only replica", body = openapi::ErrorBody),
+        (status = 403, description = "A read-only replica, or a reward-scoped token", body = openapi::ErrorBody),
         (status = 404, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody),
         (status = 413, body = openapi::ErrorBody), (status = 422, description = "Invalid records, each named", body = openapi::ErrorBody),
         (status = 429, description = "Quota used up (Retry-After)", body = openapi::ErrorBody)),
@@ -402,6 +402,8 @@ async fn submit(
 #[utoipa::path(get, path = "/api/v1/submissions/{id}", tag = "submissions",
     params(("id" = String, Path)),
     responses((status = 200, description = "The row; per-item scores for the owner of a non-eval submission", body = crate::service::SubmissionView),
+        (status = 401, description = "A token no team has", body = openapi::ErrorBody),
+        (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody),
         (status = 404, description = "No such submission, or another team's private one", body = openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 async fn submission(
@@ -420,7 +422,7 @@ async fn submission(
     params(("id" = String, Path)), request_body = crate::service::SubmissionPatch,
     responses((status = 200, body = crate::service::SubmissionView),
         (status = 400, description = "The body is not JSON", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
-        (status = 403, description = "Not your team's, or a read-only replica", body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody),
+        (status = 403, description = "Not your team's, a read-only replica, or a reward-scoped token", body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody),
         (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security(("bearer" = [])))]
 async fn patch_submission(
@@ -502,7 +504,7 @@ async fn compare(
     request_body = openapi::SubmitBody,
     responses((status = 200, description = "Per-item scores and the row; nothing is stored", body = crate::service::ScoreReply),
         (status = 400, description = "The body is not JSON", body = openapi::ErrorBody),
-        (status = 401, body = openapi::ErrorBody), (status = 403, description = "eval is refused", body = openapi::ErrorBody),
+        (status = 401, body = openapi::ErrorBody), (status = 403, description = "eval is refused, or a reward-scoped token", body = openapi::ErrorBody),
         (status = 404, description = "No such benchmark", body = openapi::ErrorBody),
         (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
     security(("bearer" = [])))]
@@ -666,10 +668,18 @@ async fn admin_promote(
     State(s): State<Service>,
     Path(b): Path<String>,
     Bearer(token): Bearer,
+    params: Params,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Json<crate::service::BenchmarkSummary>> {
     s.authorize_admin(token.as_deref())?;
+    params.only(&[])?;
+    if b.contains('@') {
+        return Err(Error::BadRequest(
+            "promote takes the benchmark id alone; the version goes in the body".into(),
+        )
+        .into());
+    }
     let promotion: Promotion = typed_body(&s, &headers, body, "promotion").await?;
     let version = s.promote(&b, &promotion.version).await?;
     Ok(Json(s.summary(version).await?))

@@ -33,13 +33,28 @@ pub struct RewardModelRequest {
 }
 
 /// The completion of one query, or `None` when no rule finds it in the query: it then scores
-/// 0, never the query (whose prompt holds the reply skeleton).
+/// 0, never the query (whose prompt holds the reply skeleton). A request without prompts sends
+/// completions as its queries; a prompt that is there but empty finds nothing.
 fn completion(prompt: Option<&str>, query: &str) -> Option<String> {
     match prompt {
-        Some(p) if !p.trim().is_empty() => {
-            locate_completion(p, query).map(|(c, _rule)| c.to_string())
-        }
-        _ => Some(strip_end_of_turn(query).to_string()),
+        Some(p) => locate_completion(p, query).map(|(c, _rule)| c.to_string()),
+        None => Some(strip_end_of_turn(query).to_string()),
+    }
+}
+
+/// Refuses a query or prompt over `rewards.max_text_kb`: locating is linear, but a few huge
+/// texts would still hold a core and memory for seconds.
+fn check_sizes(texts: &[String], field: &str, max_kb: usize) -> Result<(), Error> {
+    match texts
+        .iter()
+        .position(|t| t.len() > max_kb.saturating_mul(1024))
+    {
+        None => Ok(()),
+        Some(i) => Err(Error::TooLarge(format!(
+            "`{field}[{i}]` is {} KiB; each query and prompt may be at most {max_kb} KiB \
+             (rewards.max_text_kb)",
+            texts[i].len() / 1024
+        ))),
     }
 }
 
@@ -48,9 +63,11 @@ fn completion(prompt: Option<&str>, query: &str) -> Option<String> {
     request_body = RewardModelRequest,
     responses((status = 200, description = "`rewards` and `scores` per query, `extra_logs` per component (and `unlocated`), `versions` by benchmark", body = Object),
         (status = 400, description = "The body is not JSON", body = super::openapi::ErrorBody),
+        (status = 400, description = "A bad label or parameter", body = super::openapi::ErrorBody),
         (status = 401, body = super::openapi::ErrorBody), (status = 403, description = "an eval item", body = super::openapi::ErrorBody),
         (status = 404, description = "an unknown item", body = super::openapi::ErrorBody),
-        (status = 413, body = super::openapi::ErrorBody), (status = 422, description = "Lists of unequal length, or an item two benchmarks hold", body = super::openapi::ErrorBody)),
+        (status = 413, description = "The body, or a query or prompt (rewards.max_text_kb), is too large", body = super::openapi::ErrorBody),
+        (status = 422, description = "Lists of unequal length, an item two benchmarks hold, or two versions of one benchmark", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 /// OpenRLHF's remote reward model: each completion is found in its query after its prompt;
 /// each label names the item. The token may come as a bearer header or as `?token=`
@@ -88,23 +105,33 @@ pub async fn get_reward(
         )
         .into());
     }
-    let mut unlocated = Vec::with_capacity(query.len());
-    let labelled: Vec<(String, String)> = query
-        .iter()
-        .zip(labels)
-        .enumerate()
-        .map(|(i, (q, label))| {
-            let found = completion(prompts.get(i).map(String::as_str), q);
-            unlocated.push(if found.is_some() { 0.0 } else { 1.0 });
-            // An empty completion scores 0 on every term and is not parsed.
-            (label, found.unwrap_or_default())
-        })
-        .collect();
+    let max_kb = s.config().rewards.max_text_kb;
+    check_sizes(&query, "query", max_kb)?;
+    check_sizes(&prompts, "prompts", max_kb)?;
+    let n = query.len();
+    // Locating is CPU work: on the blocking pool, never on the async workers.
+    let (labelled, unlocated) = tokio::task::spawn_blocking(move || {
+        let mut unlocated = Vec::with_capacity(query.len());
+        let labelled: Vec<(String, String)> = query
+            .iter()
+            .zip(labels)
+            .enumerate()
+            .map(|(i, (q, label))| {
+                let found = completion(prompts.get(i).map(String::as_str), q);
+                unlocated.push(if found.is_some() { 0.0 } else { 1.0 });
+                // An empty completion scores 0 on every term and is not parsed.
+                (label, found.unwrap_or_default())
+            })
+            .collect();
+        (labelled, unlocated)
+    })
+    .await
+    .map_err(Error::internal)?;
     let missed = unlocated.iter().filter(|&&u| u > 0.0).count();
     if missed > 0 {
         tracing::warn!(
             unlocated = missed,
-            queries = query.len(),
+            queries = n,
             "get_reward: no rule found the completion in some queries (they score 0); do the \
              prompts match the queries' text?"
         );

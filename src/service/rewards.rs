@@ -35,6 +35,15 @@ pub struct LabelledReply {
     pub versions: BTreeMap<String, VersionUsed>,
 }
 
+/// A label or item id as an error message shows it: at most 100 characters, since a client
+/// may send megabytes.
+fn shown(text: &str) -> String {
+    match text.char_indices().nth(100) {
+        Some((end, _)) => format!("{}…", &text[..end]),
+        None => text.to_string(),
+    }
+}
+
 /// A rollout of a labelled request: its position, its item, its completion.
 type LabelledRollout = (usize, String, String);
 
@@ -67,9 +76,9 @@ impl Service {
         let set = self.scoring_set(&version).await?;
         let mut positions = Vec::with_capacity(rollouts.len());
         for (item, _) in &rollouts {
-            let pos = set
-                .position(item)
-                .ok_or_else(|| Error::NotFound(format!("no item `{item}` in `{benchmark}`")))?;
+            let pos = set.position(item).ok_or_else(|| {
+                Error::NotFound(format!("no item `{}` in `{benchmark}`", shown(item)))
+            })?;
             if set.items[pos].split == Split::Eval {
                 return Err(Error::Forbidden(format!(
                     "`{item}` is an eval item: rewards are given for sft and rl items only"
@@ -191,7 +200,8 @@ impl Service {
         match holders.as_slice() {
             [one] => Ok(BenchmarkRef::current(one.clone())),
             [] => Err(Error::NotFound(format!(
-                "no benchmark holds an item `{item}` (label it `benchmark/item`)"
+                "no benchmark holds an item `{}` (label it `benchmark/item`)",
+                shown(item)
             ))),
             many => Err(Error::invalid(
                 format!("item `{item}` is in more than one benchmark"),

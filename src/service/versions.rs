@@ -7,6 +7,9 @@ use super::Service;
 use crate::error::{Error, Result};
 use crate::store::BenchmarkVersion;
 
+/// The longest id or version a request may name (imports allow 64).
+const MAX_NAMED: usize = 128;
+
 /// A benchmark as a request names it: its id, and the version it pins, if any.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct BenchmarkRef {
@@ -31,9 +34,22 @@ impl BenchmarkRef {
             None => (text, None),
         };
         let version = version.filter(|v| !v.is_empty());
-        let pinned = pinned.filter(|v| !v.is_empty());
         if id.is_empty() {
             return Err(Error::BadRequest("no benchmark named".into()));
+        }
+        if pinned == Some("") {
+            return Err(Error::BadRequest(format!(
+                "`{id}@` names no version: write `{id}` for the current one"
+            )));
+        }
+        // Imports allow 64 characters (bundle::validate::check_segment); anything far longer is
+        // refused without being echoed back.
+        for (what, text) in [("benchmark id", Some(id)), ("version", pinned.or(version))] {
+            if text.is_some_and(|t| t.len() > MAX_NAMED) {
+                return Err(Error::BadRequest(format!(
+                    "the {what} is over {MAX_NAMED} bytes: no benchmark has one so long"
+                )));
+            }
         }
         let version = match (pinned, version) {
             (Some(a), Some(b)) if a != b => {
@@ -90,5 +106,8 @@ mod tests {
         assert_eq!(r("demo@2", Some("2")).unwrap().to_string(), "demo@2");
         assert!(r("demo@2", Some("3")).is_err());
         assert!(r("@2", None).is_err());
+        assert!(r("demo@", None).is_err());
+        assert!(r(&"x".repeat(200), None).is_err());
+        assert!(r("demo", Some(&"1".repeat(200))).is_err());
     }
 }

@@ -123,6 +123,88 @@ pub fn split_item(b: &BenchItem) -> Result<(Value, Value)> {
     Ok((public, Value::Object(truth)))
 }
 
+/// Refuses a version in which a sample or item that is eval in another version of the benchmark
+/// is open (sft or rl), or the other way round: every version is reachable (`?version=`), so
+/// the open one would serve the other's eval answers, and its rewards would score them.
+async fn check_splits_across_versions(
+    tx: &mut sqlx::SqliteConnection,
+    bundle: &Bundle,
+) -> Result<()> {
+    let mut errors = Vec::new();
+    let mut total = 0usize;
+    let tables = [
+        (
+            "samples",
+            bundle
+                .samples
+                .iter()
+                .map(|s| (s.id.as_str(), s.split))
+                .collect::<Vec<_>>(),
+        ),
+        (
+            "items",
+            bundle
+                .items
+                .iter()
+                .map(|b| (b.item.id.as_str(), b.split))
+                .collect(),
+        ),
+    ];
+    for (table, records) in tables {
+        let sql = match table {
+            "samples" => {
+                "SELECT t.id, t.split, v.version FROM samples t JOIN benchmark_versions v \
+                 ON v.pk = t.version_pk WHERE v.benchmark = ?"
+            }
+            _ => {
+                "SELECT t.id, t.split, v.version FROM items t JOIN benchmark_versions v \
+                 ON v.pk = t.version_pk WHERE v.benchmark = ?"
+            }
+        };
+        let rows: Vec<(String, String, String)> = sqlx::query_as(sql)
+            .bind(&bundle.info.id)
+            .fetch_all(&mut *tx)
+            .await?;
+        if rows.is_empty() {
+            continue;
+        }
+        let other: std::collections::HashMap<&str, (&str, &str)> = rows
+            .iter()
+            .map(|(id, split, version)| (id.as_str(), (split.as_str(), version.as_str())))
+            .collect();
+        for (id, split) in records {
+            if let Some((was, version)) = other.get(id)
+                && ((*was == "eval") != (split == Split::Eval))
+            {
+                total += 1;
+                if errors.len() < 20 {
+                    errors.push(crate::error::Detail {
+                        record: id.to_string(),
+                        field: "split".into(),
+                        message: format!(
+                            "is `{split}` here but `{was}` in version `{version}` ({table}): \
+                             an eval {} never becomes open in another version",
+                            &table[..table.len() - 1]
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    if total == 0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            format!(
+                "{total} samples or items move between eval and an open split across versions of \
+                 `{}`; give them new ids, or import the bundle as a new benchmark",
+                bundle.info.id
+            ),
+            errors,
+        ))
+    }
+}
+
 impl Store {
     /// Imports a validated bundle and its copied media, all or nothing. A second import of the
     /// same id and version is refused.
@@ -141,6 +223,7 @@ impl Store {
                 info.id, info.version
             )));
         }
+        check_splits_across_versions(&mut tx, bundle).await?;
         let pk: i64 = sqlx::query(
             "INSERT INTO benchmark_versions (benchmark, version, name, description, metrics, imported_at)
              VALUES (?, ?, ?, ?, ?, ?) RETURNING pk",
