@@ -478,6 +478,12 @@ async fn serve(config: Config) -> Result<(), Failure> {
     // The demo loads while the server already answers (/healthz live, /readyz not yet).
     let loader = service.clone();
     tokio::spawn(async move {
+        // Media copied by an import that was killed, which nothing refers to.
+        if !loader.config().server.read_only
+            && let Err(e) = loader.sweep_abandoned_media().await
+        {
+            tracing::error!(error = %e, "abandoned import media could not be swept");
+        }
         match loader.load_demo_if_empty().await {
             Ok(true) | Ok(false) => {}
             Err(e) => tracing::error!(error = %e, "the demo benchmark could not be loaded"),

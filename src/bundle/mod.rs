@@ -118,7 +118,17 @@ fn read_dir(root: &Path) -> Result<RawBundle, BundleError> {
         texts.push(utf8(name, bytes)?);
     }
     let mut media = BTreeSet::new();
-    let mut stack = vec![root.join("media")];
+    // Links are never followed: a `media/` that is a link (to wherever) is refused, and a link
+    // inside it is neither a file nor a folder below (`file_type` does not follow it), so
+    // nothing outside the bundle is ever copied or served.
+    let top = root.join("media");
+    if fs::symlink_metadata(&top).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(read_error(
+            &top,
+            "is a symbolic link: a bundle's media must be in the bundle, links are never followed",
+        ));
+    }
+    let mut stack = vec![top];
     while let Some(dir) = stack.pop() {
         let Ok(entries) = fs::read_dir(&dir) else {
             continue;
@@ -260,8 +270,15 @@ pub fn copy_media(
     };
     if let Some(root) = &bundle.root {
         for rel in wanted {
-            let mut f =
-                fs::File::open(root.join(rel)).map_err(|e| read_error(&root.join(rel), e))?;
+            let path = root.join(rel);
+            // Listed as a plain file by `read_dir`; a link put there since is still not followed.
+            if fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_symlink()) {
+                return Err(read_error(
+                    &path,
+                    "is a symbolic link: links are never followed",
+                ));
+            }
+            let mut f = fs::File::open(&path).map_err(|e| read_error(&path, e))?;
             store(rel, &mut f)?;
         }
     } else {

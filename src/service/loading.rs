@@ -16,8 +16,10 @@ pub const BASELINE_TEAM: &str = "baselines";
 
 impl Service {
     /// Imports a bundle read from `source`: refuses an id and version that exist, copies the
-    /// media under `media.root/{id}/{version}/` (calling `progress` per file), then stores every
-    /// record in one transaction. On failure the copied media are removed again.
+    /// media into a folder of its own under `media.root/{id}/` (calling `progress` per file),
+    /// then stores every record in one transaction. On failure it removes what it copied and
+    /// nothing else; a copy left by an import that was killed is removed by the next import or
+    /// start (`sweep_abandoned_media`).
     pub async fn import_bundle(
         &self,
         source: &Path,
@@ -36,18 +38,39 @@ impl Service {
                 bundle.info.id, bundle.info.version
             )));
         }
-        let prefix = format!("{}/{}", bundle.info.id, bundle.info.version);
-        let dest = Path::new(&self.inner.config.media.root).join(&prefix);
-        let media = bundle::copy_media(source, bundle, &dest, &prefix, progress)
-            .map_err(|e| Error::Internal(e.to_string()))?;
-        match store.import(bundle, &media).await {
-            Ok(v) => Ok(v),
-            Err(e) => {
-                // All or nothing: the copied media go too.
-                let _ = std::fs::remove_dir_all(&dest);
-                Err(e)
+        self.sweep_abandoned_media().await?;
+        let claim = MediaClaim::new(
+            Path::new(&self.inner.config.media.root),
+            &bundle.info.id,
+            &bundle.info.version,
+        )?;
+        let copied = bundle::copy_media(source, bundle, &claim.dir, &claim.prefix, progress)
+            .map_err(|e| Error::Internal(e.to_string()));
+        let imported = match copied {
+            Ok(media) => store.import(bundle, &media).await,
+            Err(e) => Err(e),
+        };
+        // All or nothing: on failure the media this import copied go too, and only they.
+        claim.release(imported.is_ok());
+        imported
+    }
+
+    /// Removes media folders that an import copied and never stored, because it was killed: a
+    /// folder whose lock file no process holds and that no media row refers to. Returns how
+    /// many it removed. Imports in progress hold their locks, so they are never touched.
+    pub async fn sweep_abandoned_media(&self) -> Result<usize> {
+        let root = Path::new(&self.inner.config.media.root);
+        let mut removed = 0;
+        for (lock_path, dir, prefix) in MediaClaim::abandoned(root) {
+            if !self.inner.store.media_prefix_used(&prefix).await? {
+                if std::fs::remove_dir_all(&dir).is_ok() {
+                    removed += 1;
+                }
+                tracing::warn!(folder = %dir.display(), "removed the media of an import that did not finish");
             }
+            let _ = std::fs::remove_file(&lock_path);
         }
+        Ok(removed)
     }
 
     /// Loads the demo benchmark and its baselines if the database holds no benchmark yet;
@@ -137,5 +160,88 @@ fn baseline_model(b: Baseline) -> ModelInfo {
         kind: Some("baseline".into()),
         url: None,
         description: Some(b.description().into()),
+    }
+}
+
+/// An import's claim on the media folder it copies into: `{id}/{version}.{random}`, which no
+/// other import uses, and beside it `{id}/.{version}.{random}.importing`, a lock file held while
+/// the import runs. The operating system drops the lock when the process dies, however it dies,
+/// so a later sweep can tell an abandoned copy from one in progress.
+struct MediaClaim {
+    dir: std::path::PathBuf,
+    lock_path: std::path::PathBuf,
+    _lock: std::fs::File,
+    /// `stored_as` of its files starts with this and `/`.
+    prefix: String,
+}
+
+const CLAIM_SUFFIX: &str = ".importing";
+
+impl MediaClaim {
+    fn new(root: &Path, id: &str, version: &str) -> Result<MediaClaim> {
+        // Both are single safe path segments (bundle validation); checked again here because
+        // this is where they become paths.
+        for segment in [id, version] {
+            bundle::validate::check_segment(segment).map_err(|m| {
+                Error::BadRequest(format!("`{segment}` cannot name a media folder: {m}"))
+            })?;
+        }
+        let mut bytes = [0u8; 6];
+        getrandom::fill(&mut bytes).map_err(Error::internal)?;
+        let name = format!("{version}.{}", hex::encode(bytes));
+        let parent = root.join(id);
+        std::fs::create_dir_all(&parent)
+            .map_err(|e| Error::internal(format!("cannot create {}: {e}", parent.display())))?;
+        let lock_path = parent.join(format!(".{name}{CLAIM_SUFFIX}"));
+        let lock = std::fs::File::create_new(&lock_path)
+            .map_err(|e| Error::internal(format!("cannot create {}: {e}", lock_path.display())))?;
+        lock.lock()
+            .map_err(|e| Error::internal(format!("cannot lock {}: {e}", lock_path.display())))?;
+        Ok(MediaClaim {
+            dir: parent.join(&name),
+            lock_path,
+            _lock: lock,
+            prefix: format!("{id}/{name}"),
+        })
+    }
+
+    /// Removes the copy unless it was stored, then the lock file (dropping the lock).
+    fn release(self, stored: bool) {
+        if !stored {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+        let _ = std::fs::remove_file(&self.lock_path);
+    }
+
+    /// Claims no process holds any more: (lock file, folder, stored_as prefix).
+    fn abandoned(root: &Path) -> Vec<(std::path::PathBuf, std::path::PathBuf, String)> {
+        let mut out = Vec::new();
+        let Ok(benchmarks) = std::fs::read_dir(root) else {
+            return out;
+        };
+        for benchmark in benchmarks.flatten() {
+            let Ok(entries) = std::fs::read_dir(benchmark.path()) else {
+                continue;
+            };
+            let id = benchmark.file_name().to_string_lossy().into_owned();
+            for entry in entries.flatten() {
+                let file = entry.file_name().to_string_lossy().into_owned();
+                let Some(name) = file
+                    .strip_prefix('.')
+                    .and_then(|f| f.strip_suffix(CLAIM_SUFFIX))
+                else {
+                    continue;
+                };
+                let free = std::fs::File::open(entry.path()).is_ok_and(|f| f.try_lock().is_ok());
+                if free {
+                    out.push((
+                        entry.path(),
+                        benchmark.path().join(name),
+                        format!("{id}/{name}"),
+                    ));
+                }
+            }
+        }
+        out
     }
 }

@@ -210,7 +210,10 @@ impl Store {
     /// same id and version is refused.
     pub async fn import(&self, bundle: &Bundle, media: &[MediaFile]) -> Result<BenchmarkVersion> {
         let info = &bundle.info;
-        let mut tx = self.pool.begin().await?;
+        // IMMEDIATE: the write lock is taken first and waited for (busy timeout), so an import
+        // beside a busy server waits its turn instead of failing on a read-then-write upgrade,
+        // and of two imports of one version the second sees the first's and answers 409.
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let exists =
             sqlx::query("SELECT 1 FROM benchmark_versions WHERE benchmark = ? AND version = ?")
                 .bind(&info.id)
@@ -306,6 +309,18 @@ impl Store {
             .fetch_all(&self.pool)
             .await?;
         Ok(rows.iter().map(version_of).collect())
+    }
+
+    /// Whether any stored media file is kept under `prefix/`.
+    pub async fn media_prefix_used(&self, prefix: &str) -> Result<bool> {
+        let under = format!("{prefix}/");
+        let (used,): (bool,) =
+            sqlx::query_as("SELECT EXISTS (SELECT 1 FROM media WHERE substr(stored_as, 1, ?) = ?)")
+                .bind(under.chars().count() as i64)
+                .bind(&under)
+                .fetch_one(&self.pool)
+                .await?;
+        Ok(used)
     }
 
     /// Makes a version the one served to requests that name none; returns it.
