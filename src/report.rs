@@ -230,13 +230,7 @@ pub fn board_csv(board: &Leaderboard) -> String {
     }
     let mut out = header.join(",");
     out.push('\n');
-    let quote = |s: &str| {
-        if s.contains([',', '"', '\n', '\r']) {
-            format!("\"{}\"", s.replace('"', "\"\""))
-        } else {
-            s.to_string()
-        }
-    };
+    let quote = |s: &str| csv_field(s);
     for r in &board.rows {
         let mut fields = vec![
             r.rank.to_string(),
@@ -276,7 +270,7 @@ pub fn board_markdown(board: &Leaderboard) -> String {
     out.push_str("\n|---:|---|---|");
     out.push_str(&"---:|".repeat(cols.len()));
     out.push('\n');
-    let escape = |s: &str| s.replace('|', "\\|");
+    let escape = |s: &str| markdown_cell(s);
     for r in &board.rows {
         let mark = if r.baseline { " †" } else { "" };
         out.push_str(&format!(
@@ -294,11 +288,47 @@ pub fn board_markdown(board: &Leaderboard) -> String {
     out
 }
 
-/// LaTeX special characters escaped.
+/// A CSV field: quoted when it holds a separator, a quote or a line break, and prefixed with `'`
+/// when it starts like a spreadsheet formula (`=`, `+`, `-`, `@`, a tab or a carriage return),
+/// so that a model named `=HYPERLINK(…)` is text in every spreadsheet (OWASP's CSV injection).
+fn csv_field(s: &str) -> String {
+    let s = if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+        format!("'{s}")
+    } else {
+        s.to_string()
+    };
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s
+    }
+}
+
+/// Text for a Markdown table cell: a line break or `|` would end the cell or the row, and HTML
+/// would be rendered, so they are escaped.
+fn markdown_cell(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '|' => out.push_str("\\|"),
+            '\\' => out.push_str("\\\\"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '&' => out.push_str("&amp;"),
+            c if c.is_control() => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// LaTeX special characters escaped; line breaks and other control characters (a blank line
+/// would end the table's paragraph) become spaces.
 fn latex_escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
+            c if c.is_control() => out.push(' '),
             '\\' => out.push_str("\\textbackslash{}"),
             '&' | '%' | '$' | '#' | '_' | '{' | '}' => {
                 out.push('\\');
@@ -349,4 +379,47 @@ pub fn board_latex(board: &Leaderboard) -> String {
     }
     out.push_str("\\bottomrule\n\\end{tabular}\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{csv_field, latex_escape, markdown_cell};
+
+    #[test]
+    fn csv_fields_never_become_formulas() {
+        for (name, want) in [
+            (
+                "=HYPERLINK(\"http://x\")",
+                "\"'=HYPERLINK(\"\"http://x\"\")\"",
+            ),
+            ("+1", "'+1"),
+            ("-1", "'-1"),
+            ("@SUM(A1)", "'@SUM(A1)"),
+            ("\tx", "'\tx"),
+            ("a,b", "\"a,b\""),
+            ("line\nbreak", "\"line\nbreak\""),
+            ("plain 7B", "plain 7B"),
+        ] {
+            assert_eq!(csv_field(name), want, "{name:?}");
+        }
+    }
+
+    #[test]
+    fn markdown_cells_keep_their_row() {
+        assert_eq!(markdown_cell("a|b\nc"), "a\\|b c");
+        assert_eq!(
+            markdown_cell("<img src=x onerror=alert(1)>"),
+            "&lt;img src=x onerror=alert(1)&gt;"
+        );
+        assert_eq!(markdown_cell("a\\|b"), "a\\\\\\|b");
+    }
+
+    #[test]
+    fn latex_text_stays_in_its_cell() {
+        assert_eq!(latex_escape("a & b\n\nc_1 %"), "a \\& b  c\\_1 \\%");
+        assert_eq!(
+            latex_escape("\\input{/etc/passwd}"),
+            "\\textbackslash{}input\\{/etc/passwd\\}"
+        );
+    }
 }

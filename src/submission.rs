@@ -83,6 +83,27 @@ pub fn record_from_value(v: Value, file: &str, line: usize) -> Result<Prediction
         }
     };
     let body = body_from_map(&mut obj).map_err(|(field, msg)| err(field, &msg));
+    // `meta` is the team's own and ignored; any other key is a mistake that must not be scored
+    // as an empty prediction (data.md §4): `anwser`, `completion`, ...
+    for known in RECORD_KEYS {
+        obj.remove(known);
+    }
+    let mut unknown: Vec<&String> = obj.keys().collect();
+    unknown.sort();
+    for key in unknown {
+        let hint = closest_key(key)
+            .map(|k| format!(" (did you mean `{k}`?)"))
+            .unwrap_or_default();
+        errors.push(FieldError::new(
+            file,
+            line,
+            key.as_str(),
+            format!(
+                "is not a key of a prediction{hint}; a record has `item`, `output` or `answer`, \
+                 `trace`, `evidence`, and an optional `meta`"
+            ),
+        ));
+    }
     match (item, body) {
         (Some(item), Ok(body)) if errors.is_empty() => Ok(Prediction { item, body }),
         (_, body) => {
@@ -92,6 +113,30 @@ pub fn record_from_value(v: Value, file: &str, line: usize) -> Result<Prediction
             Err(errors)
         }
     }
+}
+
+/// The keys of a prediction record (data.md §4).
+const RECORD_KEYS: [&str; 6] = ["item", "output", "answer", "trace", "evidence", "meta"];
+
+/// The record key an unknown one was probably meant to be: a common other name for it, or one
+/// a single edit or swap away (`anwser`, `Answer`, `items`).
+fn closest_key(key: &str) -> Option<&'static str> {
+    let lower = key.to_lowercase();
+    let synonyms = [
+        ("completion", "output"),
+        ("response", "output"),
+        ("text", "output"),
+        ("prediction", "output"),
+        ("id", "item"),
+        ("item_id", "item"),
+        ("graph", "trace"),
+    ];
+    if let Some((_, k)) = synonyms.iter().find(|(s, _)| *s == lower) {
+        return Some(k);
+    }
+    RECORD_KEYS
+        .into_iter()
+        .find(|k| *k == lower || strsim::osa_distance(&lower, k) <= 2.min(k.len() / 3 + 1))
 }
 
 /// The body of a prediction: `output`, or the structured fields, never both.
@@ -251,6 +296,28 @@ mod tests {
         let ok = read_predictions("p.jsonl", "\u{a0}\n{\"item\": \"a\"}\n").unwrap();
         assert_eq!(ok[0].line, 2);
         assert_eq!(ok[0].prediction.body, PredictionBody::empty());
+    }
+    #[test]
+    fn unknown_keys_are_errors_with_a_hint() {
+        let v = serde_json::json!({"item": "x", "anwser": "A", "meta": {"run": 3}});
+        let errors = record_from_value(v, "p.jsonl", 4).unwrap_err();
+        assert_eq!(errors.len(), 1);
+        assert_eq!(errors[0].field, "anwser");
+        assert!(
+            errors[0].message.contains("did you mean `answer`"),
+            "{}",
+            errors[0].message
+        );
+        let v = serde_json::json!({"item": "x", "completion": "<answer>A</answer>"});
+        let errors = record_from_value(v, "p.jsonl", 1).unwrap_err();
+        assert!(errors[0].message.contains("`output`"));
+        let v = serde_json::json!({"item": "x", "output": "A", "meta": [1, 2]});
+        assert!(
+            record_from_value(v, "p.jsonl", 1).is_ok(),
+            "meta is kept and ignored"
+        );
+        assert_eq!(closest_key("zzz"), None);
+        assert_eq!(closest_key("Items"), Some("item"));
     }
 
     #[test]

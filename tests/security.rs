@@ -1,11 +1,15 @@
 //! Hardening (docs/security.md), class by class, as an attacker or a careless operator would try
 //! it. Data loss: two imports of one bundle at once, an import killed with -9, an import beside
 //! a busy server, a bundle whose media is a link to somewhere else; none may lose or leak a file.
+//! Hostile and careless input: metric labels clients choose, huge model metadata, reward
+//! weights that overflow, prediction records with misspelt keys, and `compare` as a probe of
+//! other teams' private submissions.
 
 mod common;
 
-use common::{command, conformance, import_with_teams, start_server};
-use serde_json::Value;
+use chronograph::grpc::pb;
+use common::{TestServer, command, conformance, import_with_teams, start_server, submission_body};
+use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -289,4 +293,164 @@ mod reqwest {
                 .as_u16()
         })
     }
+}
+
+fn authorized<T>(message: T, token: &str) -> tonic::Request<T> {
+    let mut r = tonic::Request::new(message);
+    r.metadata_mut()
+        .insert("authorization", format!("Bearer {token}").parse().unwrap());
+    r
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metric_labels_stay_bounded_whatever_clients_send() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 0, |_| {}).await;
+    for i in 0..40 {
+        let method = ::reqwest::Method::from_bytes(format!("JUNK{i}").as_bytes()).unwrap();
+        s.client
+            .request(method, s.url("/api/v1/benchmarks"))
+            .send()
+            .await
+            .unwrap();
+    }
+    let channel = tonic::transport::Channel::from_shared(s.grpc.clone())
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    for i in 0..40 {
+        let mut grpc = tonic::client::Grpc::new(channel.clone());
+        grpc.ready().await.unwrap();
+        let path: axum::http::uri::PathAndQuery =
+            format!("/junk.Service{i}/Call{i}").parse().unwrap();
+        let codec =
+            tonic_prost::ProstCodec::<pb::ListBenchmarksRequest, pb::ListBenchmarksResponse>::default();
+        let answer = grpc
+            .unary(
+                tonic::Request::new(pb::ListBenchmarksRequest {}),
+                path,
+                codec,
+            )
+            .await;
+        assert_eq!(answer.unwrap_err().code(), tonic::Code::Unimplemented);
+    }
+    let text = s
+        .client
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        !text.contains("JUNK") && !text.contains("junk."),
+        "client-chosen labels"
+    );
+    assert!(
+        text.contains("method=\"other\""),
+        "unknown methods are counted as `other`"
+    );
+    let series = text.lines().filter(|l| !l.starts_with('#')).count();
+    assert!(series < 400, "{series} series after 80 junk requests");
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn careless_and_hostile_submissions_are_refused_at_no_cost() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 2, |_| {}).await;
+    let path = "/api/v1/benchmarks/cgtest/submissions";
+    let token = s.tokens[0].clone();
+
+    // A misspelt key is a 422 naming record and field, with a hint, and spends no quota.
+    let mut body = submission_body("case-101", "eval", true, "typo");
+    let first = body["predictions"][0]["item"].clone();
+    body["predictions"][0] = json!({"item": first, "anwser": "A"});
+    for _ in 0..7 {
+        let (status, _, reply) = s.post(path, Some(&token), &body).await;
+        assert_eq!(status, 422, "{reply}");
+        let d = &reply["error"]["details"][0];
+        assert_eq!(
+            (d["record"].as_str(), d["field"].as_str()),
+            (first.as_str(), Some("anwser"))
+        );
+        assert!(d["message"].as_str().unwrap().contains("`answer`"), "{d}");
+    }
+    let good = submission_body("case-101", "eval", true, "typo fixed");
+    let (status, _, reply) = s.post(path, Some(&token), &good).await;
+    assert_eq!(status, 201, "the refused ones cost no quota: {reply}");
+
+    // Model metadata is bounded, and the error gives the limit.
+    let mut huge = submission_body("case-101", "sft", false, "x");
+    huge["model"]["name"] = json!("m".repeat(1_000_000));
+    huge["model"]["description"] = json!("d".repeat(3000));
+    let (status, _, reply) = s.post(path, Some(&token), &huge).await;
+    assert_eq!(status, 422);
+    let text = reply.to_string();
+    assert!(
+        text.contains("model.name") && text.contains("at most 128"),
+        "{}",
+        &text[..300]
+    );
+    assert!(text.contains("model.description") && text.contains("at most 2000"));
+
+    // Reward weights that would overflow the reward are refused: every reward is finite.
+    let mut rewards = pb::reward_service_client::RewardServiceClient::connect(s.grpc.clone())
+        .await
+        .unwrap();
+    let rl = common::read_jsonl(&conformance("case-101").join("predictions-rl.jsonl"));
+    let rollout = pb::Rollout {
+        item: rl[0]["item"].as_str().unwrap().into(),
+        completion: rl[0]["output"].as_str().unwrap_or("").into(),
+    };
+    let request = |w: f64| pb::ScoreRequest {
+        benchmark: "cgtest".into(),
+        rollouts: vec![rollout.clone()],
+        weights: Some(pb::RewardWeights {
+            format: w,
+            graph: w,
+            mc: w,
+            grounding: w,
+        }),
+        coord_mode: String::new(),
+        version: String::new(),
+    };
+    let refused = rewards
+        .score(authorized(request(1e308), &token))
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), tonic::Code::InvalidArgument);
+    let fine = rewards
+        .score(authorized(request(1e6), &token))
+        .await
+        .unwrap()
+        .into_inner();
+    assert!(fine.rewards[0].reward.is_finite());
+
+    // compare: another team's private submission answers exactly as one that does not exist.
+    let private = submission_body("case-101", "eval", false, "private");
+    let (status, _, mine) = s.post(path, Some(&s.tokens[1]), &private).await;
+    assert_eq!(status, 201);
+    let hidden_id = mine["id"].as_str().unwrap();
+    let public_id = reply_id(&s, &token).await;
+    let probe = |other: String| {
+        let s = &s;
+        let url = format!("/api/v1/benchmarks/cgtest/compare?a={public_id}&b={other}");
+        async move { s.get(&url).await }
+    };
+    let (a_status, a_body) = probe(hidden_id.to_string()).await;
+    let absent = format!("sub_{}", "0".repeat(24));
+    let (b_status, b_body) = probe(absent.clone()).await;
+    assert_eq!(a_status, b_status);
+    assert_eq!(
+        a_body.to_string().replace(hidden_id, "ID"),
+        b_body.to_string().replace(&absent, "ID")
+    );
+    s.stop().await;
+}
+
+/// The id of the team's public eval submission on the board.
+async fn reply_id(s: &TestServer, _token: &str) -> String {
+    let (_, board) = s.get("/api/v1/benchmarks/cgtest/leaderboard").await;
+    board["rows"][0]["submission"].as_str().unwrap().to_string()
 }

@@ -32,6 +32,32 @@ pub struct Metered<S> {
 }
 
 /// The name of a gRPC status code, as `grpc-status` carries it.
+/// Every method this server serves; a label takes one of these or `other`, so that clients
+/// cannot add series by calling made-up paths.
+const METHODS: [&str; 13] = [
+    "/chronograph.v1.BenchmarkService/ListBenchmarks",
+    "/chronograph.v1.BenchmarkService/ListItems",
+    "/chronograph.v1.BenchmarkService/GetItem",
+    "/chronograph.v1.SubmissionService/Submit",
+    "/chronograph.v1.SubmissionService/GetSubmission",
+    "/chronograph.v1.LeaderboardService/GetLeaderboard",
+    "/chronograph.v1.RewardService/Score",
+    "/chronograph.v1.RewardService/ScoreStream",
+    "/grpc.health.v1.Health/Check",
+    "/grpc.health.v1.Health/Watch",
+    "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",
+    "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+    "other",
+];
+
+fn known_method(path: &str) -> &'static str {
+    METHODS
+        .iter()
+        .find(|m| **m == path)
+        .copied()
+        .unwrap_or("other")
+}
+
 fn code_name(code: &str) -> &'static str {
     match code.parse::<i32>().map(tonic::Code::from) {
         Ok(tonic::Code::Ok) => "OK",
@@ -69,7 +95,7 @@ where
     }
 
     fn call(&mut self, request: Request<ReqBody>) -> Self::Future {
-        let method = request.uri().path().to_owned();
+        let method = known_method(request.uri().path()).to_owned();
         let app = self.app.clone();
         let start = Instant::now();
         let response = self.inner.call(request);

@@ -96,7 +96,12 @@ async fn record_request(
         .extensions()
         .get::<axum::extract::MatchedPath>()
         .map_or_else(|| "unmatched".to_string(), |p| p.as_str().to_string());
-    let method = request.method().to_string();
+    // Bounded to the methods HTTP defines (and `other`), so that clients cannot add series.
+    let method = match request.method().as_str() {
+        m @ ("GET" | "HEAD" | "POST" | "PUT" | "PATCH" | "DELETE" | "OPTIONS" | "CONNECT"
+        | "TRACE") => m.to_string(),
+        _ => "other".to_string(),
+    };
     let started = std::time::Instant::now();
     let response = next.run(request).await;
     let t = s.telemetry();

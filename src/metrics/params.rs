@@ -83,6 +83,9 @@ impl Default for RewardWeights {
     }
 }
 
+/// The largest reward weight: only the ratios matter, and four of these sum finitely.
+pub const MAX_REWARD_WEIGHT: f64 = 1e6;
+
 impl RewardWeights {
     /// Every weight must be finite and not negative.
     pub fn validate(&self) -> Result<(), String> {
@@ -98,9 +101,11 @@ impl RewardWeights {
             ("mc", mc),
             ("grounding", grounding),
         ] {
-            if !v.is_finite() || v < 0.0 {
+            // Bounded so that their sum, and so every reward, stays finite (1e308 each made
+            // the normalizing sum infinite and the reward NaN).
+            if !v.is_finite() || !(0.0..=MAX_REWARD_WEIGHT).contains(&v) {
                 return Err(format!(
-                    "reward weight `{name}` must be a finite number >= 0, not {v}"
+                    "reward weight `{name}` must be a number from 0 to {MAX_REWARD_WEIGHT:e}, not {v}"
                 ));
             }
         }

@@ -96,6 +96,59 @@ pub struct ModelInfo {
     pub description: Option<String>,
 }
 
+impl ModelInfo {
+    /// The longest text of each field, in characters: every leaderboard read carries them.
+    pub const LIMITS: [(&'static str, usize); 5] = [
+        ("name", 128),
+        ("params", 32),
+        ("kind", 32),
+        ("url", 512),
+        ("description", 2000),
+    ];
+
+    /// Refuses an empty name and any field over its limit, naming each (with the limit).
+    pub fn check(&self, record: &str) -> Result<()> {
+        let ModelInfo {
+            name,
+            params,
+            kind,
+            url,
+            description,
+        } = self;
+        let mut details = Vec::new();
+        if name.trim().is_empty() {
+            details.push(Detail {
+                record: record.into(),
+                field: "model.name".into(),
+                message: "must not be empty".into(),
+            });
+        }
+        let values = [
+            Some(name),
+            params.as_ref(),
+            kind.as_ref(),
+            url.as_ref(),
+            description.as_ref(),
+        ];
+        for ((field, max), value) in Self::LIMITS.iter().zip(values) {
+            if let Some(v) = value
+                && v.chars().count() > *max
+            {
+                details.push(Detail {
+                    record: record.into(),
+                    field: format!("model.{field}"),
+                    message: format!("is {} characters; at most {max}", v.chars().count()),
+                });
+            }
+        }
+        if details.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::invalid("invalid model", details))
+        }
+    }
+}
+
 /// A submission as a client sends it (data.md §6); predictions are raw JSON records.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SubmitRequest {
@@ -524,16 +577,7 @@ impl Service {
         idempotency_key: Option<&str>,
         baseline: bool,
     ) -> Result<Submitted> {
-        if request.model.name.trim().is_empty() {
-            return Err(Error::invalid(
-                "the submission names no model",
-                vec![Detail {
-                    record: "model".into(),
-                    field: "model.name".into(),
-                    message: "must not be empty".into(),
-                }],
-            ));
-        }
+        request.model.check("model")?;
         let version = self.resolve(benchmark).await?;
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
@@ -719,6 +763,20 @@ impl Service {
                         record: id.into(),
                         field: "name".into(),
                         message: "must not be empty".into(),
+                    }],
+                ));
+            }
+            Some(name) if name.chars().count() > ModelInfo::LIMITS[0].1 => {
+                return Err(Error::invalid(
+                    "invalid change",
+                    vec![Detail {
+                        record: id.into(),
+                        field: "name".into(),
+                        message: format!(
+                            "is {} characters; at most {}",
+                            name.chars().count(),
+                            ModelInfo::LIMITS[0].1
+                        ),
                     }],
                 ));
             }
@@ -972,11 +1030,21 @@ impl Service {
         let set = self.scoring_set(&version).await?;
         let mut sides = Vec::new();
         for id in [a, b] {
-            let r = self.inner.store.submission(id).await?;
+            // A private, hidden or other version's submission answers exactly as one that does
+            // not exist, so that compare tells nothing of what is not on the board.
+            let absent = || {
+                Error::NotFound(format!(
+                    "no public submission `{}` of `{benchmark}`",
+                    id.chars().take(64).collect::<String>()
+                ))
+            };
+            let r = match self.inner.store.submission(id).await {
+                Ok(r) => r,
+                Err(Error::NotFound(_)) => return Err(absent()),
+                Err(e) => return Err(e),
+            };
             if !r.public || r.hidden || r.version_pk != version.pk {
-                return Err(Error::NotFound(format!(
-                    "no public submission `{id}` of `{benchmark}`"
-                )));
+                return Err(absent());
             }
             sides.push(r);
         }
