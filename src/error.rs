@@ -40,6 +40,8 @@ pub enum Error {
     Conflict(String),
     /// The body is larger than `server.body_limit_mb` (413).
     TooLarge(String),
+    /// A route asked with a method it does not take (HTTP 405).
+    MethodNotAllowed(String),
     /// Records of the request are invalid, each named (422).
     Invalid {
         message: String,
@@ -76,6 +78,7 @@ impl fmt::Display for Error {
             | Error::NotFound(m)
             | Error::Conflict(m)
             | Error::TooLarge(m)
+            | Error::MethodNotAllowed(m)
             | Error::Internal(m) => f.write_str(m),
             Error::Unauthenticated => f.write_str("a valid bearer token is required"),
             Error::Invalid { message, details } => {

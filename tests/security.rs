@@ -454,3 +454,158 @@ async fn reply_id(s: &TestServer, _token: &str) -> String {
     let (_, board) = s.get("/api/v1/benchmarks/cgtest/leaderboard").await;
     board["rows"][0]["submission"].as_str().unwrap().to_string()
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn honest_mistakes_get_every_error_at_once_in_the_one_shape() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let token = s.tokens[0].clone();
+    let path = "/api/v1/benchmarks/cgtest/submissions";
+
+    // Shape errors, unknown ids, duplicates and other-split records, in one reply.
+    let mut body = submission_body("case-101", "sft", false, "mixed");
+    let preds = body["predictions"].as_array_mut().unwrap();
+    let first = preds[0].clone();
+    preds[1] = json!({"item": preds[1]["item"], "completion": "x"});
+    preds.push(json!({"item": "no-such-item", "output": "x"}));
+    preds.push(first);
+    let (status, _, reply) = s.post(path, Some(&token), &body).await;
+    assert_eq!(status, 422, "{reply}");
+    let fields: Vec<&str> = reply["error"]["details"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["field"].as_str().unwrap())
+        .collect();
+    assert!(fields.contains(&"completion"), "{fields:?}");
+    assert!(
+        fields.iter().filter(|f| **f == "item").count() >= 2,
+        "{fields:?}"
+    );
+
+    // 600 unknown ids over gRPC: the status stays small enough for any client.
+    let mut submissions =
+        pb::submission_service_client::SubmissionServiceClient::connect(s.grpc.clone())
+            .await
+            .unwrap();
+    let mut messages = vec![pb::SubmitRequest {
+        kind: Some(pb::submit_request::Kind::Header(pb::SubmissionHeader {
+            benchmark: "cgtest".into(),
+            split: "sft".into(),
+            model: Some(pb::ModelInfo {
+                name: "many".into(),
+                ..Default::default()
+            }),
+            coord_mode: String::new(),
+            public: false,
+            idempotency_key: None,
+            version: None,
+        })),
+    }];
+    for i in 0..600 {
+        messages.push(pb::SubmitRequest {
+            kind: Some(pb::submit_request::Kind::Prediction(pb::Prediction {
+                item: format!("unknown-item-with-a-long-name-{i:05}"),
+                body: Some(pb::prediction::Body::Output("x".into())),
+            })),
+        });
+    }
+    let refused = submissions
+        .submit(authorized(tokio_stream::iter(messages), &token))
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), tonic::Code::InvalidArgument);
+    assert!(
+        refused.message().len() <= 9 * 1024,
+        "{} bytes",
+        refused.message().len()
+    );
+    assert!(refused.message().contains("more"), "the rest is counted");
+
+    // 405 and unknown query parameters answer in the error shape.
+    let r = s
+        .client
+        .delete(s.url("/api/v1/benchmarks"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 405);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "method_not_allowed");
+    let (status, body) = s.get("/api/v1/submissions/sub_x?verbose=1").await;
+    assert_eq!(status, 400);
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("verbose")
+    );
+
+    // A declared length over the limit is refused before the body is read.
+    let mut stream = tokio::net::TcpStream::connect(s.base.trim_start_matches("http://"))
+        .await
+        .unwrap();
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    stream
+        .write_all(
+            format!(
+                "POST {path} HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {token}\r\n\
+                 Content-Type: application/json\r\nContent-Length: 999999999999\r\n\r\n{{"
+            )
+            .as_bytes(),
+        )
+        .await
+        .unwrap();
+    let mut head = vec![0u8; 64];
+    let n = tokio::time::timeout(std::time::Duration::from_secs(10), stream.read(&mut head))
+        .await
+        .expect("answered at once, without waiting for the body")
+        .unwrap();
+    assert!(String::from_utf8_lossy(&head[..n]).starts_with("HTTP/1.1 413"));
+
+    s.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idempotency_key_is_scoped_to_its_benchmark() {
+    let dir = tempfile::tempdir().unwrap();
+    let other = dir.path().join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let source = conformance("case-101").join("bundle");
+    for f in ["samples.jsonl", "items.jsonl"] {
+        std::fs::copy(source.join(f), other.join(f)).unwrap();
+    }
+    let mut info: Value =
+        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
+            .unwrap();
+    info["id"] = json!("cgother");
+    std::fs::write(other.join("benchmark.json"), info.to_string()).unwrap();
+    let s = TestServer::start(&[source, other], 1, |_| {}).await;
+    let token = s.tokens[0].clone();
+    let body = submission_body("case-101", "sft", false, "keyed");
+    let post = |b: &'static str| {
+        let url = s.url(&format!("/api/v1/benchmarks/{b}/submissions"));
+        let (client, token, body) = (s.client.clone(), token.clone(), body.clone());
+        async move {
+            let r = client
+                .post(url)
+                .bearer_auth(token)
+                .header("Idempotency-Key", "retry-1")
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            let status = r.status().as_u16();
+            (status, r.json::<Value>().await.unwrap())
+        }
+    };
+    let (a_status, a) = post("cgtest").await;
+    let (again_status, again) = post("cgtest").await;
+    let (b_status, b) = post("cgother").await;
+    assert_eq!((a_status, again_status, b_status), (201, 200, 201));
+    assert_eq!(a["id"], again["id"], "a retry on one benchmark replays");
+    assert_ne!(
+        a["id"], b["id"],
+        "the same key on another benchmark is a new submission"
+    );
+    s.stop().await;
+}

@@ -11,6 +11,9 @@ use std::pin::Pin;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
+/// The longest status message listing a refusal's details.
+const MAX_STATUS_BYTES: usize = 8 * 1024;
+
 /// A domain error as a gRPC status. Internal causes go to the log only.
 pub fn status(e: Error) -> Status {
     match e {
@@ -22,16 +25,21 @@ pub fn status(e: Error) -> Status {
         Error::NotFound(m) => Status::not_found(m),
         Error::Conflict(m) => Status::already_exists(m),
         Error::TooLarge(m) => Status::resource_exhausted(m),
+        Error::MethodNotAllowed(m) => Status::unimplemented(m),
         Error::Invalid { message, details } => {
-            let listed: Vec<String> = details
-                .iter()
-                .map(|d| format!("{}: {}: {}", d.record, d.field, d.message))
-                .collect();
-            Status::invalid_argument(if listed.is_empty() {
-                message
-            } else {
-                format!("{message}: {}", listed.join("; "))
-            })
+            // A status travels in a header, and clients drop one over 16 KiB (grpcio does):
+            // details are listed while they fit in 8 KiB, then counted.
+            let mut text = message;
+            for (i, d) in details.iter().enumerate() {
+                let line = format!("{}: {}: {}", d.record, d.field, d.message);
+                if text.len() + line.len() > MAX_STATUS_BYTES {
+                    text.push_str(&format!("; and {} more", details.len() - i));
+                    break;
+                }
+                text.push_str(if i == 0 { ": " } else { "; " });
+                text.push_str(&line);
+            }
+            Status::invalid_argument(text)
         }
         Error::QuotaExceeded {
             message,
@@ -909,6 +917,10 @@ mod tests {
             (Error::NotFound("x".into()), tonic::Code::NotFound),
             (Error::Conflict("x".into()), tonic::Code::AlreadyExists),
             (Error::TooLarge("x".into()), tonic::Code::ResourceExhausted),
+            (
+                Error::MethodNotAllowed("x".into()),
+                tonic::Code::Unimplemented,
+            ),
             (Error::invalid("x", vec![]), tonic::Code::InvalidArgument),
             (
                 Error::QuotaExceeded {

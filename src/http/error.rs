@@ -28,6 +28,7 @@ pub fn status_of(e: &Error) -> (StatusCode, &'static str) {
         Error::NotFound(_) => (StatusCode::NOT_FOUND, "not_found"),
         Error::Conflict(_) => (StatusCode::CONFLICT, "conflict"),
         Error::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large"),
+        Error::MethodNotAllowed(_) => (StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed"),
         Error::Invalid { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "invalid"),
         Error::QuotaExceeded { .. } => (StatusCode::TOO_MANY_REQUESTS, "quota_exceeded"),
         Error::Internal(_) => (StatusCode::INTERNAL_SERVER_ERROR, "internal"),
@@ -106,6 +107,7 @@ mod tests {
             (Error::NotFound(String::new()), 404),
             (Error::Conflict(String::new()), 409),
             (Error::TooLarge(String::new()), 413),
+            (Error::MethodNotAllowed(String::new()), 405),
             (Error::invalid("", vec![]), 422),
             (
                 Error::QuotaExceeded {

@@ -101,6 +101,14 @@ impl Params {
 /// holding the decompressed size to the same limit, so that a small bomb cannot blow up).
 pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Vec<u8>, Error> {
     let too_large = || Error::TooLarge(format!("the body is larger than {} MiB", limit >> 20));
+    // A declared length over the limit is refused at once, before a byte of the body is read.
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return Err(too_large());
+    }
     let raw = axum::body::to_bytes(body, limit)
         .await
         .map_err(|_| too_large())?;

@@ -54,7 +54,8 @@ pub fn router(service: Service) -> Router {
             "/admin/benchmarks/{b}/promote",
             axum::routing::post(admin_promote),
         )
-        .fallback(not_found);
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed);
     let request_id = axum::http::HeaderName::from_static("x-request-id");
     Router::new()
         .nest("/api/v1", api)
@@ -67,6 +68,7 @@ pub fn router(service: Service) -> Router {
         .route("/openapi.json", get(openapi::document))
         .route("/get_reward", axum::routing::post(openrlhf::get_reward))
         .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
         .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
         .with_state(service)
         .layer(
@@ -145,6 +147,11 @@ fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
 
 async fn not_found() -> ApiError {
     Error::NotFound("no such route".into()).into()
+}
+
+/// A known route asked with a method it does not take: 405 in the one error shape.
+async fn method_not_allowed(method: axum::http::Method) -> ApiError {
+    Error::MethodNotAllowed(format!("this route does not take {method}")).into()
 }
 
 #[utoipa::path(get, path = "/readyz", tag = "operations",
@@ -413,9 +420,11 @@ async fn submit(
     security((), ("bearer" = [])))]
 async fn submission(
     State(s): State<Service>,
+    params: Params,
     Path(id): Path<String>,
     Bearer(token): Bearer,
 ) -> ApiResult<Json<crate::service::SubmissionView>> {
+    params.only(&[])?;
     let caller = match token {
         Some(t) => Some(s.authenticate(Some(&t)).await?),
         None => None,
@@ -432,11 +441,13 @@ async fn submission(
     security(("bearer" = [])))]
 async fn patch_submission(
     State(s): State<Service>,
+    params: Params,
     Path(id): Path<String>,
     Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Json<crate::service::SubmissionView>> {
+    params.only(&[])?;
     let team = s.authenticate(token.as_deref()).await?;
     let patch: SubmissionPatch = typed_body(&s, &headers, body, "change").await?;
     Ok(Json(s.patch_submission(&id, &team, patch).await?))
@@ -550,7 +561,12 @@ struct Flags {
 #[utoipa::path(get, path = "/api/v1/admin/teams", tag = "admin",
     responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 403, body = openapi::ErrorBody)),
     security(("admin" = [])))]
-async fn admin_teams(State(s): State<Service>, Bearer(token): Bearer) -> ApiResult<Json<Value>> {
+async fn admin_teams(
+    State(s): State<Service>,
+    params: Params,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<Value>> {
+    params.only(&[])?;
     s.authorize_admin(token.as_deref())?;
     let teams: Vec<Value> = s
         .teams()
@@ -569,10 +585,12 @@ async fn admin_teams(State(s): State<Service>, Bearer(token): Bearer) -> ApiResu
     security(("admin" = [])))]
 async fn admin_create_team(
     State(s): State<Service>,
+    params: Params,
     Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Response> {
+    params.only(&[])?;
     s.authorize_admin(token.as_deref())?;
     let new: NewTeam = typed_body(&s, &headers, body, "team").await?;
     let (team, token) = s.create_team(&new.name).await?;
@@ -590,9 +608,11 @@ async fn admin_create_team(
     security(("admin" = [])))]
 async fn admin_rotate_token(
     State(s): State<Service>,
+    params: Params,
     Path(name): Path<String>,
     Bearer(token): Bearer,
 ) -> ApiResult<Json<Value>> {
+    params.only(&[])?;
     s.authorize_admin(token.as_deref())?;
     Ok(Json(
         json!({"name": name, "token": s.rotate_token(&name).await?}),
@@ -608,11 +628,13 @@ async fn admin_rotate_token(
     security(("admin" = [])))]
 async fn admin_flags(
     State(s): State<Service>,
+    params: Params,
     Path(id): Path<String>,
     Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Json<Value>> {
+    params.only(&[])?;
     s.authorize_admin(token.as_deref())?;
     let flags: Flags = typed_body(&s, &headers, body, "flags").await?;
     s.set_flags(&id, flags.baseline, flags.hidden).await?;
@@ -636,11 +658,13 @@ struct NewToken {
     security(("admin" = [])))]
 async fn admin_create_token(
     State(s): State<Service>,
+    params: Params,
     Path(name): Path<String>,
     Bearer(token): Bearer,
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Response> {
+    params.only(&[])?;
     s.authorize_admin(token.as_deref())?;
     let new: NewToken = typed_body(&s, &headers, body, "token").await?;
     let scope: crate::store::Scope = new

@@ -294,6 +294,9 @@ fn parse_cursor(cursor: &str) -> Result<i64> {
         })
 }
 
+/// The most errors a refused submission lists (the message gives the total).
+pub const MAX_DETAILS: usize = 1000;
+
 /// The largest page of items.
 pub const MAX_PAGE: u32 = 500;
 
@@ -511,19 +514,32 @@ impl Service {
                 Err(e) => errors.extend(e),
             }
         }
+        // Every error in one reply: the records' shapes, and how the well-formed ones fit the
+        // split (unknown ids, duplicates, other splits), in record order.
+        let by_item = match submission::match_records("predictions", &records, set, split) {
+            Ok(by_item) if errors.is_empty() => by_item,
+            Ok(_) => Default::default(),
+            Err(e) => {
+                errors.extend(e);
+                Default::default()
+            }
+        };
         if !errors.is_empty() {
+            errors.sort_by_key(|e| e.line);
+            let total = errors.len();
+            errors.truncate(MAX_DETAILS);
+            let message = if total > MAX_DETAILS {
+                format!(
+                    "{total} errors in the predictions (the first {MAX_DETAILS} listed); nothing was scored"
+                )
+            } else {
+                format!("{total} errors in the predictions; nothing was scored")
+            };
             return Err(Error::invalid(
-                "some predictions are invalid; nothing was scored",
+                message,
                 errors.into_iter().map(detail).collect(),
             ));
         }
-        let by_item =
-            submission::match_records("predictions", &records, set, split).map_err(|e| {
-                Error::invalid(
-                    "some predictions do not fit this split; nothing was scored",
-                    e.into_iter().map(detail).collect(),
-                )
-            })?;
         let mut bodies: Vec<Option<PredictionBody>> = records
             .into_iter()
             .map(|r| Some(r.prediction.body))
@@ -593,7 +609,12 @@ impl Service {
                     "Idempotency-Key must be 1 to 200 characters".into(),
                 ));
             }
-            if let Some(first) = self.inner.store.submission_by_key(team.pk, key).await? {
+            if let Some(first) = self
+                .inner
+                .store
+                .submission_by_key(team.pk, &scoped_key(&version.benchmark, key))
+                .await?
+            {
                 return if first.request_hash == request_hash {
                     Ok(Submitted::Replayed(SubmitReply {
                         id: first.id,
@@ -636,7 +657,7 @@ impl Service {
                 row: scores.row,
                 records: records_json,
                 scores: stored,
-                idempotency_key: idempotency_key.map(str::to_string),
+                idempotency_key: idempotency_key.map(|k| scoped_key(&version.benchmark, k)),
                 request_hash,
             })
             .await?;
@@ -1211,6 +1232,13 @@ fn item_json(row: crate::store::ItemRow) -> Value {
         obj.extend(truth);
     }
     item
+}
+
+/// An idempotency key as stored: scoped to the benchmark (and, by the table's unique index, the
+/// team), so that the same key sent to another benchmark is a new request, never a replay of
+/// the first benchmark's submission. Keys stored before this scoping replay no more.
+fn scoped_key(benchmark: &str, key: &str) -> String {
+    format!("{benchmark}\u{1f}{key}")
 }
 
 /// The hash an idempotency key is bound to: the whole request, canonically.
