@@ -242,6 +242,45 @@ impl From<Error> for Failure {
     }
 }
 
+/// The lock that makes a second `serve` on the same database refuse to start: two writers
+/// would each hold their own caches and per-team locks. The operating system drops it when the
+/// process dies, so a server killed with -9 never blocks the next start. Commands (`import`,
+/// `team`, `backup`, ...) do not take it: they work beside the running server.
+fn writer_lock(config: &Config) -> Result<std::fs::File, Failure> {
+    use std::io::{Read, Seek};
+    let path = format!("{}.serve-lock", config.database.path);
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(|e| Failure::Failed(format!("cannot open {path}: {e}")))?;
+    match file.try_lock() {
+        Ok(()) => {
+            let _ = file.set_len(0);
+            let _ = file.rewind();
+            let _ = writeln!(file, "pid {}", std::process::id());
+            let _ = file.flush();
+            Ok(file)
+        }
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            Err(Failure::Failed(format!(
+                "another `chronograph serve` ({}) is running on the database {}: one server writes \
+                 to a database; start read-only replicas on a backup (server.read_only, \
+                 docs/operations.md)",
+                holder.trim(),
+                config.database.path
+            )))
+        }
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(Failure::Failed(format!("cannot lock {path}: {e}")))
+        }
+    }
+}
+
 async fn open_service(config: &Config) -> Result<Service, Failure> {
     let store = Store::open(Path::new(&config.database.path)).await?;
     Ok(Service::new(store, config.clone()))
@@ -449,6 +488,12 @@ fn prompt(
 
 async fn serve(config: Config) -> Result<(), Failure> {
     crate::server::init_tracing(&config.log);
+    // One writing server per database file, held until this process ends (however it ends).
+    let _writer = if config.server.read_only {
+        None
+    } else {
+        Some(writer_lock(&config)?)
+    };
     let service = open_service(&config).await?;
     let listener = tokio::net::TcpListener::bind(&config.server.http_addr)
         .await

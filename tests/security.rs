@@ -609,3 +609,161 @@ async fn an_idempotency_key_is_scoped_to_its_benchmark() {
     );
     s.stop().await;
 }
+
+#[test]
+fn a_second_writer_on_one_database_refuses_to_start_naming_the_first() {
+    let dir = tempfile::tempdir().unwrap();
+    import_with_teams(dir.path(), "case-101", 0);
+    let (mut first, _) = start_server(dir.path());
+    let second = command(dir.path()).arg("serve").output().unwrap();
+    assert_eq!(second.status.code(), Some(1));
+    let message = text(&second.stderr);
+    assert!(
+        message.contains("another `chronograph serve`")
+            && message.contains(&format!("pid {}", first.id())),
+        "{message}"
+    );
+    // Commands still work beside it, and a killed writer blocks no next start.
+    assert!(
+        command(dir.path())
+            .args(["team", "create", "beside"])
+            .output()
+            .unwrap()
+            .status
+            .success()
+    );
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let (mut next, _) = start_server(dir.path());
+    next.kill().unwrap();
+    next.wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_quota_holds_across_processes_on_one_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let tokens = import_with_teams(dir.path(), "case-101", 1);
+    // A writer process, and a second server on the same file in this process (the writer
+    // lock is the command line's; the quota must hold without it).
+    let (mut process, base_a, _) = common::spawn_server({
+        let mut c = command(dir.path());
+        c.env("CHRONOGRAPH__QUOTAS__EVAL_PER_DAY", "5");
+        c
+    });
+    let mut config = chronograph::config::Config::default();
+    config.database.path = dir.path().join("cg.db").to_string_lossy().into_owned();
+    config.media.root = dir.path().join("media").to_string_lossy().into_owned();
+    config.quotas.eval_per_day = 5;
+    let store = chronograph::store::Store::open(std::path::Path::new(&config.database.path))
+        .await
+        .unwrap();
+    let service = chronograph::service::Service::new(store, config);
+    let http = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let grpc = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let base_b = format!("http://{}", http.local_addr().unwrap());
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(chronograph::server::run(http, grpc, service, async {
+        let _ = stopped.await;
+    }));
+    let body = submission_body("case-101", "eval", false, "racing");
+    let client = ::reqwest::Client::new();
+    let mut calls = Vec::new();
+    for i in 0..16 {
+        let base = if i % 2 == 0 { &base_a } else { &base_b };
+        let request = client
+            .post(format!("{base}/api/v1/benchmarks/cgtest/submissions"))
+            .bearer_auth(&tokens[0])
+            .json(&body)
+            .send();
+        calls.push(tokio::spawn(async move {
+            request.await.unwrap().status().as_u16()
+        }));
+    }
+    let mut statuses = Vec::new();
+    for c in calls {
+        statuses.push(c.await.unwrap());
+    }
+    let stored = statuses.iter().filter(|s| **s == 201).count();
+    assert_eq!(stored, 5, "{statuses:?}");
+    assert!(
+        statuses.iter().all(|s| *s == 201 || *s == 429),
+        "{statuses:?}"
+    );
+    let _ = stop.send(());
+    task.await.unwrap().unwrap();
+    process.kill().unwrap();
+    process.wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn grpc_bodies_that_are_not_protobuf_or_too_large_are_the_clients_fault() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.server.body_limit_mb = 1;
+    })
+    .await;
+    let token = s.tokens[0].clone();
+    // An Interval's field 1 is a double: as a ScoreRequest (field 1 a string) it cannot decode.
+    let channel = tonic::transport::Channel::from_shared(s.grpc.clone())
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let mut grpc = tonic::client::Grpc::new(channel);
+    grpc.ready().await.unwrap();
+    let codec = tonic_prost::ProstCodec::<pb::Interval, pb::ScoreResponse>::default();
+    let path: axum::http::uri::PathAndQuery =
+        "/chronograph.v1.RewardService/Score".parse().unwrap();
+    let refused = grpc
+        .unary(
+            authorized(
+                pb::Interval {
+                    low: 1.5,
+                    high: 2.5,
+                },
+                &token,
+            ),
+            path,
+            codec,
+        )
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), tonic::Code::InvalidArgument, "{refused:?}");
+
+    // A Submit stream over the body limit is refused as soon as it passes it.
+    let mut submissions =
+        pb::submission_service_client::SubmissionServiceClient::connect(s.grpc.clone())
+            .await
+            .unwrap();
+    let mut messages = vec![pb::SubmitRequest {
+        kind: Some(pb::submit_request::Kind::Header(pb::SubmissionHeader {
+            benchmark: "cgtest".into(),
+            split: "sft".into(),
+            model: Some(pb::ModelInfo {
+                name: "big".into(),
+                ..Default::default()
+            }),
+            coord_mode: String::new(),
+            public: false,
+            idempotency_key: None,
+            version: None,
+        })),
+    }];
+    for i in 0..4 {
+        messages.push(pb::SubmitRequest {
+            kind: Some(pb::submit_request::Kind::Prediction(pb::Prediction {
+                item: format!("it{i:05}"),
+                body: Some(pb::prediction::Body::Output("x".repeat(400_000))),
+            })),
+        });
+    }
+    let refused = submissions
+        .submit(authorized(tokio_stream::iter(messages), &token))
+        .await
+        .unwrap_err();
+    assert_eq!(
+        refused.code(),
+        tonic::Code::ResourceExhausted,
+        "{refused:?}"
+    );
+    s.stop().await;
+}

@@ -2,6 +2,9 @@
 //! code (`chronograph_grpc_requests_total`) and its latency until the response headers
 //! (`chronograph_grpc_request_duration_seconds`). A failed call's code is in its headers
 //! (tonic answers errors trailers-only); a call whose headers carry none counts as `OK`.
+//! It also turns tonic's answer to a request body that is not valid protobuf (or not UTF-8),
+//! `INTERNAL "failed to decode Protobuf message"`, into `INVALID_ARGUMENT`: the client sent
+//! it, and `INTERNAL` is what operators are told to alert on.
 
 use crate::service::Service as AppService;
 use crate::telemetry::{GrpcLabels, GrpcMethodLabels};
@@ -31,7 +34,6 @@ pub struct Metered<S> {
     app: AppService,
 }
 
-/// The name of a gRPC status code, as `grpc-status` carries it.
 /// Every method this server serves; a label takes one of these or `other`, so that clients
 /// cannot add series by calling made-up paths.
 const METHODS: [&str; 13] = [
@@ -58,6 +60,7 @@ fn known_method(path: &str) -> &'static str {
         .unwrap_or("other")
 }
 
+/// The name of a gRPC status code, as `grpc-status` carries it.
 fn code_name(code: &str) -> &'static str {
     match code.parse::<i32>().map(tonic::Code::from) {
         Ok(tonic::Code::Ok) => "OK",
@@ -100,7 +103,10 @@ where
         let start = Instant::now();
         let response = self.inner.call(request);
         Box::pin(async move {
-            let result = response.await;
+            let mut result = response.await;
+            if let Ok(r) = &mut result {
+                undecodable_is_invalid_argument(r.headers_mut());
+            }
             let code = match &result {
                 Ok(r) => r
                     .headers()
@@ -123,5 +129,31 @@ where
                 .inc();
             result
         })
+    }
+}
+
+/// A trailers-only `INTERNAL` that tonic's codec gave for a request it could not decode becomes
+/// `INVALID_ARGUMENT`, with its message.
+pub fn undecodable_is_invalid_argument(headers: &mut axum::http::HeaderMap) {
+    let undecodable = headers.get("grpc-status").is_some_and(|v| v == "13")
+        && headers
+            .get("grpc-message")
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|m| m.starts_with(DECODE_FAILED) || m.starts_with(DECODE_FAILED_ENCODED));
+    if undecodable {
+        headers.insert("grpc-status", axum::http::HeaderValue::from_static("3"));
+    }
+}
+
+/// How prost's decode error starts, as tonic writes it into `grpc-message` (percent-encoded).
+const DECODE_FAILED: &str = "failed to decode Protobuf message";
+const DECODE_FAILED_ENCODED: &str = "failed%20to%20decode%20Protobuf%20message";
+
+/// The same for a status a handler got from its request stream (a streaming call).
+pub fn undecodable_status(s: tonic::Status) -> tonic::Status {
+    if s.code() == tonic::Code::Internal && s.message().starts_with(DECODE_FAILED) {
+        tonic::Status::invalid_argument(s.message().to_string())
+    } else {
+        s
     }
 }

@@ -621,7 +621,7 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             Some(Ok(pb::SubmitRequest {
                 kind: Some(pb::submit_request::Kind::Header(h)),
             })) => h,
-            Some(Err(e)) => return Err(e),
+            Some(Err(e)) => return Err(super::metrics::undecodable_status(e)),
             _ => {
                 return Err(Status::invalid_argument(
                     "the first message of Submit is the header",
@@ -639,11 +639,24 @@ impl pb::submission_service_server::SubmissionService for Submissions {
         } = header;
         let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
         let mut predictions = Vec::new();
+        // The body limit holds for the stream's total, as for an HTTP body: refused as soon as
+        // it is passed, never buffered whole.
+        let limit = (self.0.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
+        let mut received = 0usize;
         while let Some(message) = stream.next().await {
-            match message? {
+            match message.map_err(super::metrics::undecodable_status)? {
                 pb::SubmitRequest {
                     kind: Some(pb::submit_request::Kind::Prediction(p)),
-                } => predictions.push(prediction_record(p)?),
+                } => {
+                    received = received.saturating_add(prost::Message::encoded_len(&p));
+                    if received > limit {
+                        return Err(Status::resource_exhausted(format!(
+                            "the submission's stream is over {} MiB (server.body_limit_mb)",
+                            limit >> 20
+                        )));
+                    }
+                    predictions.push(prediction_record(p)?)
+                }
                 pb::SubmitRequest {
                     kind: Some(pb::submit_request::Kind::Header(_)),
                 } => return Err(Status::invalid_argument("Submit takes one header, first")),
@@ -890,7 +903,7 @@ impl pb::reward_service_server::RewardService for Rewards {
             while let Some(message) = input.next().await {
                 let reply = match message {
                     Ok(req) => this.score(token.as_deref(), req).await,
-                    Err(e) => Err(e),
+                    Err(e) => Err(super::metrics::undecodable_status(e)),
                 };
                 let failed = reply.is_err();
                 if tx.send(reply).await.is_err() || failed {

@@ -629,8 +629,19 @@ impl Service {
                 };
             }
         }
-        if request.split == Split::Eval && !baseline {
-            self.check_quota(team).await?;
+        // Checked here so that a team over its quota is refused before scoring, and again by
+        // the store inside the transaction that stores the submission, so that it holds across
+        // processes too.
+        let counted = request.split == Split::Eval && !baseline;
+        let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
+        let quota_check = |today: u64, total: u64| self.quota_error(team, today, total);
+        if counted {
+            let (today, total) = self
+                .inner
+                .store
+                .eval_counts(team.pk, &crate::store::timestamp(day_start))
+                .await?;
+            quota_check(today, total)?;
         }
 
         let set = self.scoring_set(&version).await?;
@@ -643,23 +654,26 @@ impl Service {
         let record = self
             .inner
             .store
-            .insert_submission(&NewSubmission {
-                id: new_submission_id()?,
-                version_pk: version.pk,
-                team_pk: team.pk,
-                split: request.split,
-                model: serde_json::to_value(&request.model).map_err(Error::internal)?,
-                coord_mode: request.coord_mode,
-                public: request.public,
-                baseline,
-                metrics: metrics::METRICS_VERSION.into(),
-                fingerprint: set.fingerprint.clone(),
-                row: scores.row,
-                records: records_json,
-                scores: stored,
-                idempotency_key: idempotency_key.map(|k| scoped_key(&version.benchmark, k)),
-                request_hash,
-            })
+            .insert_submission(
+                &NewSubmission {
+                    id: new_submission_id()?,
+                    version_pk: version.pk,
+                    team_pk: team.pk,
+                    split: request.split,
+                    model: serde_json::to_value(&request.model).map_err(Error::internal)?,
+                    coord_mode: request.coord_mode,
+                    public: request.public,
+                    baseline,
+                    metrics: metrics::METRICS_VERSION.into(),
+                    fingerprint: set.fingerprint.clone(),
+                    row: scores.row,
+                    records: records_json,
+                    scores: stored,
+                    idempotency_key: idempotency_key.map(|k| scoped_key(&version.benchmark, k)),
+                    request_hash,
+                },
+                counted.then(|| (crate::store::timestamp(day_start), quota_check)),
+            )
             .await?;
         self.inner
             .telemetry
@@ -676,15 +690,12 @@ impl Service {
         }))
     }
 
-    async fn check_quota(&self, team: &Team) -> Result<()> {
+    /// The refusal of a team's eval submission when it has made `today` of them today (UTC)
+    /// and `total` in all.
+    fn quota_error(&self, team: &Team, today: u64, total: u64) -> Result<()> {
         let quotas = &self.inner.config.quotas;
         let now = time::OffsetDateTime::now_utc();
         let day_start = now.replace_time(time::Time::MIDNIGHT);
-        let (today, total) = self
-            .inner
-            .store
-            .eval_counts(team.pk, &crate::store::timestamp(day_start))
-            .await?;
         if total >= u64::from(quotas.eval_total) {
             return Err(Error::QuotaExceeded {
                 message: format!(

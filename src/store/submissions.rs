@@ -126,8 +126,27 @@ async fn insert_scores(
 
 impl Store {
     /// Stores a submission with its predictions and scores, in one transaction.
-    pub async fn insert_submission(&self, s: &NewSubmission) -> Result<SubmissionRecord> {
-        let mut tx = self.pool.begin().await?;
+    /// With `quota` (the start of the UTC day, and a check of the team's eval submissions made
+    /// that day and in all), the count is taken and checked inside the transaction, which
+    /// begins IMMEDIATE: it holds the database's write lock, so no other process can store a
+    /// submission between the count and the insert, and a quota holds whatever the number of
+    /// servers on the file.
+    pub async fn insert_submission(
+        &self,
+        s: &NewSubmission,
+        quota: Option<(String, impl FnOnce(u64, u64) -> Result<()>)>,
+    ) -> Result<SubmissionRecord> {
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        if let Some((day_start, check)) = quota {
+            let (today, total): (i64, i64) = sqlx::query_as(
+                "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
+            )
+            .bind(&day_start)
+            .bind(s.team_pk)
+            .fetch_one(&mut *tx)
+            .await?;
+            check(today as u64, total as u64)?;
+        }
         let pk: i64 = sqlx::query(
             "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
                  created_at, metrics, fingerprint, row, idempotency_key, request_hash)
