@@ -579,7 +579,17 @@ async fn an_idempotency_key_is_scoped_to_its_benchmark() {
             .unwrap();
     info["id"] = json!("cgother");
     std::fs::write(other.join("benchmark.json"), info.to_string()).unwrap();
-    let s = TestServer::start(&[source, other], 1, |_| {}).await;
+    let v2 = dir.path().join("v2");
+    std::fs::create_dir_all(&v2).unwrap();
+    for f in ["samples.jsonl", "items.jsonl"] {
+        std::fs::copy(source.join(f), v2.join(f)).unwrap();
+    }
+    let mut info2: Value =
+        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
+            .unwrap();
+    info2["version"] = json!("2.0");
+    std::fs::write(v2.join("benchmark.json"), info2.to_string()).unwrap();
+    let s = TestServer::start(&[source, other, v2], 1, |_| {}).await;
     let token = s.tokens[0].clone();
     let body = submission_body("case-101", "sft", false, "keyed");
     let post = |b: &'static str| {
@@ -601,7 +611,15 @@ async fn an_idempotency_key_is_scoped_to_its_benchmark() {
     let (a_status, a) = post("cgtest").await;
     let (again_status, again) = post("cgtest").await;
     let (b_status, b) = post("cgother").await;
-    assert_eq!((a_status, again_status, b_status), (201, 200, 201));
+    let (c_status, c) = post("cgtest@2.0").await;
+    assert_eq!(
+        (a_status, again_status, b_status, c_status),
+        (201, 200, 201, 201)
+    );
+    assert_ne!(
+        a["id"], c["id"],
+        "nor on another version of the same benchmark"
+    );
     assert_eq!(a["id"], again["id"], "a retry on one benchmark replays");
     assert_ne!(
         a["id"], b["id"],
@@ -766,4 +784,68 @@ async fn grpc_bodies_that_are_not_protobuf_or_too_large_are_the_clients_fault() 
         "{refused:?}"
     );
     s.stop().await;
+}
+
+#[test]
+fn a_database_whose_versions_disagree_on_eval_serves_the_current_version_only() {
+    let dir = tempfile::tempdir().unwrap();
+    import_with_teams(dir.path(), "case-101", 0);
+    let source = conformance("case-101").join("bundle");
+    let copy = dir.path().join("v2");
+    std::fs::create_dir_all(&copy).unwrap();
+    for f in ["samples.jsonl", "items.jsonl"] {
+        std::fs::copy(source.join(f), copy.join(f)).unwrap();
+    }
+    let mut info: Value =
+        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
+            .unwrap();
+    info["version"] = json!("2.0");
+    std::fs::write(copy.join("benchmark.json"), info.to_string()).unwrap();
+    assert!(
+        command(dir.path())
+            .arg("import")
+            .arg(&copy)
+            .output()
+            .unwrap()
+            .status
+            .success()
+    );
+    // As a database from before imports checked it: in 2.0, eval sample s0000 is open.
+    let done = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(
+            "import sqlite3,sys; c=sqlite3.connect(sys.argv[1]); \
+             v=c.execute(\"SELECT pk FROM benchmark_versions WHERE version='2.0'\").fetchone()[0]; \
+             c.execute(\"UPDATE samples SET split='rl' WHERE version_pk=? AND id='s0000'\", (v,)); \
+             c.execute(\"UPDATE items SET split='rl' WHERE version_pk=? AND sample='s0000'\", (v,)); \
+             c.commit()",
+        )
+        .arg(dir.path().join("cg.db"))
+        .status()
+        .unwrap();
+    assert!(done.success());
+    let (mut server, base) = start_server(dir.path());
+    let get = |path: &str| reqwest::blocking_get(&format!("{base}{path}"));
+    assert_eq!(
+        get("/api/v1/benchmarks/cgtest/items"),
+        200,
+        "the current version is served"
+    );
+    assert_eq!(
+        get("/api/v1/benchmarks/cgtest/items?version=2.0"),
+        403,
+        "the version that opens eval answers is sealed"
+    );
+    let out = command(dir.path())
+        .args(["benchmark", "promote", "cgtest", "2.0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("sealed"),
+        "{}",
+        text(&out.stderr)
+    );
+    server.kill().unwrap();
+    server.wait().unwrap();
 }

@@ -542,15 +542,14 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
             domain: optional("domain", domain)?,
             horizon: optional("horizon", horizon)?,
         };
-        let items = self
-            .0
-            .all_items(&benchmark, &filter)
-            .await
-            .map_err(status)?;
+        // Resolved once: the items and their prompts are of one version, whatever a promote
+        // does meanwhile.
+        let version = self.0.resolve(&benchmark).await.map_err(status)?;
+        let items = self.0.all_items(&version, &filter).await.map_err(status)?;
         let prompts = match asked {
             Some((style, mode)) => Some(
                 self.0
-                    .prompts(&benchmark, &items, style, mode)
+                    .prompts(&benchmark, &version, &items, style, mode)
                     .await
                     .map_err(status)?,
             ),
@@ -584,12 +583,19 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
         } = request.into_inner();
         let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
         let asked = prompt_request(prompt_style, coord_mode)?;
-        let item = self.0.item(&benchmark, &id).await.map_err(status)?;
+        let version = self.0.resolve(&benchmark).await.map_err(status)?;
+        let item = self.0.item_of(&version, &id).await.map_err(status)?;
         // The prompt is rendered from the item just read, not fetched a second time.
         let prompt = match asked {
             Some((style, mode)) => self
                 .0
-                .prompts(&benchmark, std::slice::from_ref(&item), style, mode)
+                .prompts(
+                    &benchmark,
+                    &version,
+                    std::slice::from_ref(&item),
+                    style,
+                    mode,
+                )
                 .await
                 .map_err(status)?
                 .pop(),

@@ -61,14 +61,30 @@ impl Service {
     pub async fn sweep_abandoned_media(&self) -> Result<usize> {
         let root = Path::new(&self.inner.config.media.root);
         let mut removed = 0;
-        for (lock_path, dir, prefix) in MediaClaim::abandoned(root) {
-            if !self.inner.store.media_prefix_used(&prefix).await? {
-                if std::fs::remove_dir_all(&dir).is_ok() {
-                    removed += 1;
+        // Each claim's lock is held from the check to the removal, so the importer cannot be
+        // back in between (a lock file, once free, never becomes an importer's again).
+        for (lock_path, dir, prefix, _held) in MediaClaim::abandoned(root) {
+            let gone = if self.inner.store.media_prefix_used(&prefix).await? {
+                true
+            } else {
+                match std::fs::remove_dir_all(&dir) {
+                    Ok(()) => {
+                        removed += 1;
+                        tracing::warn!(folder = %dir.display(), "removed the media of an import that did not finish");
+                        true
+                    }
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
+                    Err(e) => {
+                        tracing::error!(folder = %dir.display(), error = %e, "cannot remove the media of an import that did not finish");
+                        false
+                    }
                 }
-                tracing::warn!(folder = %dir.display(), "removed the media of an import that did not finish");
+            };
+            // The lock file goes only with its folder, so a folder that could not be removed
+            // is tried again at the next sweep.
+            if gone {
+                let _ = std::fs::remove_file(&lock_path);
             }
-            let _ = std::fs::remove_file(&lock_path);
         }
         Ok(removed)
     }
@@ -192,11 +208,16 @@ impl MediaClaim {
         let parent = root.join(id);
         std::fs::create_dir_all(&parent)
             .map_err(|e| Error::internal(format!("cannot create {}: {e}", parent.display())))?;
+        // Locked under a name no sweep reads, then renamed: a sweep never sees the lock file
+        // unlocked while its import lives (the lock stays with the file across the rename).
+        let staging = parent.join(format!(".{name}.claiming"));
         let lock_path = parent.join(format!(".{name}{CLAIM_SUFFIX}"));
-        let lock = std::fs::File::create_new(&lock_path)
-            .map_err(|e| Error::internal(format!("cannot create {}: {e}", lock_path.display())))?;
+        let lock = std::fs::File::create_new(&staging)
+            .map_err(|e| Error::internal(format!("cannot create {}: {e}", staging.display())))?;
         lock.lock()
-            .map_err(|e| Error::internal(format!("cannot lock {}: {e}", lock_path.display())))?;
+            .map_err(|e| Error::internal(format!("cannot lock {}: {e}", staging.display())))?;
+        std::fs::rename(&staging, &lock_path)
+            .map_err(|e| Error::internal(format!("cannot rename {}: {e}", staging.display())))?;
         Ok(MediaClaim {
             dir: parent.join(&name),
             lock_path,
@@ -213,8 +234,17 @@ impl MediaClaim {
         let _ = std::fs::remove_file(&self.lock_path);
     }
 
-    /// Claims no process holds any more: (lock file, folder, stored_as prefix).
-    fn abandoned(root: &Path) -> Vec<(std::path::PathBuf, std::path::PathBuf, String)> {
+    /// Claims no process holds any more: (lock file, folder, stored_as prefix, the lock file
+    /// now locked by the caller). Only names this module makes count
+    /// (`.{version}.{12 hex}.importing`), so no stray file can point a sweep at another folder.
+    fn abandoned(
+        root: &Path,
+    ) -> Vec<(
+        std::path::PathBuf,
+        std::path::PathBuf,
+        String,
+        std::fs::File,
+    )> {
         let mut out = Vec::new();
         let Ok(benchmarks) = std::fs::read_dir(root) else {
             return out;
@@ -229,19 +259,35 @@ impl MediaClaim {
                 let Some(name) = file
                     .strip_prefix('.')
                     .and_then(|f| f.strip_suffix(CLAIM_SUFFIX))
+                    .filter(|name| is_claim_name(name))
                 else {
                     continue;
                 };
-                let free = std::fs::File::open(entry.path()).is_ok_and(|f| f.try_lock().is_ok());
-                if free {
+                if bundle::validate::check_segment(&id).is_err() {
+                    continue;
+                }
+                let Ok(lock) = std::fs::File::open(entry.path()) else {
+                    continue;
+                };
+                if lock.try_lock().is_ok() {
                     out.push((
                         entry.path(),
                         benchmark.path().join(name),
                         format!("{id}/{name}"),
+                        lock,
                     ));
                 }
             }
         }
         out
     }
+}
+
+/// Whether a folder name is one `MediaClaim::new` makes: a version, `.`, 12 hex digits.
+fn is_claim_name(name: &str) -> bool {
+    name.rsplit_once('.').is_some_and(|(version, random)| {
+        bundle::validate::check_segment(version).is_ok()
+            && random.len() == 12
+            && random.bytes().all(|b| b.is_ascii_hexdigit())
+    })
 }

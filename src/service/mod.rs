@@ -54,6 +54,8 @@ struct Inner {
     telemetry: crate::telemetry::Telemetry,
     /// Set while the demo benchmark is being loaded: not ready yet.
     loading: std::sync::atomic::AtomicBool,
+    /// Benchmarks served their current version only (`versions::sealed`).
+    sealed: tokio::sync::OnceCell<std::collections::HashSet<String>>,
 }
 
 /// A benchmark version and its item counts.
@@ -279,19 +281,30 @@ pub struct ScoreReply {
     pub fingerprint: String,
 }
 
-/// The cursor of the item after position `pos`.
-fn cursor_after(pos: i64) -> String {
-    format!("p{pos}")
+/// The cursor of the item after position `pos` of a version.
+fn cursor_after(version_pk: i64, pos: i64) -> String {
+    format!("v{version_pk}p{pos}")
 }
 
-fn parse_cursor(cursor: &str) -> Result<i64> {
-    cursor
-        .strip_prefix('p')
-        .and_then(|n| n.parse::<i64>().ok())
-        .filter(|&n| n >= 0)
+/// The position a cursor continues after, if it is of `version_pk`.
+fn parse_cursor(cursor: &str, version_pk: i64) -> Result<i64> {
+    let shown: String = cursor.chars().take(64).collect();
+    let (version, pos) = cursor
+        .strip_prefix('v')
+        .and_then(|c| c.split_once('p'))
+        .and_then(|(v, p)| Some((v.parse::<i64>().ok()?, p.parse::<i64>().ok()?)))
+        .filter(|&(_, p)| p >= 0)
         .ok_or_else(|| {
-            Error::BadRequest(format!("`{cursor}` is not a cursor this server gave out"))
-        })
+            Error::BadRequest(format!("`{shown}` is not a cursor this server gave out"))
+        })?;
+    if version != version_pk {
+        return Err(Error::BadRequest(
+            "the cursor is of another version of the benchmark (it was promoted since): list \
+             again from the start, or pin ?version="
+                .into(),
+        ));
+    }
+    Ok(pos)
 }
 
 /// The most errors a refused submission lists (the message gives the total).
@@ -321,6 +334,7 @@ impl Service {
                 board_locks: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),
+                sealed: tokio::sync::OnceCell::new(),
             }),
         }
     }
@@ -415,8 +429,20 @@ impl Service {
                 "limit must be 1 to {MAX_PAGE}, not {limit}"
             )));
         }
-        let after = cursor.map(parse_cursor).transpose()?;
         let version = self.resolve(benchmark).await?;
+        self.items_page(&version, filter, cursor, limit).await
+    }
+
+    /// A page of a resolved version's items. A cursor names its version, so that paging
+    /// through a promote never mixes two versions' items.
+    async fn items_page(
+        &self,
+        version: &BenchmarkVersion,
+        filter: &ItemFilter,
+        cursor: Option<&str>,
+        limit: u32,
+    ) -> Result<ItemsPage> {
+        let after = cursor.map(|c| parse_cursor(c, version.pk)).transpose()?;
         // One more than asked tells whether there is a next page.
         let mut rows = self
             .inner
@@ -425,7 +451,7 @@ impl Service {
             .await?;
         let next_cursor = if rows.len() > limit as usize {
             rows.truncate(limit as usize);
-            rows.last().map(|r| cursor_after(r.pos))
+            rows.last().map(|r| cursor_after(version.pk, r.pos))
         } else {
             None
         };
@@ -437,6 +463,11 @@ impl Service {
 
     pub async fn item(&self, benchmark: &BenchmarkRef, id: &str) -> Result<Value> {
         let version = self.resolve(benchmark).await?;
+        self.item_of(&version, id).await
+    }
+
+    /// One item of a resolved version.
+    pub async fn item_of(&self, version: &BenchmarkVersion, id: &str) -> Result<Value> {
         Ok(item_json(
             self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?,
         ))
@@ -612,7 +643,7 @@ impl Service {
             if let Some(first) = self
                 .inner
                 .store
-                .submission_by_key(team.pk, &scoped_key(&version.benchmark, key))
+                .submission_by_key(team.pk, &scoped_key(&version, key))
                 .await?
             {
                 return if first.request_hash == request_hash {
@@ -669,7 +700,7 @@ impl Service {
                     row: scores.row,
                     records: records_json,
                     scores: stored,
-                    idempotency_key: idempotency_key.map(|k| scoped_key(&version.benchmark, k)),
+                    idempotency_key: idempotency_key.map(|k| scoped_key(&version, k)),
                     request_hash,
                 },
                 counted.then(|| (crate::store::timestamp(day_start), quota_check)),
@@ -1132,17 +1163,18 @@ impl Service {
         })
     }
 
-    /// Every item that passes `filter`, in order (eval items without their truth).
+    /// Every item of a resolved version that passes `filter`, in order (eval items without
+    /// their truth).
     pub async fn all_items(
         &self,
-        benchmark: &BenchmarkRef,
+        version: &BenchmarkVersion,
         filter: &ItemFilter,
     ) -> Result<Vec<Value>> {
         let mut out = Vec::new();
         let mut cursor: Option<String> = None;
         loop {
             let page = self
-                .items(benchmark, filter, cursor.as_deref(), Some(MAX_PAGE))
+                .items_page(version, filter, cursor.as_deref(), MAX_PAGE)
                 .await?;
             out.extend(page.items);
             match page.next_cursor {
@@ -1245,11 +1277,12 @@ fn item_json(row: crate::store::ItemRow) -> Value {
     item
 }
 
-/// An idempotency key as stored: scoped to the benchmark (and, by the table's unique index, the
-/// team), so that the same key sent to another benchmark is a new request, never a replay of
-/// the first benchmark's submission. Keys stored before this scoping replay no more.
-fn scoped_key(benchmark: &str, key: &str) -> String {
-    format!("{benchmark}\u{1f}{key}")
+/// An idempotency key as stored: scoped to the benchmark version (and, by the table's unique
+/// index, the team), so that the same key sent to another benchmark or version is a new
+/// request, never a replay of a submission made against another. Keys stored before this
+/// scoping replay no more.
+fn scoped_key(version: &BenchmarkVersion, key: &str) -> String {
+    format!("{}@{}\u{1f}{key}", version.benchmark, version.version)
 }
 
 /// The hash an idempotency key is bound to: the whole request, canonically.

@@ -7,6 +7,7 @@ use crate::domain::{CoordMode, Domain, Item};
 use crate::error::{Error, Result};
 use crate::metrics::{AnswerKey, ScoringSet};
 use crate::protocol::{self, Dims, Prompt, Style};
+use crate::store::BenchmarkVersion;
 use serde_json::Value;
 
 impl Service {
@@ -18,25 +19,33 @@ impl Service {
         style: Style,
         coord_mode: CoordMode,
     ) -> Result<Prompt> {
-        let item = self.item(benchmark, id).await?;
+        let version = self.resolve(benchmark).await?;
+        let item = self.item_of(&version, id).await?;
         let mut prompts = self
-            .prompts(benchmark, std::slice::from_ref(&item), style, coord_mode)
+            .prompts(
+                benchmark,
+                &version,
+                std::slice::from_ref(&item),
+                style,
+                coord_mode,
+            )
             .await?;
         prompts
             .pop()
             .ok_or_else(|| Error::internal("no prompt rendered"))
     }
 
-    /// The prompts of items as the API gives them, of the version the items were read from.
+    /// The prompts of items as the API gives them, read from `version` (resolved once from
+    /// `benchmark`, whose pin, if any, the media URLs carry).
     pub async fn prompts(
         &self,
         benchmark: &BenchmarkRef,
+        version: &BenchmarkVersion,
         items: &[Value],
         style: Style,
         coord_mode: CoordMode,
     ) -> Result<Vec<Prompt>> {
-        let version = self.resolve(benchmark).await?;
-        let set = self.scoring_set(&version).await?;
+        let set = self.scoring_set(version).await?;
         items
             .iter()
             .map(|v| render_public(v, &set, benchmark, style, coord_mode))

@@ -34,6 +34,19 @@ impl BenchmarkRef {
             None => (text, None),
         };
         let version = version.filter(|v| !v.is_empty());
+        // Imports allow 64 characters (bundle::validate::check_segment); anything far longer is
+        // refused first, without being echoed back.
+        for (what, text) in [
+            ("benchmark id", Some(id)),
+            ("version", pinned),
+            ("version", version),
+        ] {
+            if text.is_some_and(|t| t.len() > MAX_NAMED) {
+                return Err(Error::BadRequest(format!(
+                    "the {what} is over {MAX_NAMED} bytes: no benchmark has one so long"
+                )));
+            }
+        }
         if id.is_empty() {
             return Err(Error::BadRequest("no benchmark named".into()));
         }
@@ -41,15 +54,6 @@ impl BenchmarkRef {
             return Err(Error::BadRequest(format!(
                 "`{id}@` names no version: write `{id}` for the current one"
             )));
-        }
-        // Imports allow 64 characters (bundle::validate::check_segment); anything far longer is
-        // refused without being echoed back.
-        for (what, text) in [("benchmark id", Some(id)), ("version", pinned.or(version))] {
-            if text.is_some_and(|t| t.len() > MAX_NAMED) {
-                return Err(Error::BadRequest(format!(
-                    "the {what} is over {MAX_NAMED} bytes: no benchmark has one so long"
-                )));
-            }
         }
         let version = match (pinned, version) {
             (Some(a), Some(b)) if a != b => {
@@ -76,11 +80,37 @@ impl std::fmt::Display for BenchmarkRef {
 }
 
 impl Service {
-    /// The version a request means.
+    /// The version a request means. A benchmark whose stored versions disagree on what is
+    /// eval (a database from before imports checked it) is served its current version only:
+    /// another version would open the current one's eval answers.
     pub async fn resolve(&self, benchmark: &BenchmarkRef) -> Result<BenchmarkVersion> {
-        self.inner
+        let version = self
+            .inner
             .store
             .version(&benchmark.id, benchmark.version.as_deref())
+            .await?;
+        if !version.current && self.sealed().await?.contains(&version.benchmark) {
+            return Err(Error::Forbidden(format!(
+                "`{}` version `{}` is sealed: its versions disagree on which samples are eval, so \
+                 only the current version is served",
+                version.benchmark, version.version
+            )));
+        }
+        Ok(version)
+    }
+
+    /// Benchmarks sealed to their current version, found once per process (imports refuse new
+    /// disagreements, so the set never grows).
+    async fn sealed(&self) -> Result<&std::collections::HashSet<String>> {
+        self.inner
+            .sealed
+            .get_or_try_init(|| async {
+                let found = self.inner.store.benchmarks_with_split_conflicts().await?;
+                for b in &found {
+                    tracing::error!(benchmark = %b, "versions disagree on which samples are eval: only the current version is served, and it cannot be changed by promote");
+                }
+                Ok(found.into_iter().collect())
+            })
             .await
     }
 
@@ -88,6 +118,12 @@ impl Service {
     /// next request on, in every process on the database.
     pub async fn promote(&self, benchmark: &str, version: &str) -> Result<BenchmarkVersion> {
         self.writable()?;
+        if self.sealed().await?.contains(benchmark) {
+            return Err(Error::Conflict(format!(
+                "`{benchmark}` is sealed: its versions disagree on which samples are eval, and \
+                 promoting another would open the current one's eval answers"
+            )));
+        }
         self.inner.store.promote(benchmark, version).await
     }
 }

@@ -168,14 +168,21 @@ async fn check_splits_across_versions(
         if rows.is_empty() {
             continue;
         }
-        let other: std::collections::HashMap<&str, (&str, &str)> = rows
-            .iter()
-            .map(|(id, split, version)| (id.as_str(), (split.as_str(), version.as_str())))
-            .collect();
+        // Every other version's split of each id (an id may be in several).
+        let mut other: std::collections::HashMap<&str, Vec<(&str, &str)>> =
+            std::collections::HashMap::new();
+        for (id, split, version) in &rows {
+            other
+                .entry(id.as_str())
+                .or_default()
+                .push((split.as_str(), version.as_str()));
+        }
         for (id, split) in records {
-            if let Some((was, version)) = other.get(id)
-                && ((*was == "eval") != (split == Split::Eval))
-            {
+            let clash = other.get(id).and_then(|seen| {
+                seen.iter()
+                    .find(|(was, _)| (*was == "eval") != (split == Split::Eval))
+            });
+            if let Some((was, version)) = clash {
                 total += 1;
                 if errors.len() < 20 {
                     errors.push(crate::error::Detail {
@@ -197,7 +204,8 @@ async fn check_splits_across_versions(
         Err(Error::invalid(
             format!(
                 "{total} samples or items move between eval and an open split across versions of \
-                 `{}`; give them new ids, or import the bundle as a new benchmark",
+                 `{}`: content that was eval never becomes open; import a re-split benchmark \
+                 under a new id",
                 bundle.info.id
             ),
             errors,
@@ -309,6 +317,27 @@ impl Store {
             .fetch_all(&self.pool)
             .await?;
         Ok(rows.iter().map(version_of).collect())
+    }
+
+    /// The benchmarks whose stored versions disagree on whether a sample or item id is eval:
+    /// possible only in a database from before imports checked it (migration 0006).
+    pub async fn benchmarks_with_split_conflicts(&self) -> Result<Vec<String>> {
+        let rows: Vec<(String,)> = sqlx::query_as(
+            "SELECT DISTINCT va.benchmark FROM items a
+               JOIN benchmark_versions va ON va.pk = a.version_pk
+               JOIN benchmark_versions vb ON vb.benchmark = va.benchmark AND vb.pk != va.pk
+               JOIN items b ON b.version_pk = vb.pk AND b.id = a.id
+             WHERE (a.split = 'eval') != (b.split = 'eval')
+             UNION
+             SELECT DISTINCT va.benchmark FROM samples a
+               JOIN benchmark_versions va ON va.pk = a.version_pk
+               JOIN benchmark_versions vb ON vb.benchmark = va.benchmark AND vb.pk != va.pk
+               JOIN samples b ON b.version_pk = vb.pk AND b.id = a.id
+             WHERE (a.split = 'eval') != (b.split = 'eval')",
+        )
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows.into_iter().map(|(b,)| b).collect())
     }
 
     /// Whether any stored media file is kept under `prefix/`.
@@ -474,7 +503,12 @@ impl Store {
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
-            .ok_or_else(|| Error::NotFound(format!("no item `{id}`")))?;
+            .ok_or_else(|| {
+                Error::NotFound(format!(
+                    "no item `{}`",
+                    id.chars().take(100).collect::<String>()
+                ))
+            })?;
         item_row(&r)
     }
 
