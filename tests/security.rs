@@ -69,6 +69,41 @@ fn files_under(root: &Path) -> usize {
     n
 }
 
+/// case-101's bundle copied into `dir/name` as benchmark `id` version `version`.
+fn case_bundle(dir: &Path, name: &str, id: &str, version: &str) -> PathBuf {
+    let source = conformance("case-101").join("bundle");
+    let copy = dir.join(name);
+    std::fs::create_dir_all(&copy).unwrap();
+    for f in ["samples.jsonl", "items.jsonl"] {
+        std::fs::copy(source.join(f), copy.join(f)).unwrap();
+    }
+    let mut info: Value =
+        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
+            .unwrap();
+    info["id"] = json!(id);
+    info["version"] = json!(version);
+    std::fs::write(copy.join("benchmark.json"), info.to_string()).unwrap();
+    copy
+}
+
+/// The header of a gRPC sft submission to `cgtest` of a model.
+fn sft_header(model: &str) -> pb::SubmitRequest {
+    pb::SubmitRequest {
+        kind: Some(pb::submit_request::Kind::Header(pb::SubmissionHeader {
+            benchmark: "cgtest".into(),
+            split: "sft".into(),
+            model: Some(pb::ModelInfo {
+                name: model.into(),
+                ..Default::default()
+            }),
+            coord_mode: String::new(),
+            public: false,
+            idempotency_key: None,
+            version: None,
+        })),
+    }
+}
+
 #[test]
 fn two_imports_of_one_bundle_at_once_lose_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -185,18 +220,8 @@ fn an_import_beside_a_busy_server_waits_its_turn() {
             })
         })
         .collect();
-    let source = conformance("case-101").join("bundle");
     for k in 0..5 {
-        let copy = dir.path().join(format!("v{k}"));
-        std::fs::create_dir_all(&copy).unwrap();
-        for f in ["samples.jsonl", "items.jsonl"] {
-            std::fs::copy(source.join(f), copy.join(f)).unwrap();
-        }
-        let mut info: Value =
-            serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
-                .unwrap();
-        info["version"] = Value::String(format!("2.{k}"));
-        std::fs::write(copy.join("benchmark.json"), info.to_string()).unwrap();
+        let copy = case_bundle(dir.path(), &format!("v{k}"), "cgtest", &format!("2.{k}"));
         let out = command(dir.path())
             .arg("import")
             .arg(&copy)
@@ -487,20 +512,7 @@ async fn honest_mistakes_get_every_error_at_once_in_the_one_shape() {
         pb::submission_service_client::SubmissionServiceClient::connect(s.grpc.clone())
             .await
             .unwrap();
-    let mut messages = vec![pb::SubmitRequest {
-        kind: Some(pb::submit_request::Kind::Header(pb::SubmissionHeader {
-            benchmark: "cgtest".into(),
-            split: "sft".into(),
-            model: Some(pb::ModelInfo {
-                name: "many".into(),
-                ..Default::default()
-            }),
-            coord_mode: String::new(),
-            public: false,
-            idempotency_key: None,
-            version: None,
-        })),
-    }];
+    let mut messages = vec![sft_header("many")];
     for i in 0..600 {
         messages.push(pb::SubmitRequest {
             kind: Some(pb::submit_request::Kind::Prediction(pb::Prediction {
@@ -568,27 +580,9 @@ async fn honest_mistakes_get_every_error_at_once_in_the_one_shape() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_idempotency_key_is_scoped_to_its_benchmark() {
     let dir = tempfile::tempdir().unwrap();
-    let other = dir.path().join("other");
-    std::fs::create_dir_all(&other).unwrap();
     let source = conformance("case-101").join("bundle");
-    for f in ["samples.jsonl", "items.jsonl"] {
-        std::fs::copy(source.join(f), other.join(f)).unwrap();
-    }
-    let mut info: Value =
-        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
-            .unwrap();
-    info["id"] = json!("cgother");
-    std::fs::write(other.join("benchmark.json"), info.to_string()).unwrap();
-    let v2 = dir.path().join("v2");
-    std::fs::create_dir_all(&v2).unwrap();
-    for f in ["samples.jsonl", "items.jsonl"] {
-        std::fs::copy(source.join(f), v2.join(f)).unwrap();
-    }
-    let mut info2: Value =
-        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
-            .unwrap();
-    info2["version"] = json!("2.0");
-    std::fs::write(v2.join("benchmark.json"), info2.to_string()).unwrap();
+    let other = case_bundle(dir.path(), "other", "cgother", "1.0");
+    let v2 = case_bundle(dir.path(), "v2", "cgtest", "2.0");
     let s = TestServer::start(&[source, other, v2], 1, |_| {}).await;
     let token = s.tokens[0].clone();
     let body = submission_body("case-101", "sft", false, "keyed");
@@ -752,20 +746,7 @@ async fn grpc_bodies_that_are_not_protobuf_or_too_large_are_the_clients_fault() 
         pb::submission_service_client::SubmissionServiceClient::connect(s.grpc.clone())
             .await
             .unwrap();
-    let mut messages = vec![pb::SubmitRequest {
-        kind: Some(pb::submit_request::Kind::Header(pb::SubmissionHeader {
-            benchmark: "cgtest".into(),
-            split: "sft".into(),
-            model: Some(pb::ModelInfo {
-                name: "big".into(),
-                ..Default::default()
-            }),
-            coord_mode: String::new(),
-            public: false,
-            idempotency_key: None,
-            version: None,
-        })),
-    }];
+    let mut messages = vec![sft_header("big")];
     for i in 0..4 {
         messages.push(pb::SubmitRequest {
             kind: Some(pb::submit_request::Kind::Prediction(pb::Prediction {
@@ -790,17 +771,7 @@ async fn grpc_bodies_that_are_not_protobuf_or_too_large_are_the_clients_fault() 
 fn a_database_whose_versions_disagree_on_eval_serves_the_current_version_only() {
     let dir = tempfile::tempdir().unwrap();
     import_with_teams(dir.path(), "case-101", 0);
-    let source = conformance("case-101").join("bundle");
-    let copy = dir.path().join("v2");
-    std::fs::create_dir_all(&copy).unwrap();
-    for f in ["samples.jsonl", "items.jsonl"] {
-        std::fs::copy(source.join(f), copy.join(f)).unwrap();
-    }
-    let mut info: Value =
-        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
-            .unwrap();
-    info["version"] = json!("2.0");
-    std::fs::write(copy.join("benchmark.json"), info.to_string()).unwrap();
+    let copy = case_bundle(dir.path(), "v2", "cgtest", "2.0");
     assert!(
         command(dir.path())
             .arg("import")
