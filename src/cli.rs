@@ -452,22 +452,56 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
 }
 
 fn prompt(
-    bundle: &Path,
+    path: &Path,
     id: &str,
     style: crate::protocol::Style,
     coord_mode: CoordMode,
     json: bool,
 ) -> Result<(), Failure> {
-    let bundle = bundle::load(bundle)?;
+    let bundle = bundle::load(path)?;
     let found = bundle
         .items
         .iter()
         .find(|b| b.item.id == id)
         .ok_or_else(|| Failure::Failed(format!("the bundle has no item `{id}`")))?;
+    // The names the server would serve the item's media under, from their content.
+    let input = &found.item.input;
+    let wanted: std::collections::BTreeSet<String> = input
+        .frames
+        .iter()
+        .chain(input.image.iter())
+        .filter(|p| !p.is_empty())
+        .cloned()
+        .collect();
+    let digests = crate::bundle::media_digests(path, &bundle, &wanted)?;
+    let names: std::collections::HashMap<&str, String> = digests
+        .iter()
+        .map(|(p, d)| (p.as_str(), crate::protocol::media_name(d, p)))
+        .collect();
+    let item = if found.split == crate::domain::Split::Eval {
+        // As the server shows it: an evaluation item's paths are its media's names.
+        let mut public = crate::store::split_item(found)
+            .map_err(|e| Failure::Failed(e.to_string()))?
+            .0;
+        crate::protocol::hide_media_paths(&mut public, &|p| names.get(p).cloned());
+        serde_json::from_value(public).map_err(|e| Failure::Failed(e.to_string()))?
+    } else {
+        found.item.clone()
+    };
+    let served = |p: &str| {
+        names
+            .get(p)
+            .or_else(|| names.values().find(|n| n.as_str() == p))
+            .cloned()
+    };
     let benchmark = bundle.info.id.clone();
-    let url = |p: &str| crate::service::media_url(&benchmark, None, p);
+    let url = |p: &str| {
+        served(p).map_or_else(String::new, |name| {
+            crate::service::media_url(&benchmark, None, &name)
+        })
+    };
     let prompt = crate::protocol::render(
-        &found.item,
+        &item,
         style,
         coord_mode,
         crate::protocol::Context {

@@ -57,6 +57,16 @@ pub struct ServerConfig {
     /// from its copy of the database, refuses every change (submissions, teams, imports) with
     /// 403 / PERMISSION_DENIED, and never loads the demo.
     pub read_only: bool,
+    /// Seconds a client has to send a request's headers, on a new connection and between the
+    /// requests of a kept-alive one (so it is the idle timeout too); then the connection closes.
+    pub header_timeout_s: u64,
+    /// Seconds a client has to send a whole request body, from its first byte (408 after).
+    pub body_timeout_s: u64,
+    /// Open connections per listener (HTTP and gRPC each); past it, new ones wait in the
+    /// kernel's backlog until one closes.
+    pub max_connections: usize,
+    /// Seconds shutdown waits for requests in flight before it closes what is left.
+    pub shutdown_grace_s: u64,
 }
 
 impl Default for ServerConfig {
@@ -66,6 +76,10 @@ impl Default for ServerConfig {
             grpc_addr: "127.0.0.1:50051".into(),
             body_limit_mb: 64,
             read_only: false,
+            header_timeout_s: 15,
+            body_timeout_s: 300,
+            max_connections: 512,
+            shutdown_grace_s: 30,
         }
     }
 }
@@ -112,6 +126,10 @@ pub struct AdminConfig {
 pub struct QuotaConfig {
     pub eval_per_day: u32,
     pub eval_total: u32,
+    /// The fewest answers an eval submission must change from each of the team's earlier ones
+    /// (0: no check). Fewer is a 422 before scoring, at no quota: a pair of submissions that
+    /// differ in one answer is the cheapest way to read one item's score (docs/security.md).
+    pub eval_min_changed: u32,
 }
 
 impl Default for QuotaConfig {
@@ -119,6 +137,7 @@ impl Default for QuotaConfig {
         QuotaConfig {
             eval_per_day: 5,
             eval_total: 100,
+            eval_min_changed: 20,
         }
     }
 }
@@ -181,6 +200,16 @@ impl Config {
                 "configuration: log.format must be `pretty` or `json`, not `{}`",
                 self.log.format
             ));
+        }
+        let s = &self.server;
+        for (name, value) in [
+            ("server.header_timeout_s", s.header_timeout_s),
+            ("server.body_timeout_s", s.body_timeout_s),
+            ("server.max_connections", s.max_connections as u64),
+        ] {
+            if value == 0 {
+                return Err(format!("configuration: {name} must be at least 1"));
+            }
         }
         Ok(())
     }

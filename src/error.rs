@@ -53,6 +53,11 @@ pub enum Error {
         message: String,
         retry_after: Option<u64>,
     },
+    /// A client did not send its request body within `server.body_timeout_s` (408).
+    Timeout(String),
+    /// The database or the media root has no space left: nothing was stored, and the same
+    /// request succeeds once an operator has made room (503).
+    StorageFull(String),
     /// Anything else (500). The cause is for the log only.
     Internal(String),
 }
@@ -79,6 +84,8 @@ impl fmt::Display for Error {
             | Error::Conflict(m)
             | Error::TooLarge(m)
             | Error::MethodNotAllowed(m)
+            | Error::Timeout(m)
+            | Error::StorageFull(m)
             | Error::Internal(m) => f.write_str(m),
             Error::Unauthenticated => f.write_str("a valid bearer token is required"),
             Error::Invalid { message, details } => {
@@ -97,9 +104,23 @@ impl std::error::Error for Error {}
 
 impl From<sqlx::Error> for Error {
     fn from(e: sqlx::Error) -> Self {
+        // SQLITE_FULL (13) is the disk, not a bug: say so instead of `internal`.
+        let full = match &e {
+            sqlx::Error::Database(d) => d.code().as_deref() == Some("13"),
+            sqlx::Error::Io(io) => io.kind() == std::io::ErrorKind::StorageFull,
+            _ => false,
+        };
+        if full {
+            tracing::error!(cause = %e, "the database's disk is full");
+            return Error::StorageFull(STORAGE_FULL.into());
+        }
         Error::Internal(format!("database: {e}"))
     }
 }
+
+/// What a client is told when the disk is full (the path stays in the log).
+pub const STORAGE_FULL: &str =
+    "storage full: the server has no space left to store this; nothing was stored, try again later";
 
 impl From<sqlx::migrate::MigrateError> for Error {
     fn from(e: sqlx::migrate::MigrateError) -> Self {
@@ -108,3 +129,33 @@ impl From<sqlx::migrate::MigrateError> for Error {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::Error;
+    use sqlx::Connection;
+
+    /// A real SQLite database that runs out of room (`max_page_count`, as a full disk does)
+    /// is `storage full`, not `internal`.
+    #[tokio::test]
+    async fn a_full_database_is_storage_full() {
+        let mut db = sqlx::SqliteConnection::connect("sqlite::memory:")
+            .await
+            .unwrap();
+        sqlx::query("CREATE TABLE t (b BLOB)")
+            .execute(&mut db)
+            .await
+            .unwrap();
+        sqlx::query("PRAGMA max_page_count = 8")
+            .execute(&mut db)
+            .await
+            .unwrap();
+        let full = sqlx::query("INSERT INTO t VALUES (zeroblob(1000000))")
+            .execute(&mut db)
+            .await
+            .unwrap_err();
+        let e = Error::from(full);
+        assert!(matches!(e, Error::StorageFull(_)), "{e:?}");
+        assert!(e.to_string().starts_with("storage full"));
+    }
+}

@@ -1,11 +1,20 @@
 //! Running the server: the listeners and the shutdown signal come in as arguments (so tests run
 //! it on port 0 and stop it when they like); on shutdown it stops accepting and drains the
-//! requests in flight.
+//! requests in flight, for at most `server.shutdown_grace_s`. Each listener holds at most
+//! `server.max_connections` connections, and an HTTP client has `server.header_timeout_s` to
+//! send each request's headers: slow, idle and half-open clients cost a bounded number of file
+//! descriptors and cannot keep the process from exiting.
 
 use crate::config::LogConfig;
 use crate::service::Service;
 use std::future::Future;
-use tokio::net::TcpListener;
+use std::pin::Pin;
+use std::sync::Arc;
+use std::task::{Context, Poll};
+use std::time::Duration;
+use tokio::io::{AsyncRead, AsyncWrite, ReadBuf};
+use tokio::net::{TcpListener, TcpStream};
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 /// Serves HTTP on `http` and gRPC on `grpc` until `shutdown` completes, then drains the
 /// requests in flight on both.
@@ -26,37 +35,217 @@ pub async fn run(
             let _ = stopped.wait_for(|s| *s).await;
         }
     };
+    let limits = Limits::of(service.config());
     let grpc_router = crate::grpc::router(service.clone())
         .await
         .map_err(std::io::Error::other)?;
     let grpc_signal = signal();
-    // TCP_NODELAY on every connection: small replies (a 64-rollout reward) must not wait
-    // for Nagle's algorithm and the peer's delayed ACK (~40 ms).
-    let incoming = tokio_stream::StreamExt::map(
-        tokio_stream::wrappers::TcpListenerStream::new(grpc),
-        |stream| {
-            stream.and_then(|s| {
-                s.set_nodelay(true)?;
-                Ok(s)
-            })
-        },
-    );
-    let grpc_task = tokio::spawn(async move {
+    let incoming = limited_incoming(grpc, limits.max_connections, signal());
+    let mut grpc_task = tokio::spawn(async move {
         grpc_router
             .serve_with_incoming_shutdown(incoming, grpc_signal)
             .await
     });
     let app = crate::http::router(service);
-    let http = axum::serve::ListenerExt::tap_io(http, |tcp| {
+    serve_http(http, app, limits, signal()).await;
+    // gRPC drains beside HTTP, from the same signal and within the same grace.
+    match tokio::time::timeout(limits.shutdown_grace, &mut grpc_task).await {
+        Ok(joined) => joined
+            .map_err(std::io::Error::other)?
+            .map_err(std::io::Error::other),
+        Err(_) => {
+            grpc_task.abort();
+            tracing::warn!(
+                "shutdown: gRPC connections still open after the grace period are closed"
+            );
+            Ok(())
+        }
+    }
+}
+
+/// What `[server]` bounds a connection by.
+#[derive(Clone, Copy)]
+struct Limits {
+    header_timeout: Duration,
+    max_connections: usize,
+    shutdown_grace: Duration,
+}
+
+impl Limits {
+    fn of(config: &crate::config::Config) -> Limits {
+        Limits {
+            header_timeout: Duration::from_secs(config.server.header_timeout_s),
+            max_connections: config.server.max_connections,
+            shutdown_grace: Duration::from_secs(config.server.shutdown_grace_s),
+        }
+    }
+}
+
+/// The HTTP accept loop: a connection waits for a permit (at most `max_connections` are
+/// open), has `header_timeout` to send each request's headers (which closes idle kept-alive
+/// connections too), and on shutdown is asked to finish; what has not finished after
+/// `shutdown_grace` is dropped, so a client that never completes its request cannot hold the
+/// process. (The body deadline is the router's: `http::body_deadline`.)
+async fn serve_http(
+    listener: TcpListener,
+    app: axum::Router,
+    limits: Limits,
+    shutdown: impl Future<Output = ()>,
+) {
+    use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
+    let permits = Arc::new(Semaphore::new(limits.max_connections));
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let mut builder = hyper_util::server::conn::auto::Builder::new(TokioExecutor::new());
+    builder
+        .http1()
+        .timer(TokioTimer::new())
+        .header_read_timeout(limits.header_timeout);
+    builder
+        .http2()
+        .timer(TokioTimer::new())
+        .keep_alive_interval(Some(Duration::from_secs(30)))
+        .keep_alive_timeout(Duration::from_secs(10));
+    tokio::pin!(shutdown);
+    loop {
+        let permit = tokio::select! {
+            permit = permits.clone().acquire_owned() => match permit {
+                Ok(p) => p,
+                Err(_) => break,
+            },
+            () = &mut shutdown => break,
+        };
+        let tcp = tokio::select! {
+            accepted = listener.accept() => match accepted {
+                Ok((tcp, _)) => tcp,
+                Err(e) => {
+                    // Out of file descriptors, mostly: wait instead of spinning.
+                    tracing::warn!(error = %e, "accepting an HTTP connection failed");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            () = &mut shutdown => break,
+        };
+        // Small replies must not wait for Nagle's algorithm and the peer's delayed ACK.
         let _ = tcp.set_nodelay(true);
+        let service = hyper_util::service::TowerToHyperService::new(app.clone());
+        let connection = builder
+            .serve_connection_with_upgrades(TokioIo::new(tcp), service)
+            .into_owned();
+        let connection = graceful.watch(connection);
+        tokio::spawn(async move {
+            let _ = connection.await;
+            drop(permit);
+        });
+    }
+    drop(listener);
+    tokio::select! {
+        () = graceful.shutdown() => {}
+        () = tokio::time::sleep(limits.shutdown_grace) => {
+            tracing::warn!(
+                seconds = limits.shutdown_grace.as_secs(),
+                "shutdown: connections still open after the grace period are closed"
+            );
+        }
+    }
+}
+
+/// gRPC connections, at most `max` open at once: each holds a permit until it closes, and
+/// the stream ends at shutdown. TCP_NODELAY is set on each (a 64-rollout reward reply must not
+/// wait ~40 ms for a delayed ACK).
+fn limited_incoming(
+    listener: TcpListener,
+    max: usize,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> tokio_stream::wrappers::ReceiverStream<std::io::Result<Limited>> {
+    let (tx, rx) = tokio::sync::mpsc::channel(1);
+    let permits = Arc::new(Semaphore::new(max));
+    tokio::spawn(async move {
+        tokio::pin!(shutdown);
+        loop {
+            let permit = tokio::select! {
+                permit = permits.clone().acquire_owned() => match permit {
+                    Ok(p) => p,
+                    Err(_) => break,
+                },
+                () = &mut shutdown => break,
+            };
+            let tcp = tokio::select! {
+                accepted = listener.accept() => match accepted {
+                    Ok((tcp, _)) => tcp,
+                    Err(e) => {
+                        tracing::warn!(error = %e, "accepting a gRPC connection failed");
+                        tokio::time::sleep(Duration::from_millis(50)).await;
+                        continue;
+                    }
+                },
+                () = &mut shutdown => break,
+            };
+            let _ = tcp.set_nodelay(true);
+            let limited = Limited {
+                tcp,
+                _permit: permit,
+            };
+            if tx.send(Ok(limited)).await.is_err() {
+                break;
+            }
+        }
     });
-    axum::serve(http, app)
-        .with_graceful_shutdown(signal())
-        .await?;
-    grpc_task
-        .await
-        .map_err(std::io::Error::other)?
-        .map_err(std::io::Error::other)
+    tokio_stream::wrappers::ReceiverStream::new(rx)
+}
+
+/// A gRPC connection and the permit it holds while open.
+struct Limited {
+    tcp: TcpStream,
+    _permit: OwnedSemaphorePermit,
+}
+
+impl AsyncRead for Limited {
+    fn poll_read(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        buf: &mut ReadBuf<'_>,
+    ) -> Poll<std::io::Result<()>> {
+        Pin::new(&mut self.get_mut().tcp).poll_read(cx, buf)
+    }
+}
+
+impl AsyncWrite for Limited {
+    fn poll_write(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        buf: &[u8],
+    ) -> Poll<std::io::Result<usize>> {
+        Pin::new(&mut self.get_mut().tcp).poll_write(cx, buf)
+    }
+
+    fn poll_write_vectored(
+        self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        bufs: &[std::io::IoSlice<'_>],
+    ) -> Poll<std::io::Result<usize>> {
+        Pin::new(&mut self.get_mut().tcp).poll_write_vectored(cx, bufs)
+    }
+
+    fn is_write_vectored(&self) -> bool {
+        self.tcp.is_write_vectored()
+    }
+
+    fn poll_flush(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<std::io::Result<()>> {
+        Pin::new(&mut self.get_mut().tcp).poll_flush(cx)
+    }
+
+    fn poll_shutdown(self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<std::io::Result<()>> {
+        Pin::new(&mut self.get_mut().tcp).poll_shutdown(cx)
+    }
+}
+
+impl tonic::transport::server::Connected for Limited {
+    type ConnectInfo = tonic::transport::server::TcpConnectInfo;
+
+    fn connect_info(&self) -> Self::ConnectInfo {
+        self.tcp.connect_info()
+    }
 }
 
 /// Completes on SIGINT (Ctrl-C) or SIGTERM.

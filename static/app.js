@@ -256,7 +256,12 @@ function renderBoard() {
     a.href = `${API}/benchmarks/${encodeURIComponent(board.benchmark)}/leaderboard?${boardQuery({ format: f })}`;
     a.setAttribute("download", `${board.benchmark}-${board.split}.${f === "latex" ? "tex" : f}`);
   }
-  status(board.rows.length ? "" : "No public submissions for this split and filter yet.");
+  const filtered = document.getElementById("f-domain").value || document.getElementById("f-horizon").value;
+  if (board.split === "eval" && filtered) {
+    status("Domain and horizon breakdowns of the evaluation split show the baselines only: a team's exact figures over part of a cell would let two of its submissions single out one item's score.");
+  } else {
+    status(board.rows.length ? "" : "No public submissions for this split and filter yet.");
+  }
 }
 
 async function loadBoard() {

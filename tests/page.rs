@@ -263,7 +263,19 @@ async fn the_leaderboard_page_in_a_real_browser() {
         .await
         .unwrap();
 
-    // A filter: robot episodes only; the figures become the API's robot figures.
+    // A filter: robot episodes only. On eval, a breakdown shows the baselines only (a team's
+    // exact figures over part of a cell are an oracle, docs/security.md), and says so; the
+    // baselines' figures become the API's robot figures.
+    let noisy = |board: &Value| {
+        board["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["model"]["name"] == "Noisy oracle (p=0.6)")
+            .unwrap()["row"]["overall"]
+            .as_f64()
+            .unwrap()
+    };
     let robot: Value = http
         .get(format!(
             "{base}/api/v1/benchmarks/chronograph-demo/leaderboard?domain=robot"
@@ -274,33 +286,40 @@ async fn the_leaderboard_page_in_a_real_browser() {
         .json()
         .await
         .unwrap();
-    let robot_a = robot["rows"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|r| r["submission"] == ids[0])
-        .unwrap()["row"]["overall"]
-        .as_f64()
-        .unwrap();
-    assert_ne!(format!("{robot_a:.1}"), format!("{overall_a:.1}"));
+    assert!(
+        robot["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["baseline"] == true),
+        "{robot}"
+    );
+    let (robot_b, overall_b) = (noisy(&robot), noisy(&board));
+    assert_ne!(format!("{robot_b:.1}"), format!("{overall_b:.1}"));
     js(
         &c,
         "const s = document.getElementById('f-domain'); s.value = 'robot'; s.dispatchEvent(new Event('change'));",
     )
     .await;
-    let want = format!("{robot_a:.1}");
-    wait_until(
+    let noisy_shown = "[...document.querySelectorAll('#baselines tr')].find(tr => tr.querySelector('td.model').textContent.startsWith('Noisy oracle')).querySelector('td[data-key=overall] .v').textContent";
+    wait_until(&c, &format!("return {noisy_shown} === '{robot_b:.1}'")).await;
+    let shown = js(
         &c,
-        &format!(
-            "return document.querySelector('#models tr:first-child td[data-key=overall] .v').textContent === '{want}'"
-        ),
+        "const s = document.getElementById('status'); return [document.querySelectorAll('#models tr').length, s.textContent, getComputedStyle(s).display]",
     )
     .await;
+    assert_eq!(shown[0], 0, "{shown}");
+    assert!(
+        shown[1].as_str().unwrap().contains("baselines only"),
+        "{shown}"
+    );
+    assert_ne!(shown[2], "none");
     js(
         &c,
         "const s = document.getElementById('f-domain'); s.value = ''; s.dispatchEvent(new Event('change'));",
     )
     .await;
+    wait_until(&c, &format!("return {noisy_shown} === '{overall_b:.1}'")).await;
     wait_until(&c, &format!("return document.querySelector('#models tr:first-child td[data-key=overall] .v').textContent === '{overall_a:.1}'")).await;
 
     // The graph-quality switch adds its columns.

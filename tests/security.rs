@@ -666,6 +666,7 @@ async fn the_quota_holds_across_processes_on_one_database() {
     config.database.path = dir.path().join("cg.db").to_string_lossy().into_owned();
     config.media.root = dir.path().join("media").to_string_lossy().into_owned();
     config.quotas.eval_per_day = 5;
+    config.quotas.eval_min_changed = 0;
     let store = chronograph::store::Store::open(std::path::Path::new(&config.database.path))
         .await
         .unwrap();
@@ -819,4 +820,504 @@ fn a_database_whose_versions_disagree_on_eval_serves_the_current_version_only() 
     );
     server.kill().unwrap();
     server.wait().unwrap();
+}
+
+/// case-101 copied as benchmark `mb`, with frames given to one eval and one sft understanding
+/// item (`media/s/000.png`, `001.png`), and a third frame (`002.png`, the "outcome") held but
+/// listed by no item. Returns the bundle and the two items' ids.
+fn media_bundle(dir: &Path) -> (PathBuf, String, String) {
+    let bundle = case_bundle(dir, "mb", "mb", "1");
+    let samples: std::collections::HashMap<String, String> =
+        common::read_jsonl(&bundle.join("samples.jsonl"))
+            .into_iter()
+            .map(|s| {
+                (
+                    s["id"].as_str().unwrap().into(),
+                    s["split"].as_str().unwrap().into(),
+                )
+            })
+            .collect();
+    let mut items = common::read_jsonl(&bundle.join("items.jsonl"));
+    let mut pick = |split: &str, frames: &[&str]| {
+        let item = items
+            .iter_mut()
+            .find(|i| {
+                i["setting"] == "understanding" && samples[i["sample"].as_str().unwrap()] == split
+            })
+            .unwrap();
+        item["input"]["frames"] = json!(frames);
+        item["id"].as_str().unwrap().to_string()
+    };
+    let eval = pick("eval", &["media/s/000.png", "media/s/001.png"]);
+    let sft = pick("sft", &["media/s/000.png"]);
+    let lines: Vec<String> = items.iter().map(Value::to_string).collect();
+    std::fs::write(bundle.join("items.jsonl"), lines.join("\n") + "\n").unwrap();
+    std::fs::create_dir_all(bundle.join("media/s")).unwrap();
+    for n in 0..3 {
+        std::fs::write(
+            bundle.join(format!("media/s/00{n}.png")),
+            format!("frame {n}"),
+        )
+        .unwrap();
+    }
+    (bundle, eval, sft)
+}
+
+#[tokio::test]
+async fn eval_media_are_named_by_content_and_only_listed_files_are_served() {
+    let dir = tempfile::tempdir().unwrap();
+    let (bundle, eval, sft) = media_bundle(dir.path());
+    let s = TestServer::start(std::slice::from_ref(&bundle), 0, |_| {}).await;
+    let name = |n: usize| {
+        use sha2::Digest;
+        let digest = hex::encode(sha2::Sha256::digest(format!("frame {n}").as_bytes()));
+        format!("{}.png", &digest[..32])
+    };
+
+    // The eval item lists its frames by name: nothing of sample, order or time.
+    let (code, item) = s.get(&format!("/api/v1/benchmarks/mb/items/{eval}")).await;
+    assert_eq!(code, 200, "{item}");
+    assert_eq!(item["input"]["frames"], json!([name(0), name(1)]));
+    let (_, page) = s
+        .get("/api/v1/benchmarks/mb/items?split=eval&limit=500")
+        .await;
+    assert!(
+        !page.to_string().contains("media/s/"),
+        "an eval path in the listing"
+    );
+    // An sft item keeps its path (its truth is public); its URL is by name all the same.
+    let (_, open) = s.get(&format!("/api/v1/benchmarks/mb/items/{sft}")).await;
+    assert_eq!(open["input"]["frames"], json!(["media/s/000.png"]));
+
+    for (id, paths) in [
+        (&eval, vec![name(0), name(1)]),
+        (&sft, vec!["media/s/000.png".into()]),
+    ] {
+        let (code, served) = s
+            .get(&format!(
+                "/api/v1/benchmarks/mb/items/{id}/prompt?style=graph"
+            ))
+            .await;
+        assert_eq!(code, 200, "{served}");
+        let media = served["media"].as_array().unwrap();
+        let got: Vec<&str> = media.iter().map(|m| m["path"].as_str().unwrap()).collect();
+        assert_eq!(got, paths);
+        for (n, m) in media.iter().enumerate() {
+            assert_eq!(m["url"], format!("/api/v1/media/mb/{}", name(n)));
+            let r = s
+                .client
+                .get(s.url(m["url"].as_str().unwrap()))
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(r.status(), 200);
+            assert_eq!(
+                r.bytes().await.unwrap().to_vec(),
+                format!("frame {n}").into_bytes()
+            );
+        }
+        // The offline prompt is the served one, media included.
+        let cli = std::process::Command::new(env!("CARGO_BIN_EXE_chronograph"))
+            .args(["prompt", "--bundle"])
+            .arg(&bundle)
+            .args(["--item", id, "--style", "graph", "--json"])
+            .output()
+            .unwrap();
+        assert!(cli.status.success(), "{}", text(&cli.stderr));
+        let offline: Value = serde_json::from_slice(&cli.stdout).unwrap();
+        assert_eq!(offline["media"], served["media"]);
+        assert_eq!(offline["text"], served["text"]);
+    }
+
+    // The outcome frame is held but listed by no item: not by its name, not by its path.
+    let mut learned = 0;
+    for guess in [
+        format!("/api/v1/media/mb/{}", name(2)),
+        "/api/v1/media/mb/media/s/002.png".into(),
+        "/api/v1/media/mb/media/s/000.png".into(),
+    ] {
+        let r = s.client.get(s.url(&guess)).send().await.unwrap();
+        if r.status() == 200 {
+            learned += 1;
+        }
+        assert_eq!(r.status(), 404, "{guess}");
+    }
+    println!("media an attacker fetched by guessing a name: {learned}");
+    s.stop().await;
+}
+
+/// The eval items of case-101 (`cgtest`) as the API lists them: id, cell key
+/// (`setting.category`), setting, domain, horizon.
+async fn eval_items(s: &TestServer) -> Vec<[String; 5]> {
+    let (_, page) = s
+        .get("/api/v1/benchmarks/cgtest/items?split=eval&limit=500")
+        .await;
+    page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| {
+            let f = |k: &str| i[k].as_str().unwrap().to_string();
+            [
+                f("id"),
+                format!("{}.{}", f("setting"), f("category")),
+                f("setting"),
+                f("domain"),
+                f("horizon"),
+            ]
+        })
+        .collect()
+}
+
+/// Every figure the eval boards (unfiltered and under every domain, horizon and domain ×
+/// horizon filter) show for `submission`: (filter, whether it is a breakdown, the ids of the
+/// items the figure averages over).
+async fn figures_shown(
+    s: &TestServer,
+    items: &[[String; 5]],
+    submission: &str,
+) -> Vec<(String, bool, Vec<String>)> {
+    let domains: std::collections::BTreeSet<&str> = items.iter().map(|i| i[3].as_str()).collect();
+    let horizons: std::collections::BTreeSet<&str> = items.iter().map(|i| i[4].as_str()).collect();
+    let mut filters: Vec<(Option<&str>, Option<&str>)> = vec![(None, None)];
+    for d in &domains {
+        filters.push((Some(d), None));
+        for h in &horizons {
+            filters.push((Some(d), Some(h)));
+        }
+    }
+    for h in &horizons {
+        filters.push((None, Some(h)));
+    }
+    let mut out = Vec::new();
+    for (d, h) in filters {
+        let mut query = String::from("split=eval");
+        if let Some(d) = d {
+            query += &format!("&domain={d}");
+        }
+        if let Some(h) = h {
+            query += &format!("&horizon={h}");
+        }
+        let (code, board) = s
+            .get(&format!("/api/v1/benchmarks/cgtest/leaderboard?{query}"))
+            .await;
+        assert_eq!(code, 200, "{board}");
+        let Some(row) = board["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["submission"] == submission)
+        else {
+            continue;
+        };
+        let in_filter =
+            |i: &&[String; 5]| d.is_none_or(|d| i[3] == d) && h.is_none_or(|h| i[4] == h);
+        let slice = |pick: &dyn Fn(&[String; 5]) -> bool| -> Vec<String> {
+            items
+                .iter()
+                .filter(in_filter)
+                .filter(|i| pick(i))
+                .map(|i| i[0].clone())
+                .collect()
+        };
+        let breakdown = d.is_some() || h.is_some();
+        for key in row["row"]["cells"].as_object().unwrap().keys() {
+            out.push((query.clone(), breakdown, slice(&|i| &i[1] == key)));
+        }
+        for key in row["row"]["tracks"].as_object().unwrap().keys() {
+            out.push((query.clone(), breakdown, slice(&|i| &i[2] == key)));
+        }
+        if !row["row"]["overall"].is_null() {
+            out.push((query.clone(), breakdown, slice(&|_| true)));
+        }
+    }
+    out
+}
+
+/// The items whose score a figure pins: those where it averages over exactly one item the
+/// attacker does not already know (`unknown`).
+fn pinned(
+    figures: &[(String, bool, Vec<String>)],
+    unknown: &std::collections::HashSet<String>,
+    breakdowns: bool,
+) -> std::collections::BTreeSet<String> {
+    figures
+        .iter()
+        .filter(|(_, b, _)| *b == breakdowns)
+        .filter_map(|(_, _, slice)| {
+            let open: Vec<&String> = slice.iter().filter(|i| unknown.contains(*i)).collect();
+            (open.len() == 1).then(|| open[0].clone())
+        })
+        .collect()
+}
+
+#[tokio::test]
+async fn eval_scores_are_no_oracle_for_single_items() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.quotas.eval_min_changed = 20;
+        c.quotas.eval_per_day = 4;
+    })
+    .await;
+    let token = s.tokens[0].clone();
+    let items = eval_items(&s).await;
+    let full = submission_body("case-101", "eval", true, "full");
+    let records: std::collections::HashMap<String, Value> = full["predictions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["item"].as_str().unwrap().to_string(), r.clone()))
+        .collect();
+    let with = |model: &str, predictions: Vec<Value>| {
+        let mut body = full.clone();
+        body["model"]["name"] = json!(model);
+        body["predictions"] = json!(predictions);
+        body
+    };
+    let path = "/api/v1/benchmarks/cgtest/submissions";
+
+    // The attack of the review: one prediction per cell × domain × horizon, read through the
+    // filtered boards. A missing item scores 0, so a figure over one predicted item is its score.
+    let mut seen = std::collections::HashSet::new();
+    let probes: Vec<Value> = items
+        .iter()
+        .filter(|i| {
+            records.contains_key(&i[0]) && seen.insert((i[1].clone(), i[3].clone(), i[4].clone()))
+        })
+        .map(|i| records[&i[0]].clone())
+        .collect();
+    let (code, _, probe) = s
+        .post(path, Some(&token), &with("probe", probes.clone()))
+        .await;
+    assert_eq!(code, 201, "{probe}");
+    let figures = figures_shown(&s, &items, probe["id"].as_str().unwrap()).await;
+    let predicted: std::collections::HashSet<String> = probes
+        .iter()
+        .map(|p| p["item"].as_str().unwrap().to_string())
+        .collect();
+    let by_breakdowns = pinned(&figures, &predicted, true);
+    let by_cells = pinned(&figures, &predicted, false);
+    println!(
+        "one-per-slice attack ({} predictions): single items learned through breakdowns: {}, \
+         through Table 1's cells (the documented leak): {}",
+        probes.len(),
+        by_breakdowns.len(),
+        by_cells.len()
+    );
+    assert_eq!(by_breakdowns.len(), 0, "{by_breakdowns:?}");
+
+    // The differential attack: a full submission, and one that changes one answer per
+    // domain × horizon slice (padded to eval_min_changed), read through every board.
+    let (code, _, first) = s
+        .post(
+            path,
+            Some(&token),
+            &with("first", records.values().cloned().collect()),
+        )
+        .await;
+    assert_eq!(code, 201, "{first}");
+    let mut changed = Vec::new();
+    let mut slices = std::collections::HashSet::new();
+    for i in items.iter().filter(|i| records.contains_key(&i[0])) {
+        if slices.insert((i[3].clone(), i[4].clone())) {
+            changed.push(i[0].clone());
+        }
+    }
+    for i in items.iter().filter(|i| records.contains_key(&i[0])) {
+        if changed.len() >= 20 {
+            break;
+        }
+        if !changed.contains(&i[0]) {
+            changed.push(i[0].clone());
+        }
+    }
+    let second_records: Vec<Value> = records
+        .iter()
+        .map(|(id, r)| {
+            if changed.contains(id) {
+                json!({"item": id})
+            } else {
+                r.clone()
+            }
+        })
+        .collect();
+    let (code, _, second) = s
+        .post(path, Some(&token), &with("second", second_records))
+        .await;
+    assert_eq!(code, 201, "{second}");
+    let a = figures_shown(&s, &items, first["id"].as_str().unwrap()).await;
+    let b = figures_shown(&s, &items, second["id"].as_str().unwrap()).await;
+    // A figure both boards show for the pair, over a slice where they differ in one item,
+    // moves by exactly that item's score.
+    let unknown: std::collections::HashSet<String> = changed.iter().cloned().collect();
+    let both: Vec<_> = a.iter().filter(|f| b.contains(f)).cloned().collect();
+    let by_breakdowns = pinned(&both, &unknown, true);
+    let by_cells = pinned(&both, &unknown, false);
+    println!(
+        "differential attack ({} slices, {} answers changed): single items learned through \
+         breakdowns: {}, through Table 1's cells (the documented leak): {}",
+        slices.len(),
+        changed.len(),
+        by_breakdowns.len(),
+        by_cells.len()
+    );
+    assert_eq!(by_breakdowns.len(), 0, "{by_breakdowns:?}");
+
+    // A pair that differs in fewer than eval_min_changed answers is refused before scoring,
+    // and costs no quota: the next distinct submission is the day's fourth and last.
+    let few: Vec<Value> = records
+        .iter()
+        .enumerate()
+        .map(|(n, (id, r))| {
+            if n < 5 {
+                json!({"item": id})
+            } else {
+                r.clone()
+            }
+        })
+        .collect();
+    let (code, _, refused) = s.post(path, Some(&token), &with("few", few)).await;
+    assert_eq!(code, 422, "{refused}");
+    let message = refused["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("eval_min_changed") && message.contains(first["id"].as_str().unwrap()),
+        "{message}"
+    );
+    let many: Vec<Value> = records
+        .iter()
+        .enumerate()
+        .map(|(n, (id, r))| {
+            if n >= records.len() - 60 {
+                json!({"item": id})
+            } else {
+                r.clone()
+            }
+        })
+        .collect();
+    let (code, _, fourth) = s
+        .post(path, Some(&token), &with("fourth", many.clone()))
+        .await;
+    assert_eq!(code, 201, "{fourth}");
+    let mut fifth = many;
+    fifth.truncate(fifth.len() - 30);
+    assert_eq!(
+        s.post(path, Some(&token), &with("fifth", fifth)).await.0,
+        429
+    );
+    s.stop().await;
+}
+
+/// Reads from `tcp` until it closes or `within` passes; the bytes read, and whether it closed.
+async fn read_until_closed(
+    tcp: &mut tokio::net::TcpStream,
+    within: std::time::Duration,
+) -> (Vec<u8>, bool) {
+    use tokio::io::AsyncReadExt;
+    let mut got = Vec::new();
+    let deadline = tokio::time::Instant::now() + within;
+    loop {
+        let mut buf = [0u8; 4096];
+        match tokio::time::timeout_at(deadline, tcp.read(&mut buf)).await {
+            Ok(Ok(0)) | Ok(Err(_)) => return (got, true),
+            Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
+            Err(_) => return (got, false),
+        }
+    }
+}
+
+#[tokio::test]
+async fn slow_idle_and_half_open_clients_cost_bounded_time_and_connections() {
+    use std::time::Duration;
+    use tokio::io::AsyncWriteExt;
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.server.header_timeout_s = 1;
+        c.server.body_timeout_s = 2;
+        c.server.max_connections = 3;
+        c.server.shutdown_grace_s = 2;
+    })
+    .await;
+    let addr = s.base.trim_start_matches("http://").to_string();
+
+    // Idle: a connection that sends nothing is closed after the header timeout.
+    let mut idle = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    let (_, closed) = read_until_closed(&mut idle, Duration::from_secs(5)).await;
+    assert!(closed, "an idle connection stayed open");
+    // Trickled headers: closed as well.
+    let mut slow = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    slow.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+        .await
+        .unwrap();
+    let (_, closed) = read_until_closed(&mut slow, Duration::from_secs(5)).await;
+    assert!(closed, "a connection trickling its headers stayed open");
+
+    // A trickled body: 408 in the error shape once the body deadline passes.
+    let mut body = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    body.write_all(
+        format!(
+            "POST /api/v1/benchmarks/cgtest/submissions HTTP/1.1\r\nHost: x\r\n\
+             Authorization: Bearer {}\r\nContent-Type: application/json\r\n\
+             Content-Length: 1000\r\n\r\n{{\"split\"",
+            s.tokens[0]
+        )
+        .as_bytes(),
+    )
+    .await
+    .unwrap();
+    let (reply, _) = read_until_closed(&mut body, Duration::from_secs(6)).await;
+    let reply = text(&reply);
+    assert!(reply.starts_with("HTTP/1.1 408"), "{reply}");
+    assert!(reply.contains("\"code\":\"timeout\""), "{reply}");
+
+    // The connection limit: with 3 open, a 4th waits until one closes.
+    let client = reqwest::Client::builder()
+        .timeout(Duration::from_millis(600))
+        .build()
+        .unwrap();
+    let mut held = Vec::new();
+    for _ in 0..3 {
+        let mut c = tokio::net::TcpStream::connect(&addr).await.unwrap();
+        // Kept open by a request in progress (its headers are not done).
+        c.write_all(b"GET /healthz HTTP/1.1\r\n").await.unwrap();
+        held.push(c);
+    }
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let waited = client.get(s.url("/healthz")).send().await;
+    assert!(
+        waited.is_err(),
+        "a 4th connection was served beyond max_connections"
+    );
+    drop(held);
+    // The held ones close at once (dropped) or at their header timeout at the latest.
+    let mut served = false;
+    for _ in 0..20 {
+        if client
+            .get(s.url("/healthz"))
+            .send()
+            .await
+            .is_ok_and(|r| r.status() == 200)
+        {
+            served = true;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(served, "no connection was served after the others closed");
+
+    // A path that is not UTF-8 once decoded: a 400 in the one error shape.
+    let (code, err) = s.get("/api/v1/benchmarks/%FF%FE/items").await;
+    assert_eq!(code, 400, "{err}");
+    assert_eq!(err["error"]["code"], "bad_request", "{err}");
+
+    // Shutdown is not held by a client in the middle of its headers.
+    let mut half = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    half.write_all(b"POST /api/v1/benchmarks/cgtest/score HTTP/1.1\r\nHost: x\r\n")
+        .await
+        .unwrap();
+    let started = std::time::Instant::now();
+    tokio::time::timeout(Duration::from_secs(10), s.stop())
+        .await
+        .expect("shutdown waited on a half-open client");
+    println!(
+        "shutdown with a half-open client took {:?}",
+        started.elapsed()
+    );
 }

@@ -581,8 +581,16 @@ async fn leaderboard_ranks_filters_exports_and_compares() {
     assert!(rows[0]["ci"].get("understanding.action").is_some());
     assert!(row_differences(&expected_row("case-101"), &rows[0]["row"]).is_empty());
 
-    // A filter restricts the items first.
+    // A filter restricts the items first. On eval it ranks baselines only (a team's exact
+    // figures over part of a cell are an oracle, docs/security.md): none until one is flagged.
     let (_, human) = s.get(&format!("{B}/leaderboard?domain=human")).await;
+    assert_eq!(human["rows"], json!([]), "{human}");
+    s.service
+        .set_flags(g["id"].as_str().unwrap(), Some(true), None)
+        .await
+        .unwrap();
+    let (_, human) = s.get(&format!("{B}/leaderboard?domain=human")).await;
+    assert_eq!(human["rows"].as_array().unwrap().len(), 1, "{human}");
     let count: u64 = human["rows"][0]["row"]["counts"]
         .as_object()
         .unwrap()
@@ -590,6 +598,10 @@ async fn leaderboard_ranks_filters_exports_and_compares() {
         .map(|c| c["items"].as_u64().unwrap())
         .sum();
     assert!(count > 0 && count < 180, "{count}");
+    s.service
+        .set_flags(g["id"].as_str().unwrap(), Some(false), None)
+        .await
+        .unwrap();
     let (status, _) = s.get(&format!("{B}/leaderboard?domain=martian")).await;
     assert_eq!(status, 400);
 
@@ -699,7 +711,7 @@ async fn score_route_stores_nothing_and_refuses_eval() {
 }
 
 #[tokio::test]
-async fn media_are_served_with_ranges_and_never_outside_the_root() {
+async fn media_are_served_by_name_with_ranges_only_when_listed_and_never_outside_the_root() {
     // A bundle with a media file: the probes bundle plus media/x.jpg, which its items name.
     let dir = tempfile::tempdir().unwrap();
     let bundle = dir.path().join("probes");
@@ -713,27 +725,37 @@ async fn media_are_served_with_ranges_and_never_outside_the_root() {
     }
     let bytes: Vec<u8> = (0..=255u8).cycle().take(4096).collect();
     std::fs::write(bundle.join("media/x.jpg"), &bytes).unwrap();
+    // A file no item lists (a planning item's outcome, say): held, never served.
+    std::fs::write(bundle.join("media/y.jpg"), b"the outcome").unwrap();
     std::fs::write(dir.path().join("secret.txt"), "secret").unwrap();
     let s = TestServer::start(&[bundle], 0, |_| {}).await;
+    let name_of = |content: &[u8], ext: &str| {
+        use sha2::Digest;
+        format!(
+            "{}.{ext}",
+            &hex::encode(sha2::Sha256::digest(content))[..32]
+        )
+    };
+    let x = format!("/api/v1/media/probes/{}", name_of(&bytes, "jpg"));
 
-    let r = s
-        .client
-        .get(s.url("/api/v1/media/probes/media/x.jpg"))
-        .send()
-        .await
-        .unwrap();
+    let r = s.client.get(s.url(&x)).send().await.unwrap();
     assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "image/jpeg");
     assert_eq!(r.bytes().await.unwrap().to_vec(), bytes);
     let r = s
         .client
-        .get(s.url("/api/v1/media/probes/media/x.jpg"))
+        .get(s.url(&x))
         .header("range", "bytes=10-19")
         .send()
         .await
         .unwrap();
     assert_eq!(r.status(), 206);
     assert_eq!(r.bytes().await.unwrap().to_vec(), bytes[10..20].to_vec());
+    let unlisted = format!("/api/v1/media/probes/{}", name_of(b"the outcome", "jpg"));
     for bad in [
+        // By the bundle's path, not the served name.
+        "/api/v1/media/probes/media/x.jpg",
+        unlisted.as_str(),
         "/api/v1/media/probes/media/../../secret.txt",
         "/api/v1/media/probes/media/%2e%2e/%2e%2e/secret.txt",
         "/api/v1/media/probes/..%2f..%2fsecret.txt",

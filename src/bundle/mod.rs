@@ -240,8 +240,9 @@ pub fn referenced_media(bundle: &Bundle) -> BTreeSet<String> {
 }
 
 /// Copies the media files of a bundle (those present) into `dest`, keeping their relative
-/// paths; returns `(path, stored path relative to the media root, bytes)` for each.
-/// `prefix` is where `dest` lies under the media root.
+/// paths, and hashes each as it goes; returns the path, where it is kept relative to the media
+/// root, its size and the SHA-256 of its content for each. `prefix` is where `dest` lies
+/// under the media root.
 pub fn copy_media(
     source: &Path,
     bundle: &Bundle,
@@ -249,27 +250,95 @@ pub fn copy_media(
     prefix: &str,
     mut progress: impl FnMut(u64),
 ) -> Result<Vec<crate::store::MediaFile>, BundleError> {
-    let wanted = &bundle.media;
     let mut copied = Vec::new();
-    let mut store = |rel: &str, reader: &mut dyn Read| -> Result<(), BundleError> {
-        validate::check_media_path(rel).map_err(|e| read_error(source, e))?;
+    for_each_media(source, bundle, &bundle.media, |rel, reader| {
         let target = dest.join(rel);
         if let Some(parent) = target.parent() {
             fs::create_dir_all(parent).map_err(|e| read_error(&target, e))?;
         }
-        let mut out = fs::File::create(&target).map_err(|e| read_error(&target, e))?;
+        let out = fs::File::create(&target).map_err(|e| read_error(&target, e))?;
+        let mut out = Hashing::new(out);
         let bytes = std::io::copy(reader, &mut out).map_err(|e| read_error(&target, e))?;
+        let (out, digest) = out.finish();
         out.sync_all().map_err(|e| read_error(&target, e))?;
         copied.push(crate::store::MediaFile {
             path: rel.to_string(),
             stored_as: format!("{prefix}/{rel}"),
             bytes,
+            digest,
         });
         progress(bytes);
         Ok(())
+    })?;
+    Ok(copied)
+}
+
+/// The SHA-256 (hex) of the content of each of the bundle's media files in `wanted` that the
+/// bundle holds: what names a file when the server serves it (`protocol::media_name`), so an
+/// offline prompt gives the URLs the server gives.
+pub fn media_digests(
+    source: &Path,
+    bundle: &Bundle,
+    wanted: &BTreeSet<String>,
+) -> Result<std::collections::HashMap<String, String>, BundleError> {
+    let mut digests = std::collections::HashMap::new();
+    for_each_media(source, bundle, wanted, |rel, reader| {
+        let mut sink = Hashing::new(std::io::sink());
+        std::io::copy(reader, &mut sink).map_err(|e| read_error(source, e))?;
+        digests.insert(rel.to_string(), sink.finish().1);
+        Ok(())
+    })?;
+    Ok(digests)
+}
+
+/// A writer that hashes what goes through it.
+struct Hashing<W> {
+    inner: W,
+    hasher: sha2::Sha256,
+}
+
+impl<W: std::io::Write> Hashing<W> {
+    fn new(inner: W) -> Self {
+        Hashing {
+            inner,
+            hasher: sha2::Digest::new(),
+        }
+    }
+
+    fn finish(self) -> (W, String) {
+        (self.inner, hex::encode(sha2::Digest::finalize(self.hasher)))
+    }
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        sha2::Digest::update(&mut self.hasher, &buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Calls `visit` with each media file of the bundle whose path is in `wanted` (and that the
+/// bundle holds), read from the folder or the archive; links are never followed.
+fn for_each_media(
+    source: &Path,
+    bundle: &Bundle,
+    wanted: &BTreeSet<String>,
+    mut visit: impl FnMut(&str, &mut dyn Read) -> Result<(), BundleError>,
+) -> Result<(), BundleError> {
+    let mut visit = |rel: &str, reader: &mut dyn Read| -> Result<(), BundleError> {
+        validate::check_media_path(rel).map_err(|e| read_error(source, e))?;
+        visit(rel, reader)
     };
     if let Some(root) = &bundle.root {
         for rel in wanted {
+            if !bundle.media.contains(rel) {
+                continue;
+            }
             let path = root.join(rel);
             // Listed as a plain file by `read_dir`; a link put there since is still not followed.
             if fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_symlink()) {
@@ -279,7 +348,7 @@ pub fn copy_media(
                 ));
             }
             let mut f = fs::File::open(&path).map_err(|e| read_error(&path, e))?;
-            store(rel, &mut f)?;
+            visit(rel, &mut f)?;
         }
     } else {
         let file = fs::File::open(source).map_err(|e| read_error(source, e))?;
@@ -305,10 +374,10 @@ pub fn copy_media(
                 Some(at) if at == 0 || path[..at].ends_with('/') => path[at..].to_string(),
                 _ => continue,
             };
-            if wanted.contains(&rel) {
-                store(&rel, &mut entry)?;
+            if wanted.contains(&rel) && bundle.media.contains(&rel) {
+                visit(&rel, &mut entry)?;
             }
         }
     }
-    Ok(copied)
+    Ok(())
 }

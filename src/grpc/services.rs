@@ -53,6 +53,8 @@ pub fn status(e: Error) -> Status {
             }
             s
         }
+        Error::Timeout(m) => Status::deadline_exceeded(m),
+        Error::StorageFull(m) => Status::resource_exhausted(m),
         Error::Internal(cause) => {
             tracing::error!(%cause, "internal error");
             Status::internal("an internal error occurred; it has been logged")
@@ -946,6 +948,11 @@ mod tests {
                     message: "x".into(),
                     retry_after: Some(60),
                 },
+                tonic::Code::ResourceExhausted,
+            ),
+            (Error::Timeout("x".into()), tonic::Code::DeadlineExceeded),
+            (
+                Error::StorageFull("x".into()),
                 tonic::Code::ResourceExhausted,
             ),
             (

@@ -31,6 +31,8 @@ pub fn status_of(e: &Error) -> (StatusCode, &'static str) {
         Error::MethodNotAllowed(_) => (StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed"),
         Error::Invalid { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "invalid"),
         Error::QuotaExceeded { .. } => (StatusCode::TOO_MANY_REQUESTS, "quota_exceeded"),
+        Error::Timeout(_) => (StatusCode::REQUEST_TIMEOUT, "timeout"),
+        Error::StorageFull(_) => (StatusCode::SERVICE_UNAVAILABLE, "storage_full"),
         Error::Internal(_) => (StatusCode::INTERNAL_SERVER_ERROR, "internal"),
     }
 }
@@ -75,6 +77,11 @@ impl IntoResponse for ApiError {
                 .headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from(*seconds));
         }
+        if let Error::StorageFull(_) = &self.0 {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(60u32));
+        }
         response
     }
 }
@@ -116,6 +123,8 @@ mod tests {
                 },
                 429,
             ),
+            (Error::Timeout(String::new()), 408),
+            (Error::StorageFull(String::new()), 503),
             (Error::Internal(String::new()), 500),
         ];
         for (e, status) in cases {

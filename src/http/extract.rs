@@ -1,6 +1,7 @@
 //! What handlers take from a request, refused in the one error shape: the bearer token, query
 //! parameters (unknown ones refused, so a typo is not silently ignored), and bodies read within
-//! the size limit, gunzipped when they say so, and parsed as strict JSON or NDJSON.
+//! the size limit and deadline, gunzipped when they say so, and parsed as strict JSON or NDJSON;
+//! path parameters read in the same shape.
 
 use super::error::ApiError;
 use crate::error::{Detail, Error};
@@ -9,6 +10,7 @@ use axum::extract::FromRequestParts;
 use axum::http::{HeaderMap, header, request::Parts};
 use serde_json::Value;
 use std::collections::HashMap;
+use std::future::Future;
 use std::io::Read;
 use std::str::FromStr;
 
@@ -30,6 +32,24 @@ impl<S: Send + Sync> FromRequestParts<S> for Bearer {
             .filter(|t| !t.is_empty())
             .ok_or(Error::Unauthenticated)?;
         Ok(Bearer(Some(token.to_string())))
+    }
+}
+
+/// Path parameters, percent-decoded; one that is not UTF-8 once decoded (or otherwise cannot
+/// be read) is a 400 in the error shape, not axum's plain-text rejection.
+pub struct Path<T>(pub T);
+
+impl<S: Send + Sync, T: serde::de::DeserializeOwned + Send> FromRequestParts<S> for Path<T> {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        match axum::extract::Path::<T>::from_request_parts(parts, state).await {
+            Ok(axum::extract::Path(value)) => Ok(Path(value)),
+            Err(rejection) => {
+                let text: String = rejection.body_text().chars().take(200).collect();
+                Err(Error::BadRequest(format!("the path cannot be read: {text}")).into())
+            }
+        }
     }
 }
 
@@ -97,6 +117,71 @@ impl Params {
     }
 }
 
+/// A request body that fails once `deadline` has passed, however slowly its bytes trickle in:
+/// `server.body_timeout_s` bounds how long one request can hold its connection and memory.
+pub struct Deadline {
+    inner: Body,
+    sleep: std::pin::Pin<Box<tokio::time::Sleep>>,
+}
+
+impl Deadline {
+    pub fn new(inner: Body, timeout: std::time::Duration) -> Deadline {
+        Deadline {
+            inner,
+            sleep: Box::pin(tokio::time::sleep(timeout)),
+        }
+    }
+}
+
+/// The error a [`Deadline`] body ends with.
+#[derive(Debug)]
+pub struct BodyTimeout;
+
+impl std::fmt::Display for BodyTimeout {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the request body did not arrive in time")
+    }
+}
+
+impl std::error::Error for BodyTimeout {}
+
+impl http_body::Body for Deadline {
+    type Data = bytes::Bytes;
+    type Error = axum::BoxError;
+
+    fn poll_frame(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
+        if self.sleep.as_mut().poll(cx).is_ready() && !self.inner.is_end_stream() {
+            return std::task::Poll::Ready(Some(Err(Box::new(BodyTimeout))));
+        }
+        std::pin::Pin::new(&mut self.inner)
+            .poll_frame(cx)
+            .map_err(Into::into)
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.inner.is_end_stream()
+    }
+
+    fn size_hint(&self) -> http_body::SizeHint {
+        self.inner.size_hint()
+    }
+}
+
+/// Whether a body error is a [`Deadline`]'s.
+fn timed_out(e: &axum::Error) -> bool {
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(e);
+    while let Some(s) = source {
+        if s.is::<BodyTimeout>() {
+            return true;
+        }
+        source = s.source();
+    }
+    false
+}
+
 /// Reads a body of at most `limit` bytes, decompressing it if it is gzip-encoded (and then
 /// holding the decompressed size to the same limit, so that a small bomb cannot blow up).
 pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Vec<u8>, Error> {
@@ -109,9 +194,13 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(too_large());
     }
-    let raw = axum::body::to_bytes(body, limit)
-        .await
-        .map_err(|_| too_large())?;
+    let raw = axum::body::to_bytes(body, limit).await.map_err(|e| {
+        if timed_out(&e) {
+            Error::Timeout("the request body did not arrive within server.body_timeout_s".into())
+        } else {
+            too_large()
+        }
+    })?;
     let encoding = headers
         .get(header::CONTENT_ENCODING)
         .and_then(|v| v.to_str().ok())

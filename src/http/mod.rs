@@ -16,12 +16,12 @@ use crate::store::ItemFilter;
 use axum::Json;
 use axum::Router;
 use axum::body::Body;
-use axum::extract::{Path, Request, State};
+use axum::extract::{Request, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use error::{ApiError, ApiResult};
-use extract::{Bearer, Params};
+use extract::{Bearer, Params, Path};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
@@ -70,6 +70,7 @@ pub fn router(service: Service) -> Router {
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
+        .layer(axum::middleware::from_fn_with_state(service.clone(), body_deadline))
         .with_state(service)
         .layer(
             TraceLayer::new_for_http().make_span_with(|req: &Request| {
@@ -86,6 +87,18 @@ pub fn router(service: Service) -> Router {
         .layer(tower_http::catch_panic::CatchPanicLayer::custom(panic_response))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+}
+
+/// Gives every request body `server.body_timeout_s` from the request's arrival: a client that
+/// trickles its body gets a 408 instead of holding the connection.
+async fn body_deadline(
+    State(s): State<Service>,
+    request: Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let timeout = std::time::Duration::from_secs(s.config().server.body_timeout_s);
+    let request = request.map(|body| Body::new(extract::Deadline::new(body, timeout)));
+    next.run(request).await
 }
 
 /// Counts a request and its latency under its route template.

@@ -108,9 +108,11 @@ impl Dims {
 pub struct MediaInput {
     /// `frame` (a video frame, 4 FPS) or `image` (the current image).
     pub kind: &'static str,
-    /// The path the item gives (inside the bundle).
+    /// The path the item gives: inside the bundle for an open split, the served name for an
+    /// evaluation item (whose paths are never shown).
     pub path: String,
-    /// Where the server serves it, relative to the server's root; empty offline.
+    /// Where the server serves it (`/api/v1/media/{benchmark}/{name}`), relative to the
+    /// server's root; empty when the file is not held.
     pub url: String,
 }
 
@@ -134,7 +136,7 @@ pub struct Context<'a> {
     pub domain: Domain,
     /// For a grounding item: 2D or 3D (`None` for multiple choice).
     pub dims: Option<Dims>,
-    /// Maps a media path to its URL (`|_| String::new()` offline).
+    /// Maps a media path to its URL (`""` for a file that is not held).
     pub media_url: &'a dyn Fn(&str) -> String,
 }
 
@@ -179,6 +181,51 @@ pub fn media(item: &Item, media_url: &dyn Fn(&str) -> String) -> Vec<MediaInput>
             url: media_url(p),
         })
         .collect()
+}
+
+/// The name the server serves a media file under: the first 32 hex digits (128 bits) of the
+/// SHA-256 of its content, and its path's extension in lower case (`bin` when it has none of
+/// at most 8 letters and digits). It says nothing of the sample, the frame's order or its time,
+/// which the bundle's path (`media/s0001/000013.png`) tells: with such names, the frame after a
+/// planning item's last one is not one guessed URL away.
+pub fn media_name(digest: &str, path: &str) -> String {
+    let ext = path
+        .rsplit_once('.')
+        .map(|(stem, ext)| (stem, ext.to_ascii_lowercase()))
+        .filter(|(stem, ext)| {
+            !stem.ends_with('/')
+                && (1..=8).contains(&ext.len())
+                && ext.bytes().all(|b| b.is_ascii_alphanumeric())
+        })
+        .map_or_else(|| "bin".to_string(), |(_, ext)| ext);
+    let hash: String = digest.chars().take(32).collect();
+    format!("{hash}.{ext}")
+}
+
+/// An evaluation item's public JSON with its media paths (`input.frames`, `input.image`)
+/// replaced by the names they are served under, `""` for a file that is not held: what the API
+/// and an offline prompt show of it, so that no path tells the sample, order or time of a frame.
+pub fn hide_media_paths(item: &mut serde_json::Value, name_of: &dyn Fn(&str) -> Option<String>) {
+    let Some(input) = item
+        .get_mut("input")
+        .and_then(serde_json::Value::as_object_mut)
+    else {
+        return;
+    };
+    let hide = |v: &mut serde_json::Value| {
+        if let Some(path) = v.as_str().filter(|p| !p.is_empty()) {
+            *v = serde_json::Value::String(name_of(path).unwrap_or_default());
+        }
+    };
+    if let Some(frames) = input
+        .get_mut("frames")
+        .and_then(serde_json::Value::as_array_mut)
+    {
+        frames.iter_mut().for_each(hide);
+    }
+    if let Some(image) = input.get_mut("image") {
+        hide(image);
+    }
 }
 
 /// Renders an item's prompt in `style`, asking for points in `coord_mode`.
@@ -269,6 +316,26 @@ mod tests {
             dims,
             media_url: &|p| format!("/m/{p}"),
         }
+    }
+
+    #[test]
+    fn media_names_say_nothing_of_the_path_but_its_type() {
+        let digest = "ab".repeat(32);
+        let name = super::media_name(&digest, "media/s0001/000013.PNG");
+        assert_eq!(name, format!("{}.png", "ab".repeat(16)));
+        assert!(super::media_name(&digest, "media/s1/frame").ends_with(".bin"));
+        assert!(super::media_name(&digest, "media/s1/.hidden").ends_with(".bin"));
+        assert!(super::media_name(&digest, "media/a.b/c").ends_with(".bin"));
+    }
+
+    #[test]
+    fn evaluation_paths_are_replaced_by_names() {
+        let mut item = serde_json::json!({"input": {"frames": ["media/s1/000.png", "media/s1/001.png"], "image": ""}});
+        super::hide_media_paths(&mut item, &|p| {
+            (p == "media/s1/000.png").then(|| "n0.png".into())
+        });
+        assert_eq!(item["input"]["frames"], serde_json::json!(["n0.png", ""]));
+        assert_eq!(item["input"]["image"], "");
     }
 
     #[test]

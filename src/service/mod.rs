@@ -23,9 +23,11 @@ use std::sync::Arc;
 use tokio::sync::Mutex;
 
 mod loading;
+mod media;
 mod prompts;
 mod rewards;
 mod versions;
+pub use media::MediaNames;
 pub use prompts::media_url;
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use versions::BenchmarkRef;
@@ -44,6 +46,8 @@ struct Inner {
     config: Config,
     /// Scoring sets by benchmark version, built on first use (versions never change).
     sets: Mutex<HashMap<i64, Arc<ScoringSet>>>,
+    /// The served names of each version's media, built on first use.
+    media_names: Mutex<HashMap<i64, Arc<MediaNames>>>,
     /// One lock per team, so that a quota check and the insert it allows are not interleaved.
     team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
     /// Leaderboards by what they rank, with the board generation (of their version and split)
@@ -329,6 +333,7 @@ impl Service {
                 store,
                 config,
                 sets: Mutex::new(HashMap::new()),
+                media_names: Mutex::new(HashMap::new()),
                 team_locks: Mutex::new(HashMap::new()),
                 boards: Mutex::new(HashMap::new()),
                 board_locks: Mutex::new(HashMap::new()),
@@ -455,8 +460,12 @@ impl Service {
         } else {
             None
         };
+        let names = self.media_names(version).await?;
         Ok(ItemsPage {
-            items: rows.into_iter().map(item_json).collect(),
+            items: rows
+                .into_iter()
+                .map(|r| media::shown_item(r, &names))
+                .collect(),
             next_cursor,
         })
     }
@@ -468,26 +477,8 @@ impl Service {
 
     /// One item of a resolved version.
     pub async fn item_of(&self, version: &BenchmarkVersion, id: &str) -> Result<Value> {
-        Ok(item_json(
-            self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?,
-        ))
-    }
-
-    /// Where a media file of a benchmark version is kept on disk.
-    pub async fn media_file(
-        &self,
-        benchmark: &BenchmarkRef,
-        path: &str,
-    ) -> Result<std::path::PathBuf> {
-        crate::bundle::validate::check_media_path(path).map_err(Error::NotFound)?;
-        let version = self.resolve(benchmark).await?;
-        let file = self
-            .inner
-            .store
-            .media(version.pk, path)
-            .await?
-            .ok_or_else(|| Error::NotFound(format!("no media `{path}`")))?;
-        Ok(std::path::Path::new(&self.inner.config.media.root).join(file.stored_as))
+        let row = self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?;
+        Ok(media::shown_item(row, &*self.media_names(version).await?))
     }
 
     /// The team a bearer token belongs to, for everything but rewards: a reward-scoped token
@@ -677,7 +668,11 @@ impl Service {
 
         let set = self.scoring_set(&version).await?;
         let records_json = serde_json::to_string(&request.predictions).map_err(Error::internal)?;
+        let digests = counted.then(|| answer_digests(&set, &request.predictions));
         let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        if let Some(digests) = &digests {
+            self.check_changed(team, &version, digests).await?;
+        }
         let scores = self
             .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
             .await?;
@@ -702,6 +697,7 @@ impl Service {
                     scores: stored,
                     idempotency_key: idempotency_key.map(|k| scoped_key(&version, k)),
                     request_hash,
+                    answer_digests: digests,
                 },
                 counted.then(|| (crate::store::timestamp(day_start), quota_check)),
             )
@@ -719,6 +715,39 @@ impl Service {
             row: record.row,
             fingerprint: record.fingerprint,
         }))
+    }
+
+    /// Refuses an eval submission that changes fewer than `quotas.eval_min_changed` answers of
+    /// one of the team's earlier eval submissions of the version: before scoring, at no quota.
+    async fn check_changed(
+        &self,
+        team: &Team,
+        version: &BenchmarkVersion,
+        digests: &[u8],
+    ) -> Result<()> {
+        let min = self.inner.config.quotas.eval_min_changed as usize;
+        if min == 0 {
+            return Ok(());
+        }
+        for (id, earlier) in self
+            .inner
+            .store
+            .eval_answer_digests(team.pk, version.pk)
+            .await?
+        {
+            let changed = changed_answers(digests, &earlier);
+            if changed < min {
+                return Err(Error::invalid(
+                    format!(
+                        "this evaluation submission changes {changed} answers of your submission \
+                         `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
+                         two submissions cannot single out items. Nothing was scored or counted."
+                    ),
+                    Vec::new(),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The refusal of a team's eval submission when it has made `today` of them today (UTC)
@@ -1023,9 +1052,15 @@ impl Service {
             .filter(|r| r.entry)
             .map(|r| (r.team_pk, model_name(r)))
             .collect();
+        // Eval figures finer than Table 1's cells (a domain or horizon breakdown) are shown for
+        // baselines only: any exact figure over part of a cell, from two submissions a team
+        // controls, pins the one item they differ in there (docs/security.md, "Scores as an
+        // oracle"). Baselines are flagged by the admins, never by a team.
+        let breakdown = split == Split::Eval && filter != BoardFilter::default();
         for record in records {
             if record.fingerprint != set.fingerprint
                 || (!record.entry && entries.contains(&(record.team_pk, model_name(&record))))
+                || (breakdown && !record.baseline)
             {
                 continue;
             }
@@ -1269,12 +1304,65 @@ fn stored_scores(
 }
 
 /// An item as the API shows it: its public part, with its truth for the open splits.
-fn item_json(row: crate::store::ItemRow) -> Value {
-    let mut item = row.public;
-    if let (Some(obj), Some(Value::Object(truth))) = (item.as_object_mut(), row.truth) {
-        obj.extend(truth);
+/// The answer digests of a submission's records: `(item position u32, hash u64)` little-endian,
+/// by position; a record's hash covers everything but `item` and `meta` (which scoring
+/// ignores), so an answer changes exactly when what is scored changes. Records of unknown
+/// items are left out (the submission is refused for them anyway).
+fn answer_digests(set: &ScoringSet, records: &[Value]) -> Vec<u8> {
+    let mut pairs: Vec<(u32, u64)> = records
+        .iter()
+        .filter_map(|v| {
+            let obj = v.as_object()?;
+            let pos = set.position(obj.get("item")?.as_str()?)? as u32;
+            let mut body = obj.clone();
+            body.remove("item");
+            body.remove("meta");
+            let digest = Sha256::digest(Value::Object(body).to_string().as_bytes());
+            let hash = u64::from_le_bytes(digest[..8].try_into().ok()?);
+            Some((pos, hash))
+        })
+        .collect();
+    pairs.sort_unstable();
+    pairs
+        .iter()
+        .flat_map(|(pos, hash)| pos.to_le_bytes().into_iter().chain(hash.to_le_bytes()))
+        .collect()
+}
+
+/// How many items two digest lists answer differently: answered in one only, or with other
+/// answers (a digest list that cannot be read counts every item of the other as changed).
+fn changed_answers(a: &[u8], b: &[u8]) -> usize {
+    let read = |d: &[u8]| -> Vec<(u32, u64)> {
+        d.chunks_exact(12)
+            .map(|c| {
+                let (pos, hash) = c.split_at(4);
+                (
+                    u32::from_le_bytes(pos.try_into().unwrap_or_default()),
+                    u64::from_le_bytes(hash.try_into().unwrap_or_default()),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (read(a), read(b));
+    let (mut i, mut j, mut changed) = (0, 0, 0);
+    while i < a.len() && j < b.len() {
+        match a[i].0.cmp(&b[j].0) {
+            std::cmp::Ordering::Less => {
+                changed += 1;
+                i += 1;
+            }
+            std::cmp::Ordering::Greater => {
+                changed += 1;
+                j += 1;
+            }
+            std::cmp::Ordering::Equal => {
+                changed += usize::from(a[i].1 != b[j].1);
+                i += 1;
+                j += 1;
+            }
+        }
     }
-    item
+    changed + (a.len() - i) + (b.len() - j)
 }
 
 /// An idempotency key as stored: scoped to the benchmark version (and, by the table's unique
@@ -1297,4 +1385,28 @@ fn request_hash(r: &SubmitRequest) -> String {
     hex::encode(Sha256::digest(
         metrics::fingerprint::canonical_json(&v).as_bytes(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::changed_answers;
+
+    fn digests(pairs: &[(u32, u64)]) -> Vec<u8> {
+        pairs
+            .iter()
+            .flat_map(|(p, h)| p.to_le_bytes().into_iter().chain(h.to_le_bytes()))
+            .collect()
+    }
+
+    #[test]
+    fn changed_answers_count_other_answers_and_items_answered_in_one_only() {
+        let a = digests(&[(0, 1), (1, 2), (3, 4)]);
+        assert_eq!(changed_answers(&a, &a), 0);
+        assert_eq!(changed_answers(&a, &digests(&[(0, 1), (1, 9), (3, 4)])), 1);
+        assert_eq!(
+            changed_answers(&a, &digests(&[(0, 1), (2, 2), (3, 4), (7, 0)])),
+            3
+        );
+        assert_eq!(changed_answers(&a, &[]), 3);
+    }
 }

@@ -2,7 +2,7 @@
 //! from the public item. A grounding item's 2D or 3D comes from the scoring set, which knows the
 //! target of every split; nothing else of the truth reaches the text.
 
-use super::{BenchmarkRef, Service};
+use super::{BenchmarkRef, MediaNames, Service};
 use crate::domain::{CoordMode, Domain, Item};
 use crate::error::{Error, Result};
 use crate::metrics::{AnswerKey, ScoringSet};
@@ -46,21 +46,22 @@ impl Service {
         coord_mode: CoordMode,
     ) -> Result<Vec<Prompt>> {
         let set = self.scoring_set(version).await?;
+        let names = self.media_names(version).await?;
         items
             .iter()
-            .map(|v| render_public(v, &set, benchmark, style, coord_mode))
+            .map(|v| render_public(v, &set, &names, benchmark, style, coord_mode))
             .collect()
     }
 }
 
-/// Where the server serves a media path of `benchmark` (relative to its root): of the version
-/// a request pinned, or (with none) of the current one, so that an unpinned prompt is the same
-/// text online and offline.
-pub fn media_url(benchmark: &str, version: Option<&str>, path: &str) -> String {
+/// Where the server serves the media file of `benchmark` that is served as `name`
+/// (`protocol::media_name`), relative to its root: of the version a request pinned, or (with
+/// none) of the current one, so that an unpinned prompt is the same text online and offline.
+pub fn media_url(benchmark: &str, version: Option<&str>, name: &str) -> String {
     let url = format!(
         "/api/v1/media/{}/{}",
         encode(benchmark, false),
-        encode(path, true)
+        encode(name, false)
     );
     match version {
         Some(v) => format!("{url}?version={}", encode(v, false)),
@@ -84,6 +85,7 @@ fn encode(s: &str, keep_slash: bool) -> String {
 fn render_public(
     v: &Value,
     set: &ScoringSet,
+    names: &MediaNames,
     benchmark: &BenchmarkRef,
     style: Style,
     coord_mode: CoordMode,
@@ -102,7 +104,11 @@ fn render_public(
             AnswerKey::Grounding { target, .. } => Some(Dims::of(target)),
             AnswerKey::Choice { .. } => None,
         });
-    let url = |p: &str| media_url(&benchmark.id, benchmark.version.as_deref(), p);
+    let url = |p: &str| {
+        names.served(p).map_or_else(String::new, |name| {
+            media_url(&benchmark.id, benchmark.version.as_deref(), name)
+        })
+    };
     Ok(protocol::render(
         &item,
         style,
@@ -120,12 +126,12 @@ mod tests {
     #[test]
     fn media_urls_are_encoded() {
         assert_eq!(
-            super::media_url("demo", None, "media/a b/001.png"),
-            "/api/v1/media/demo/media/a%20b/001.png"
+            super::media_url("a b", None, "0f.png"),
+            "/api/v1/media/a%20b/0f.png"
         );
         assert_eq!(
-            super::media_url("demo", Some("v 2"), "media/a.png"),
-            "/api/v1/media/demo/media/a.png?version=v%202"
+            super::media_url("demo", Some("v 2"), "0f.png"),
+            "/api/v1/media/demo/0f.png?version=v%202"
         );
     }
 }

@@ -23,12 +23,23 @@ pub struct BenchmarkVersion {
     pub current: bool,
 }
 
-/// A media file of a version: the path items give, where it is kept, its size.
+/// A media file of a version: the path items give, where it is kept, its size, and the
+/// SHA-256 (hex) of its content, which names it when it is served.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MediaFile {
     pub path: String,
     pub stored_as: String,
     pub bytes: u64,
+    pub digest: String,
+}
+
+/// A media file that an item lists: its path, where it is kept, and its content's SHA-256
+/// when it is known (files imported before digests were kept have none until first served).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ListedMedia {
+    pub path: String,
+    pub stored_as: String,
+    pub digest: Option<String>,
 }
 
 /// Which items a listing wants.
@@ -284,12 +295,13 @@ impl Store {
         }
         for m in media {
             sqlx::query(
-                "INSERT INTO media (version_pk, path, stored_as, bytes) VALUES (?, ?, ?, ?)",
+                "INSERT INTO media (version_pk, path, stored_as, bytes, digest) VALUES (?, ?, ?, ?, ?)",
             )
             .bind(pk)
             .bind(&m.path)
             .bind(&m.stored_as)
             .bind(m.bytes as i64)
+            .bind(&m.digest)
             .execute(&mut *tx)
             .await?;
         }
@@ -512,19 +524,37 @@ impl Store {
         item_row(&r)
     }
 
-    /// Where a media file of a version is kept.
-    pub async fn media(&self, version_pk: i64, path: &str) -> Result<Option<MediaFile>> {
-        let row = sqlx::query(
-            "SELECT path, stored_as, bytes FROM media WHERE version_pk = ? AND path = ?",
+    /// The media files of a version that an item lists (its frames or its image): the only
+    /// ones the server serves.
+    pub async fn listed_media(&self, version_pk: i64) -> Result<Vec<ListedMedia>> {
+        let rows: Vec<(String, String, Option<String>)> = sqlx::query_as(
+            "SELECT path, stored_as, digest FROM media WHERE version_pk = ?1 AND path IN (
+                 SELECT f.value FROM items, json_each(items.public, '$.input.frames') AS f
+                 WHERE items.version_pk = ?1
+                 UNION
+                 SELECT json_extract(public, '$.input.image') FROM items WHERE version_pk = ?1)",
         )
         .bind(version_pk)
-        .bind(path)
-        .fetch_optional(&self.pool)
+        .fetch_all(&self.pool)
         .await?;
-        Ok(row.map(|r| MediaFile {
-            path: r.get("path"),
-            stored_as: r.get("stored_as"),
-            bytes: r.get::<i64, _>("bytes") as u64,
-        }))
+        Ok(rows
+            .into_iter()
+            .map(|(path, stored_as, digest)| ListedMedia {
+                path,
+                stored_as,
+                digest,
+            })
+            .collect())
+    }
+
+    /// Records the content digest of a media file imported before digests were kept.
+    pub async fn set_media_digest(&self, version_pk: i64, path: &str, digest: &str) -> Result<()> {
+        sqlx::query("UPDATE media SET digest = ? WHERE version_pk = ? AND path = ?")
+            .bind(digest)
+            .bind(version_pk)
+            .bind(path)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
     }
 }

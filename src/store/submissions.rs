@@ -35,6 +35,9 @@ pub struct NewSubmission {
     pub scores: Vec<StoredScore>,
     pub idempotency_key: Option<String>,
     pub request_hash: Option<String>,
+    /// For an eval submission: `(item position u32, answer hash u64)` little-endian, by
+    /// position (`service::answer_digests`).
+    pub answer_digests: Option<Vec<u8>>,
 }
 
 /// A stored submission, without its predictions and scores.
@@ -149,8 +152,8 @@ impl Store {
         }
         let pk: i64 = sqlx::query(
             "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
-                 created_at, metrics, fingerprint, row, idempotency_key, request_hash)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING pk",
+                 created_at, metrics, fingerprint, row, idempotency_key, request_hash, answer_digests)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING pk",
         )
         .bind(&s.id)
         .bind(s.version_pk)
@@ -166,6 +169,7 @@ impl Store {
         .bind(serde_json::to_string(&s.row).map_err(Error::internal)?)
         .bind(&s.idempotency_key)
         .bind(&s.request_hash)
+        .bind(&s.answer_digests)
         .fetch_one(&mut *tx)
         .await
         .map_err(|e| match e {
@@ -243,6 +247,23 @@ impl Store {
         .fetch_one(&self.pool)
         .await?;
         Ok((today as u64, total as u64))
+    }
+
+    /// The answer digests of a team's earlier eval submissions of a version (those that have
+    /// them), by submission id.
+    pub async fn eval_answer_digests(
+        &self,
+        team_pk: i64,
+        version_pk: i64,
+    ) -> Result<Vec<(String, Vec<u8>)>> {
+        Ok(sqlx::query_as(
+            "SELECT id, answer_digests FROM submissions WHERE team_pk = ? AND version_pk = ? \
+             AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
+        )
+        .bind(team_pk)
+        .bind(version_pk)
+        .fetch_all(&self.pool)
+        .await?)
     }
 
     /// The submissions a leaderboard may rank: public, not hidden, of one version and split.

@@ -58,6 +58,8 @@ impl TestServer {
             .into_owned();
         config.media.root = dir.path().join("media").to_string_lossy().into_owned();
         config.server.http_addr = "127.0.0.1:0".into();
+        // Tests submit one case's predictions many times; tests/security.rs checks the rule.
+        config.quotas.eval_min_changed = 0;
         tune(&mut config);
         let store = Store::open(Path::new(&config.database.path)).await.unwrap();
         for path in bundles {
@@ -225,6 +227,8 @@ pub fn command(dir: &Path) -> Command {
         .env("CHRONOGRAPH__SERVER__GRPC_ADDR", "127.0.0.1:0")
         .env("CHRONOGRAPH__QUOTAS__EVAL_PER_DAY", "100000")
         .env("CHRONOGRAPH__QUOTAS__EVAL_TOTAL", "100000")
+        // Tests submit one case's predictions many times; tests/security.rs checks the rule.
+        .env("CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED", "0")
         .env("CHRONOGRAPH__LOG__LEVEL", "warn")
         .env("CHRONOGRAPH__DEMO__LOAD", "false")
         .arg("--config")
