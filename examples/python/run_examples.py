@@ -42,7 +42,10 @@ def main():
     work = pathlib.Path(tempfile.mkdtemp(prefix="chronograph-examples-"))
     env = dict(os.environ, CHRONOGRAPH__DATABASE__PATH=str(work / "cg.db"), CHRONOGRAPH__MEDIA__ROOT=str(work / "media"),
                CHRONOGRAPH__SERVER__HTTP_ADDR="127.0.0.1:0", CHRONOGRAPH__SERVER__GRPC_ADDR="127.0.0.1:0",
-               CHRONOGRAPH__LOG__LEVEL="warn")
+               CHRONOGRAPH__LOG__LEVEL="warn",
+               # The same completions are submitted twice, directly and by eval_loop.py, to check
+               # that both paths give one row: quotas.eval_min_changed would refuse the second.
+               CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED="0")
     cli = [str(binary), "--config", str(work / "absent.toml")]
     subprocess.run(cli + ["import", str(CASE / "bundle")], env=env, check=True, capture_output=True)
     token = subprocess.run(cli + ["team", "create", "examples"], env=env, check=True, capture_output=True, text=True).stdout.strip()
