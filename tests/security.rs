@@ -1321,3 +1321,26 @@ async fn slow_idle_and_half_open_clients_cost_bounded_time_and_connections() {
         started.elapsed()
     );
 }
+
+#[test]
+fn commands_that_open_one_new_database_at_once_all_succeed() {
+    // Each would run the migrations; without taking turns, the later ones failed on a table
+    // the first had created ("table benchmark_versions already exists").
+    for _ in 0..3 {
+        let dir = tempfile::tempdir().unwrap();
+        let children: Vec<_> = (0..6)
+            .map(|i| {
+                command(dir.path())
+                    .args(["team", "create", &format!("team-{i}")])
+                    .stdout(std::process::Stdio::piped())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        for child in children {
+            let out = child.wait_with_output().unwrap();
+            assert!(out.status.success(), "{}", text(&out.stderr));
+        }
+    }
+}

@@ -44,7 +44,13 @@ impl Store {
             .map_err(|e| {
                 Error::internal(format!("cannot open the database {}: {e}", path.display()))
             })?;
+        // Two processes opening one new database at once (two imports, a command beside a
+        // starting server) would both run the migrations, and the second fail on a table the
+        // first created: they take turns by a lock file beside the database. Where it cannot
+        // be made (a replica's read-only folder), nothing migrates there anyway.
+        let lock = migration_lock(path).await?;
         MIGRATOR.run(&pool).await?;
+        drop(lock);
         Ok(Store { pool })
     }
 
@@ -122,4 +128,23 @@ pub fn timestamp(t: time::OffsetDateTime) -> String {
 /// The time now, as stored.
 pub fn now() -> String {
     timestamp(time::OffsetDateTime::now_utc())
+}
+
+/// The lock that serializes migrations of the database at `path` across processes: the file
+/// `DATABASE.migrate-lock`, locked until the returned handle is dropped; `None` where the file
+/// cannot be created.
+async fn migration_lock(path: &Path) -> Result<Option<std::fs::File>> {
+    let lock_path = format!("{}.migrate-lock", path.display());
+    let Ok(file) = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock_path)
+    else {
+        return Ok(None);
+    };
+    tokio::task::spawn_blocking(move || file.lock().map(|()| Some(file)))
+        .await
+        .map_err(Error::internal)?
+        .map_err(|e| Error::internal(format!("cannot lock {lock_path}: {e}")))
 }
