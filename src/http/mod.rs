@@ -96,6 +96,10 @@ async fn body_deadline(
     request: Request,
     next: axum::middleware::Next,
 ) -> Response {
+    // A request without a body (most GETs) needs no timer.
+    if http_body::Body::is_end_stream(request.body()) {
+        return next.run(request).await;
+    }
     let timeout = std::time::Duration::from_secs(s.config().server.body_timeout_s);
     let request = request.map(|body| Body::new(extract::Deadline::new(body, timeout)));
     next.run(request).await

@@ -45,9 +45,21 @@ impl Service {
     /// The served names of a version's media, built on first use. Files imported before
     /// digests were kept are hashed here, once, and their digests stored.
     pub(crate) async fn media_names(&self, version: &BenchmarkVersion) -> Result<Arc<MediaNames>> {
-        let mut cache = self.inner.media_names.lock().await;
-        if let Some(names) = cache.get(&version.pk) {
-            return Ok(names.clone());
+        // Every item page asks: a read lock, never held across an await.
+        let cached = || {
+            self.inner
+                .media_names
+                .read()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .get(&version.pk)
+                .cloned()
+        };
+        if let Some(names) = cached() {
+            return Ok(names);
+        }
+        let _building = self.inner.media_names_building.lock().await;
+        if let Some(names) = cached() {
+            return Ok(names);
         }
         let listed = self.inner.store.listed_media(version.pk).await?;
         let root = PathBuf::from(&self.inner.config.media.root);
@@ -81,7 +93,11 @@ impl Service {
             names.by_path.insert(file.path, name);
         }
         let names = Arc::new(names);
-        cache.insert(version.pk, names.clone());
+        self.inner
+            .media_names
+            .write()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .insert(version.pk, names.clone());
         Ok(names)
     }
 

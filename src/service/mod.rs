@@ -47,7 +47,9 @@ struct Inner {
     /// Scoring sets by benchmark version, built on first use (versions never change).
     sets: Mutex<HashMap<i64, Arc<ScoringSet>>>,
     /// The served names of each version's media, built on first use.
-    media_names: Mutex<HashMap<i64, Arc<MediaNames>>>,
+    media_names: std::sync::RwLock<HashMap<i64, Arc<MediaNames>>>,
+    /// Held while a version's media names are built, so that they are built once.
+    media_names_building: Mutex<()>,
     /// One lock per team, so that a quota check and the insert it allows are not interleaved.
     team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
     /// Leaderboards by what they rank, with the board generation (of their version and split)
@@ -333,7 +335,8 @@ impl Service {
                 store,
                 config,
                 sets: Mutex::new(HashMap::new()),
-                media_names: Mutex::new(HashMap::new()),
+                media_names: std::sync::RwLock::new(HashMap::new()),
+                media_names_building: Mutex::new(()),
                 team_locks: Mutex::new(HashMap::new()),
                 boards: Mutex::new(HashMap::new()),
                 board_locks: Mutex::new(HashMap::new()),
@@ -1309,17 +1312,33 @@ fn stored_scores(
 /// ignores), so an answer changes exactly when what is scored changes. Records of unknown
 /// items are left out (the submission is refused for them anyway).
 fn answer_digests(set: &ScoringSet, records: &[Value]) -> Vec<u8> {
+    use std::hash::Hasher;
+    /// Feeds what serde_json writes straight into the hasher, with no string in between.
+    struct Feed(rustc_hash::FxHasher);
+    impl std::io::Write for Feed {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.0.write(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
     let mut pairs: Vec<(u32, u64)> = records
         .iter()
         .filter_map(|v| {
             let obj = v.as_object()?;
             let pos = set.position(obj.get("item")?.as_str()?)? as u32;
-            let mut body = obj.clone();
-            body.remove("item");
-            body.remove("meta");
-            let digest = Sha256::digest(Value::Object(body).to_string().as_bytes());
-            let hash = u64::from_le_bytes(digest[..8].try_into().ok()?);
-            Some((pos, hash))
+            // Keys in order (serde_json's map is sorted), each with its value, but `item` and
+            // `meta`: a fast hash, since a collision can only refuse the team's own submission.
+            let mut feed = Feed(rustc_hash::FxHasher::default());
+            for (key, value) in obj.iter().filter(|(k, _)| *k != "item" && *k != "meta") {
+                feed.0.write(key.as_bytes());
+                feed.0.write_u8(0);
+                serde_json::to_writer(&mut feed, value).ok()?;
+                feed.0.write_u8(0);
+            }
+            Some((pos, feed.0.finish()))
         })
         .collect();
     pairs.sort_unstable();
