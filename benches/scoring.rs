@@ -3,7 +3,7 @@
 //! completions), generated deterministically here, scored on one core and across cores.
 //! Run with `cargo bench --bench scoring`; docs/benchmarks.md records the figures.
 
-mod workload;
+use chronograph_testkit::workload;
 
 use chronograph::domain::*;
 use chronograph::metrics::params::MetricParams;

@@ -5,8 +5,7 @@
 //!
 //!     cargo run --release --example mixed_load -- HTTP GRPC CLIENTS SECONDS TOKEN [TOKEN...]
 
-#[path = "../tests/common/load.rs"]
-mod load;
+use chronograph_testkit::load;
 
 use std::time::Duration;
 

@@ -1,12 +1,11 @@
-//! Writes the scoring workload (benches/workload.rs) as files for load tests: a bundle
+//! Writes the scoring workload (crates/chronograph-testkit/src/workload.rs) as files for load tests: a bundle
 //! (`bundle/`) with its 1,811 evaluation items, the predictions (`predictions.jsonl`), and a
 //! ready submission body (`submission.json`).
 //!
 //!     cargo run --release --example workload -- /tmp/workload        # eval items (submissions)
 //!     cargo run --release --example workload -- /tmp/rl-workload rl  # rl items (rewards)
 
-#[path = "../benches/workload.rs"]
-mod workload;
+use chronograph_testkit::workload;
 
 use serde_json::json;
 use std::io::Write;

@@ -3,7 +3,7 @@
 //! changes (the leaderboard, the submissions and the database's row counts are compared before
 //! and after).
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{TestServer, conformance, submission_body};

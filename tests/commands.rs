@@ -3,7 +3,7 @@
 //! `team create|list`, `token rotate|create`, `benchmark list|promote`, `leaderboard` in every format, `rescore` after a
 //! parameter change; and that a running server sees what they did without a restart.
 
-mod common;
+use chronograph_testkit as common;
 
 use common::{command, conformance, start_server, submission_body};
 use serde_json::Value;

@@ -3,7 +3,7 @@
 //! submission must be there with its row; no submission may be there in part; and
 //! `PRAGMA integrity_check` must say ok. Five rounds, each killing at another moment.
 
-mod common;
+use chronograph_testkit as common;
 
 use common::{import_with_teams, start_server as start, submission_body};
 use serde_json::Value;

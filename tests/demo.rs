@@ -1,7 +1,7 @@
 //! The demo benchmark: determinism, the paper's shape, import validation, the template engine's
 //! distractor property, the baselines' scores, and a fresh `serve` that loads it all.
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::demo::templates::{self, Body, TEMPLATES, View};
 use chronograph::demo::{self, Baseline, DemoBundle, camera, world};

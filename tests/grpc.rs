@@ -2,7 +2,7 @@
 //! every RPC and its status codes, and the contracts: the same predictions over HTTP and gRPC
 //! give identical rows, and RewardService rewards equal the scorer's per-item rewards.
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{TestServer, conformance, read_jsonl, submission_body};

@@ -3,7 +3,7 @@
 //! copy (leaderboards, rewards over gRPC) and refuses every change; gRPC calls are counted in
 //! `/metrics` by method and code.
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{TestServer, conformance, read_jsonl, spawn_server, submission_body};

@@ -4,7 +4,7 @@
 //! columns, the compare view, a submission's page, keyboard focus on a figure, phone width, and
 //! saves the screenshot the README shows (docs/leaderboard.png).
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::demo::{self, Baseline};
 use fantoccini::{Client, ClientBuilder, Locator};

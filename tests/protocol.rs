@@ -5,7 +5,7 @@
 //! right answer and, for the graph style, format 1. And the text is the same over HTTP, gRPC and
 //! the offline command line.
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::demo;
 use chronograph::domain::{BenchItem, Category, CoordMode, Item, Setting, Target};

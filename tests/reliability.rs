@@ -3,7 +3,7 @@
 //! over loopback. No request may fail and no acknowledged submission may be lost. The long
 //! version is `examples/mixed_load.rs` (docs/benchmarks.md).
 
-mod common;
+use chronograph_testkit as common;
 
 use common::load::{self, Load};
 use std::time::Duration;

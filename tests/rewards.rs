@@ -4,7 +4,7 @@
 //! reply names its version and fingerprint; a bare `/get_reward` label that two benchmarks hold
 //! is refused naming both; a reward token scores and can do nothing else.
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{TestServer, conformance, read_jsonl};

@@ -5,7 +5,7 @@
 //! weights that overflow, prediction records with misspelt keys, and `compare` as a probe of
 //! other teams' private submissions.
 
-mod common;
+use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{TestServer, command, conformance, import_with_teams, start_server, submission_body};

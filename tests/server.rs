@@ -2,7 +2,7 @@
 //! every error code, quotas, idempotency, NDJSON and gzip, filters, exports, and the rule that
 //! evaluation truth never leaves the server.
 
-mod common;
+use chronograph_testkit as common;
 
 use common::{TestServer, conformance, differences, submission_body};
 use serde_json::{Value, json};

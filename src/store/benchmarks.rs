@@ -2,7 +2,7 @@
 //! items (public columns apart from truth), media files.
 
 use super::{Store, now};
-use crate::bundle::Bundle;
+use crate::bundle::{Bundle, MediaFile};
 use crate::domain::{BenchItem, Category, Domain, Horizon, Item, Setting, Split};
 use crate::error::{Error, Result};
 use serde_json::{Value, json};
@@ -21,16 +21,6 @@ pub struct BenchmarkVersion {
     pub imported_at: String,
     /// Whether requests that name no version are served this one.
     pub current: bool,
-}
-
-/// A media file of a version: the path items give, where it is kept, its size, and the
-/// SHA-256 (hex) of its content, which names it when it is served.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MediaFile {
-    pub path: String,
-    pub stored_as: String,
-    pub bytes: u64,
-    pub digest: String,
 }
 
 /// A media file that an item lists: its path, where it is kept, and its content's SHA-256

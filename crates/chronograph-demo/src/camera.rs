@@ -4,7 +4,7 @@
 //! into camera coordinates `[x, y, z]` in metres (x right, y down, z forward) and back, and
 //! builds the 2D and 3D grounding boxes of a node of a given size.
 
-use crate::domain::Target;
+use chronograph_core::domain::Target;
 use nalgebra::{Matrix3, Vector3};
 
 /// Image width and height in pixels of every demo frame.

@@ -239,6 +239,16 @@ pub fn referenced_media(bundle: &Bundle) -> BTreeSet<String> {
     paths
 }
 
+/// A media file of a version: the path items give, where it is kept, its size, and the
+/// SHA-256 (hex) of its content, which names it when it is served.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MediaFile {
+    pub path: String,
+    pub stored_as: String,
+    pub bytes: u64,
+    pub digest: String,
+}
+
 /// Copies the media files of a bundle (those present) into `dest`, keeping their relative
 /// paths, and hashes each as it goes; returns the path, where it is kept relative to the media
 /// root, its size and the SHA-256 of its content for each. `prefix` is where `dest` lies
@@ -249,7 +259,7 @@ pub fn copy_media(
     dest: &Path,
     prefix: &str,
     mut progress: impl FnMut(u64),
-) -> Result<Vec<crate::store::MediaFile>, BundleError> {
+) -> Result<Vec<MediaFile>, BundleError> {
     let mut copied = Vec::new();
     for_each_media(source, bundle, &bundle.media, |rel, reader| {
         let target = dest.join(rel);
@@ -261,7 +271,7 @@ pub fn copy_media(
         let bytes = std::io::copy(reader, &mut out).map_err(|e| read_error(&target, e))?;
         let (out, digest) = out.finish();
         out.sync_all().map_err(|e| read_error(&target, e))?;
-        copied.push(crate::store::MediaFile {
+        copied.push(MediaFile {
             path: rel.to_string(),
             stored_as: format!("{prefix}/{rel}"),
             bytes,

@@ -6,8 +6,6 @@
 //! docs/benchmarks.md). It needs nothing but the server's public API and team tokens: answers and
 //! completions come from the `sft` and `rl` items, whose truth is public.
 
-#![allow(dead_code)]
-
 use chronograph::grpc::pb;
 use pb::reward_service_client::RewardServiceClient;
 use rand::rngs::ChaCha8Rng;

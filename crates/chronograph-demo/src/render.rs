@@ -5,7 +5,7 @@
 
 use super::camera::{HEIGHT, WIDTH};
 use super::world::Look;
-use crate::domain::{NodeKind, State};
+use chronograph_core::domain::{NodeKind, State};
 use image::{ImageEncoder, Rgb, RgbImage};
 
 fn fill(img: &mut RgbImage, x0: i64, y0: i64, x1: i64, y1: i64, c: Rgb<u8>) {

@@ -13,12 +13,12 @@ pub mod render;
 pub mod templates;
 pub mod world;
 
-use crate::domain::record::{ItemInput, SampleMedia, Target};
-use crate::domain::{
+use chronograph_core::domain::record::{ItemInput, SampleMedia, Target};
+use chronograph_core::domain::{
     BenchmarkInfo, Category, Domain, Evidence, Horizon, Item, Letter, Reference, Sample, Setting,
     Split, State, Trace,
 };
-use crate::metrics::text::choice_key;
+use chronograph_core::metrics::text::choice_key;
 use rand::rngs::ChaCha8Rng;
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{RngExt, SeedableRng};
@@ -190,7 +190,7 @@ fn slice(trace: &Trace, from: usize, to: usize) -> Trace {
     let actions = trace.actions[from..to]
         .iter()
         .enumerate()
-        .map(|(k, a)| crate::domain::Action {
+        .map(|(k, a)| chronograph_core::domain::Action {
             index: k as u64,
             ..a.clone()
         })
@@ -552,7 +552,7 @@ pub fn generate(seed: u64) -> DemoBundle {
              the paper's evaluation-set shape (1,811 items in 13 cells, 202 samples), sft and rl \
              splits in its proportions, one rendered frame per graph state."
         ),
-        metrics: crate::metrics::METRICS_VERSION.into(),
+        metrics: chronograph_core::metrics::METRICS_VERSION.into(),
     };
     let mut bundle = DemoBundle {
         seed,

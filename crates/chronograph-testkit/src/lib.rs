@@ -1,9 +1,11 @@
-//! A real chronograph server for tests: a temporary SQLite file, a bundle imported through the
-//! store, teams with tokens, the HTTP server on port 0, and a reqwest client.
-
-#![allow(dead_code)]
+//! The test helpers of chronograph, shared by its tests, benches and examples (a dev-only
+//! crate, never a dependency of the server): a real server for tests (a temporary SQLite file,
+//! a bundle imported through the store, teams with tokens, the HTTP server on port 0, and a
+//! reqwest client), the `chronograph` binary run on a temporary folder, the mixed load of
+//! docs/benchmarks.md (`load`) and the scoring workload (`workload`).
 
 pub mod load;
+pub mod workload;
 
 use chronograph::config::Config;
 use chronograph::service::Service;
@@ -13,10 +15,29 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
+/// The root of the `chronograph` package: the workspace root, two folders above this crate.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A conformance case's folder in `tests/conformance/`.
 pub fn conformance(case: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/conformance")
-        .join(case)
+    root().join("tests/conformance").join(case)
+}
+
+/// The `chronograph` binary that cargo built beside the running test, bench or example
+/// (`target/<profile>/chronograph`; test executables run from `target/<profile>/deps`, examples
+/// from `target/<profile>/examples`). `CHRONOGRAPH_BIN` overrides it.
+pub fn binary() -> PathBuf {
+    if let Some(path) = std::env::var_os("CHRONOGRAPH_BIN") {
+        return PathBuf::from(path);
+    }
+    let exe = std::env::current_exe().expect("the running executable's path");
+    let profile = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("a test executable inside target/<profile>/deps");
+    profile.join(format!("chronograph{}", std::env::consts::EXE_SUFFIX))
 }
 
 /// The records of a JSON Lines file.
@@ -219,7 +240,7 @@ pub fn differences(path: &str, expected: &Value, actual: &Value) -> Vec<String> 
 
 /// The `chronograph` binary working on a database and media root in `dir`, listening on port 0.
 pub fn command(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_chronograph"));
+    let mut c = Command::new(binary());
     c.current_dir(dir)
         .env("CHRONOGRAPH__DATABASE__PATH", dir.join("cg.db"))
         .env("CHRONOGRAPH__MEDIA__ROOT", dir.join("media"))

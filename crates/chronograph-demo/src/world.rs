@@ -9,7 +9,7 @@
 //! their support and placed ones gain a new one. Every state of the episode becomes a graph
 //! state G_k with 3D centres `[u, v, z]` in one fixed camera (data.md §2).
 
-use crate::domain::{Action, Domain, Edge, Horizon, Node, NodeKind, State, Trace};
+use chronograph_core::domain::{Action, Domain, Edge, Horizon, Node, NodeKind, State, Trace};
 use rand::RngExt;
 use rand::rngs::ChaCha8Rng;
 use rand::seq::{IndexedRandom, SliceRandom};

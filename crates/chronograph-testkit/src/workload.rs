@@ -3,8 +3,6 @@
 //! raw completions), generated deterministically. Shared by `benches/scoring.rs` and
 //! `examples/workload.rs` (which writes it out as a bundle and a submission for load tests).
 
-#![allow(dead_code)]
-
 use chronograph::domain::*;
 use chronograph::metrics::bootstrap::SplitMix;
 use serde_json::{Value, json};

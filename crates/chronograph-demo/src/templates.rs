@@ -7,7 +7,9 @@
 
 use super::camera;
 use super::world::{Look, OBJECT_VOCAB, PART_VOCAB, STATE_VOCAB, VERBS};
-use crate::domain::{Action, Category, Domain, Evidence, Node, Setting, State, Target, Trace};
+use chronograph_core::domain::{
+    Action, Category, Domain, Evidence, Node, Setting, State, Target, Trace,
+};
 
 /// What a template looks at: a reference trace and the state that is "now" in it.
 #[derive(Clone, Copy, Debug)]
@@ -1377,7 +1379,7 @@ pub fn template(id: &str) -> Option<&'static Template> {
 pub fn blocked_keys(truths: &[String]) -> Vec<String> {
     truths
         .iter()
-        .map(|t| crate::metrics::text::choice_key(t.strip_prefix('~').unwrap_or(t)))
+        .map(|t| chronograph_core::metrics::text::choice_key(t.strip_prefix('~').unwrap_or(t)))
         .collect()
 }
 

@@ -1,0 +1,19 @@
+//! The core of chronograph: what ChronoGraphBench is and how it is scored, with no I/O beyond
+//! reading a bundle or a predictions file it is handed. The server, the command line and the
+//! demo generator all stand on it; it knows nothing of an async runtime, a database or a
+//! transport, and the workspace makes that a rule (`cargo tree -p chronograph-core` names none).
+//!
+//! Arrows run one way, each module importing only those below it:
+//! `submission` → `bundle` → `protocol` → `metrics` → `domain`.
+
+/// Benchmark bundles: reading folders and archives, validating every record.
+pub mod bundle;
+/// The benchmark's own types: vocabularies, traces, items, predictions, scores.
+pub mod domain;
+/// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.
+pub mod metrics;
+/// The evaluation protocol: prompt templates in three styles, the media of each item, and
+/// finding a completion inside a trainer's query.
+pub mod protocol;
+/// Predictions files read into records and checked against a split.
+pub mod submission;

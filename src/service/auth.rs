@@ -1,0 +1,53 @@
+//! Who is calling: the one bearer parser both transports use, team tokens by scope, the
+//! administrator's token, and the one rule of who may see a submission.
+
+use super::Service;
+use crate::error::{Error, Result};
+use crate::store::{Scope, Team};
+use sha2::{Digest, Sha256};
+
+impl Service {
+    /// The team a bearer token belongs to, for everything but rewards: a reward-scoped token
+    /// is refused here, so a route reaches a reward token only by asking for it
+    /// (`authenticate_reward`).
+    pub async fn authenticate(&self, token: Option<&str>) -> Result<Team> {
+        let team = self.authenticate_reward(token).await?;
+        match team.scope {
+            Scope::Full => Ok(team),
+            Scope::Reward => Err(Error::Forbidden(
+                "this token is scoped to rewards (RewardService, /get_reward): use the team's \
+                 own token"
+                    .into(),
+            )),
+        }
+    }
+
+    /// The team of a token of any scope: for the reward routes only.
+    pub async fn authenticate_reward(&self, token: Option<&str>) -> Result<Team> {
+        let token = token.ok_or(Error::Unauthenticated)?;
+        self.inner
+            .store
+            .team_by_token(token)
+            .await?
+            .ok_or(Error::Unauthenticated)
+    }
+
+    /// Checks an administrator's bearer token against `admin.token` (in constant time).
+    pub fn authorize_admin(&self, token: Option<&str>) -> Result<()> {
+        use subtle::ConstantTimeEq;
+        let expected = self.inner.config.admin.token.as_bytes();
+        if expected.is_empty() {
+            return Err(Error::Forbidden(
+                "administration over HTTP is disabled: set admin.token (the command line always works)".into(),
+            ));
+        }
+        let given = token.ok_or(Error::Unauthenticated)?.as_bytes();
+        let expected_hash = Sha256::digest(expected);
+        let given_hash = Sha256::digest(given);
+        if bool::from(expected_hash.ct_eq(&given_hash)) {
+            Ok(())
+        } else {
+            Err(Error::Unauthenticated)
+        }
+    }
+}

@@ -1,0 +1,156 @@
+//! Listing benchmarks and their items: summaries, pages of items with their cursors, one
+//! item. Items of the eval split are shown without their truth (`media::shown_item`).
+
+use super::{BenchmarkRef, BenchmarkSummary, OPEN_SPLITS, Service, media};
+use crate::error::{Error, Result};
+use crate::store::{BenchmarkVersion, ItemFilter};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// A page of items.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct ItemsPage {
+    /// Items as in data.md §3 with `split`, `domain`, `horizon`; eval items without
+    /// `answer`, `target`, `reference`.
+    #[schema(value_type = Vec<Object>)]
+    pub items: Vec<Value>,
+    pub next_cursor: Option<String>,
+}
+
+/// The cursor of the item after position `pos` of a version.
+pub(super) fn cursor_after(version_pk: i64, pos: i64) -> String {
+    format!("v{version_pk}p{pos}")
+}
+
+/// The position a cursor continues after, if it is of `version_pk`.
+pub(super) fn parse_cursor(cursor: &str, version_pk: i64) -> Result<i64> {
+    let shown: String = cursor.chars().take(64).collect();
+    let (version, pos) = cursor
+        .strip_prefix('v')
+        .and_then(|c| c.split_once('p'))
+        .and_then(|(v, p)| Some((v.parse::<i64>().ok()?, p.parse::<i64>().ok()?)))
+        .filter(|&(_, p)| p >= 0)
+        .ok_or_else(|| {
+            Error::BadRequest(format!("`{shown}` is not a cursor this server gave out"))
+        })?;
+    if version != version_pk {
+        return Err(Error::BadRequest(
+            "the cursor is of another version of the benchmark (it was promoted since): list \
+             again from the start, or pin ?version="
+                .into(),
+        ));
+    }
+    Ok(pos)
+}
+
+/// The largest page of items.
+pub const MAX_PAGE: u32 = 500;
+
+/// The page size when none is asked for.
+pub const DEFAULT_PAGE: u32 = 50;
+
+impl Service {
+    /// Every imported version, newest first, each saying whether it is current.
+    pub async fn benchmarks(&self) -> Result<Vec<BenchmarkSummary>> {
+        let mut out = Vec::new();
+        for v in self.inner.store.versions().await? {
+            out.push(self.summary(v).await?);
+        }
+        Ok(out)
+    }
+
+    /// A version with its item counts.
+    pub async fn summary(&self, v: BenchmarkVersion) -> Result<BenchmarkSummary> {
+        Ok(BenchmarkSummary {
+            splits: self.inner.store.split_counts(v.pk).await?,
+            id: v.benchmark,
+            name: v.name,
+            version: v.version,
+            description: v.description,
+            metrics: v.metrics,
+            current: v.current,
+        })
+    }
+
+    /// A page of items, eval items without their truth.
+    pub async fn items(
+        &self,
+        benchmark: &BenchmarkRef,
+        filter: &ItemFilter,
+        cursor: Option<&str>,
+        limit: Option<u32>,
+    ) -> Result<ItemsPage> {
+        let limit = limit.unwrap_or(DEFAULT_PAGE);
+        if limit == 0 || limit > MAX_PAGE {
+            return Err(Error::BadRequest(format!(
+                "limit must be 1 to {MAX_PAGE}, not {limit}"
+            )));
+        }
+        let version = self.resolve(benchmark).await?;
+        self.items_page(&version, filter, cursor, limit).await
+    }
+
+    /// A page of a resolved version's items. A cursor names its version, so that paging
+    /// through a promote never mixes two versions' items.
+    pub(super) async fn items_page(
+        &self,
+        version: &BenchmarkVersion,
+        filter: &ItemFilter,
+        cursor: Option<&str>,
+        limit: u32,
+    ) -> Result<ItemsPage> {
+        let after = cursor.map(|c| parse_cursor(c, version.pk)).transpose()?;
+        // One more than asked tells whether there is a next page.
+        let mut rows = self
+            .inner
+            .store
+            .items(version.pk, filter, after, limit + 1, &OPEN_SPLITS)
+            .await?;
+        let next_cursor = if rows.len() > limit as usize {
+            rows.truncate(limit as usize);
+            rows.last().map(|r| cursor_after(version.pk, r.pos))
+        } else {
+            None
+        };
+        let names = self.media_names(version).await?;
+        Ok(ItemsPage {
+            items: rows
+                .into_iter()
+                .map(|r| media::shown_item(r, &names))
+                .collect(),
+            next_cursor,
+        })
+    }
+
+    pub async fn item(&self, benchmark: &BenchmarkRef, id: &str) -> Result<Value> {
+        let version = self.resolve(benchmark).await?;
+        self.item_of(&version, id).await
+    }
+
+    /// One item of a resolved version.
+    pub async fn item_of(&self, version: &BenchmarkVersion, id: &str) -> Result<Value> {
+        let row = self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?;
+        Ok(media::shown_item(row, &*self.media_names(version).await?))
+    }
+
+    /// Every item of a resolved version that passes `filter`, in order (eval items without
+    /// their truth).
+    pub async fn all_items(
+        &self,
+        version: &BenchmarkVersion,
+        filter: &ItemFilter,
+    ) -> Result<Vec<Value>> {
+        let mut out = Vec::new();
+        let mut cursor: Option<String> = None;
+        loop {
+            let page = self
+                .items_page(version, filter, cursor.as_deref(), MAX_PAGE)
+                .await?;
+            out.extend(page.items);
+            match page.next_cursor {
+                Some(c) => cursor = Some(c),
+                None => return Ok(out),
+            }
+        }
+    }
+}

@@ -1,0 +1,301 @@
+//! Leaderboards and comparisons: rows ranked per split (and filter), cached by the board
+//! generation they were computed at, with bootstrap intervals and paired tests.
+
+use super::{BenchmarkRef, ModelInfo, Service};
+use crate::domain::{Cell, Domain, Figure, Horizon, Row, Split};
+use crate::error::{Error, Result};
+use crate::metrics::ScoringSet;
+use crate::metrics::aggregate::{self, Scored};
+use crate::store::{StoredScore, SubmissionRecord};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// Which part of a split a leaderboard ranks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct BoardFilter {
+    pub domain: Option<Domain>,
+    pub horizon: Option<Horizon>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(super) struct BoardKey {
+    version_pk: i64,
+    split: Split,
+    filter: BoardFilter,
+}
+
+/// One ranked row.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct BoardRow {
+    pub rank: u32,
+    pub submission: String,
+    pub team: String,
+    #[schema(value_type = ModelInfo)]
+    pub model: Value,
+    pub baseline: bool,
+    pub row: Row,
+    /// 95% intervals (×100) of `overall`, each track and each cell, keyed like the row.
+    #[schema(value_type = BTreeMap<String, Vec<f64>>)]
+    pub ci: BTreeMap<String, [f64; 2]>,
+}
+
+/// A leaderboard (data.md §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Leaderboard {
+    pub benchmark: String,
+    pub version: String,
+    pub split: Split,
+    pub fingerprint: String,
+    pub rows: Vec<BoardRow>,
+}
+
+/// One figure compared between two submissions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct FigureDelta {
+    pub a: f64,
+    pub b: f64,
+    /// `a - b`, ×100.
+    pub delta: f64,
+    /// Paired-bootstrap two-sided p-value.
+    pub p_value: f64,
+    pub significant: bool,
+}
+
+/// Two submissions side by side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Comparison {
+    pub a: String,
+    pub b: String,
+    pub split: Split,
+    pub figures: BTreeMap<String, FigureDelta>,
+}
+
+impl Service {
+    /// The per-item answers and cells of a submission, restricted by a filter.
+    pub(super) async fn board_items(
+        &self,
+        set: &ScoringSet,
+        record: &SubmissionRecord,
+        filter: BoardFilter,
+    ) -> Result<Vec<(Cell, StoredScore)>> {
+        Ok(self
+            .inner
+            .store
+            .item_scores(record.pk)
+            .await?
+            .into_iter()
+            .filter_map(|s| {
+                let item = set.items.get(usize::try_from(s.pos).ok()?)?;
+                let keep = filter.domain.is_none_or(|d| d == item.domain)
+                    && filter.horizon.is_none_or(|h| h == item.horizon);
+                keep.then_some((item.cell, s))
+            })
+            .collect())
+    }
+
+    /// The leaderboard: public rows of the parameters in force, ranked by `overall`, with CIs.
+    pub async fn leaderboard(
+        &self,
+        benchmark: &BenchmarkRef,
+        split: Split,
+        filter: BoardFilter,
+    ) -> Result<Arc<Leaderboard>> {
+        let version = self.resolve(benchmark).await?;
+        let key = BoardKey {
+            version_pk: version.pk,
+            split,
+            filter,
+        };
+        // The split's generation changes with every change to its submissions, from any process.
+        let cached = |generation: i64| async move {
+            self.inner
+                .boards
+                .lock()
+                .await
+                .get(&key)
+                .filter(|(g, _)| *g == generation)
+                .map(|(_, board)| board.clone())
+        };
+        let generation = self.inner.store.board_generation(version.pk, split).await?;
+        if let Some(board) = cached(generation).await {
+            return Ok(board);
+        }
+        // One computation per stale board: the others wait for it and take its result.
+        let lock = self
+            .inner
+            .board_locks
+            .lock()
+            .await
+            .entry(key)
+            .or_default()
+            .clone();
+        let _computing = lock.lock().await;
+        let generation = self.inner.store.board_generation(version.pk, split).await?;
+        if let Some(board) = cached(generation).await {
+            return Ok(board);
+        }
+        let set = self.scoring_set(&version).await?;
+        let bootstrap = self.inner.config.leaderboard;
+        let mut rows = Vec::new();
+        let records = self.inner.store.board(version.pk, split).await?;
+        // Where a team marked an entry for a model name, that one stands alone for it.
+        let model_name = |r: &SubmissionRecord| {
+            r.model
+                .get("name")
+                .and_then(Value::as_str)
+                .unwrap_or("")
+                .to_string()
+        };
+        let entries: std::collections::HashSet<(i64, String)> = records
+            .iter()
+            .filter(|r| r.entry)
+            .map(|r| (r.team_pk, model_name(r)))
+            .collect();
+        // Eval figures finer than Table 1's cells (a domain or horizon breakdown) are shown for
+        // baselines only: any exact figure over part of a cell, from two submissions a team
+        // controls, pins the one item they differ in there (docs/security.md, "Scores as an
+        // oracle"). Baselines are flagged by the admins, never by a team.
+        let breakdown = split == Split::Eval && filter != BoardFilter::default();
+        for record in records {
+            if record.fingerprint != set.fingerprint
+                || (!record.entry && entries.contains(&(record.team_pk, model_name(&record))))
+                || (breakdown && !record.baseline)
+            {
+                continue;
+            }
+            let items = self.board_items(&set, &record, filter).await?;
+            let row = if filter == BoardFilter::default() {
+                record.row.clone()
+            } else {
+                aggregate::row(items.iter().map(|(cell, s)| Scored {
+                    cell: *cell,
+                    score: &s.score,
+                    missing: s.missing,
+                }))
+            };
+            let ci = tokio::task::spawn_blocking(move || {
+                let mut ci = BTreeMap::new();
+                for figure in Figure::all() {
+                    let values: Vec<f64> = items
+                        .iter()
+                        .filter(|(c, _)| figure.includes(*c))
+                        .map(|(_, s)| s.score.answer)
+                        .collect();
+                    if let Some(interval) = bootstrap.interval(&values) {
+                        ci.insert(figure.key(), interval);
+                    }
+                }
+                ci
+            })
+            .await
+            .map_err(Error::internal)?;
+            rows.push(BoardRow {
+                rank: 0,
+                submission: record.id,
+                team: record.team,
+                model: record.model,
+                baseline: record.baseline,
+                row,
+                ci,
+            });
+        }
+        rows.sort_by(|a, b| {
+            let (x, y) = (a.row.overall.unwrap_or(0.0), b.row.overall.unwrap_or(0.0));
+            y.total_cmp(&x)
+        });
+        for (i, r) in rows.iter_mut().enumerate() {
+            r.rank = i as u32 + 1;
+        }
+        let board = Arc::new(Leaderboard {
+            benchmark: version.benchmark,
+            version: version.version,
+            split,
+            fingerprint: set.fingerprint.clone(),
+            rows,
+        });
+        self.inner
+            .boards
+            .lock()
+            .await
+            .insert(key, (generation, board.clone()));
+        Ok(board)
+    }
+
+    /// Two public submissions of one benchmark and split, figure by figure.
+    pub async fn compare(&self, benchmark: &BenchmarkRef, a: &str, b: &str) -> Result<Comparison> {
+        let version = self.resolve(benchmark).await?;
+        let set = self.scoring_set(&version).await?;
+        let mut sides = Vec::new();
+        for id in [a, b] {
+            // A private, hidden or other version's submission answers exactly as one that does
+            // not exist, so that compare tells nothing of what is not on the board.
+            let absent = || {
+                Error::NotFound(format!(
+                    "no public submission `{}` of `{benchmark}`",
+                    id.chars().take(64).collect::<String>()
+                ))
+            };
+            let r = match self.inner.store.submission(id).await {
+                Ok(r) => r,
+                Err(Error::NotFound(_)) => return Err(absent()),
+                Err(e) => return Err(e),
+            };
+            if !r.public || r.hidden || r.version_pk != version.pk {
+                return Err(absent());
+            }
+            sides.push(r);
+        }
+        if sides[0].split != sides[1].split {
+            return Err(Error::BadRequest(format!(
+                "`{a}` is of split `{}` and `{b}` of `{}`: only one split compares",
+                sides[0].split, sides[1].split
+            )));
+        }
+        let split = sides[0].split;
+        let xa = self
+            .board_items(&set, &sides[0], BoardFilter::default())
+            .await?;
+        let xb = self
+            .board_items(&set, &sides[1], BoardFilter::default())
+            .await?;
+        let bootstrap = self.inner.config.leaderboard;
+        let figures = tokio::task::spawn_blocking(move || {
+            let mut out = BTreeMap::new();
+            for figure in Figure::all() {
+                let pick = |xs: &[(Cell, StoredScore)]| -> Vec<f64> {
+                    xs.iter()
+                        .filter(|(c, _)| figure.includes(*c))
+                        .map(|(_, s)| s.score.answer)
+                        .collect()
+                };
+                let (va, vb) = (pick(&xa), pick(&xb));
+                if va.is_empty() || va.len() != vb.len() {
+                    continue;
+                }
+                let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * 100.0;
+                let p_value = bootstrap.paired_p_value(&va, &vb).unwrap_or(1.0);
+                out.insert(
+                    figure.key(),
+                    FigureDelta {
+                        a: mean(&va),
+                        b: mean(&vb),
+                        delta: mean(&va) - mean(&vb),
+                        p_value,
+                        significant: p_value < 0.05,
+                    },
+                );
+            }
+            out
+        })
+        .await
+        .map_err(Error::internal)?;
+        Ok(Comparison {
+            a: a.into(),
+            b: b.into(),
+            split,
+            figures,
+        })
+    }
+}

@@ -1,0 +1,46 @@
+//! Scoring without storing (`POST /score`, `chronograph score` against a server).
+
+use super::{BenchmarkRef, Service};
+use crate::domain::{CoordMode, ItemScore, Row, Split};
+use crate::error::{Error, Result};
+use crate::store::Team;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// Scores of predictions that are not stored (`POST /score`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct ScoreReply {
+    pub items: Vec<ItemScore>,
+    pub row: Row,
+    pub fingerprint: String,
+}
+
+impl Service {
+    /// Scores predictions for sft or rl items and stores nothing; eval is refused.
+    pub async fn score(
+        &self,
+        _team: &Team,
+        benchmark: &BenchmarkRef,
+        split: Split,
+        coord_mode: CoordMode,
+        predictions: Vec<Value>,
+    ) -> Result<ScoreReply> {
+        if split == Split::Eval {
+            return Err(Error::Forbidden(
+                "eval predictions are scored only as submissions (they count against the quota)"
+                    .into(),
+            ));
+        }
+        let version = self.resolve(benchmark).await?;
+        let set = self.scoring_set(&version).await?;
+        let bodies = Self::read_records(&set, split, predictions)?;
+        let scores = self
+            .score_blocking(set.clone(), split, bodies, coord_mode)
+            .await?;
+        Ok(ScoreReply {
+            items: scores.items,
+            row: scores.row,
+            fingerprint: set.fingerprint.clone(),
+        })
+    }
+}

@@ -1,0 +1,370 @@
+//! Submitting: records read and matched to the split, scored off the async threads, and
+//! stored under the team's quota with idempotent retries.
+
+use super::digests::{answer_digests, changed_answers};
+use super::{BenchmarkRef, ModelInfo, Service};
+use crate::domain::{CoordMode, PredictionBody, Row, Split};
+use crate::error::{Detail, Error, Result};
+use crate::metrics::{self, ScoringSet};
+use crate::store::{BenchmarkVersion, NewSubmission, StoredScore, Team};
+use crate::submission;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// A submission as a client sends it (data.md §6); predictions are raw JSON records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubmitRequest {
+    pub split: Split,
+    pub model: ModelInfo,
+    pub coord_mode: CoordMode,
+    pub public: bool,
+    pub predictions: Vec<Value>,
+}
+
+/// The reply to a stored submission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct SubmitReply {
+    pub id: String,
+    pub row: Row,
+    pub fingerprint: String,
+}
+
+/// What `submit` did: stored a new submission, or found the first one for a retried key.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Submitted {
+    Created(SubmitReply),
+    Replayed(SubmitReply),
+}
+
+/// The most errors a refused submission lists (the message gives the total).
+pub const MAX_DETAILS: usize = 1000;
+
+pub(super) fn new_submission_id() -> Result<String> {
+    let mut bytes = [0u8; 12];
+    getrandom::fill(&mut bytes).map_err(Error::internal)?;
+    Ok(format!("sub_{}", hex::encode(bytes)))
+}
+
+/// The scores of a split as stored: each with its item's position in the set.
+pub(super) fn stored_scores(
+    set: &ScoringSet,
+    split: Split,
+    scores: &metrics::SplitScores,
+) -> Vec<StoredScore> {
+    let positions = set
+        .items
+        .iter()
+        .enumerate()
+        .filter(move |(_, it)| it.split == split)
+        .map(|(pos, _)| pos as i64);
+    positions
+        .zip(scores.items.iter().zip(&scores.missing))
+        .map(|(pos, (score, &missing))| StoredScore {
+            pos,
+            missing,
+            score: score.clone(),
+        })
+        .collect()
+}
+
+/// An idempotency key as stored: scoped to the benchmark version (and, by the table's unique
+/// index, the team), so that the same key sent to another benchmark or version is a new
+/// request, never a replay of a submission made against another. Keys stored before this
+/// scoping replay no more.
+pub(super) fn scoped_key(version: &BenchmarkVersion, key: &str) -> String {
+    format!("{}@{}\u{1f}{key}", version.benchmark, version.version)
+}
+
+/// The hash an idempotency key is bound to: the whole request, canonically.
+pub(super) fn request_hash(r: &SubmitRequest) -> String {
+    let v = serde_json::json!({
+        "split": r.split,
+        "model": r.model,
+        "coord_mode": r.coord_mode,
+        "public": r.public,
+        "predictions": r.predictions,
+    });
+    hex::encode(Sha256::digest(
+        metrics::fingerprint::canonical_json(&v).as_bytes(),
+    ))
+}
+
+impl Service {
+    /// Checks the records of a request and matches them to the items of its split.
+    pub(super) fn read_records(
+        set: &ScoringSet,
+        split: Split,
+        values: Vec<Value>,
+    ) -> Result<Vec<(usize, PredictionBody)>> {
+        let ids: Vec<Option<String>> = values
+            .iter()
+            .map(|v| v.get("item").and_then(Value::as_str).map(str::to_string))
+            .collect();
+        let detail = |e: crate::bundle::FieldError| Detail {
+            record: ids
+                .get(e.line.saturating_sub(1))
+                .cloned()
+                .flatten()
+                .unwrap_or_else(|| format!("predictions[{}]", e.line.saturating_sub(1))),
+            field: e.field,
+            message: e.message,
+        };
+        let mut records = Vec::with_capacity(values.len());
+        let mut errors = Vec::new();
+        for (i, v) in values.into_iter().enumerate() {
+            match submission::record_from_value(v, "predictions", i + 1) {
+                Ok(prediction) => records.push(submission::Record {
+                    line: i + 1,
+                    prediction,
+                }),
+                Err(e) => errors.extend(e),
+            }
+        }
+        // Every error in one reply: the records' shapes, and how the well-formed ones fit the
+        // split (unknown ids, duplicates, other splits), in record order.
+        let by_item = match submission::match_records("predictions", &records, set, split) {
+            Ok(by_item) if errors.is_empty() => by_item,
+            Ok(_) => Default::default(),
+            Err(e) => {
+                errors.extend(e);
+                Default::default()
+            }
+        };
+        if !errors.is_empty() {
+            errors.sort_by_key(|e| e.line);
+            let total = errors.len();
+            errors.truncate(MAX_DETAILS);
+            let message = if total > MAX_DETAILS {
+                format!(
+                    "{total} errors in the predictions (the first {MAX_DETAILS} listed); nothing was scored"
+                )
+            } else {
+                format!("{total} errors in the predictions; nothing was scored")
+            };
+            return Err(Error::invalid(
+                message,
+                errors.into_iter().map(detail).collect(),
+            ));
+        }
+        let mut bodies: Vec<Option<PredictionBody>> = records
+            .into_iter()
+            .map(|r| Some(r.prediction.body))
+            .collect();
+        Ok(by_item
+            .into_iter()
+            .filter_map(|(pos, r)| bodies[r].take().map(|b| (pos, b)))
+            .collect())
+    }
+
+    pub(super) async fn score_blocking(
+        &self,
+        set: Arc<ScoringSet>,
+        split: Split,
+        bodies: Vec<(usize, PredictionBody)>,
+        coord_mode: CoordMode,
+    ) -> Result<metrics::SplitScores> {
+        let scores = tokio::task::spawn_blocking(move || {
+            let predictions: HashMap<usize, &PredictionBody> =
+                bodies.iter().map(|(pos, b)| (*pos, b)).collect();
+            metrics::score_split(&set, split, &predictions, coord_mode)
+        })
+        .await
+        .map_err(Error::internal)?;
+        self.inner
+            .telemetry
+            .items_scored
+            .inc_by(scores.items.len() as u64);
+        Ok(scores)
+    }
+
+    /// Scores and stores a submission, in one transaction, before it is acknowledged.
+    pub async fn submit(
+        &self,
+        team: &Team,
+        benchmark: &BenchmarkRef,
+        request: SubmitRequest,
+        idempotency_key: Option<&str>,
+    ) -> Result<Submitted> {
+        self.writable()?;
+        self.store_submission(team, benchmark, request, idempotency_key, false)
+            .await
+    }
+
+    /// `submit`, or a baseline's submission (no quota, marked as a baseline).
+    pub(super) async fn store_submission(
+        &self,
+        team: &Team,
+        benchmark: &BenchmarkRef,
+        request: SubmitRequest,
+        idempotency_key: Option<&str>,
+        baseline: bool,
+    ) -> Result<Submitted> {
+        request.model.check("model")?;
+        let version = self.resolve(benchmark).await?;
+        // Only a request with a key can be replayed, so only it needs the hash.
+        let request_hash = idempotency_key.map(|_| request_hash(&request));
+        let team_lock = {
+            let mut locks = self.inner.team_locks.lock().await;
+            locks.entry(team.pk).or_default().clone()
+        };
+        let _serialized = team_lock.lock().await;
+
+        if let Some(key) = idempotency_key {
+            if key.is_empty() || key.len() > 200 {
+                return Err(Error::BadRequest(
+                    "Idempotency-Key must be 1 to 200 characters".into(),
+                ));
+            }
+            if let Some(first) = self
+                .inner
+                .store
+                .submission_by_key(team.pk, &scoped_key(&version, key))
+                .await?
+            {
+                return if first.request_hash == request_hash {
+                    Ok(Submitted::Replayed(SubmitReply {
+                        id: first.id,
+                        row: first.row,
+                        fingerprint: first.fingerprint,
+                    }))
+                } else {
+                    Err(Error::Conflict(format!(
+                        "Idempotency-Key `{key}` was used for another request ({})",
+                        first.id
+                    )))
+                };
+            }
+        }
+        // Checked here so that a team over its quota is refused before scoring, and again by
+        // the store inside the transaction that stores the submission, so that it holds across
+        // processes too.
+        let counted = request.split == Split::Eval && !baseline;
+        let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
+        let quota_check = |today: u64, total: u64| self.quota_error(team, today, total);
+        if counted {
+            let (today, total) = self
+                .inner
+                .store
+                .eval_counts(team.pk, &crate::store::timestamp(day_start))
+                .await?;
+            quota_check(today, total)?;
+        }
+
+        let set = self.scoring_set(&version).await?;
+        let records_json = serde_json::to_string(&request.predictions).map_err(Error::internal)?;
+        let digests = counted.then(|| answer_digests(&set, &request.predictions));
+        let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        if let Some(digests) = &digests {
+            self.check_changed(team, &version, digests).await?;
+        }
+        let scores = self
+            .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
+            .await?;
+        let stored = stored_scores(&set, request.split, &scores);
+        let record = self
+            .inner
+            .store
+            .insert_submission(
+                &NewSubmission {
+                    id: new_submission_id()?,
+                    version_pk: version.pk,
+                    team_pk: team.pk,
+                    split: request.split,
+                    model: serde_json::to_value(&request.model).map_err(Error::internal)?,
+                    coord_mode: request.coord_mode,
+                    public: request.public,
+                    baseline,
+                    metrics: metrics::METRICS_VERSION.into(),
+                    fingerprint: set.fingerprint.clone(),
+                    row: scores.row,
+                    records: records_json,
+                    scores: stored,
+                    idempotency_key: idempotency_key.map(|k| scoped_key(&version, k)),
+                    request_hash,
+                    answer_digests: digests,
+                },
+                counted.then(|| (crate::store::timestamp(day_start), quota_check)),
+            )
+            .await?;
+        self.inner
+            .telemetry
+            .submissions
+            .get_or_create(&crate::telemetry::SplitLabels {
+                split: record.split.to_string(),
+            })
+            .inc();
+        tracing::info!(submission = %record.id, team = %team.name, split = %record.split, "submission stored");
+        Ok(Submitted::Created(SubmitReply {
+            id: record.id,
+            row: record.row,
+            fingerprint: record.fingerprint,
+        }))
+    }
+
+    /// Refuses an eval submission that changes fewer than `quotas.eval_min_changed` answers of
+    /// one of the team's earlier eval submissions of the version: before scoring, at no quota.
+    pub(super) async fn check_changed(
+        &self,
+        team: &Team,
+        version: &BenchmarkVersion,
+        digests: &[u8],
+    ) -> Result<()> {
+        let min = self.inner.config.quotas.eval_min_changed as usize;
+        if min == 0 {
+            return Ok(());
+        }
+        for (id, earlier) in self
+            .inner
+            .store
+            .eval_answer_digests(team.pk, version.pk)
+            .await?
+        {
+            let changed = changed_answers(digests, &earlier);
+            if changed < min {
+                return Err(Error::invalid(
+                    format!(
+                        "this evaluation submission changes {changed} answers of your submission \
+                         `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
+                         two submissions cannot single out items. Nothing was scored or counted."
+                    ),
+                    Vec::new(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The refusal of a team's eval submission when it has made `today` of them today (UTC)
+    /// and `total` in all.
+    pub(super) fn quota_error(&self, team: &Team, today: u64, total: u64) -> Result<()> {
+        let quotas = &self.inner.config.quotas;
+        let now = time::OffsetDateTime::now_utc();
+        let day_start = now.replace_time(time::Time::MIDNIGHT);
+        if total >= u64::from(quotas.eval_total) {
+            return Err(Error::QuotaExceeded {
+                message: format!(
+                    "team `{}` has made all {} evaluation submissions it may make",
+                    team.name, quotas.eval_total
+                ),
+                retry_after: None,
+            });
+        }
+        if today >= u64::from(quotas.eval_per_day) {
+            let next_day = day_start + time::Duration::DAY;
+            let wait = (next_day - now).whole_seconds().max(1) as u64;
+            return Err(Error::QuotaExceeded {
+                message: format!(
+                    "team `{}` has made its {} evaluation submissions of today (UTC); the next one is allowed at {}",
+                    team.name,
+                    quotas.eval_per_day,
+                    crate::store::timestamp(next_day)
+                ),
+                retry_after: Some(wait),
+            });
+        }
+        Ok(())
+    }
+}
