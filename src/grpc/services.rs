@@ -62,15 +62,16 @@ pub fn status(e: Error) -> Status {
     }
 }
 
-/// The bearer token of a request's metadata.
-fn bearer<T>(request: &Request<T>) -> Option<String> {
-    request
+/// The bearer token of a request's metadata, by the one parser HTTP uses too: a malformed
+/// `authorization` entry is UNAUTHENTICATED, never read as an anonymous call.
+fn bearer<T>(request: &Request<T>) -> Result<Option<String>, Status> {
+    let header = request
         .metadata()
         .get("authorization")
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "))
-        .map(|t| t.trim().to_string())
-        .filter(|t| !t.is_empty())
+        .map(|v| v.as_encoded_bytes());
+    Ok(crate::service::bearer_token(header)
+        .map_err(status)?
+        .map(str::to_string))
 }
 
 fn parse<T: std::str::FromStr<Err = String>>(field: &str, value: &str) -> Result<T, Status> {
@@ -621,7 +622,7 @@ impl pb::submission_service_server::SubmissionService for Submissions {
     ) -> Result<Response<pb::SubmitResponse>, Status> {
         let team = self
             .0
-            .authenticate(bearer(&request).as_deref())
+            .authenticate(bearer(&request)?.as_deref())
             .await
             .map_err(status)?;
         let mut stream = request.into_inner();
@@ -697,7 +698,7 @@ impl pb::submission_service_server::SubmissionService for Submissions {
         &self,
         request: Request<pb::GetSubmissionRequest>,
     ) -> Result<Response<pb::Submission>, Status> {
-        let caller = match bearer(&request) {
+        let caller = match bearer(&request)? {
             Some(t) => Some(self.0.authenticate(Some(&t)).await.map_err(status)?),
             None => None,
         };
@@ -891,7 +892,7 @@ impl pb::reward_service_server::RewardService for Rewards {
         &self,
         request: Request<pb::ScoreRequest>,
     ) -> Result<Response<pb::ScoreResponse>, Status> {
-        let token = bearer(&request);
+        let token = bearer(&request)?;
         Ok(Response::new(
             Rewards::score(self, token.as_deref(), request.into_inner()).await?,
         ))
@@ -903,7 +904,7 @@ impl pb::reward_service_server::RewardService for Rewards {
         &self,
         request: Request<Streaming<pb::ScoreRequest>>,
     ) -> Result<Response<ScoreStream>, Status> {
-        let token = bearer(&request);
+        let token = bearer(&request)?;
         let this = self.clone();
         let mut input = request.into_inner();
         let (tx, rx) = tokio::sync::mpsc::channel(16);

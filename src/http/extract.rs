@@ -5,6 +5,7 @@
 
 use super::error::ApiError;
 use crate::error::{Detail, Error};
+use crate::service::bearer_token;
 use axum::body::Body;
 use axum::extract::FromRequestParts;
 use axum::http::{HeaderMap, header, request::Parts};
@@ -21,17 +22,8 @@ impl<S: Send + Sync> FromRequestParts<S> for Bearer {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
-        let Some(value) = parts.headers.get(header::AUTHORIZATION) else {
-            return Ok(Bearer(None));
-        };
-        let token = value
-            .to_str()
-            .ok()
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .map(str::trim)
-            .filter(|t| !t.is_empty())
-            .ok_or(Error::Unauthenticated)?;
-        Ok(Bearer(Some(token.to_string())))
+        let header = parts.headers.get(header::AUTHORIZATION).map(|v| v.as_bytes());
+        Ok(Bearer(bearer_token(header)?.map(str::to_string)))
     }
 }
 

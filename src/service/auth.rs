@@ -3,8 +3,38 @@
 
 use super::Service;
 use crate::error::{Error, Result};
-use crate::store::{Scope, Team};
+use crate::store::{Scope, SubmissionRecord, Team};
 use sha2::{Digest, Sha256};
+
+/// The token of an `Authorization` header (HTTP) or `authorization` metadata entry (gRPC):
+/// none when the request has no such header, the token of `Bearer <token>`, and
+/// `Unauthenticated` for anything else (another scheme, an empty token, bytes that are not
+/// text). Both transports call this one parser, so a malformed header is refused alike over
+/// both instead of being read as anonymous.
+pub fn bearer_token(header: Option<&[u8]>) -> Result<Option<&str>> {
+    let Some(value) = header else {
+        return Ok(None);
+    };
+    std::str::from_utf8(value)
+        .ok()
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
+        .map(Some)
+        .ok_or(Error::Unauthenticated)
+}
+
+/// Who may see a stored submission: its own team always; anyone else only while it is public
+/// and not hidden by an administrator. To everyone else it does not exist (404 on reading and
+/// on changing alike, so that neither tells a hidden or private submission from a missing one).
+pub(super) fn visible_to(record: &SubmissionRecord, caller: Option<&Team>) -> bool {
+    owns(record, caller) || (record.public && !record.hidden)
+}
+
+/// Whether the caller is the submission's team.
+pub(super) fn owns(record: &SubmissionRecord, caller: Option<&Team>) -> bool {
+    caller.is_some_and(|t| t.pk == record.team_pk)
+}
 
 impl Service {
     /// The team a bearer token belongs to, for everything but rewards: a reward-scoped token

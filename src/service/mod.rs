@@ -28,6 +28,7 @@ mod score;
 mod submissions;
 mod submit;
 mod versions;
+pub use auth::bearer_token;
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard};

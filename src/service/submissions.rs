@@ -1,6 +1,7 @@
 //! Reading and changing a stored submission: who sees what, and the owner's changes in one
 //! transaction.
 
+use super::auth::{owns, visible_to};
 use super::{ModelInfo, Service};
 use crate::domain::{CoordMode, ItemScore, Row, Split};
 use crate::error::{Detail, Error, Result};
@@ -50,10 +51,10 @@ impl Service {
     /// per-item scores only for the owner and never for the eval split.
     pub async fn submission(&self, id: &str, caller: Option<&Team>) -> Result<SubmissionView> {
         let record = self.inner.store.submission(id).await?;
-        let owner = caller.is_some_and(|t| t.pk == record.team_pk);
-        if !owner && (!record.public || record.hidden) {
+        if !visible_to(&record, caller) {
             return Err(Error::NotFound(format!("no submission `{id}`")));
         }
+        let owner = owns(&record, caller);
         let items = if owner && record.split != Split::Eval {
             Some(
                 self.inner
@@ -102,12 +103,15 @@ impl Service {
         patch: SubmissionPatch,
     ) -> Result<SubmissionView> {
         self.writable()?;
-        let record = self.inner.store.submission(id).await?;
-        // Another team's private submission does not exist for the caller (as for reading).
-        if record.team_pk != team.pk && !record.public {
+        // One transaction from the read to the last write: the change lands whole or not at
+        // all, and no concurrent change comes between its checks and its writes.
+        let mut tx = self.inner.store.begin_write().await?;
+        let record = tx.submission(id).await?;
+        // The one visibility rule: what the caller cannot read does not exist for changing.
+        if !visible_to(&record, Some(team)) {
             return Err(Error::NotFound(format!("no submission `{id}`")));
         }
-        if record.team_pk != team.pk {
+        if !owns(&record, Some(team)) {
             return Err(Error::Forbidden(format!(
                 "submission `{id}` is not your team's"
             )));
@@ -156,14 +160,16 @@ impl Service {
                 }],
             ));
         }
-        self.inner
-            .store
-            .update_submission(record.pk, patch.public, model.as_ref())
+        tx.update_submission(record.pk, patch.public, model.as_ref())
             .await?;
         if let Some(entry) = patch.entry {
-            let updated = self.inner.store.submission(id).await?;
-            self.inner.store.set_entry(&updated, entry).await?;
+            let updated = SubmissionRecord {
+                model: model.unwrap_or_else(|| record.model.clone()),
+                ..record
+            };
+            tx.set_entry(&updated, entry).await?;
         }
+        tx.commit().await?;
         self.submission(id, Some(team)).await
     }
 }

@@ -7,7 +7,7 @@ mod submissions;
 mod teams;
 
 pub use benchmarks::{BenchmarkVersion, ItemFilter, ItemRow, ListedMedia, split_item};
-pub use submissions::{NewSubmission, StoredScore, SubmissionRecord};
+pub use submissions::{NewSubmission, StoredScore, SubmissionRecord, WriteTx};
 pub use teams::{Scope, Team};
 
 use crate::error::{Error, Result};

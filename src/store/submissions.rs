@@ -278,55 +278,6 @@ impl Store {
         rows.iter().map(record_of).collect()
     }
 
-    /// Makes a submission public or private, renames its model.
-    pub async fn update_submission(
-        &self,
-        pk: i64,
-        public: Option<bool>,
-        model: Option<&Value>,
-    ) -> Result<()> {
-        if let Some(p) = public {
-            sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?")
-                .bind(p)
-                .bind(pk)
-                .execute(&self.pool)
-                .await?;
-        }
-        if let Some(m) = model {
-            sqlx::query("UPDATE submissions SET model = ? WHERE pk = ?")
-                .bind(m.to_string())
-                .bind(pk)
-                .execute(&self.pool)
-                .await?;
-        }
-        Ok(())
-    }
-
-    /// Makes a submission its team's entry for its model name, and no other of the team's
-    /// submissions of that model name, version and split; or stops it being the entry.
-    pub async fn set_entry(&self, record: &SubmissionRecord, entry: bool) -> Result<()> {
-        let mut tx = self.pool.begin().await?;
-        if entry {
-            sqlx::query(
-                "UPDATE submissions SET entry = 0 WHERE team_pk = ? AND version_pk = ? AND split = ?
-                 AND json_extract(model, '$.name') = json_extract(?, '$.name')",
-            )
-            .bind(record.team_pk)
-            .bind(record.version_pk)
-            .bind(record.split.as_str())
-            .bind(record.model.to_string())
-            .execute(&mut *tx)
-            .await?;
-        }
-        sqlx::query("UPDATE submissions SET entry = ? WHERE pk = ?")
-            .bind(entry)
-            .bind(record.pk)
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(())
-    }
-
     /// Sets the flags only an administrator may set.
     pub async fn set_flags(
         &self,
@@ -396,6 +347,86 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         tx.commit().await?;
+        Ok(())
+    }
+}
+
+/// One use case's reads and writes in one transaction (`Store::begin_write`): a submission's
+/// changes by its owner (PATCH) are read, checked and written under one write lock, so that
+/// they land together or not at all and no other writer comes between the check and the write.
+pub struct WriteTx(sqlx::Transaction<'static, sqlx::Sqlite>);
+
+impl Store {
+    /// Begins a write transaction with `BEGIN IMMEDIATE`: it holds the write lock from its first
+    /// read (no read-then-write upgrade that a concurrent writer could make fail).
+    pub async fn begin_write(&self) -> Result<WriteTx> {
+        Ok(WriteTx(self.pool.begin_with("BEGIN IMMEDIATE").await?))
+    }
+}
+
+impl WriteTx {
+    /// Commits every change made through this transaction.
+    pub async fn commit(self) -> Result<()> {
+        self.0.commit().await?;
+        Ok(())
+    }
+
+    /// A submission by id, read inside the transaction.
+    pub async fn submission(&mut self, id: &str) -> Result<SubmissionRecord> {
+        sqlx::query(select!("WHERE s.id = ?"))
+            .bind(id)
+            .fetch_optional(&mut *self.0)
+            .await?
+            .map(|r| record_of(&r))
+            .transpose()?
+            .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
+    }
+
+    /// Sets a submission's visibility and model info (those given).
+    pub async fn update_submission(
+        &mut self,
+        pk: i64,
+        public: Option<bool>,
+        model: Option<&Value>,
+    ) -> Result<()> {
+        if let Some(p) = public {
+            sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?")
+                .bind(p)
+                .bind(pk)
+                .execute(&mut *self.0)
+                .await?;
+        }
+        if let Some(m) = model {
+            sqlx::query("UPDATE submissions SET model = ? WHERE pk = ?")
+                .bind(m.to_string())
+                .bind(pk)
+                .execute(&mut *self.0)
+                .await?;
+        }
+        Ok(())
+    }
+
+    /// Makes a submission its team's entry for its model name (as `record.model` names it), and
+    /// no other of the team's submissions of that model name, version and split; or stops it
+    /// being the entry.
+    pub async fn set_entry(&mut self, record: &SubmissionRecord, entry: bool) -> Result<()> {
+        if entry {
+            sqlx::query(
+                "UPDATE submissions SET entry = 0 WHERE team_pk = ? AND version_pk = ? AND split = ?
+                 AND json_extract(model, '$.name') = json_extract(?, '$.name')",
+            )
+            .bind(record.team_pk)
+            .bind(record.version_pk)
+            .bind(record.split.as_str())
+            .bind(record.model.to_string())
+            .execute(&mut *self.0)
+            .await?;
+        }
+        sqlx::query("UPDATE submissions SET entry = ? WHERE pk = ?")
+            .bind(entry)
+            .bind(record.pk)
+            .execute(&mut *self.0)
+            .await?;
         Ok(())
     }
 }
