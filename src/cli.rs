@@ -687,7 +687,7 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
             vec![FieldError::new(
                 &file_name,
                 line,
-                bundle::validate::RECORD,
+                crate::json::RECORD,
                 "not valid UTF-8",
             )],
         )

@@ -1,9 +1,12 @@
 //! The one error type of the use cases. Each transport maps it with an exhaustive match (HTTP
 //! status and the error body in `http`, `tonic::Status` in `grpc`); an internal error's cause is
-//! logged where it is mapped and never shown to the client.
+//! logged where it is mapped, with its whole chain of sources (`Error::log_internal`), and never
+//! shown to the client. `thiserror` writes the `Display` and `source` impls.
 
 use crate::bundle::FieldError;
-use std::fmt;
+
+/// The cause of an internal error: any error, kept whole so that its chain reaches the log.
+pub type Cause = Box<dyn std::error::Error + Send + Sync>;
 
 /// One invalid field of a request: the record (an item id, or a line), the field, the problem.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
@@ -25,46 +28,68 @@ impl From<FieldError> for Detail {
 }
 
 /// What went wrong, in the terms of the use cases.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The request is malformed: not JSON, a bad parameter, a bad cursor (400).
+    #[error("{0}")]
     BadRequest(String),
     /// No or an unknown token (401).
+    #[error("a valid bearer token is required")]
     Unauthenticated,
     /// The caller may not do this (403).
+    #[error("{0}")]
     Forbidden(String),
     /// No such benchmark, item, submission or team (404).
+    #[error("{0}")]
     NotFound(String),
     /// The request conflicts with what is stored: a second import of one version, a reused
     /// idempotency key with another request, a team name taken (409).
+    #[error("{0}")]
     Conflict(String),
     /// The body is larger than `server.body_limit_mb` (413).
+    #[error("{0}")]
     TooLarge(String),
     /// A route asked with a method it does not take (HTTP 405).
+    #[error("{0}")]
     MethodNotAllowed(String),
     /// Records of the request are invalid, each named (422).
+    #[error("{}", invalid_text(message, details))]
     Invalid {
         message: String,
         details: Vec<Detail>,
     },
     /// A quota is used up; the next attempt is allowed after `retry_after` seconds, or never
     /// when the total is used up (429).
+    #[error("{message}")]
     QuotaExceeded {
         message: String,
         retry_after: Option<u64>,
     },
     /// A client did not send its request body within `server.body_timeout_s` (408).
+    #[error("{0}")]
     Timeout(String),
     /// The database or the media root has no space left: nothing was stored, and the same
     /// request succeeds once an operator has made room (503).
+    #[error("{0}")]
     StorageFull(String),
-    /// Anything else (500). The cause is for the log only.
-    Internal(String),
+    /// Anything else (500). The cause is for the log only; `Display` shows its first line and
+    /// `source()` the cause, so the log gets the whole chain.
+    #[error("{0}")]
+    Internal(#[source] Cause),
 }
 
 impl Error {
-    pub fn internal(cause: impl fmt::Display) -> Error {
-        Error::Internal(cause.to_string())
+    /// An internal error with its cause (an error, or a text saying what broke).
+    pub fn internal(cause: impl Into<Cause>) -> Error {
+        Error::Internal(cause.into())
+    }
+
+    /// An internal error with what was being done, keeping the cause as its source.
+    pub fn internal_while(doing: &'static str, cause: impl Into<Cause>) -> Error {
+        Error::Internal(Box::new(While {
+            doing,
+            cause: cause.into(),
+        }))
     }
 
     pub fn invalid(message: impl Into<String>, details: Vec<Detail>) -> Error {
@@ -73,34 +98,38 @@ impl Error {
             details,
         }
     }
-}
 
-impl fmt::Display for Error {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Error::BadRequest(m)
-            | Error::Forbidden(m)
-            | Error::NotFound(m)
-            | Error::Conflict(m)
-            | Error::TooLarge(m)
-            | Error::MethodNotAllowed(m)
-            | Error::Timeout(m)
-            | Error::StorageFull(m)
-            | Error::Internal(m) => f.write_str(m),
-            Error::Unauthenticated => f.write_str("a valid bearer token is required"),
-            Error::Invalid { message, details } => {
-                write!(f, "{message}")?;
-                for d in details {
-                    write!(f, "\n  {}: {}: {}", d.record, d.field, d.message)?;
-                }
-                Ok(())
-            }
-            Error::QuotaExceeded { message, .. } => f.write_str(message),
+    /// Logs an internal error's cause with its whole chain of sources; the one place a 500's
+    /// cause is written, called by both transports where they map it.
+    pub fn log_internal(cause: &Cause) {
+        let mut chain = cause.to_string();
+        let mut source = cause.source();
+        while let Some(s) = source {
+            chain.push_str(": ");
+            chain.push_str(&s.to_string());
+            source = s.source();
         }
+        tracing::error!(cause = %chain, "internal error");
     }
 }
 
-impl std::error::Error for Error {}
+/// What was being done when an internal error happened, with its cause as the source.
+#[derive(Debug, thiserror::Error)]
+#[error("{doing}")]
+struct While {
+    doing: &'static str,
+    #[source]
+    cause: Cause,
+}
+
+/// The text of an `Invalid` error: its message and a line per detail.
+fn invalid_text(message: &str, details: &[Detail]) -> String {
+    let mut text = message.to_string();
+    for d in details {
+        text.push_str(&format!("\n  {}: {}: {}", d.record, d.field, d.message));
+    }
+    text
+}
 
 impl From<sqlx::Error> for Error {
     fn from(e: sqlx::Error) -> Self {
@@ -114,7 +143,7 @@ impl From<sqlx::Error> for Error {
             tracing::error!(cause = %e, "the database's disk is full");
             return Error::StorageFull(STORAGE_FULL.into());
         }
-        Error::Internal(format!("database: {e}"))
+        Error::internal_while("database", e)
     }
 }
 
@@ -124,7 +153,7 @@ pub const STORAGE_FULL: &str =
 
 impl From<sqlx::migrate::MigrateError> for Error {
     fn from(e: sqlx::migrate::MigrateError) -> Self {
-        Error::Internal(format!("database migration: {e}"))
+        Error::internal_while("database migration", e)
     }
 }
 

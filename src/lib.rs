@@ -6,7 +6,7 @@
 //! Arrows run one way: cli and server → http and grpc → service → store → core.
 
 // The core and the demo, under the names the server's modules use for them.
-pub use chronograph_core::{bundle, domain, metrics, protocol, submission};
+pub use chronograph_core::{bundle, domain, json, metrics, protocol, submission};
 pub use chronograph_demo as demo;
 
 /// The command line: clap arguments and the commands that need no server.

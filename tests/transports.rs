@@ -73,8 +73,18 @@ async fn a_malformed_authorization_is_unauthenticated_over_both_transports() {
     assert_eq!(s.get(&path).await.0, 200);
     grpc.get_submission(get_request(&id, None)).await.unwrap();
 
-    for malformed in ["Basic dGVhbTpwdw==", "Bearer ", "Bearer    ", "Token abc", "bearer"] {
-        assert_eq!(get_with(&s, &path, malformed).await, 401, "HTTP, `{malformed}`");
+    for malformed in [
+        "Basic dGVhbTpwdw==",
+        "Bearer ",
+        "Bearer    ",
+        "Token abc",
+        "bearer",
+    ] {
+        assert_eq!(
+            get_with(&s, &path, malformed).await,
+            401,
+            "HTTP, `{malformed}`"
+        );
         let refused = grpc
             .get_submission(get_request(&id, Some(malformed)))
             .await
@@ -103,7 +113,11 @@ async fn a_hidden_or_private_submission_is_absent_for_reading_and_for_changing()
     let path = format!("/api/v1/submissions/{id}");
     assert_eq!(s.get_as(&path, &b).await.0, 200);
     let (status, body) = s.patch(&path, &b, &json!({"name": "mine now"})).await;
-    assert_eq!((status, body["error"]["code"].as_str()), (403, Some("forbidden")), "{body}");
+    assert_eq!(
+        (status, body["error"]["code"].as_str()),
+        (403, Some("forbidden")),
+        "{body}"
+    );
 
     // Hidden by an administrator: 404 to the other team on GET and PATCH alike, over both
     // transports, exactly as for an id that does not exist; its own team still sees it.
@@ -115,7 +129,9 @@ async fn a_hidden_or_private_submission_is_absent_for_reading_and_for_changing()
     let (status, body) = s.patch(&path, &b, &json!({"name": "mine now"})).await;
     assert_eq!(status, 404, "{body}");
     assert_eq!(
-        body["error"]["message"].as_str().map(|m| m.replace(&id, "ID")),
+        body["error"]["message"]
+            .as_str()
+            .map(|m| m.replace(&id, "ID")),
         absent["error"]["message"]
             .as_str()
             .map(|m| m.replace("sub_000000000000000000000000", "ID"))
@@ -162,7 +178,10 @@ async fn a_change_to_a_submission_lands_whole_or_not_at_all() {
     let change = json!({"public": true, "name": "Model A v2", "entry": true});
     let (status, body) = s.patch(&path, &a, &change).await;
     assert_eq!(status, 500, "{body}");
-    assert!(!body.to_string().contains("injected"), "a 500 tells nothing: {body}");
+    assert!(
+        !body.to_string().contains("injected"),
+        "a 500 tells nothing: {body}"
+    );
 
     // Nothing of it landed.
     let (status, view) = s.get_as(&path, &a).await;

@@ -2,10 +2,10 @@
 //! streaming), leaderboards, and rewards for RL trainers.
 
 use super::pb;
+use crate::domain::ItemFilter;
 use crate::domain::{CellCounts, CoordMode, ItemScore, Row, Split};
 use crate::error::Error;
 use crate::service::{BenchmarkRef, BoardFilter, ModelInfo, Service, SubmitRequest, Submitted};
-use crate::store::ItemFilter;
 use serde_json::{Value, json};
 use std::pin::Pin;
 use tokio_stream::{Stream, StreamExt};
@@ -56,7 +56,7 @@ pub fn status(e: Error) -> Status {
         Error::Timeout(m) => Status::deadline_exceeded(m),
         Error::StorageFull(m) => Status::resource_exhausted(m),
         Error::Internal(cause) => {
-            tracing::error!(%cause, "internal error");
+            Error::log_internal(&cause);
             Status::internal("an internal error occurred; it has been logged")
         }
     }
@@ -440,7 +440,7 @@ fn prediction_record(p: pb::Prediction) -> Result<Value, Status> {
     let pb::Prediction { item, body } = p;
     let json_field = |field: &str, text: Option<String>| -> Result<Option<Value>, Status> {
         text.map(|t| {
-            crate::bundle::validate::parse_json(&t).map_err(|e| {
+            crate::json::parse_json(&t).map_err(|e| {
                 Status::invalid_argument(format!(
                     "prediction `{item}`: {field}: not valid JSON: {}",
                     e.message

@@ -51,7 +51,7 @@ impl IntoResponse for ApiError {
         let (status, code) = status_of(&self.0);
         let (message, details): (String, &[Detail]) = match &self.0 {
             Error::Internal(cause) => {
-                tracing::error!(%cause, "internal error");
+                Error::log_internal(cause);
                 ("an internal error occurred; it has been logged".into(), &[])
             }
             Error::Invalid { message, details } => (message.clone(), details),
@@ -125,7 +125,7 @@ mod tests {
             ),
             (Error::Timeout(String::new()), 408),
             (Error::StorageFull(String::new()), 503),
-            (Error::Internal(String::new()), 500),
+            (Error::internal(String::new()), 500),
         ];
         for (e, status) in cases {
             assert_eq!(status_of(&e).0.as_u16(), status, "{e:?}");

@@ -22,7 +22,10 @@ impl<S: Send + Sync> FromRequestParts<S> for Bearer {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
-        let header = parts.headers.get(header::AUTHORIZATION).map(|v| v.as_bytes());
+        let header = parts
+            .headers
+            .get(header::AUTHORIZATION)
+            .map(|v| v.as_bytes());
         Ok(Bearer(bearer_token(header)?.map(str::to_string)))
     }
 }
@@ -221,7 +224,7 @@ pub fn json_body(bytes: &[u8]) -> Result<Value, Error> {
     let text = std::str::from_utf8(bytes).map_err(|e| {
         Error::BadRequest(format!("the body is not UTF-8 (byte {})", e.valid_up_to()))
     })?;
-    crate::bundle::validate::parse_json(text).map_err(|e| {
+    crate::json::parse_json(text).map_err(|e| {
         Error::BadRequest(format!(
             "the body is not valid JSON: {} (line {}, column {})",
             e.message, e.line, e.column
@@ -236,8 +239,8 @@ pub fn ndjson_body(bytes: &[u8]) -> Result<Vec<Value>, Error> {
     })?;
     let mut values = Vec::new();
     let mut details = Vec::new();
-    for (line, raw) in crate::bundle::validate::json_lines(text) {
-        match crate::bundle::validate::parse_json(raw) {
+    for (line, raw) in crate::json::json_lines(text) {
+        match crate::json::parse_json(raw) {
             Ok(v) => values.push(v),
             Err(e) => details.push(Detail {
                 record: format!("line {line}"),

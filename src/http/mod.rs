@@ -7,12 +7,12 @@ pub mod openapi;
 mod openrlhf;
 pub mod page;
 
+use crate::domain::ItemFilter;
 use crate::domain::{CoordMode, Split};
 use crate::error::Error;
 use crate::service::{
     BenchmarkRef, BoardFilter, ModelInfo, Service, SubmissionPatch, SubmitRequest, Submitted,
 };
-use crate::store::ItemFilter;
 use axum::Json;
 use axum::Router;
 use axum::body::Body;
@@ -159,7 +159,7 @@ fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
         .map(String::as_str)
         .or_else(|| panic.downcast_ref::<&str>().copied())
         .unwrap_or("a panic");
-    ApiError(Error::Internal(format!("panic in a handler: {cause}"))).into_response()
+    ApiError(Error::internal(format!("panic in a handler: {cause}"))).into_response()
 }
 
 async fn not_found() -> ApiError {
@@ -684,7 +684,7 @@ async fn admin_create_token(
     params.only(&[])?;
     s.authorize_admin(token.as_deref())?;
     let new: NewToken = typed_body(&s, &headers, body, "token").await?;
-    let scope: crate::store::Scope = new
+    let scope: crate::service::Scope = new
         .scope
         .parse()
         .map_err(|m| Error::BadRequest(format!("scope: {m}")))?;

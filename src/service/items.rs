@@ -2,8 +2,9 @@
 //! item. Items of the eval split are shown without their truth (`media::shown_item`).
 
 use super::{BenchmarkRef, BenchmarkSummary, OPEN_SPLITS, Service, media};
+use crate::domain::ItemFilter;
 use crate::error::{Error, Result};
-use crate::store::{BenchmarkVersion, ItemFilter};
+use crate::store::BenchmarkVersion;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 

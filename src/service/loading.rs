@@ -45,7 +45,7 @@ impl Service {
             &bundle.info.version,
         )?;
         let copied = bundle::copy_media(source, bundle, &claim.dir, &claim.prefix, progress)
-            .map_err(|e| Error::Internal(e.to_string()));
+            .map_err(|e| Error::internal_while("copying the media", e));
         let imported = match copied {
             Ok(media) => store.import(bundle, &media).await,
             Err(e) => Err(e),
@@ -113,7 +113,8 @@ impl Service {
         let (generated, loaded) = tokio::task::spawn_blocking(move || {
             let generated = demo::generate(seed);
             demo::write(&generated, &dir).map_err(Error::internal)?;
-            let loaded = bundle::load(&dir).map_err(|e| Error::Internal(e.to_string()))?;
+            let loaded = bundle::load(&dir)
+                .map_err(|e| Error::internal_while("loading the demo bundle", e))?;
             Ok::<_, Error>((generated, loaded))
         })
         .await

@@ -29,6 +29,8 @@ mod submissions;
 mod submit;
 mod versions;
 pub use auth::bearer_token;
+// Who calls, as the store keeps teams: the transports name them through the service.
+pub use crate::store::{Scope, Team};
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard};

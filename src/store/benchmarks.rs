@@ -3,7 +3,7 @@
 
 use super::{Store, now};
 use crate::bundle::{Bundle, MediaFile};
-use crate::domain::{BenchItem, Category, Domain, Horizon, Item, Setting, Split};
+use crate::domain::{BenchItem, Category, Domain, Horizon, Item, ItemFilter, Setting, Split};
 use crate::error::{Error, Result};
 use serde_json::{Value, json};
 use sqlx::Row;
@@ -30,16 +30,6 @@ pub struct ListedMedia {
     pub path: String,
     pub stored_as: String,
     pub digest: Option<String>,
-}
-
-/// Which items a listing wants.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ItemFilter {
-    pub split: Option<Split>,
-    pub setting: Option<Setting>,
-    pub category: Option<Category>,
-    pub domain: Option<Domain>,
-    pub horizon: Option<Horizon>,
 }
 
 /// An item as stored: its public part, and its truth only when the caller asked for it.

@@ -6,7 +6,7 @@ mod benchmarks;
 mod submissions;
 mod teams;
 
-pub use benchmarks::{BenchmarkVersion, ItemFilter, ItemRow, ListedMedia, split_item};
+pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, split_item};
 pub use submissions::{NewSubmission, StoredScore, SubmissionRecord, WriteTx};
 pub use teams::{Scope, Team};
 

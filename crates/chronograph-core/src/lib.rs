@@ -4,12 +4,14 @@
 //! transport, and the workspace makes that a rule (`cargo tree -p chronograph-core` names none).
 //!
 //! Arrows run one way, each module importing only those below it:
-//! `submission` → `bundle` → `protocol` → `metrics` → `domain`.
+//! `submission` → `bundle` → `protocol`, `metrics`, `json` → `domain`.
 
 /// Benchmark bundles: reading folders and archives, validating every record.
 pub mod bundle;
 /// The benchmark's own types: vocabularies, traces, items, predictions, scores.
 pub mod domain;
+/// Strict JSON and JSON Lines, as every record is read.
+pub mod json;
 /// The metric suite `chronograph-v1`, pure functions, one module per section of the spec.
 pub mod metrics;
 /// The evaluation protocol: prompt templates in three styles, the media of each item, and

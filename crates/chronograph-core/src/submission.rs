@@ -4,8 +4,8 @@
 //! with any error is not scored.
 
 use crate::bundle::FieldError;
-use crate::bundle::validate::{RECORD, json_lines, parse_json};
 use crate::domain::{Prediction, PredictionBody, Split};
+use crate::json::{RECORD, json_lines, parse_json};
 use crate::metrics::ScoringSet;
 use serde_json::{Map, Value};
 use std::collections::HashMap;

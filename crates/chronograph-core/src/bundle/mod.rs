@@ -85,7 +85,7 @@ fn utf8(name: &str, bytes: Vec<u8>) -> Result<String, BundleError> {
         BundleError::Invalid(vec![FieldError::new(
             name,
             line,
-            validate::RECORD,
+            crate::json::RECORD,
             "not valid UTF-8",
         )])
     })

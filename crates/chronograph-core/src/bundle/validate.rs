@@ -6,6 +6,7 @@ use super::{Bundle, RawBundle};
 use crate::domain::{
     BenchItem, BenchmarkInfo, Category, Cell, Domain, Horizon, Item, Sample, Setting, Split,
 };
+use crate::json::{JsonError, RECORD, json_lines, parse_json};
 use crate::metrics::METRICS_VERSION;
 use crate::metrics::text::key;
 use serde::de::DeserializeOwned;
@@ -49,26 +50,6 @@ impl fmt::Display for FieldError {
     }
 }
 
-/// The non-blank lines of a JSON Lines text with their 1-based numbers; a line of Unicode white
-/// space alone is blank.
-pub fn json_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.split('\n')
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .filter(|(_, l)| !l.trim().is_empty())
-}
-
-/// The field named by errors about a whole record (its JSON syntax, its type).
-pub const RECORD: &str = "record";
-
-/// A JSON syntax error: where it is, relative to the parsed text, and what it is.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct JsonError {
-    pub line: usize,
-    pub column: usize,
-    pub message: String,
-}
-
 impl JsonError {
     /// The error of a one-line record on line `line` of its file.
     pub fn on_line(&self, file: &str, line: usize) -> FieldError {
@@ -79,22 +60,6 @@ impl JsonError {
             format!("not valid JSON: {} (column {})", self.message, self.column),
         )
     }
-}
-
-/// Parses one JSON document strictly (RFC 8259, 127 levels, no lone surrogates).
-pub fn parse_json(text: &str) -> Result<Value, JsonError> {
-    serde_json::from_str(text).map_err(|e| {
-        let full = e.to_string();
-        let message = match full.rfind(" at line ") {
-            Some(at) => full[..at].to_string(),
-            None => full,
-        };
-        JsonError {
-            line: e.line(),
-            column: e.column(),
-            message,
-        }
-    })
 }
 
 /// Collects the errors of one record.

@@ -13,4 +13,4 @@ pub use record::{
 };
 pub use score::{COMPONENT_NAMES, CellCounts, Components, Figure, GraphMeans, ItemScore, Row};
 pub use trace::{Action, Edge, Evidence, Node, NodeKind, State, Trace};
-pub use vocab::{Category, Cell, CoordMode, Domain, Horizon, Setting, Split};
+pub use vocab::{Category, Cell, CoordMode, Domain, Horizon, ItemFilter, Setting, Split};

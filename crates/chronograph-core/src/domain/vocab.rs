@@ -189,3 +189,14 @@ mod tests {
         );
     }
 }
+
+/// Which items a listing wants: every field that is set must match (the item filters of the
+/// HTTP query and of gRPC `ListItemsRequest` alike).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ItemFilter {
+    pub split: Option<Split>,
+    pub setting: Option<Setting>,
+    pub category: Option<Category>,
+    pub domain: Option<Domain>,
+    pub horizon: Option<Horizon>,
+}

@@ -2,7 +2,7 @@
 //! answer styles — `direct`, `think` and `graph` (Graph-as-Chain-of-Thought) — and the ordered
 //! media the model is shown (the frames at 4 FPS for understanding and history-conditioned
 //! planning, the current image for static-conditioned planning). The templates are the files of
-//! `src/protocol/templates/`, versioned together (`VERSION`); this module only fills them in,
+//! `templates/`, versioned together (`VERSION`); this module only fills them in,
 //! so HTTP, gRPC and the command line render the same text. Pure: no I/O.
 
 use crate::domain::{CoordMode, Domain, Item, Setting, Target};
