@@ -1,4 +1,4 @@
-//! The command line (service.md § Command line): argument parsing with clap and the commands
+//! The command line (docs/server.md): argument parsing with clap and the commands
 //! that run without a server. Exit status 0 on success, 2 when the input was refused (an
 //! invalid bundle or submission), 1 on any other failure.
 
@@ -147,7 +147,7 @@ pub struct ScoreArgs {
     /// The benchmark bundle: a folder, a .tar or a .tar.gz.
     #[arg(long)]
     pub bundle: PathBuf,
-    /// The predictions: a JSON array or JSON Lines (data.md §4).
+    /// The predictions: a JSON array or JSON Lines (docs/data.md § Predictions).
     #[arg(long)]
     pub predictions: PathBuf,
     /// The split the predictions are for.
@@ -156,7 +156,7 @@ pub struct ScoreArgs {
     /// How the submission writes 2D points: norm01, rel1000 or pixels.
     #[arg(long, default_value = "norm01")]
     pub coord_mode: CoordMode,
-    /// Writes the per-item scores (data.md §5) here, as JSON Lines in items.jsonl order.
+    /// Writes the per-item scores (docs/data.md § Scores) here, as JSON Lines in items.jsonl order.
     #[arg(long, value_name = "OUT.jsonl")]
     pub per_item: Option<PathBuf>,
     /// Prints the leaderboard row as JSON instead of a table.

@@ -20,7 +20,7 @@ pub struct Config {
     pub log: LogConfig,
     pub rewards: RewardsConfig,
     pub metrics: MetricParams,
-    /// The leaderboard's confidence intervals (metrics.md §6).
+    /// The leaderboard's confidence intervals (docs/metrics.md § Aggregation).
     pub leaderboard: Bootstrap,
     pub demo: DemoConfig,
 }

@@ -9,7 +9,7 @@
 pub use chronograph_core::{bundle, domain, json, metrics, protocol, submission};
 pub use chronograph_demo as demo;
 
-/// The command line: clap arguments and the commands that need no server.
+/// The command line: clap arguments and every command (serving, importing, scoring, teams).
 pub mod cli;
 /// Configuration: `config.toml` and `CHRONOGRAPH__…` environment overrides.
 pub mod config;

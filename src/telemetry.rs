@@ -24,7 +24,7 @@ pub struct RouteLabels {
 
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct GrpcLabels {
-    /// The full method path (`/chronograph.v1.RewardService/ComputeRewards`).
+    /// The full method path (`/chronograph.v1.RewardService/Score`).
     pub method: String,
     /// The gRPC status code name (`OK`, `INVALID_ARGUMENT`, …).
     pub code: String,

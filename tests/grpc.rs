@@ -36,7 +36,7 @@ async fn case101() -> TestServer {
     TestServer::start(&[conformance("case-101").join("bundle")], 2, |_| {}).await
 }
 
-/// A prediction record (data.md §4) as a message.
+/// A prediction record (docs/data.md § Predictions) as a message.
 fn prediction(record: &Value) -> pb::Prediction {
     let item = record["item"].as_str().unwrap().to_string();
     let body = if let Some(output) = record.get("output").and_then(Value::as_str) {

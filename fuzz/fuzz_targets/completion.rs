@@ -1,4 +1,4 @@
-//! Fuzzes completion reading (metrics.md §2): any text a model writes is read into its answer,
+//! Fuzzes completion reading (docs/metrics.md § Reading a prediction): any text a model writes is read into its answer,
 //! graph and evidence blocks without a panic, and scores as numbers in [0, 1].
 #![no_main]
 

@@ -30,7 +30,7 @@ pub struct BenchmarkList {
     benchmarks: Vec<crate::service::BenchmarkSummary>,
 }
 
-/// A submission (data.md §6); as NDJSON, its first line is this without `predictions`.
+/// A submission (docs/server.md); as NDJSON, its first line is this without `predictions`.
 #[derive(utoipa::ToSchema)]
 #[allow(dead_code)]
 pub struct SubmitBody {
@@ -38,7 +38,7 @@ pub struct SubmitBody {
     model: crate::service::ModelInfo,
     coord_mode: Option<crate::domain::CoordMode>,
     public: Option<bool>,
-    /// Records of data.md §4: `{"item", "output"}` or `{"item", "answer", "trace", "evidence"}`.
+    /// Records of docs/data.md § Predictions: `{"item", "output"}` or `{"item", "answer", "trace", "evidence"}`.
     predictions: Vec<serde_json::Value>,
 }
 
@@ -91,10 +91,12 @@ impl utoipa::Modify for Security {
 #[openapi(
     info(title = "chronograph", description = "The evaluation server of ChronoGraphBench"),
     paths(
-        super::benchmarks, super::items, super::item, super::prompt, super::media, super::submit, super::submission,
-        super::patch_submission, super::leaderboard, super::compare, super::score, super::admin_teams,
-        super::admin_create_team, super::admin_rotate_token, super::admin_flags,
-        super::admin_create_token, super::admin_promote, super::readyz,
+        super::items::benchmarks, super::items::items, super::items::item, super::items::prompt,
+        super::items::media, super::submissions::submit, super::submissions::submission,
+        super::submissions::patch_submission, super::leaderboards::leaderboard,
+        super::leaderboards::compare, super::submissions::score, super::admin::admin_teams,
+        super::admin::admin_create_team, super::admin::admin_rotate_token, super::admin::admin_flags,
+        super::admin::admin_create_token, super::admin::admin_promote, super::readyz,
         super::metrics_text, super::openrlhf::get_reward,
     ),
     components(schemas(ErrorBody, ErrorInner, BenchmarkList, SubmitBody, NewTeamBody, FlagsBody,

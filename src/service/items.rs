@@ -11,7 +11,7 @@ use serde_json::Value;
 /// A page of items.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ItemsPage {
-    /// Items as in data.md §3 with `split`, `domain`, `horizon`; eval items without
+    /// Items as in docs/data.md § A benchmark bundle with `split`, `domain`, `horizon`; eval items without
     /// `answer`, `target`, `reference`.
     #[schema(value_type = Vec<Object>)]
     pub items: Vec<Value>,

@@ -41,7 +41,7 @@ pub struct BoardRow {
     pub ci: BTreeMap<String, [f64; 2]>,
 }
 
-/// A leaderboard (data.md §6).
+/// A leaderboard (docs/server.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Leaderboard {
     pub benchmark: String,

@@ -14,7 +14,7 @@ use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// A submission as a client sends it (data.md §6); predictions are raw JSON records.
+/// A submission as a client sends it (docs/server.md); predictions are raw JSON records.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SubmitRequest {
     pub split: Split,

@@ -1,4 +1,4 @@
-//! Submissions (data.md §4): reading a predictions file (a JSON array or JSON Lines) into
+//! Submissions (docs/data.md § Predictions): reading a predictions file (a JSON array or JSON Lines) into
 //! records that remember their line, and checking them against the items of one split. Every
 //! error of a submission is reported at once, with the record's line and field; a submission
 //! with any error is not scored.
@@ -84,7 +84,7 @@ pub fn record_from_value(v: Value, file: &str, line: usize) -> Result<Prediction
     };
     let body = body_from_map(&mut obj).map_err(|(field, msg)| err(field, &msg));
     // `meta` is the team's own and ignored; any other key is a mistake that must not be scored
-    // as an empty prediction (data.md §4): `anwser`, `completion`, ...
+    // as an empty prediction (docs/data.md § Predictions): `anwser`, `completion`, ...
     for known in RECORD_KEYS {
         obj.remove(known);
     }
@@ -115,7 +115,7 @@ pub fn record_from_value(v: Value, file: &str, line: usize) -> Result<Prediction
     }
 }
 
-/// The keys of a prediction record (data.md §4).
+/// The keys of a prediction record (docs/data.md § Predictions).
 const RECORD_KEYS: [&str; 6] = ["item", "output", "answer", "trace", "evidence", "meta"];
 
 /// The record key an unknown one was probably meant to be: a common other name for it, or one

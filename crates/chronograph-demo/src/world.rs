@@ -7,7 +7,7 @@
 //! simulator applies one by one: states flip, a pulled drawer comes towards the camera with its
 //! contents, things in a closed container are out of sight until it opens, picked things leave
 //! their support and placed ones gain a new one. Every state of the episode becomes a graph
-//! state G_k with 3D centres `[u, v, z]` in one fixed camera (data.md §2).
+//! state G_k with 3D centres `[u, v, z]` in one fixed camera (docs/data.md § A benchmark bundle).
 
 use chronograph_core::domain::{Action, Domain, Edge, Horizon, Node, NodeKind, State, Trace};
 use rand::RngExt;

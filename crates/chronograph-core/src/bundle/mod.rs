@@ -1,4 +1,4 @@
-//! Benchmark bundles (data.md §3): reading `benchmark.json`, `samples.jsonl` and `items.jsonl`
+//! Benchmark bundles (docs/data.md § A benchmark bundle): reading `benchmark.json`, `samples.jsonl` and `items.jsonl`
 //! from a folder, a `.tar` or a `.tar.gz`, and validating every record (`validate`). Every
 //! error names its file, line and field, and all of them are reported at once.
 

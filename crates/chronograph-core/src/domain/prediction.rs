@@ -1,5 +1,5 @@
-//! A submitted prediction (data.md §4): the model's raw completion, or structured fields.
-//! Structured fields stay raw JSON values: the scorer reads them leniently (metrics.md §2),
+//! A submitted prediction (docs/data.md § Predictions): the model's raw completion, or structured fields.
+//! Structured fields stay raw JSON values: the scorer reads them leniently (docs/metrics.md § Reading a prediction),
 //! so a malformed trace lowers a score and never fails a submission.
 
 use serde::{Deserialize, Serialize};
@@ -17,7 +17,7 @@ pub struct Prediction {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum PredictionBody {
-    /// The model's raw completion, parsed as metrics.md §2 says.
+    /// The model's raw completion, parsed as docs/metrics.md § Reading a prediction says.
     Output { output: String },
     /// Structured fields; a record with none of them is an empty prediction.
     Structured {

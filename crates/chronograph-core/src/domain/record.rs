@@ -1,4 +1,4 @@
-//! The benchmark bundle's records (data.md §3): the benchmark header, interaction samples and
+//! The benchmark bundle's records (docs/data.md § A benchmark bundle): the benchmark header, interaction samples and
 //! VQA items, in their wire shapes.
 
 use super::trace::{Evidence, Trace};
@@ -142,7 +142,7 @@ impl Item {
     }
 }
 
-/// An item with what it inherits from its sample (data.md §3: split, domain, horizon).
+/// An item with what it inherits from its sample (docs/data.md § A benchmark bundle: split, domain, horizon).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BenchItem {
     pub item: Item,

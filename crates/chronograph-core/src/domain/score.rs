@@ -1,4 +1,4 @@
-//! Scores (data.md §5): the per-item record and the leaderboard row of a submission.
+//! Scores (docs/data.md § Scores): the per-item record and the leaderboard row of a submission.
 
 use super::vocab::{Cell, Setting};
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The ChronoGraph trace (data.md §2): a sequence of graph states G_0 … G_T joined by actions on
+//! The ChronoGraph trace (docs/data.md § A benchmark bundle): a sequence of graph states G_0 … G_T joined by actions on
 //! parts. These are the validated reference shapes; predicted traces are read leniently by
 //! `metrics::completion` and never take this form.
 

@@ -1,4 +1,4 @@
-//! The benchmark's closed vocabularies (data.md §1): splits, settings, categories, domains,
+//! The benchmark's closed vocabularies (docs/data.md § A benchmark bundle): splits, settings, categories, domains,
 //! horizons and coordinate modes, with their wire names and the paper's column labels.
 
 use serde::{Deserialize, Serialize};
@@ -79,7 +79,7 @@ vocabulary! {
 }
 
 vocabulary! {
-    /// How a submission writes 2D points (data.md §4); `norm01` unless it says otherwise.
+    /// How a submission writes 2D points (docs/data.md § Predictions); `norm01` unless it says otherwise.
     CoordMode { Norm01 => "norm01", Rel1000 => "rel1000", Pixels => "pixels" }
 }
 
@@ -107,7 +107,7 @@ impl Cell {
         category != Category::Grounding || setting == Setting::Static
     }
 
-    /// The paper's column label (data.md §1).
+    /// The paper's column label (docs/data.md § A benchmark bundle).
     pub fn label(self) -> &'static str {
         match (self.setting, self.category) {
             (Setting::Understanding, Category::Action) => "Action Recognition",

@@ -1,4 +1,4 @@
-//! metrics.md §6, aggregation: cells, per-question track averages, overall, counts per cell
+//! docs/metrics.md § Aggregation, aggregation: cells, per-question track averages, overall, counts per cell
 //! and the graph means of a submission's leaderboard row, from its per-item scores.
 
 use crate::domain::{COMPONENT_NAMES, Cell, CellCounts, GraphMeans, ItemScore, Row, Setting};

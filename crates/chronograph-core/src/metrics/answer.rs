@@ -1,4 +1,4 @@
-//! metrics.md §3, the answer score (the leaderboard number): the multiple-choice cascade and
+//! docs/metrics.md § The answer score, the answer score (the leaderboard number): the multiple-choice cascade and
 //! grounding by distance to the target box.
 
 use super::text::{choice_key, choice_tokens};

@@ -1,4 +1,4 @@
-//! metrics.md §6, confidence: 95% percentile-bootstrap intervals over the items of a figure,
+//! docs/metrics.md § Aggregation, confidence: 95% percentile-bootstrap intervals over the items of a figure,
 //! and paired-bootstrap p-values between two submissions. Resamples depend only on the number
 //! of items and the seed, so every submission is resampled alike and comparisons are paired.
 

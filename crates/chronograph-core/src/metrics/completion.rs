@@ -1,4 +1,4 @@
-//! metrics.md §2, reading a completion: tag normalization, `<think>` removal, the graph /
+//! docs/metrics.md § Reading a prediction, reading a completion: tag normalization, `<think>` removal, the graph /
 //! evidence / answer blocks and the wrapper check, strict JSON, and the lenient reading of a
 //! predicted trace (wrong-typed elements dropped, missing strings empty, bad centres absent).
 
@@ -15,7 +15,7 @@ static TAG: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"<\s*(/?)\s*((?i-u:think|graph|evidence|answer))\s*>").expect("tag pattern")
 });
 
-/// A completion as §2 reads it: the normalized text and where its blocks are.
+/// A completion as docs/metrics.md § Reading a prediction reads it: the normalized text and where its blocks are.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Completion {
     text: String,

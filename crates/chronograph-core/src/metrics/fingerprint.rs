@@ -1,4 +1,4 @@
-//! metrics.md §8, versioning: the metric version and the fingerprint of the parameters in
+//! docs/metrics.md § Versioning, versioning: the metric version and the fingerprint of the parameters in
 //! force, hex SHA-256 of their canonical JSON.
 //!
 //! Canonical JSON here: objects with keys in byte order, no white space, numbers as serde_json

@@ -1,4 +1,4 @@
-//! metrics.md §4, the format reward: the wrapper (c1), at least one state (c2), integer indices
+//! docs/metrics.md § The format reward, the format reward: the wrapper (c1), at least one state (c2), integer indices
 //! running k, k+1, … from 0 or 1 (c3), and one action fewer than states (c4).
 
 use super::completion::PredTrace;

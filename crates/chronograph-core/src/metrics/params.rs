@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Weights of the graph components in the `graph` total (metrics.md §5).
+/// Weights of the graph components in the `graph` total (docs/metrics.md § The graph reward).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraphWeights {
@@ -62,7 +62,7 @@ impl GraphWeights {
     }
 }
 
-/// The reward's term weights (metrics.md §7): l_fmt, l_graph, l_mc, l_gnd.
+/// The reward's term weights (docs/metrics.md § The reward): l_fmt, l_graph, l_mc, l_gnd.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardWeights {

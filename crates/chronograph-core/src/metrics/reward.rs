@@ -1,4 +1,4 @@
-//! metrics.md §7, the RL reward: the weighted mean of format, graph and answer over the terms
+//! docs/metrics.md § The reward, the RL reward: the weighted mean of format, graph and answer over the terms
 //! that apply to the item.
 
 use super::params::RewardWeights;

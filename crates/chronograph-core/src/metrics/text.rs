@@ -1,4 +1,4 @@
-//! metrics.md §1, text: `tokens`, `key`, `choice_tokens`, `text_sim`, `soft_f1`, and the memo
+//! docs/metrics.md § Text comparison, text: `tokens`, `key`, `choice_tokens`, `text_sim`, `soft_f1`, and the memo
 //! that lets every string be tokenized once (Snowball stemming is the costly part of scoring).
 
 use rust_stemmers::{Algorithm, Stemmer};

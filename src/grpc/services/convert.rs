@@ -1,0 +1,414 @@
+//! Conversions between protobuf messages and the service's types. Messages are destructured
+//! without `..`, so a new field breaks the build until it is handled here.
+
+use super::status::status;
+use crate::domain::{CellCounts, CoordMode, ItemScore, Row};
+use crate::error::Error;
+use crate::grpc::pb;
+use crate::service::{BenchmarkRef, ModelInfo};
+use serde_json::{Value, json};
+use tonic::Status;
+
+pub(super) fn parse<T: std::str::FromStr<Err = String>>(
+    field: &str,
+    value: &str,
+) -> Result<T, Status> {
+    value
+        .parse()
+        .map_err(|e| Status::invalid_argument(format!("{field}: {e}")))
+}
+
+pub(super) fn optional<T: std::str::FromStr<Err = String>>(
+    field: &str,
+    value: Option<String>,
+) -> Result<Option<T>, Status> {
+    value.map(|v| parse(field, &v)).transpose()
+}
+
+/// The benchmark of a request: `benchmark` (an id or `id@version`) and its `version` field.
+pub(super) fn benchmark_ref(
+    benchmark: &str,
+    version: Option<&str>,
+) -> Result<BenchmarkRef, Status> {
+    BenchmarkRef::parse(benchmark, version).map_err(status)
+}
+
+pub(super) fn coord_mode(value: &str) -> Result<CoordMode, Status> {
+    if value.is_empty() {
+        Ok(CoordMode::Norm01)
+    } else {
+        parse("coord_mode", value)
+    }
+}
+
+pub(super) fn row_message(row: &Row) -> pb::LeaderboardRow {
+    let Row {
+        cells,
+        tracks,
+        overall,
+        counts,
+        graph,
+    } = row;
+    let crate::domain::GraphMeans {
+        items,
+        format,
+        graph: graph_mean,
+        components,
+    } = graph;
+    pb::LeaderboardRow {
+        cells: cells.iter().map(|(c, v)| (c.to_string(), *v)).collect(),
+        tracks: tracks.iter().map(|(s, v)| (s.to_string(), *v)).collect(),
+        overall: *overall,
+        counts: counts
+            .iter()
+            .map(|(c, n)| {
+                let CellCounts {
+                    items,
+                    missing,
+                    unparsed,
+                } = *n;
+                (
+                    c.to_string(),
+                    pb::CellCounts {
+                        items,
+                        missing,
+                        unparsed,
+                    },
+                )
+            })
+            .collect(),
+        graph: Some(pb::GraphMeans {
+            items: *items,
+            format: *format,
+            graph: *graph_mean,
+            components: components.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+        }),
+    }
+}
+
+pub(super) fn components_map(score: &ItemScore) -> std::collections::HashMap<String, f64> {
+    score
+        .components
+        .map(|c| c.applicable().map(|(k, v)| (k.to_string(), v)).collect())
+        .unwrap_or_default()
+}
+
+pub(super) fn item_score_message(score: &ItemScore) -> pb::ItemScore {
+    let ItemScore {
+        item,
+        answer,
+        parsed,
+        format,
+        graph,
+        components: _,
+        reward,
+    } = score;
+    pb::ItemScore {
+        item: item.clone(),
+        answer: *answer,
+        parsed: *parsed,
+        format: *format,
+        graph: *graph,
+        components: components_map(score),
+        reward: *reward,
+    }
+}
+
+pub(super) fn reward_message(score: &ItemScore) -> pb::Reward {
+    let pb::ItemScore {
+        item,
+        answer,
+        parsed,
+        format,
+        graph,
+        components,
+        reward,
+    } = item_score_message(score);
+    pb::Reward {
+        item,
+        reward,
+        answer,
+        parsed,
+        format,
+        graph,
+        components,
+    }
+}
+
+pub(super) fn model_message(model: &Value) -> pb::ModelInfo {
+    let m: ModelInfo = serde_json::from_value(model.clone()).unwrap_or_default();
+    let ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    } = m;
+    pb::ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    }
+}
+
+pub(super) fn model_info(m: pb::ModelInfo) -> ModelInfo {
+    let pb::ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    } = m;
+    ModelInfo {
+        name,
+        params,
+        kind,
+        url,
+        description,
+    }
+}
+
+pub(super) fn trace_message(t: crate::domain::Trace) -> pb::Trace {
+    let crate::domain::Trace { states, actions } = t;
+    pb::Trace {
+        states: states
+            .into_iter()
+            .map(|s| {
+                let crate::domain::State {
+                    index,
+                    description,
+                    nodes,
+                    edges,
+                } = s;
+                pb::State {
+                    index,
+                    description,
+                    nodes: nodes
+                        .into_iter()
+                        .map(|n| {
+                            let crate::domain::Node {
+                                name,
+                                kind,
+                                state,
+                                center,
+                            } = n;
+                            pb::Node {
+                                name,
+                                kind: kind.map(|k| match k {
+                                    crate::domain::NodeKind::Object => "object".into(),
+                                    crate::domain::NodeKind::Part => "part".into(),
+                                }),
+                                state,
+                                center: center.map(|c| c.to_vec()).unwrap_or_default(),
+                            }
+                        })
+                        .collect(),
+                    edges: edges
+                        .into_iter()
+                        .map(|e| {
+                            let crate::domain::Edge {
+                                source,
+                                relation,
+                                target,
+                            } = e;
+                            pb::Edge {
+                                source,
+                                relation,
+                                target,
+                            }
+                        })
+                        .collect(),
+                }
+            })
+            .collect(),
+        actions: actions
+            .into_iter()
+            .map(|a| {
+                let crate::domain::Action {
+                    index,
+                    verb,
+                    target,
+                } = a;
+                pb::Action {
+                    index,
+                    verb,
+                    target,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// The prompt a request asks for: a style (and a coordinate convention, norm01 by default), or
+/// none. A coord_mode without a style is refused, as it would be silently ignored.
+pub(super) fn prompt_request(
+    style: Option<String>,
+    coord_mode: Option<String>,
+) -> Result<Option<(crate::protocol::Style, crate::domain::CoordMode)>, Status> {
+    match (style, coord_mode) {
+        (None, None) => Ok(None),
+        (None, Some(_)) => Err(status(Error::BadRequest(
+            "coord_mode is given without prompt_style; name a style (direct, think or graph)"
+                .into(),
+        ))),
+        (Some(style), mode) => {
+            let style = style
+                .parse()
+                .map_err(|e: String| status(Error::BadRequest(format!("prompt_style: {e}"))))?;
+            let mode = match mode {
+                Some(m) => m
+                    .parse()
+                    .map_err(|e| status(Error::BadRequest(format!("coord_mode: {e}"))))?,
+                None => crate::domain::CoordMode::Norm01,
+            };
+            Ok(Some((style, mode)))
+        }
+    }
+}
+
+/// A rendered prompt as a message.
+pub(super) fn prompt_message(p: crate::protocol::Prompt) -> pb::Prompt {
+    let crate::protocol::Prompt {
+        item: _,
+        style,
+        version,
+        coord_mode,
+        text,
+        media,
+    } = p;
+    pb::Prompt {
+        style: style.to_string(),
+        version: version.to_string(),
+        coord_mode: coord_mode.to_string(),
+        text,
+        media: media
+            .into_iter()
+            .map(|m| {
+                let crate::protocol::MediaInput { kind, path, url } = m;
+                pb::MediaInput {
+                    kind: kind.to_string(),
+                    path,
+                    url,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// An item as the API gives it (JSON) as a message.
+pub(super) fn item_message(v: Value) -> Result<pb::Item, Status> {
+    let inherited = |k: &str| v.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+    let (split, domain, horizon) = (
+        inherited("split"),
+        inherited("domain"),
+        inherited("horizon"),
+    );
+    let item: crate::domain::Item = serde_json::from_value(v)
+        .map_err(|e| status(Error::internal(format!("a stored item: {e}"))))?;
+    let crate::domain::Item {
+        id,
+        sample,
+        setting,
+        category,
+        template,
+        question,
+        choices,
+        answer,
+        target,
+        input,
+        reference,
+    } = item;
+    let crate::domain::ItemInput {
+        image,
+        image_size,
+        frames,
+        goal,
+    } = input;
+    Ok(pb::Item {
+        id,
+        sample,
+        split,
+        setting: setting.to_string(),
+        category: category.to_string(),
+        domain,
+        horizon,
+        template,
+        question,
+        choices: choices.map(|c| c.to_vec()).unwrap_or_default(),
+        input: Some(pb::ItemInput {
+            image,
+            image_size: image_size.map(|s| s.to_vec()).unwrap_or_default(),
+            frames,
+            goal,
+        }),
+        answer: answer.map(|l| l.as_char().to_string()),
+        target: target.map(|t| match t {
+            crate::domain::Target::Box2d { min, max } => pb::Target {
+                kind: "box2d".into(),
+                min: min.to_vec(),
+                max: max.to_vec(),
+            },
+            crate::domain::Target::Box3d { min, max } => pb::Target {
+                kind: "box3d".into(),
+                min: min.to_vec(),
+                max: max.to_vec(),
+            },
+        }),
+        reference: reference.map(|r| {
+            let crate::domain::Reference { trace, evidence } = r;
+            pb::Reference {
+                trace: trace.map(trace_message),
+                evidence: evidence
+                    .into_iter()
+                    .map(|e| {
+                        let crate::domain::Evidence { label, content } = e;
+                        pb::Evidence { label, content }
+                    })
+                    .collect(),
+            }
+        }),
+        // Filled in by the caller when the request asks for it.
+        prompt: None,
+    })
+}
+
+/// A prediction message as the JSON record of docs/data.md § Predictions (so both transports share one reader).
+pub(super) fn prediction_record(p: pb::Prediction) -> Result<Value, Status> {
+    let pb::Prediction { item, body } = p;
+    let json_field = |field: &str, text: Option<String>| -> Result<Option<Value>, Status> {
+        text.map(|t| {
+            crate::json::parse_json(&t).map_err(|e| {
+                Status::invalid_argument(format!(
+                    "prediction `{item}`: {field}: not valid JSON: {}",
+                    e.message
+                ))
+            })
+        })
+        .transpose()
+    };
+    Ok(match body {
+        None => json!({ "item": item }),
+        Some(pb::prediction::Body::Output(output)) => json!({ "item": item, "output": output }),
+        Some(pb::prediction::Body::Structured(s)) => {
+            let pb::StructuredPrediction {
+                answer_json,
+                trace_json,
+                evidence_json,
+            } = s;
+            let mut record = serde_json::Map::new();
+            record.insert("item".into(), Value::String(item.clone()));
+            for (field, value) in [
+                ("answer", json_field("answer_json", answer_json)?),
+                ("trace", json_field("trace_json", trace_json)?),
+                ("evidence", json_field("evidence_json", evidence_json)?),
+            ] {
+                if let Some(v) = value {
+                    record.insert(field.into(), v);
+                }
+            }
+            Value::Object(record)
+        }
+    })
+}

@@ -1,0 +1,111 @@
+//! Errors as gRPC statuses (one exhaustive match, no `_` arm) and the bearer token of a
+//! request's metadata, read by the parser HTTP uses too.
+
+use crate::error::Error;
+use tonic::{Request, Status};
+
+/// The longest status message listing a refusal's details.
+pub(super) const MAX_STATUS_BYTES: usize = 8 * 1024;
+
+/// A domain error as a gRPC status. Internal causes go to the log only.
+pub fn status(e: Error) -> Status {
+    match e {
+        Error::BadRequest(m) => Status::invalid_argument(m),
+        Error::Unauthenticated => {
+            Status::unauthenticated("a valid `authorization: Bearer <token>` is required")
+        }
+        Error::Forbidden(m) => Status::permission_denied(m),
+        Error::NotFound(m) => Status::not_found(m),
+        Error::Conflict(m) => Status::already_exists(m),
+        Error::TooLarge(m) => Status::resource_exhausted(m),
+        Error::MethodNotAllowed(m) => Status::unimplemented(m),
+        Error::Invalid { message, details } => {
+            // A status travels in a header, and clients drop one over 16 KiB (grpcio does):
+            // details are listed while they fit in 8 KiB, then counted.
+            let mut text = message;
+            for (i, d) in details.iter().enumerate() {
+                let line = format!("{}: {}: {}", d.record, d.field, d.message);
+                if text.len() + line.len() > MAX_STATUS_BYTES {
+                    text.push_str(&format!("; and {} more", details.len() - i));
+                    break;
+                }
+                text.push_str(if i == 0 { ": " } else { "; " });
+                text.push_str(&line);
+            }
+            Status::invalid_argument(text)
+        }
+        Error::QuotaExceeded {
+            message,
+            retry_after,
+        } => {
+            let mut s = Status::resource_exhausted(message);
+            if let Some(seconds) = retry_after
+                && let Ok(v) = seconds.to_string().parse()
+            {
+                s.metadata_mut().insert("retry-after", v);
+            }
+            s
+        }
+        Error::Timeout(m) => Status::deadline_exceeded(m),
+        Error::StorageFull(m) => Status::resource_exhausted(m),
+        Error::Internal(cause) => {
+            Error::log_internal(&cause);
+            Status::internal("an internal error occurred; it has been logged")
+        }
+    }
+}
+
+/// The bearer token of a request's metadata, by the one parser HTTP uses too: a malformed
+/// `authorization` entry is UNAUTHENTICATED, never read as an anonymous call.
+pub(super) fn bearer<T>(request: &Request<T>) -> Result<Option<String>, Status> {
+    let header = request
+        .metadata()
+        .get("authorization")
+        .map(|v| v.as_encoded_bytes());
+    Ok(crate::service::bearer_token(header)
+        .map_err(status)?
+        .map(str::to_string))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_error_has_its_code_and_internal_causes_stay_in_the_log() {
+        let cases = [
+            (Error::BadRequest("x".into()), tonic::Code::InvalidArgument),
+            (Error::Unauthenticated, tonic::Code::Unauthenticated),
+            (Error::Forbidden("x".into()), tonic::Code::PermissionDenied),
+            (Error::NotFound("x".into()), tonic::Code::NotFound),
+            (Error::Conflict("x".into()), tonic::Code::AlreadyExists),
+            (Error::TooLarge("x".into()), tonic::Code::ResourceExhausted),
+            (
+                Error::MethodNotAllowed("x".into()),
+                tonic::Code::Unimplemented,
+            ),
+            (Error::invalid("x", vec![]), tonic::Code::InvalidArgument),
+            (
+                Error::QuotaExceeded {
+                    message: "x".into(),
+                    retry_after: Some(60),
+                },
+                tonic::Code::ResourceExhausted,
+            ),
+            (Error::Timeout("x".into()), tonic::Code::DeadlineExceeded),
+            (
+                Error::StorageFull("x".into()),
+                tonic::Code::ResourceExhausted,
+            ),
+            (
+                Error::Internal("disk full at /secret".into()),
+                tonic::Code::Internal,
+            ),
+        ];
+        for (e, code) in cases {
+            let s = status(e);
+            assert_eq!(s.code(), code);
+            assert!(!s.message().contains("secret"), "{}", s.message());
+        }
+    }
+}

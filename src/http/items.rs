@@ -1,0 +1,130 @@
+//! Benchmarks and their items over HTTP: listings, one item, its prompt, its media.
+
+use super::error::ApiResult;
+use super::extract::{Params, Path};
+use super::{benchmark, openapi};
+use crate::domain::ItemFilter;
+use crate::domain::{CoordMode, Split};
+use crate::error::Error;
+use crate::service::Service;
+use axum::Json;
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::HeaderMap;
+use axum::response::{IntoResponse, Response};
+use serde_json::{Value, json};
+
+#[utoipa::path(get, path = "/api/v1/benchmarks", tag = "benchmarks",
+    responses((status = 200, description = "Benchmarks, versions, item counts by split", body = openapi::BenchmarkList)))]
+pub(super) async fn benchmarks(State(s): State<Service>, params: Params) -> ApiResult<Json<Value>> {
+    params.only(&[])?;
+    Ok(Json(json!({ "benchmarks": s.benchmarks().await? })))
+}
+
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items", tag = "benchmarks",
+    params(("b" = String, Path, description = "Benchmark id"),
+        ("split" = Option<Split>, Query), ("setting" = Option<crate::domain::Setting>, Query),
+        ("category" = Option<crate::domain::Category>, Query), ("domain" = Option<crate::domain::Domain>, Query),
+        ("horizon" = Option<crate::domain::Horizon>, Query),
+        ("cursor" = Option<String>, Query, description = "`next_cursor` of the previous page"),
+        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    responses((status = 200, description = "A page of items; eval items carry no answer, target or reference", body = crate::service::ItemsPage),
+        (status = 400, description = "A bad parameter or cursor", body = openapi::ErrorBody),
+        (status = 404, description = "No such benchmark", body = openapi::ErrorBody)))]
+pub(super) async fn items(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    params: Params,
+) -> ApiResult<Json<crate::service::ItemsPage>> {
+    params.only(&[
+        "split", "setting", "category", "domain", "horizon", "cursor", "limit", "version",
+    ])?;
+    let filter = ItemFilter {
+        split: params.parse("split")?,
+        setting: params.parse("setting")?,
+        category: params.parse("category")?,
+        domain: params.parse("domain")?,
+        horizon: params.parse("horizon")?,
+    };
+    Ok(Json(
+        s.items(
+            &benchmark(&b, &params)?,
+            &filter,
+            params.get("cursor"),
+            params.parse("limit")?,
+        )
+        .await?,
+    ))
+}
+
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}", tag = "benchmarks",
+    params(("b" = String, Path), ("id" = String, Path),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    responses((status = 200, description = "One item, as in the listing", body = Object),
+        (status = 400, description = "A bad parameter", body = openapi::ErrorBody),
+        (status = 404, description = "No such item", body = openapi::ErrorBody)))]
+pub(super) async fn item(
+    State(s): State<Service>,
+    Path((b, id)): Path<(String, String)>,
+    params: Params,
+) -> ApiResult<Json<Value>> {
+    params.only(&["version"])?;
+    Ok(Json(s.item(&benchmark(&b, &params)?, &id).await?))
+}
+
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
+    params(("b" = String, Path), ("id" = String, Path),
+        ("style" = Option<crate::protocol::Style>, Query, description = "direct (default), think or graph"),
+        ("coord_mode" = Option<CoordMode>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    responses((status = 200, description = "The item's prompt and its media, in order", body = crate::protocol::Prompt),
+        (status = 400, description = "A bad style or coord_mode", body = openapi::ErrorBody),
+        (status = 404, description = "No such benchmark or item", body = openapi::ErrorBody)))]
+pub(super) async fn prompt(
+    State(s): State<Service>,
+    Path((b, id)): Path<(String, String)>,
+    params: Params,
+) -> ApiResult<Json<crate::protocol::Prompt>> {
+    params.only(&["style", "coord_mode", "version"])?;
+    let style = params
+        .parse("style")?
+        .unwrap_or(crate::protocol::Style::Direct);
+    let coord_mode = params.parse("coord_mode")?.unwrap_or(CoordMode::Norm01);
+    Ok(Json(
+        s.prompt(&benchmark(&b, &params)?, &id, style, coord_mode)
+            .await?,
+    ))
+}
+
+#[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",
+    params(("b" = String, Path), ("path" = String, Path, description = "The media name a prompt's `media[].url` gives (a hash of the content and its extension)"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    responses((status = 200, description = "The file"),
+        (status = 206, description = "The requested range of the file"),
+        (status = 304, description = "Not modified since the client's copy"),
+        (status = 416, description = "A range outside the file"),
+        (status = 400, description = "A bad parameter", body = openapi::ErrorBody),
+        (status = 404, description = "No file of that name that an item lists", body = openapi::ErrorBody)))]
+pub(super) async fn media(
+    State(s): State<Service>,
+    Path((b, path)): Path<(String, String)>,
+    params: Params,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    params.only(&["version"])?;
+    let file = s.media_file(&benchmark(&b, &params)?, &path).await?;
+    let request = axum::http::Request::builder()
+        .uri("/")
+        .body(Body::empty())
+        .map_err(Error::internal)?;
+    let (mut parts, body) = request.into_parts();
+    parts.headers = headers;
+    let served = tower::ServiceExt::oneshot(
+        tower_http::services::ServeFile::new(file),
+        axum::http::Request::from_parts(parts, body),
+    )
+    .await
+    .map_err(Error::internal)?;
+    Ok(served.into_response())
+}

@@ -1,0 +1,210 @@
+//! Submissions over HTTP: the body (JSON or NDJSON, gzip), submitting with an Idempotency-Key,
+//! reading and changing one, and scoring without storing.
+
+use super::error::ApiResult;
+use super::extract::{self, Bearer, Params, Path};
+use super::{benchmark, openapi};
+use crate::domain::{CoordMode, Split};
+use crate::error::Error;
+use crate::service::{ModelInfo, Service, SubmissionPatch, SubmitRequest, Submitted};
+use axum::Json;
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use serde_json::Value;
+
+/// The metadata of a submission (all but its predictions).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SubmissionMeta {
+    split: Split,
+    /// Required for submissions (the service refuses an empty name); `score` needs none.
+    #[serde(default)]
+    model: ModelInfo,
+    #[serde(default = "norm01")]
+    coord_mode: CoordMode,
+    #[serde(default)]
+    public: bool,
+}
+
+pub(super) fn norm01() -> CoordMode {
+    CoordMode::Norm01
+}
+
+pub(super) fn is_ndjson(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| {
+            v.starts_with("application/x-ndjson") || v.starts_with("application/jsonl")
+        })
+}
+
+/// The metadata and records of a submission body: JSON `{..., "predictions": [...]}`, or NDJSON
+/// whose first line is the metadata and every other line a record.
+pub(super) fn submission_body(
+    headers: &HeaderMap,
+    bytes: &[u8],
+) -> Result<(SubmissionMeta, Vec<Value>), Error> {
+    if is_ndjson(headers) {
+        let mut lines = extract::ndjson_body(bytes)?.into_iter();
+        let meta = lines.next().ok_or_else(|| {
+            Error::BadRequest(
+                "the NDJSON body is empty: its first line is the submission's metadata".into(),
+            )
+        })?;
+        Ok((extract::typed(meta, "metadata line")?, lines.collect()))
+    } else {
+        let mut body = extract::json_body(bytes)?;
+        let predictions = match body.as_object_mut().map(|o| o.remove("predictions")) {
+            Some(Some(Value::Array(p))) => p,
+            Some(Some(_)) => return Err(Error::invalid("`predictions` must be an array", vec![])),
+            Some(None) => {
+                return Err(Error::invalid(
+                    "the submission has no `predictions`",
+                    vec![],
+                ));
+            }
+            None => return Err(Error::BadRequest("the body must be a JSON object".into())),
+        };
+        Ok((extract::typed(body, "submission")?, predictions))
+    }
+}
+
+pub(super) fn body_limit(s: &Service) -> usize {
+    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
+}
+
+/// A JSON body read within the limit and converted to `T`; `part` names it in errors.
+pub(super) async fn typed_body<T: serde::de::DeserializeOwned>(
+    s: &Service,
+    headers: &HeaderMap,
+    body: Body,
+    part: &str,
+) -> Result<T, Error> {
+    let bytes = extract::read_body(headers, body, body_limit(s)).await?;
+    extract::typed(extract::json_body(&bytes)?, part)
+}
+
+#[utoipa::path(post, path = "/api/v1/benchmarks/{b}/submissions", tag = "submissions",
+    params(("b" = String, Path), ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first result"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    request_body(content = openapi::SubmitBody, description = "JSON; or application/x-ndjson whose first line is the metadata; gzip with Content-Encoding"),
+    responses((status = 201, description = "Scored and stored", body = crate::service::SubmitReply),
+        (status = 200, description = "A retried Idempotency-Key: the first result", body = crate::service::SubmitReply),
+        (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "A read-only replica, or a reward-scoped token", body = openapi::ErrorBody),
+        (status = 404, body = openapi::ErrorBody), (status = 409, body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, description = "Invalid records, each named", body = openapi::ErrorBody),
+        (status = 429, description = "Quota used up (Retry-After)", body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
+pub(super) async fn submit(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    Bearer(token): Bearer,
+    params: Params,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Response> {
+    params.only(&["version"])?;
+    let benchmark = benchmark(&b, &params)?;
+    let team = s.authenticate(token.as_deref()).await?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let (meta, predictions) = submission_body(&headers, &bytes)?;
+    let key = headers
+        .get("idempotency-key")
+        .map(|v| {
+            v.to_str()
+                .map_err(|_| Error::BadRequest("Idempotency-Key must be ASCII".into()))
+        })
+        .transpose()?;
+    let request = SubmitRequest {
+        split: meta.split,
+        model: meta.model,
+        coord_mode: meta.coord_mode,
+        public: meta.public,
+        predictions,
+    };
+    Ok(match s.submit(&team, &benchmark, request, key).await? {
+        Submitted::Created(reply) => (StatusCode::CREATED, Json(reply)).into_response(),
+        Submitted::Replayed(reply) => (
+            StatusCode::OK,
+            [("idempotent-replayed", "true")],
+            Json(reply),
+        )
+            .into_response(),
+    })
+}
+
+#[utoipa::path(get, path = "/api/v1/submissions/{id}", tag = "submissions",
+    params(("id" = String, Path)),
+    responses((status = 200, description = "The row; per-item scores for the owner of a non-eval submission", body = crate::service::SubmissionView),
+        (status = 401, description = "A token no team has", body = openapi::ErrorBody),
+        (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody),
+        (status = 404, description = "No such submission, or another team's private one", body = openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
+pub(super) async fn submission(
+    State(s): State<Service>,
+    params: Params,
+    Path(id): Path<String>,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<crate::service::SubmissionView>> {
+    params.only(&[])?;
+    let caller = match token {
+        Some(t) => Some(s.authenticate(Some(&t)).await?),
+        None => None,
+    };
+    Ok(Json(s.submission(&id, caller.as_ref()).await?))
+}
+
+#[utoipa::path(patch, path = "/api/v1/submissions/{id}", tag = "submissions",
+    params(("id" = String, Path)), request_body = crate::service::SubmissionPatch,
+    responses((status = 200, body = crate::service::SubmissionView),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "Not your team's, a read-only replica, or a reward-scoped token", body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
+pub(super) async fn patch_submission(
+    State(s): State<Service>,
+    params: Params,
+    Path(id): Path<String>,
+    Bearer(token): Bearer,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<crate::service::SubmissionView>> {
+    params.only(&[])?;
+    let team = s.authenticate(token.as_deref()).await?;
+    let patch: SubmissionPatch = typed_body(&s, &headers, body, "change").await?;
+    Ok(Json(s.patch_submission(&id, &team, patch).await?))
+}
+
+#[utoipa::path(post, path = "/api/v1/benchmarks/{b}/score", tag = "submissions",
+    params(("b" = String, Path),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    request_body = openapi::SubmitBody,
+    responses((status = 200, description = "Per-item scores and the row; nothing is stored", body = crate::service::ScoreReply),
+        (status = 400, description = "The body is not JSON", body = openapi::ErrorBody),
+        (status = 401, body = openapi::ErrorBody), (status = 403, description = "eval is refused, or a reward-scoped token", body = openapi::ErrorBody),
+        (status = 404, description = "No such benchmark", body = openapi::ErrorBody),
+        (status = 413, body = openapi::ErrorBody), (status = 422, body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
+pub(super) async fn score(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    Bearer(token): Bearer,
+    params: Params,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Json<crate::service::ScoreReply>> {
+    params.only(&["version"])?;
+    let benchmark = benchmark(&b, &params)?;
+    let team = s.authenticate(token.as_deref()).await?;
+    let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
+    let (meta, predictions) = submission_body(&headers, &bytes)?;
+    let reply = s
+        .score(&team, &benchmark, meta.split, meta.coord_mode, predictions)
+        .await?;
+    Ok(Json(reply))
+}
