@@ -323,7 +323,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         }
         Command::Team(TeamCommand::List) => {
             let service = open_service(&config).await?;
-            let teams = service.store().teams().await?;
+            let teams = service.teams().await?;
             println!("{:<32} created", "team");
             for t in teams {
                 println!("{:<32} {}", t.name, t.created_at);
@@ -353,7 +353,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         }
         Command::Token(TokenCommand::Create { name, scope }) => {
             let service = open_service(&config).await?;
-            let scope: crate::store::Scope = scope.parse().map_err(Failure::Failed)?;
+            let scope: crate::service::Scope = scope.parse().map_err(Failure::Failed)?;
             let token = service.create_scoped_token(&name, scope).await?;
             println!("{token}");
             eprintln!(

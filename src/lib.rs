@@ -3,7 +3,7 @@
 //! them. This crate is the server and the binary: the store, the use cases, the two
 //! transports, telemetry and the command line. What a benchmark is and how it is scored lives
 //! in `chronograph-core`, the demo generator in `chronograph-demo` (docs/architecture.md).
-//! Arrows run one way: cli and server → http and grpc → service → store → core.
+//! Arrows run one way: cli and server → http and grpc → service → store → error → core.
 
 // The core and the demo, under the names the server's modules use for them.
 pub use chronograph_core::{bundle, domain, json, metrics, protocol, submission};

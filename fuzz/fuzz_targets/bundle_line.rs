@@ -1,6 +1,7 @@
-//! Fuzzes the readers of bundle and predictions lines (docs/data.md § A benchmark bundle, docs/metrics.md § The reward): any text as a
-//! line of `items.jsonl`, of `samples.jsonl`, as `benchmark.json`, or as a predictions file is
-//! accepted or refused with field errors, never a panic.
+//! Fuzzes the readers of bundle and predictions lines (docs/data.md § A benchmark bundle,
+//! docs/metrics.md § The reward): any text as a line of `items.jsonl`, of `samples.jsonl`, as
+//! `benchmark.json`, or as a predictions file is accepted or refused with field errors, never a
+//! panic.
 #![no_main]
 
 use chronograph::bundle::{RawBundle, validate};

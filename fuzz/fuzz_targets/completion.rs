@@ -1,5 +1,6 @@
-//! Fuzzes completion reading (docs/metrics.md § Reading a prediction): any text a model writes is read into its answer,
-//! graph and evidence blocks without a panic, and scores as numbers in [0, 1].
+//! Fuzzes completion reading (docs/metrics.md § Reading a prediction): any text a model writes is
+//! read into its answer, graph and evidence blocks without a panic, and scores as numbers in [0,
+//! 1].
 #![no_main]
 
 #[path = "common.rs"]

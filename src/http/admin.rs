@@ -1,9 +1,8 @@
 //! Administration over HTTP: teams, tokens, flags and promotion, behind `admin.token`.
 
 use super::error::ApiResult;
-use super::extract::{Bearer, Params, Path};
+use super::extract::{Bearer, Params, Path, typed_body};
 use super::openapi;
-use super::submissions::typed_body;
 use crate::error::Error;
 use crate::service::Service;
 use axum::Json;

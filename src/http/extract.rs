@@ -5,7 +5,7 @@
 
 use super::error::ApiError;
 use crate::error::{Detail, Error};
-use crate::service::bearer_token;
+use crate::service::{Service, bearer_token};
 use axum::body::Body;
 use axum::extract::FromRequestParts;
 use axum::http::{HeaderMap, header, request::Parts};
@@ -275,4 +275,20 @@ pub fn typed<T: serde::de::DeserializeOwned>(value: Value, part: &str) -> Result
             }],
         )
     })
+}
+
+/// The largest body a request may have, `server.body_limit_mb`.
+pub fn body_limit(s: &Service) -> usize {
+    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
+}
+
+/// A JSON body read within the limit and converted to `T`; `part` names it in errors.
+pub async fn typed_body<T: serde::de::DeserializeOwned>(
+    s: &Service,
+    headers: &HeaderMap,
+    body: Body,
+    part: &str,
+) -> Result<T, Error> {
+    let bytes = read_body(headers, body, body_limit(s)).await?;
+    typed(json_body(&bytes)?, part)
 }

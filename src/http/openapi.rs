@@ -38,7 +38,8 @@ pub struct SubmitBody {
     model: crate::service::ModelInfo,
     coord_mode: Option<crate::domain::CoordMode>,
     public: Option<bool>,
-    /// Records of docs/data.md § Predictions: `{"item", "output"}` or `{"item", "answer", "trace", "evidence"}`.
+    /// Records of docs/data.md § Predictions: `{"item", "output"}` or `{"item", "answer", "trace",
+    /// "evidence"}`.
     predictions: Vec<serde_json::Value>,
 }
 

@@ -83,7 +83,7 @@ pub async fn get_reward(
     let token = header_token.or_else(|| params.get("token").map(str::to_string));
     let team = s.authenticate_reward(token.as_deref()).await?;
     let request: RewardModelRequest =
-        super::submissions::typed_body(&s, &headers, body, "reward request").await?;
+        super::extract::typed_body(&s, &headers, body, "reward request").await?;
     let RewardModelRequest {
         query,
         prompts,

@@ -2,7 +2,7 @@
 //! reading and changing one, and scoring without storing.
 
 use super::error::ApiResult;
-use super::extract::{self, Bearer, Params, Path};
+use super::extract::{self, Bearer, Params, Path, body_limit, typed_body};
 use super::{benchmark, openapi};
 use crate::domain::{CoordMode, Split};
 use crate::error::Error;
@@ -71,21 +71,6 @@ pub(super) fn submission_body(
         };
         Ok((extract::typed(body, "submission")?, predictions))
     }
-}
-
-pub(super) fn body_limit(s: &Service) -> usize {
-    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
-}
-
-/// A JSON body read within the limit and converted to `T`; `part` names it in errors.
-pub(super) async fn typed_body<T: serde::de::DeserializeOwned>(
-    s: &Service,
-    headers: &HeaderMap,
-    body: Body,
-    part: &str,
-) -> Result<T, Error> {
-    let bytes = extract::read_body(headers, body, body_limit(s)).await?;
-    extract::typed(extract::json_body(&bytes)?, part)
 }
 
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/submissions", tag = "submissions",

@@ -17,7 +17,6 @@ impl Service {
         self.inner.store.teams().await
     }
 
-    /// Gives a team a new token; the old one stops working at once.
     /// Revokes a team's tokens of a scope and gives it a new one: how many were revoked, and
     /// the new token.
     pub async fn rotate_scoped_tokens(&self, name: &str, scope: Scope) -> Result<(u64, String)> {
@@ -37,6 +36,7 @@ impl Service {
         self.inner.store.create_scoped_token(name, scope).await
     }
 
+    /// Gives a team a new token; the old one stops working at once.
     pub async fn rotate_token(&self, name: &str) -> Result<String> {
         self.writable()?;
         self.inner.store.rotate_token(name).await

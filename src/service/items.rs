@@ -11,8 +11,8 @@ use serde_json::Value;
 /// A page of items.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ItemsPage {
-    /// Items as in docs/data.md § A benchmark bundle with `split`, `domain`, `horizon`; eval items without
-    /// `answer`, `target`, `reference`.
+    /// Items as in docs/data.md § A benchmark bundle with `split`, `domain`, `horizon`; eval items
+    /// without `answer`, `target`, `reference`.
     #[schema(value_type = Vec<Object>)]
     pub items: Vec<Value>,
     pub next_cursor: Option<String>,

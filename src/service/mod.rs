@@ -8,7 +8,7 @@ use crate::config::Config;
 use crate::domain::Split;
 use crate::error::{Error, Result};
 use crate::metrics::ScoringSet;
-use crate::store::{BenchmarkVersion, Store};
+use crate::store::Store;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -30,7 +30,7 @@ mod submit;
 mod versions;
 pub use auth::bearer_token;
 // Who calls, as the store keeps teams: the transports name them through the service.
-pub use crate::store::{Scope, Team};
+pub use crate::store::{BenchmarkVersion, Scope, Team};
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard};

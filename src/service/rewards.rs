@@ -16,7 +16,8 @@ use std::collections::BTreeMap;
 pub struct VersionUsed {
     pub benchmark: String,
     pub version: String,
-    /// The metric fingerprint (docs/metrics.md § Versioning) of the parameters the rewards were computed with.
+    /// The metric fingerprint (docs/metrics.md § Versioning) of the parameters the rewards were
+    /// computed with.
     pub fingerprint: String,
 }
 

@@ -1,6 +1,6 @@
-//! Submissions (docs/data.md § Predictions): reading a predictions file (a JSON array or JSON Lines) into
-//! records that remember their line, and checking them against the items of one split. Every
-//! error of a submission is reported at once, with the record's line and field; a submission
+//! Submissions (docs/data.md § Predictions): reading a predictions file (a JSON array or JSON
+//! Lines) into records that remember their line, and checking them against the items of one split.
+//! Every error of a submission is reported at once, with the record's line and field; a submission
 //! with any error is not scored.
 
 use crate::bundle::FieldError;

@@ -1,8 +1,8 @@
-//! The demo's one camera: a pinhole with the principal point at the image centre and a focal
-//! length of one image width (a horizontal field of view of about 53°), looking along +z.
-//! It turns a node centre `[u, v, z]` (normalized image coordinates and depth, docs/data.md § A benchmark bundle)
-//! into camera coordinates `[x, y, z]` in metres (x right, y down, z forward) and back, and
-//! builds the 2D and 3D grounding boxes of a node of a given size.
+//! The demo's one camera: a pinhole with the principal point at the image centre and a focal length
+//! of one image width (a horizontal field of view of about 53°), looking along +z. It turns a node
+//! centre `[u, v, z]` (normalized image coordinates and depth, docs/data.md § A benchmark bundle)
+//! into camera coordinates `[x, y, z]` in metres (x right, y down, z forward) and back, and builds
+//! the 2D and 3D grounding boxes of a node of a given size.
 
 use chronograph_core::domain::Target;
 use nalgebra::{Matrix3, Vector3};

@@ -2,11 +2,11 @@
 //! VQA items derived from them by the template engine, a rendered frame per graph state, and
 //! baseline predictions (docs/server.md).
 //!
-//! `generate(seed)` is pure and deterministic: the same seed gives the same bundle, byte for
-//! byte. Its `eval` split has the paper's item count in every (setting, category) cell and its
-//! 202 samples (129 human, 73 robot); `sft` and `rl` hold 20% and 68% of all items, `eval` 12%.
-//! Splits are disjoint by household. `write` lays the bundle out as docs/data.md § A benchmark bundle describes, with
-//! the baselines' predictions beside it in `baselines/`.
+//! `generate(seed)` is pure and deterministic: the same seed gives the same bundle, byte for byte.
+//! Its `eval` split has the paper's item count in every (setting, category) cell and its 202
+//! samples (129 human, 73 robot); `sft` and `rl` hold 20% and 68% of all items, `eval` 12%. Splits
+//! are disjoint by household. `write` lays the bundle out as docs/data.md § A benchmark bundle
+//! describes, with the baselines' predictions beside it in `baselines/`.
 
 pub mod camera;
 pub mod render;

@@ -1220,7 +1220,7 @@ fn ground(subject: &str, question: String, node: &Node, three_d: bool, label: &s
     })
 }
 
-// The coordinate convention is the prompt's (src/protocol), which names the one a submission
+// The coordinate convention is the prompt's (`chronograph_core::protocol`), which names the one a submission
 // uses; the question only says whether a point in the image or in 3D is asked for.
 const POINT_2D: &str = "Give its centre as a point in the image.";
 const POINT_3D: &str = "Give its centre as a 3D point in the camera frame.";

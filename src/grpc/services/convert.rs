@@ -374,7 +374,8 @@ pub(super) fn item_message(v: Value) -> Result<pb::Item, Status> {
     })
 }
 
-/// A prediction message as the JSON record of docs/data.md § Predictions (so both transports share one reader).
+/// A prediction message as the JSON record of docs/data.md § Predictions (so both transports share
+/// one reader).
 pub(super) fn prediction_record(p: pb::Prediction) -> Result<Value, Status> {
     let pb::Prediction { item, body } = p;
     let json_field = |field: &str, text: Option<String>| -> Result<Option<Value>, Status> {

@@ -1,4 +1,4 @@
-//! `LeaderboardService`: leaderboards and comparisons.
+//! `LeaderboardService`: a version's leaderboard of a split, with its filters.
 
 use super::convert::{benchmark_ref, model_message, optional, row_message};
 use super::status::status;

@@ -1,6 +1,6 @@
-//! Benchmark bundles (docs/data.md § A benchmark bundle): reading `benchmark.json`, `samples.jsonl` and `items.jsonl`
-//! from a folder, a `.tar` or a `.tar.gz`, and validating every record (`validate`). Every
-//! error names its file, line and field, and all of them are reported at once.
+//! Benchmark bundles (docs/data.md § A benchmark bundle): reading `benchmark.json`, `samples.jsonl`
+//! and `items.jsonl` from a folder, a `.tar` or a `.tar.gz`, and validating every record
+//! (`validate`). Every error names its file, line and field, and all of them are reported at once.
 
 pub mod validate;
 

@@ -1,6 +1,6 @@
-//! The rules of docs/data.md § A benchmark bundle for bundle records: strict JSON lines, unique ids, existing
-//! samples, the vocabularies, four choices and a letter or a well-formed target, media paths
-//! inside the bundle, and reference traces well-formed down to every string's `key`.
+//! The rules of docs/data.md § A benchmark bundle for bundle records: strict JSON lines, unique
+//! ids, existing samples, the vocabularies, four choices and a letter or a well-formed target,
+//! media paths inside the bundle, and reference traces well-formed down to every string's `key`.
 
 use super::{Bundle, RawBundle};
 use crate::domain::{
@@ -125,7 +125,8 @@ impl Check<'_> {
         Some(s.to_string())
     }
 
-    /// A string whose `key` (docs/metrics.md § Text comparison) is not empty, so that scoring keeps it.
+    /// A string whose `key` (docs/metrics.md § Text comparison) is not empty, so that scoring keeps
+    /// it.
     fn keyed(&mut self, obj: &Map<String, Value>, path: &str, name: &str) {
         if let Some(s) = self.string(obj, path, name, true)
             && key(s).is_empty()
@@ -225,7 +226,8 @@ impl Check<'_> {
         }
     }
 
-    /// A reference trace (docs/data.md § A benchmark bundle): valid by construction, so scoring never drops a part.
+    /// A reference trace (docs/data.md § A benchmark bundle): valid by construction, so scoring
+    /// never drops a part.
     fn trace(&mut self, v: &Value, path: &str) {
         let Some(t) = self.object(v, path) else {
             return;

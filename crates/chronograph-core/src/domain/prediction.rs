@@ -1,6 +1,6 @@
-//! A submitted prediction (docs/data.md § Predictions): the model's raw completion, or structured fields.
-//! Structured fields stay raw JSON values: the scorer reads them leniently (docs/metrics.md § Reading a prediction),
-//! so a malformed trace lowers a score and never fails a submission.
+//! A submitted prediction (docs/data.md § Predictions): the model's raw completion, or structured
+//! fields. Structured fields stay raw JSON values: the scorer reads them leniently (docs/metrics.md
+//! § Reading a prediction), so a malformed trace lowers a score and never fails a submission.
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;

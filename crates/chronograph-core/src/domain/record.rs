@@ -1,5 +1,5 @@
-//! The benchmark bundle's records (docs/data.md § A benchmark bundle): the benchmark header, interaction samples and
-//! VQA items, in their wire shapes.
+//! The benchmark bundle's records (docs/data.md § A benchmark bundle): the benchmark header,
+//! interaction samples and VQA items, in their wire shapes.
 
 use super::trace::{Evidence, Trace};
 use super::vocab::{Category, Domain, Horizon, Setting, Split};
@@ -142,7 +142,8 @@ impl Item {
     }
 }
 
-/// An item with what it inherits from its sample (docs/data.md § A benchmark bundle: split, domain, horizon).
+/// An item with what it inherits from its sample (docs/data.md § A benchmark bundle: split, domain,
+/// horizon).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BenchItem {
     pub item: Item,

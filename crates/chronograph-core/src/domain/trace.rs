@@ -1,6 +1,6 @@
-//! The ChronoGraph trace (docs/data.md § A benchmark bundle): a sequence of graph states G_0 … G_T joined by actions on
-//! parts. These are the validated reference shapes; predicted traces are read leniently by
-//! `metrics::completion` and never take this form.
+//! The ChronoGraph trace (docs/data.md § A benchmark bundle): a sequence of graph states G_0 … G_T
+//! joined by actions on parts. These are the validated reference shapes; predicted traces are read
+//! leniently by `metrics::completion` and never take this form.
 
 use serde::{Deserialize, Serialize};
 

@@ -1,5 +1,6 @@
-//! The benchmark's closed vocabularies (docs/data.md § A benchmark bundle): splits, settings, categories, domains,
-//! horizons and coordinate modes, with their wire names and the paper's column labels.
+//! The benchmark's closed vocabularies (docs/data.md § A benchmark bundle): splits, settings,
+//! categories, domains, horizons and coordinate modes, with their wire names and the paper's column
+//! labels.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -79,7 +80,8 @@ vocabulary! {
 }
 
 vocabulary! {
-    /// How a submission writes 2D points (docs/data.md § Predictions); `norm01` unless it says otherwise.
+    /// How a submission writes 2D points (docs/data.md § Predictions); `norm01` unless it says
+    /// otherwise.
     CoordMode { Norm01 => "norm01", Rel1000 => "rel1000", Pixels => "pixels" }
 }
 

@@ -1,5 +1,5 @@
-//! docs/metrics.md § Aggregation, aggregation: cells, per-question track averages, overall, counts per cell
-//! and the graph means of a submission's leaderboard row, from its per-item scores.
+//! Aggregation (docs/metrics.md § Aggregation): cells, per-question track averages, overall, counts
+//! per cell and the graph means of a submission's leaderboard row, from its per-item scores.
 
 use crate::domain::{COMPONENT_NAMES, Cell, CellCounts, GraphMeans, ItemScore, Row, Setting};
 use std::collections::BTreeMap;

@@ -1,5 +1,5 @@
-//! docs/metrics.md § The answer score, the answer score (the leaderboard number): the multiple-choice cascade and
-//! grounding by distance to the target box.
+//! The answer score (the leaderboard number) (docs/metrics.md § The answer score): the
+//! multiple-choice cascade and grounding by distance to the target box.
 
 use super::text::{choice_key, choice_tokens};
 use crate::domain::{CoordMode, Letter, Target};

@@ -1,6 +1,6 @@
-//! docs/metrics.md § Aggregation, confidence: 95% percentile-bootstrap intervals over the items of a figure,
-//! and paired-bootstrap p-values between two submissions. Resamples depend only on the number
-//! of items and the seed, so every submission is resampled alike and comparisons are paired.
+//! Confidence (docs/metrics.md § Aggregation): 95% percentile-bootstrap intervals over the items of
+//! a figure, and paired-bootstrap p-values between two submissions. Resamples depend only on the
+//! number of items and the seed, so every submission is resampled alike and comparisons are paired.
 
 /// splitmix64: small, fast, and the same everywhere (the resamples must be reproducible).
 pub struct SplitMix(pub u64);

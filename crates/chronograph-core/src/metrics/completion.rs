@@ -1,6 +1,7 @@
-//! docs/metrics.md § Reading a prediction, reading a completion: tag normalization, `<think>` removal, the graph /
-//! evidence / answer blocks and the wrapper check, strict JSON, and the lenient reading of a
-//! predicted trace (wrong-typed elements dropped, missing strings empty, bad centres absent).
+//! Reading a completion (docs/metrics.md § Reading a prediction): tag normalization, `<think>`
+//! removal, the graph / evidence / answer blocks and the wrapper check, strict JSON, and the
+//! lenient reading of a predicted trace (wrong-typed elements dropped, missing strings empty, bad
+//! centres absent).
 
 use regex::Regex;
 use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
@@ -15,7 +16,8 @@ static TAG: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"<\s*(/?)\s*((?i-u:think|graph|evidence|answer))\s*>").expect("tag pattern")
 });
 
-/// A completion as docs/metrics.md § Reading a prediction reads it: the normalized text and where its blocks are.
+/// A completion as docs/metrics.md § Reading a prediction reads it: the normalized text and where
+/// its blocks are.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Completion {
     text: String,

@@ -1,5 +1,5 @@
-//! docs/metrics.md § Versioning, versioning: the metric version and the fingerprint of the parameters in
-//! force, hex SHA-256 of their canonical JSON.
+//! Versioning (docs/metrics.md § Versioning): the metric version and the fingerprint of the
+//! parameters in force, hex SHA-256 of their canonical JSON.
 //!
 //! Canonical JSON here: objects with keys in byte order, no white space, numbers as serde_json
 //! writes an f64 (shortest round-trip form, always with a fraction or exponent: `8.0`, `0.02`).

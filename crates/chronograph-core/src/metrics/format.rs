@@ -1,5 +1,5 @@
-//! docs/metrics.md § The format reward, the format reward: the wrapper (c1), at least one state (c2), integer indices
-//! running k, k+1, … from 0 or 1 (c3), and one action fewer than states (c4).
+//! The format reward (docs/metrics.md § The format reward): the wrapper (c1), at least one state
+//! (c2), integer indices running k, k+1, … from 0 or 1 (c3), and one action fewer than states (c4).
 
 use super::completion::PredTrace;
 

@@ -1,6 +1,6 @@
-//! docs/metrics.md § The graph reward, the graph reward: the de-duplicated graph states, state similarity, the
-//! Needleman–Wunsch alignment of predicted to reference states, node matching, and the eight
-//! components (node and edge F1, node states, state count, transitions, actions, centres,
+//! The graph reward (docs/metrics.md § The graph reward): the de-duplicated graph states, state
+//! similarity, the Needleman–Wunsch alignment of predicted to reference states, node matching, and
+//! the eight components (node and edge F1, node states, state count, transitions, actions, centres,
 //! motion) plus evidence, and their weighted total.
 
 use super::params::{GraphWeights, MetricParams};
@@ -377,7 +377,8 @@ pub fn align(pred: &[GState], reference: &[GState], eta: f64, gap: f64) -> Vec<O
     needleman_wunsch(pred.len(), n, |i, j| sims[i * n + j], gap)
 }
 
-/// The alignment of m predicted to n reference states under `sim` (docs/metrics.md § The graph reward).
+/// The alignment of m predicted to n reference states under `sim` (docs/metrics.md § The graph
+/// reward).
 fn needleman_wunsch(
     m: usize,
     n: usize,

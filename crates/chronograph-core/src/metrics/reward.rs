@@ -1,5 +1,5 @@
-//! docs/metrics.md § The reward, the RL reward: the weighted mean of format, graph and answer over the terms
-//! that apply to the item.
+//! The RL reward (docs/metrics.md § The reward): the weighted mean of format, graph and answer over
+//! the terms that apply to the item.
 
 use super::params::RewardWeights;
 

@@ -1,5 +1,6 @@
-//! docs/metrics.md § Text comparison, text: `tokens`, `key`, `choice_tokens`, `text_sim`, `soft_f1`, and the memo
-//! that lets every string be tokenized once (Snowball stemming is the costly part of scoring).
+//! Text (docs/metrics.md § Text comparison): `tokens`, `key`, `choice_tokens`, `text_sim`,
+//! `soft_f1`, and the memo that lets every string be tokenized once (Snowball stemming is the
+//! costly part of scoring).
 
 use rust_stemmers::{Algorithm, Stemmer};
 use rustc_hash::FxHashMap;
