@@ -427,7 +427,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
                         .rows
                         .iter()
                         .map(|r| {
-                            let name = r.model.get("name").and_then(|v| v.as_str()).unwrap_or("?");
+                            let name = &r.model.name;
                             let mark = if r.baseline { " (baseline)" } else { "" };
                             (format!("{}. {name}{mark}", r.rank), &r.row)
                         })

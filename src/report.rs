@@ -199,15 +199,6 @@ pub fn details(row: &Row) -> String {
     out
 }
 
-/// The model name of a leaderboard row.
-fn model_name(model: &serde_json::Value) -> String {
-    model
-        .get("name")
-        .and_then(serde_json::Value::as_str)
-        .unwrap_or("?")
-        .to_string()
-}
-
 /// How a column of Table 1 renders a row.
 type Render = fn(&Row) -> String;
 
@@ -236,7 +227,7 @@ pub fn board_csv(board: &Leaderboard) -> String {
             r.rank.to_string(),
             quote(&r.submission),
             quote(&r.team),
-            quote(&model_name(&r.model)),
+            quote(&r.model.name),
             r.baseline.to_string(),
         ];
         for (figure, k) in &keys {
@@ -276,7 +267,7 @@ pub fn board_markdown(board: &Leaderboard) -> String {
         out.push_str(&format!(
             "| {} | {}{} | {} |",
             r.rank,
-            escape(&model_name(&r.model)),
+            escape(&r.model.name),
             mark,
             escape(&r.team)
         ));
@@ -361,7 +352,7 @@ pub fn board_latex(board: &Leaderboard) -> String {
     }
     out.push_str(" \\\\\n\\midrule\n");
     let line = |r: &crate::service::BoardRow| {
-        let mut l = latex_escape(&model_name(&r.model));
+        let mut l = latex_escape(&r.model.name);
         for (_, value) in &cols {
             l.push_str(&format!(" & {}", value(&r.row)));
         }

@@ -8,7 +8,6 @@ use crate::metrics::ScoringSet;
 use crate::metrics::aggregate::{self, Scored};
 use crate::store::{StoredScore, SubmissionRecord};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
@@ -32,8 +31,7 @@ pub struct BoardRow {
     pub rank: u32,
     pub submission: String,
     pub team: String,
-    #[schema(value_type = ModelInfo)]
-    pub model: Value,
+    pub model: ModelInfo,
     pub baseline: bool,
     pub row: Row,
     /// 95% intervals (×100) of `overall`, each track and each cell, keyed like the row.
@@ -141,17 +139,10 @@ impl Service {
         let mut rows = Vec::new();
         let records = self.inner.store.board(version.pk, split).await?;
         // Where a team marked an entry for a model name, that one stands alone for it.
-        let model_name = |r: &SubmissionRecord| {
-            r.model
-                .get("name")
-                .and_then(Value::as_str)
-                .unwrap_or("")
-                .to_string()
-        };
         let entries: std::collections::HashSet<(i64, String)> = records
             .iter()
             .filter(|r| r.entry)
-            .map(|r| (r.team_pk, model_name(r)))
+            .map(|r| (r.team_pk, r.model.name.clone()))
             .collect();
         // Eval figures finer than Table 1's cells (a domain or horizon breakdown) are shown for
         // baselines only: any exact figure over part of a cell, from two submissions a team
@@ -160,7 +151,7 @@ impl Service {
         let breakdown = split == Split::Eval && filter != BoardFilter::default();
         for record in records {
             if record.fingerprint != set.fingerprint
-                || (!record.entry && entries.contains(&(record.team_pk, model_name(&record))))
+                || (!record.entry && entries.contains(&(record.team_pk, record.model.name.clone())))
                 || (breakdown && !record.baseline)
             {
                 continue;

@@ -30,12 +30,12 @@ mod submit;
 mod versions;
 pub use auth::bearer_token;
 // Who calls, as the store keeps teams: the transports name them through the service.
+pub use crate::domain::ModelInfo;
 pub use crate::store::{BenchmarkVersion, Scope, Team};
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard};
 pub use media::MediaNames;
-pub use model::ModelInfo;
 pub use prompts::media_url;
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;

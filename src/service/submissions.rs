@@ -7,7 +7,6 @@ use crate::domain::{CoordMode, ItemScore, Row, Split};
 use crate::error::{Detail, Error, Result};
 use crate::store::{SubmissionRecord, Team};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
 /// A submission as its reader may see it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -17,8 +16,7 @@ pub struct SubmissionView {
     pub version: String,
     pub team: String,
     pub split: Split,
-    #[schema(value_type = ModelInfo)]
-    pub model: Value,
+    pub model: ModelInfo,
     pub coord_mode: CoordMode,
     pub public: bool,
     pub baseline: bool,
@@ -127,7 +125,7 @@ impl Service {
                     }],
                 ));
             }
-            Some(name) if name.chars().count() > ModelInfo::LIMITS[0].1 => {
+            Some(name) if name.chars().count() > ModelInfo::NAME_LIMIT => {
                 return Err(Error::invalid(
                     "invalid change",
                     vec![Detail {
@@ -136,18 +134,15 @@ impl Service {
                         message: format!(
                             "is {} characters; at most {}",
                             name.chars().count(),
-                            ModelInfo::LIMITS[0].1
+                            ModelInfo::NAME_LIMIT
                         ),
                     }],
                 ));
             }
-            Some(name) => {
-                let mut m = record.model.clone();
-                if let Some(o) = m.as_object_mut() {
-                    o.insert("name".into(), Value::String(name.clone()));
-                }
-                Some(m)
-            }
+            Some(name) => Some(ModelInfo {
+                name: name.clone(),
+                ..record.model.clone()
+            }),
             None => None,
         };
         if patch.entry == Some(true) && !(patch.public.unwrap_or(record.public)) {

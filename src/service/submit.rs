@@ -202,7 +202,7 @@ impl Service {
         idempotency_key: Option<&str>,
         baseline: bool,
     ) -> Result<Submitted> {
-        request.model.check("model")?;
+        super::model::check_model(&request.model, "model")?;
         let version = self.resolve(benchmark).await?;
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
@@ -273,7 +273,7 @@ impl Service {
                     version_pk: version.pk,
                     team_pk: team.pk,
                     split: request.split,
-                    model: serde_json::to_value(&request.model).map_err(Error::internal)?,
+                    model: request.model.clone(),
                     coord_mode: request.coord_mode,
                     public: request.public,
                     baseline,

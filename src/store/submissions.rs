@@ -3,7 +3,7 @@
 //! unacknowledged one leaves nothing behind.
 
 use super::{Store, now};
-use crate::domain::{CoordMode, ItemScore, Row, Split};
+use crate::domain::{CoordMode, ItemScore, ModelInfo, Row, Split};
 use crate::error::{Error, Result};
 use serde_json::Value;
 use sqlx::Row as _;
@@ -23,7 +23,7 @@ pub struct NewSubmission {
     pub version_pk: i64,
     pub team_pk: i64,
     pub split: Split,
-    pub model: Value,
+    pub model: ModelInfo,
     pub coord_mode: CoordMode,
     pub public: bool,
     pub baseline: bool,
@@ -49,7 +49,7 @@ pub struct SubmissionRecord {
     pub team_pk: i64,
     pub team: String,
     pub split: Split,
-    pub model: Value,
+    pub model: ModelInfo,
     pub coord_mode: CoordMode,
     pub public: bool,
     pub baseline: bool,
@@ -86,7 +86,7 @@ fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
         team_pk: r.get("team_pk"),
         team: r.get("team"),
         split: parse("split").parse().map_err(Error::internal)?,
-        model: json("model")?,
+        model: serde_json::from_value(json("model")?).map_err(Error::internal)?,
         coord_mode: parse("coord_mode").parse().map_err(Error::internal)?,
         public: r.get::<i64, _>("public") != 0,
         baseline: r.get::<i64, _>("baseline") != 0,
@@ -159,7 +159,7 @@ impl Store {
         .bind(s.version_pk)
         .bind(s.team_pk)
         .bind(s.split.as_str())
-        .bind(s.model.to_string())
+        .bind(serde_json::to_string(&s.model).map_err(Error::internal)?)
         .bind(s.coord_mode.as_str())
         .bind(s.public)
         .bind(s.baseline)
@@ -387,7 +387,7 @@ impl WriteTx {
         &mut self,
         pk: i64,
         public: Option<bool>,
-        model: Option<&Value>,
+        model: Option<&ModelInfo>,
     ) -> Result<()> {
         if let Some(p) = public {
             sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?")
@@ -398,7 +398,7 @@ impl WriteTx {
         }
         if let Some(m) = model {
             sqlx::query("UPDATE submissions SET model = ? WHERE pk = ?")
-                .bind(m.to_string())
+                .bind(serde_json::to_string(m).map_err(Error::internal)?)
                 .bind(pk)
                 .execute(&mut *self.0)
                 .await?;
@@ -413,12 +413,12 @@ impl WriteTx {
         if entry {
             sqlx::query(
                 "UPDATE submissions SET entry = 0 WHERE team_pk = ? AND version_pk = ? AND split = ?
-                 AND json_extract(model, '$.name') = json_extract(?, '$.name')",
+                 AND json_extract(model, '$.name') = ?",
             )
             .bind(record.team_pk)
             .bind(record.version_pk)
             .bind(record.split.as_str())
-            .bind(record.model.to_string())
+            .bind(&record.model.name)
             .execute(&mut *self.0)
             .await?;
         }

@@ -135,15 +135,14 @@ pub(super) fn reward_message(score: &ItemScore) -> pb::Reward {
     }
 }
 
-pub(super) fn model_message(model: &Value) -> pb::ModelInfo {
-    let m: ModelInfo = serde_json::from_value(model.clone()).unwrap_or_default();
+pub(super) fn model_message(model: &ModelInfo) -> pb::ModelInfo {
     let ModelInfo {
         name,
         params,
         kind,
         url,
         description,
-    } = m;
+    } = model.clone();
     pb::ModelInfo {
         name,
         params,
