@@ -427,7 +427,14 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
                         .rows
                         .iter()
                         .map(|r| {
-                            let name = &r.model.name;
+                            // Names stored before control characters were refused may hold
+                            // them: none reaches the terminal.
+                            let name: String = r
+                                .model
+                                .name
+                                .chars()
+                                .map(|c| if c.is_control() { ' ' } else { c })
+                                .collect();
                             let mark = if r.baseline { " (baseline)" } else { "" };
                             (format!("{}. {name}{mark}", r.rank), &r.row)
                         })

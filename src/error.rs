@@ -78,6 +78,25 @@ pub enum Error {
     Internal(#[source] Cause),
 }
 
+/// The longest message an error shows a client, in characters.
+pub const MAX_MESSAGE_CHARS: usize = 1024;
+
+/// A message as a client is shown it: at most `MAX_MESSAGE_CHARS` characters, then `…`.
+/// Messages quote what the client sent (an id, a parameter), and a 1 MB id must not come back
+/// whole, nor overflow the 16 KiB a gRPC client allows a status. Both transports bound every
+/// message with this where they map an error.
+pub fn shown_message(message: String) -> String {
+    match message.char_indices().nth(MAX_MESSAGE_CHARS) {
+        Some((at, _)) => {
+            let mut m = message;
+            m.truncate(at);
+            m.push('…');
+            m
+        }
+        None => message,
+    }
+}
+
 impl Error {
     /// An internal error with its cause (an error, or a text saying what broke).
     pub fn internal(cause: impl Into<Cause>) -> Error {

@@ -325,6 +325,17 @@ fn latex_escape(s: &str) -> String {
                 out.push('\\');
                 out.push(c);
             }
+            // A cell that starts with `[` would be read as the optional argument of the `\\`
+            // or `\midrule` before it; braces keep brackets literal.
+            '[' | ']' => {
+                out.push('{');
+                out.push(c);
+                out.push('}');
+            }
+            // In LaTeX's default font encoding these print as other glyphs (¡ ¿ —).
+            '<' => out.push_str("\\textless{}"),
+            '>' => out.push_str("\\textgreater{}"),
+            '|' => out.push_str("\\textbar{}"),
             '~' => out.push_str("\\textasciitilde{}"),
             '^' => out.push_str("\\textasciicircum{}"),
             _ => out.push(c),
@@ -411,6 +422,10 @@ mod tests {
         assert_eq!(
             latex_escape("\\input{/etc/passwd}"),
             "\\textbackslash{}input\\{/etc/passwd\\}"
+        );
+        assert_eq!(
+            latex_escape("[link](x) <a|b>"),
+            "{[}link{]}(x) \\textless{}a\\textbar{}b\\textgreater{}"
         );
     }
 }

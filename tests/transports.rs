@@ -1,7 +1,10 @@
 //! The rules both transports share, checked over both: one bearer parser (a malformed
 //! `Authorization` is refused alike over HTTP and gRPC, never read as an anonymous call), one
 //! visibility rule (what a caller cannot read does not exist for changing either), and a
-//! submission's change by its owner as one transaction (it lands whole or not at all).
+//! submission's change by its owner as one transaction (it lands whole or not at all). And what
+//! a client sends cannot steer the answer: two `Authorization` headers are refused rather than
+//! one chosen, an error quotes the request within bounds, a model's text holds no control
+//! characters, an Idempotency-Key is one header.
 
 use chronograph_testkit as common;
 
@@ -204,5 +207,128 @@ async fn a_change_to_a_submission_lands_whole_or_not_at_all() {
         (&Value::Bool(true), &json!("Model A v2"))
     );
     pool.close().await;
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn two_authorization_headers_are_refused_over_both_transports() {
+    let s = case101().await;
+    let (a, b) = (s.tokens[0].clone(), s.tokens[1].clone());
+    let private = submit(&s, &a, false, "Model A").await;
+    let path = format!("/api/v1/submissions/{private}");
+    let mut grpc = submissions(&s).await;
+
+    // Either order: which copy a server reads must not choose the team.
+    for (first, second) in [(&a, &b), (&b, &a)] {
+        let status = s
+            .client
+            .get(s.url(&path))
+            .header("authorization", format!("Bearer {first}"))
+            .header("authorization", format!("Bearer {second}"))
+            .send()
+            .await
+            .unwrap()
+            .status();
+        assert_eq!(status, 401, "HTTP, two Authorization headers");
+        let mut r = get_request(&private, Some(&format!("Bearer {first}")));
+        r.metadata_mut().append(
+            "authorization",
+            MetadataValue::try_from(format!("Bearer {second}")).unwrap(),
+        );
+        let refused = grpc.get_submission(r).await.unwrap_err();
+        assert_eq!(refused.code(), Code::Unauthenticated, "gRPC, two entries");
+    }
+    // One is read as before.
+    assert_eq!(s.get_as(&path, &a).await.0, 200);
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn an_error_quotes_what_the_client_sent_within_bounds_over_both_transports() {
+    let s = case101().await;
+    let long = "s".repeat(10_000);
+    let (status, body) = s.get(&format!("/api/v1/submissions/{long}")).await;
+    assert_eq!(status, 404);
+    let message = body["error"]["message"].as_str().unwrap();
+    assert!(
+        message.chars().count() <= 1025 && message.ends_with('…'),
+        "{} characters",
+        message.chars().count()
+    );
+    let mut grpc = submissions(&s).await;
+    let refused = grpc
+        .get_submission(get_request(&long, None))
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::NotFound, "{}", refused.message());
+    assert!(
+        refused.message().len() <= 4 * 1025,
+        "{}",
+        refused.message().len()
+    );
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn a_model_text_with_control_characters_is_refused_naming_the_field() {
+    let s = case101().await;
+    let a = s.tokens[0].clone();
+    // An escape sequence would reach an operator's terminal through `chronograph leaderboard`.
+    for name in ["esc\u{1b}[31mRED\u{1b}[0m", "two\nlines", "rtl\u{202e}txt"] {
+        let mut body = submission_body("case-101", "sft", false, name);
+        let (status, _, reply) = s.post(SUBMISSIONS, Some(&a), &body).await;
+        assert_eq!(status, 422, "{name:?}: {reply}");
+        assert_eq!(
+            reply["error"]["details"][0]["field"], "model.name",
+            "{reply}"
+        );
+        body["model"]["name"] = json!("fine");
+        body["model"]["kind"] = json!("bell\u{7}");
+        let (status, _, reply) = s.post(SUBMISSIONS, Some(&a), &body).await;
+        assert_eq!(status, 422, "{reply}");
+        assert_eq!(
+            reply["error"]["details"][0]["field"], "model.kind",
+            "{reply}"
+        );
+    }
+    // A description may break lines.
+    let mut body = submission_body("case-101", "sft", false, "Model A");
+    body["model"]["description"] = json!("line one\nline two");
+    let (status, _, reply) = s.post(SUBMISSIONS, Some(&a), &body).await;
+    assert_eq!(status, 201, "{reply}");
+    let path = format!("/api/v1/submissions/{}", reply["id"].as_str().unwrap());
+    // A change of name is held to the same rule, and changes nothing when refused.
+    let (status, reply) = s
+        .patch(&path, &a, &json!({"name": "x\u{1b}]0;title\u{7}"}))
+        .await;
+    assert_eq!(status, 422, "{reply}");
+    assert_eq!(reply["error"]["details"][0]["field"], "name", "{reply}");
+    assert_eq!(s.get_as(&path, &a).await.1["model"]["name"], "Model A");
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn an_idempotency_key_is_one_header_of_1_to_200_characters() {
+    let s = case101().await;
+    let body = submission_body("case-101", "sft", false, "Model A");
+    let send = |keys: &'static [&'static str]| {
+        let mut req = s
+            .client
+            .post(s.url(SUBMISSIONS))
+            .bearer_auth(&s.tokens[0])
+            .json(&body);
+        for k in keys {
+            req = req.header("idempotency-key", *k);
+        }
+        req.send()
+    };
+    for keys in [&[""][..], &["one", "two"][..]] {
+        let r = send(keys).await.unwrap();
+        let status = r.status().as_u16();
+        let reply: Value = r.json().await.unwrap();
+        assert_eq!(status, 400, "{keys:?}: {reply}");
+    }
+    assert_eq!(send(&["k-1"]).await.unwrap().status(), 201);
+    assert_eq!(send(&["k-1"]).await.unwrap().status(), 200);
     s.stop().await;
 }

@@ -1,7 +1,7 @@
 //! Errors as HTTP answers: one JSON shape, `{"error": {"code", "message", "details"}}`, and a
 //! status by an exhaustive match. An internal error's cause goes to the log only.
 
-use crate::error::{Detail, Error};
+use crate::error::{Detail, Error, shown_message};
 use axum::Json;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -54,8 +54,8 @@ impl IntoResponse for ApiError {
                 Error::log_internal(cause);
                 ("an internal error occurred; it has been logged".into(), &[])
             }
-            Error::Invalid { message, details } => (message.clone(), details),
-            other => (other.to_string(), &[]),
+            Error::Invalid { message, details } => (shown_message(message.clone()), details),
+            other => (shown_message(other.to_string()), &[]),
         };
         let mut response = (
             status,

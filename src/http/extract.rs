@@ -22,11 +22,10 @@ impl<S: Send + Sync> FromRequestParts<S> for Bearer {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
-        let header = parts
-            .headers
-            .get(header::AUTHORIZATION)
-            .map(|v| v.as_bytes());
-        Ok(Bearer(bearer_token(header)?.map(str::to_string)))
+        let headers = parts.headers.get_all(header::AUTHORIZATION);
+        Ok(Bearer(
+            bearer_token(headers.iter().map(|v| v.as_bytes()))?.map(str::to_string),
+        ))
     }
 }
 

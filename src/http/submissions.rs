@@ -98,6 +98,11 @@ pub(super) async fn submit(
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
     let (meta, predictions) = submission_body(&headers, &bytes)?;
+    if headers.get_all("idempotency-key").iter().count() > 1 {
+        return Err(
+            Error::BadRequest("send one Idempotency-Key header, not several".into()).into(),
+        );
+    }
     let key = headers
         .get("idempotency-key")
         .map(|v| {

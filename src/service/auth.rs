@@ -6,15 +6,19 @@ use crate::error::{Error, Result};
 use crate::store::{Scope, SubmissionRecord, Team};
 use sha2::{Digest, Sha256};
 
-/// The token of an `Authorization` header (HTTP) or `authorization` metadata entry (gRPC):
-/// none when the request has no such header, the token of `Bearer <token>`, and
-/// `Unauthenticated` for anything else (another scheme, an empty token, bytes that are not
-/// text). Both transports call this one parser, so a malformed header is refused alike over
-/// both instead of being read as anonymous.
-pub fn bearer_token(header: Option<&[u8]>) -> Result<Option<&str>> {
-    let Some(value) = header else {
+/// The token of a request's `Authorization` headers (HTTP) or `authorization` metadata
+/// entries (gRPC), all of them: none when there is no such header, the token of one
+/// `Bearer <token>`, and `Unauthenticated` for anything else (another scheme, an empty token,
+/// bytes that are not text, or more than one header, which would leave the choice of team to
+/// whichever copy a proxy or a server reads). Both transports call this one parser, so a
+/// malformed header is refused alike over both instead of being read as anonymous.
+pub fn bearer_token<'a>(mut headers: impl Iterator<Item = &'a [u8]>) -> Result<Option<&'a str>> {
+    let Some(value) = headers.next() else {
         return Ok(None);
     };
+    if headers.next().is_some() {
+        return Err(Error::Unauthenticated);
+    }
     std::str::from_utf8(value)
         .ok()
         .and_then(|v| v.strip_prefix("Bearer "))

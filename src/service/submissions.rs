@@ -115,34 +115,22 @@ impl Service {
             )));
         }
         let model = match &patch.name {
-            Some(name) if name.trim().is_empty() => {
-                return Err(Error::invalid(
-                    "invalid change",
-                    vec![Detail {
-                        record: id.into(),
-                        field: "name".into(),
-                        message: "must not be empty".into(),
-                    }],
-                ));
+            Some(name) => {
+                if let Some(problem) = ModelInfo::name_problem(name) {
+                    return Err(Error::invalid(
+                        "invalid change",
+                        vec![Detail {
+                            record: id.into(),
+                            field: "name".into(),
+                            message: problem,
+                        }],
+                    ));
+                }
+                Some(ModelInfo {
+                    name: name.clone(),
+                    ..record.model.clone()
+                })
             }
-            Some(name) if name.chars().count() > ModelInfo::NAME_LIMIT => {
-                return Err(Error::invalid(
-                    "invalid change",
-                    vec![Detail {
-                        record: id.into(),
-                        field: "name".into(),
-                        message: format!(
-                            "is {} characters; at most {}",
-                            name.chars().count(),
-                            ModelInfo::NAME_LIMIT
-                        ),
-                    }],
-                ));
-            }
-            Some(name) => Some(ModelInfo {
-                name: name.clone(),
-                ..record.model.clone()
-            }),
             None => None,
         };
         if patch.entry == Some(true) && !(patch.public.unwrap_or(record.public)) {

@@ -1,7 +1,7 @@
 //! Errors as gRPC statuses (one exhaustive match, no `_` arm) and the bearer token of a
 //! request's metadata, read by the parser HTTP uses too.
 
-use crate::error::Error;
+use crate::error::{Error, shown_message};
 use tonic::{Request, Status};
 
 /// The longest status message listing a refusal's details.
@@ -10,19 +10,19 @@ pub(super) const MAX_STATUS_BYTES: usize = 8 * 1024;
 /// A domain error as a gRPC status. Internal causes go to the log only.
 pub fn status(e: Error) -> Status {
     match e {
-        Error::BadRequest(m) => Status::invalid_argument(m),
+        Error::BadRequest(m) => Status::invalid_argument(shown_message(m)),
         Error::Unauthenticated => {
             Status::unauthenticated("a valid `authorization: Bearer <token>` is required")
         }
-        Error::Forbidden(m) => Status::permission_denied(m),
-        Error::NotFound(m) => Status::not_found(m),
-        Error::Conflict(m) => Status::already_exists(m),
-        Error::TooLarge(m) => Status::resource_exhausted(m),
-        Error::MethodNotAllowed(m) => Status::unimplemented(m),
+        Error::Forbidden(m) => Status::permission_denied(shown_message(m)),
+        Error::NotFound(m) => Status::not_found(shown_message(m)),
+        Error::Conflict(m) => Status::already_exists(shown_message(m)),
+        Error::TooLarge(m) => Status::resource_exhausted(shown_message(m)),
+        Error::MethodNotAllowed(m) => Status::unimplemented(shown_message(m)),
         Error::Invalid { message, details } => {
             // A status travels in a header, and clients drop one over 16 KiB (grpcio does):
             // details are listed while they fit in 8 KiB, then counted.
-            let mut text = message;
+            let mut text = shown_message(message);
             for (i, d) in details.iter().enumerate() {
                 let line = format!("{}: {}: {}", d.record, d.field, d.message);
                 if text.len() + line.len() > MAX_STATUS_BYTES {
@@ -38,7 +38,7 @@ pub fn status(e: Error) -> Status {
             message,
             retry_after,
         } => {
-            let mut s = Status::resource_exhausted(message);
+            let mut s = Status::resource_exhausted(shown_message(message));
             if let Some(seconds) = retry_after
                 && let Ok(v) = seconds.to_string().parse()
             {
@@ -46,8 +46,8 @@ pub fn status(e: Error) -> Status {
             }
             s
         }
-        Error::Timeout(m) => Status::deadline_exceeded(m),
-        Error::StorageFull(m) => Status::resource_exhausted(m),
+        Error::Timeout(m) => Status::deadline_exceeded(shown_message(m)),
+        Error::StorageFull(m) => Status::resource_exhausted(shown_message(m)),
         Error::Internal(cause) => {
             Error::log_internal(&cause);
             Status::internal("an internal error occurred; it has been logged")
@@ -58,13 +58,12 @@ pub fn status(e: Error) -> Status {
 /// The bearer token of a request's metadata, by the one parser HTTP uses too: a malformed
 /// `authorization` entry is UNAUTHENTICATED, never read as an anonymous call.
 pub(super) fn bearer<T>(request: &Request<T>) -> Result<Option<String>, Status> {
-    let header = request
-        .metadata()
-        .get("authorization")
-        .map(|v| v.as_encoded_bytes());
-    Ok(crate::service::bearer_token(header)
-        .map_err(status)?
-        .map(str::to_string))
+    let entries = request.metadata().get_all("authorization");
+    Ok(
+        crate::service::bearer_token(entries.iter().map(|v| v.as_encoded_bytes()))
+            .map_err(status)?
+            .map(str::to_string),
+    )
 }
 
 #[cfg(test)]

@@ -35,8 +35,8 @@ impl ModelInfo {
         ("description", 2000),
     ];
 
-    /// What is wrong with it, as `(field, problem)`: an empty name, and every field over its
-    /// limit (with the limit).
+    /// What is wrong with it, as `(field, problem)`: an empty name, every field over its limit
+    /// (with the limit), and every field holding a character it may not (`text_problem`).
     pub fn problems(&self) -> Vec<(&'static str, String)> {
         let ModelInfo {
             description,
@@ -46,28 +46,59 @@ impl ModelInfo {
             url,
         } = self;
         let mut out = Vec::new();
-        if name.trim().is_empty() {
-            out.push(("name", "must not be empty".to_string()));
+        if let Some(p) = Self::name_problem(name) {
+            out.push(("name", p));
         }
-        let values = [
-            Some(name),
+        let others = [
             params.as_ref(),
             kind.as_ref(),
             url.as_ref(),
             description.as_ref(),
         ];
-        for ((field, max), value) in Self::LIMITS.iter().zip(values) {
-            if let Some(v) = value
-                && v.chars().count() > *max
-            {
-                out.push((
-                    *field,
-                    format!("is {} characters; at most {max}", v.chars().count()),
-                ));
+        for ((field, max), value) in Self::LIMITS[1..].iter().zip(others) {
+            if let Some(p) = value.and_then(|v| text_problem(v, *max, *field == "description")) {
+                out.push((*field, p));
             }
         }
         out
     }
+
+    /// What is wrong with a model name, if anything: empty, too long, or holding a character
+    /// it may not. A change of name (`PATCH`) is checked by this rule too.
+    pub fn name_problem(name: &str) -> Option<String> {
+        if name.trim().is_empty() {
+            return Some("must not be empty".to_string());
+        }
+        text_problem(name, Self::NAME_LIMIT, false)
+    }
+}
+
+/// What is wrong with one field's text: over `max` characters, or holding a control character
+/// or a bidirectional override. Model texts are printed by `chronograph leaderboard` in an
+/// operator's terminal and written into CSV, Markdown and LaTeX exports, so an escape sequence
+/// would reach a terminal and a newline would break a table; an override (U+202A–U+202E,
+/// U+2066–U+2069) makes a name read other than it is stored. A description may hold line
+/// breaks and tabs.
+fn text_problem(text: &str, max: usize, multiline: bool) -> Option<String> {
+    let count = text.chars().count();
+    if count > max {
+        return Some(format!("is {count} characters; at most {max}"));
+    }
+    let refused = |c: char| {
+        (c.is_control() && !(multiline && matches!(c, '\n' | '\r' | '\t')))
+            || matches!(c, '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+    };
+    text.chars()
+        .enumerate()
+        .find(|&(_, c)| refused(c))
+        .map(|(i, c)| {
+            format!(
+                "holds U+{:04X} at character {}: control characters and bidirectional overrides \
+             are refused (the text is shown in terminals and exports)",
+                c as u32,
+                i + 1
+            )
+        })
 }
 
 #[cfg(test)]
@@ -96,5 +127,28 @@ mod tests {
         };
         let fields: Vec<_> = m.problems().into_iter().map(|(f, _)| f).collect();
         assert_eq!(fields, ["name", "params"]);
+    }
+
+    #[test]
+    fn refuses_control_characters_and_overrides_but_lets_a_description_break_lines() {
+        for name in [
+            "esc\u{1b}[31mred",
+            "a\nb",
+            "nul\0",
+            "tab\t",
+            "rtl\u{202E}txt",
+        ] {
+            let p = ModelInfo::name_problem(name).expect(name);
+            assert!(p.starts_with("holds U+"), "{p}");
+        }
+        assert_eq!(ModelInfo::name_problem("Qwen2.5-VL «7B» ü 模型"), None);
+        let m = ModelInfo {
+            name: "m".into(),
+            description: Some("line one\nline two\ttab".into()),
+            kind: Some("k\u{7}".into()),
+            ..ModelInfo::default()
+        };
+        let fields: Vec<_> = m.problems().into_iter().map(|(f, _)| f).collect();
+        assert_eq!(fields, ["kind"]);
     }
 }
