@@ -57,6 +57,9 @@ function el(tag, attrs = {}, ...children) {
     if (v === null || v === undefined || v === false) continue;
     if (k === "class") e.className = v;
     else if (k === "text") e.textContent = v;
+    // Styles through the CSSOM: the Content-Security-Policy (style-src 'self') refuses a
+    // `style` attribute, which left every bar blank.
+    else if (k === "style") Object.assign(e.style, v);
     else e.setAttribute(k, v === true ? "" : v);
   }
   for (const c of children) e.append(c);
@@ -278,8 +281,8 @@ async function loadBoard() {
 
 function bar(label, value, ci) {
   const wrap = el("div", { class: "bar", role: "img", "aria-label": `${label}: ${fmt(value)}${ci ? `, 95% CI ${fmt(ci[0])} to ${fmt(ci[1])}` : ""}` });
-  if (value !== null) wrap.append(el("span", { class: "fill", style: `width:${Math.max(0, Math.min(100, value))}%` }));
-  if (ci) wrap.append(el("span", { class: "whisker", style: `left:${ci[0]}%;width:${Math.max(0.5, ci[1] - ci[0])}%` }));
+  if (value !== null) wrap.append(el("span", { class: "fill", style: { width: `${Math.max(0, Math.min(100, value))}%` } }));
+  if (ci) wrap.append(el("span", { class: "whisker", style: { left: `${ci[0]}%`, width: `${Math.max(0.5, ci[1] - ci[0])}%` } }));
   return [el("span", { text: label }), wrap, el("span", { class: "value", text: ci ? `${fmt(value)} [${fmt(ci[0])}, ${fmt(ci[1])}]` : fmt(value) })];
 }
 
@@ -398,7 +401,12 @@ async function start() {
     // The version the board shows: the current one (an import waits for `benchmark promote`).
     const b = list.benchmarks.find((x) => x.id === state.benchmark && x.current)
       || list.benchmarks.find((x) => x.id === state.benchmark);
-    if (b) document.getElementById("benchmark-name").textContent = `${b.name} ${b.version}`;
+    if (b) {
+      // The heading already says ChronoGraphBench: "ChronoGraphBench demo" is shown as "demo".
+      const name = b.name.replace(/^ChronoGraphBench\b\s*/, "");
+      document.getElementById("benchmark-name").textContent = `${name} ${b.version}`.trim();
+      document.title = `${b.name} ${b.version} leaderboard`;
+    }
     if (!state.benchmark) status("No benchmark is loaded yet.");
   } catch (e) {
     status(`The benchmarks could not be loaded: ${e.message}`);

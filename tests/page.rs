@@ -151,6 +151,12 @@ async fn the_leaderboard_page_in_a_real_browser() {
     )
     .await;
 
+    // The heading names the benchmark once.
+    let heading = js(&c, "return document.querySelector('h1').innerText").await;
+    let heading = heading.as_str().unwrap();
+    assert_eq!(heading.matches("ChronoGraphBench").count(), 1, "{heading}");
+    assert!(heading.contains("demo"), "{heading}");
+
     // The paper's layout: groups, category columns, history/static pairs, overall.
     let head = js(
         &c,
@@ -420,6 +426,44 @@ async fn the_leaderboard_page_in_a_real_browser() {
     )
     .await;
     assert_eq!(whiskers, json!(17));
+    // What a person sees: each bar's fill and whisker drawn at the width of its figure, as
+    // rendered (the page's CSP refuses `style` attributes; set so, every bar was blank).
+    let drawn = js(
+        &c,
+        "return [...document.querySelectorAll('#submission-cells .bar')].map(b => {
+           const w = b.getBoundingClientRect().width;
+           const part = s => { const e = b.querySelector(s); return e && [e.getBoundingClientRect().width / w, e.getBoundingClientRect().left - b.getBoundingClientRect().left]; };
+           return { label: b.getAttribute('aria-label'), fill: part('.fill'), whisker: part('.whisker') };
+         })",
+    )
+    .await;
+    let drawn = drawn.as_array().unwrap();
+    assert_eq!(drawn.len(), 17);
+    for bar in drawn {
+        // The label says `name: value, 95% CI lo to hi`.
+        let label = bar["label"].as_str().unwrap();
+        let figures = label.rsplit(": ").next().unwrap();
+        let value: f64 = figures
+            .split(',')
+            .next()
+            .unwrap()
+            .trim()
+            .parse()
+            .expect(label);
+        let fill = bar["fill"][0].as_f64().unwrap_or(0.0);
+        assert!(
+            (fill - value / 100.0).abs() < 0.02,
+            "{label}: the fill is drawn at {fill}"
+        );
+        let whisker = bar["whisker"][0].as_f64().unwrap_or(0.0);
+        assert!(whisker > 0.0, "{label}: no whisker drawn");
+    }
+    assert!(
+        drawn
+            .iter()
+            .any(|b| b["fill"][0].as_f64().unwrap_or(0.0) > 0.05),
+        "every bar is blank: {drawn:?}"
+    );
     let counts = js(
         &c,
         "return document.querySelectorAll('#submission-counts tbody tr').length",
