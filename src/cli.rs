@@ -22,9 +22,10 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(version, about, long_about = None)]
 pub struct Cli {
-    /// The configuration file.
-    #[arg(long, global = true, default_value = "config.toml")]
-    pub config: PathBuf,
+    /// The configuration file [default: config.toml, where there is one; else the built-in
+    /// defaults]. A file named here must exist.
+    #[arg(long, global = true)]
+    pub config: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -208,7 +209,20 @@ pub fn run() -> ExitCode {
 }
 
 fn execute(cli: Cli) -> Result<(), Failure> {
-    let config = Config::load(&cli.config).map_err(Failure::Failed)?;
+    let config = match &cli.config {
+        // A file asked for by name that is not there is a mistake, not a wish for defaults:
+        // a typo would otherwise serve another database than the one meant.
+        Some(path) if !path.is_file() => {
+            return Err(Failure::Failed(format!(
+                "configuration: {} is not a file (--config names a file that must exist; \
+                 without --config, config.toml is read where there is one)",
+                path.display()
+            )));
+        }
+        Some(path) => Config::load(path),
+        None => Config::load(Path::new("config.toml")),
+    }
+    .map_err(Failure::Failed)?;
     match cli.command {
         Command::Score(args) => score(&config, args),
         Command::Demo { out, seed } => demo(&out, seed),
@@ -315,10 +329,25 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             Ok(())
         }
         Command::Team(TeamCommand::Create { name }) => {
+            // Named, with whether it is new: run in another folder, the command used to make a
+            // database of its own in silence and print a token the server then refused.
+            let db = Path::new(&config.database.path);
+            let existed = db.exists();
             let service = open_service(&config).await?;
             let (_, token) = service.create_team(&name).await?;
+            let shown = std::path::absolute(db).unwrap_or_else(|_| db.to_path_buf());
             println!("{token}");
-            eprintln!("team `{name}` created; keep the token above, it is not shown again");
+            eprintln!(
+                "team `{name}` created in {}; keep the token above, it is not shown again",
+                shown.display()
+            );
+            if !existed {
+                eprintln!(
+                    "note: {} did not exist and was made now: a server on another database \
+                     will not know this team (set database.path, or run where the server runs)",
+                    shown.display()
+                );
+            }
             Ok(())
         }
         Command::Team(TeamCommand::List) => {
@@ -570,8 +599,29 @@ async fn serve(config: Config) -> Result<(), Failure> {
         {
             tracing::error!(error = %e, "abandoned import media could not be swept");
         }
+        // What a person starting the server sees on the terminal (standard error: scripts
+        // read the two lines above): what it is doing, then where to go and what to do next.
+        if loader.demo_pending().await.unwrap_or(false) {
+            eprintln!(
+                "loading the built-in demo benchmark into {} (about 10 s the first time)...",
+                loader.config().database.path
+            );
+        }
         match loader.load_demo_if_empty().await {
-            Ok(true) | Ok(false) => {}
+            Ok(_) => {
+                if loader.ready().await {
+                    eprintln!(
+                        "ready: the leaderboard is at http://{addr}/ (API under /api/v1, gRPC on \
+                         {grpc_addr}); next, `chronograph team create NAME` prints a token to \
+                         submit with"
+                    );
+                } else {
+                    eprintln!(
+                        "serving, but not ready: no benchmark is loaded; `chronograph import \
+                         BUNDLE` loads one"
+                    );
+                }
+            }
             Err(e) => tracing::error!(error = %e, "the demo benchmark could not be loaded"),
         }
     });

@@ -266,3 +266,66 @@ fn rescore_recomputes_every_submission_with_the_parameters_in_force() {
     let old = text(&chronograph(dir.path(), &["leaderboard", "--format", "csv"]).stdout);
     assert_eq!(old.lines().count(), 1, "{old}");
 }
+
+#[test]
+fn a_config_file_named_but_not_there_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    // A typo in --config used to serve the built-in defaults (another database) in silence.
+    let out = chronograph(dir.path(), &["--config", "confg.toml", "team", "list"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains("confg.toml is not a file"), "{err}");
+    assert!(
+        !dir.path().join("cg.db").exists(),
+        "nothing was created: {err}"
+    );
+    // Without --config, and no config.toml in the folder, the defaults serve. A team made on a
+    // database that was not there says so, and names the database.
+    let out = chronograph(dir.path(), &["team", "create", "lab"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    let db = dir.path().join("cg.db");
+    assert!(
+        err.contains(&format!("created in {}", db.display())),
+        "{err}"
+    );
+    assert!(err.contains("did not exist and was made now"), "{err}");
+    let out = chronograph(dir.path(), &["team", "create", "lab-2"]);
+    assert!(
+        !text(&out.stderr).contains("did not exist"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn serve_says_when_it_is_ready_where_to_go_and_what_to_do_next() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    common::import_with_teams(dir.path(), "case-101", 0);
+    let mut child = command(dir.path())
+        .arg("serve")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let http = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .to_string();
+    let err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let ready = err
+        .lines()
+        .map_while(Result::ok)
+        .take(50)
+        .find(|l| l.starts_with("ready:"));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let ready = ready.expect("a `ready:` line on standard error");
+    assert!(ready.contains(&format!("{http}/")), "{ready}");
+    assert!(ready.contains("chronograph team create"), "{ready}");
+}

@@ -12,6 +12,13 @@ use std::path::Path;
 use std::process::Command;
 use tonic::Code;
 
+/// An empty configuration file beside `db`: the built-in defaults, whatever the working folder.
+fn defaults(db: &Path) -> std::path::PathBuf {
+    let path = db.with_file_name("defaults.toml");
+    std::fs::write(&path, "").unwrap();
+    path
+}
+
 fn with_db(db: &Path, media: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_chronograph"));
     c.env("CHRONOGRAPH__DATABASE__PATH", db)
@@ -21,7 +28,7 @@ fn with_db(db: &Path, media: &Path) -> Command {
         .env("CHRONOGRAPH__LOG__LEVEL", "warn")
         .env("CHRONOGRAPH__DEMO__LOAD", "false")
         .arg("--config")
-        .arg(db.with_file_name("absent.toml"));
+        .arg(defaults(db));
     c
 }
 

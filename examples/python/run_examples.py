@@ -46,7 +46,8 @@ def main():
                # The same completions are submitted twice, directly and by eval_loop.py, to check
                # that both paths give one row: quotas.eval_min_changed would refuse the second.
                CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED="0")
-    cli = [str(binary), "--config", str(work / "absent.toml")]
+    (work / "defaults.toml").write_text("")  # the built-in defaults (a --config file must exist)
+    cli = [str(binary), "--config", str(work / "defaults.toml")]
     subprocess.run(cli + ["import", str(CASE / "bundle")], env=env, check=True, capture_output=True)
     token = subprocess.run(cli + ["team", "create", "examples"], env=env, check=True, capture_output=True, text=True).stdout.strip()
     server = subprocess.Popen(cli + ["serve"], env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)

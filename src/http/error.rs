@@ -77,7 +77,8 @@ impl IntoResponse for ApiError {
                 .headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from(*seconds));
         }
-        if let Error::StorageFull(_) = &self.0 {
+        if let Error::StorageFull(m) = &self.0 {
+            tracing::error!("{m}");
             response
                 .headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from(60u32));

@@ -88,7 +88,9 @@ pub fn router(service: Service) -> Router {
         .layer(axum::middleware::from_fn_with_state(service.clone(), body_deadline))
         .with_state(service)
         .layer(
-            TraceLayer::new_for_http().make_span_with(|req: &Request| {
+            TraceLayer::new_for_http()
+                .on_failure(log_failure)
+                .make_span_with(|req: &Request| {
                 let id = req
                     .headers()
                     .get("x-request-id")
@@ -102,6 +104,23 @@ pub fn router(service: Service) -> Router {
         .layer(tower_http::catch_panic::CatchPanicLayer::custom(panic_response))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+}
+
+/// Logs a failed response. A 503 is no error of the server's: `/readyz` answers it while the
+/// demo loads, and a full disk (the other 503) is logged where it is mapped. Each poll of a
+/// loading server's `/readyz` was logged at ERROR.
+fn log_failure(
+    class: tower_http::classify::ServerErrorsFailureClass,
+    latency: std::time::Duration,
+    _: &tracing::Span,
+) {
+    use tower_http::classify::ServerErrorsFailureClass::StatusCode as Status;
+    match class {
+        Status(StatusCode::SERVICE_UNAVAILABLE) => {
+            tracing::debug!(latency = ?latency, "service unavailable (503)")
+        }
+        other => tracing::error!(classification = %other, latency = ?latency, "response failed"),
+    }
 }
 
 /// Gives every request body `server.body_timeout_s` from the request's arrival: a client that

@@ -92,17 +92,21 @@ impl Service {
     /// Loads the demo benchmark and its baselines if the database holds no benchmark yet;
     /// returns whether it did. Readiness is withheld while it runs.
     pub async fn load_demo_if_empty(&self) -> Result<bool> {
-        let config = &self.inner.config.demo;
-        if !config.load
-            || self.inner.config.server.read_only
-            || !self.inner.store.versions().await?.is_empty()
-        {
+        if !self.demo_pending().await? {
             return Ok(false);
         }
         self.inner.loading.store(true, Ordering::SeqCst);
-        let loaded = self.load_demo(config.seed).await;
+        let loaded = self.load_demo(self.inner.config.demo.seed).await;
         self.inner.loading.store(false, Ordering::SeqCst);
         loaded.map(|()| true)
+    }
+
+    /// Whether `load_demo_if_empty` would load the demo: `demo.load` is on, the server writes,
+    /// and the database holds no benchmark yet.
+    pub async fn demo_pending(&self) -> Result<bool> {
+        Ok(self.inner.config.demo.load
+            && !self.inner.config.server.read_only
+            && self.inner.store.versions().await?.is_empty())
     }
 
     async fn load_demo(&self, seed: u64) -> Result<()> {

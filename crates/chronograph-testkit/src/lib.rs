@@ -251,9 +251,9 @@ pub fn command(dir: &Path) -> Command {
         // Tests submit one case's predictions many times; tests/security.rs checks the rule.
         .env("CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED", "0")
         .env("CHRONOGRAPH__LOG__LEVEL", "warn")
-        .env("CHRONOGRAPH__DEMO__LOAD", "false")
-        .arg("--config")
-        .arg(dir.join("absent.toml"));
+        .env("CHRONOGRAPH__DEMO__LOAD", "false");
+    // The built-in defaults: `dir` holds no config.toml, and a `--config` naming a file that
+    // is not there is refused.
     c
 }
 

@@ -47,7 +47,10 @@ pub fn status(e: Error) -> Status {
             s
         }
         Error::Timeout(m) => Status::deadline_exceeded(shown_message(m)),
-        Error::StorageFull(m) => Status::resource_exhausted(shown_message(m)),
+        Error::StorageFull(m) => {
+            tracing::error!("{m}");
+            Status::resource_exhausted(shown_message(m))
+        }
         Error::Internal(cause) => {
             Error::log_internal(&cause);
             Status::internal("an internal error occurred; it has been logged")
