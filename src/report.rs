@@ -258,8 +258,10 @@ pub fn board_markdown(board: &Leaderboard) -> String {
     for (h, _) in &cols {
         out.push_str(&format!(" {h} |"));
     }
+    // The interval the page shows for Overall, as the page and CSV give it.
+    out.push_str(" Overall 95% CI |");
     out.push_str("\n|---:|---|---|");
-    out.push_str(&"---:|".repeat(cols.len()));
+    out.push_str(&"---:|".repeat(cols.len() + 1));
     out.push('\n');
     let escape = |s: &str| markdown_cell(s);
     for r in &board.rows {
@@ -274,6 +276,11 @@ pub fn board_markdown(board: &Leaderboard) -> String {
         for (_, value) in &cols {
             out.push_str(&format!(" {} |", value(&r.row)));
         }
+        let ci = r.ci.get(&Figure::Overall.key());
+        out.push_str(&match ci {
+            Some([lo, hi]) => format!(" [{}, {}] |", display(*lo), display(*hi)),
+            None => " - |".to_string(),
+        });
         out.push('\n');
     }
     out

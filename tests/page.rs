@@ -9,16 +9,24 @@ use chronograph_testkit as common;
 use chronograph::demo::{self, Baseline};
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
+use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 const CHROMIUM: &str = "/usr/bin/chromium";
 const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 
-struct Driver(Child);
+/// A process stopped when the test ends, passed or failed: with the process group it leads,
+/// if it leads one (chromedriver's, so that the browsers it started go too; a failed
+/// assertion used to leave the server and a headless chromium running).
+struct Reaped(Child);
 
-impl Drop for Driver {
+impl Drop for Reaped {
     fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-KILL", "--", &format!("-{}", self.0.id())])
+            .stderr(Stdio::null())
+            .status();
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
@@ -32,15 +40,16 @@ fn free_port() -> u16 {
         .port()
 }
 
-async fn browser(profile: &std::path::Path) -> (Driver, Client) {
+async fn browser(profile: &std::path::Path) -> (Reaped, Client) {
     assert!(
         std::path::Path::new(CHROMIUM).exists() && std::path::Path::new(CHROMEDRIVER).exists(),
         "the browser test needs Debian's chromium and chromium-driver (.ci/test installs them)"
     );
     let port = free_port();
-    let driver = Driver(
+    let driver = Reaped(
         Command::new(CHROMEDRIVER)
             .arg(format!("--port={port}"))
+            .process_group(0)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -95,7 +104,8 @@ async fn the_leaderboard_page_in_a_real_browser() {
     let dir = tempfile::tempdir().unwrap();
     let mut command = common::command(dir.path());
     command.env("CHRONOGRAPH__DEMO__LOAD", "true");
-    let (mut server, base, _) = common::spawn_server(command);
+    let (server, base, _) = common::spawn_server(command);
+    let _server = Reaped(server);
     let http = reqwest::Client::new();
     // The models' predictions come from the same generator the server loads.
     let bundle = tokio::task::spawn_blocking(|| demo::generate(demo::DEFAULT_SEED))
@@ -493,6 +503,4 @@ async fn the_leaderboard_page_in_a_real_browser() {
     assert_eq!(fits, json!(true));
 
     c.close().await.unwrap();
-    server.kill().unwrap();
-    server.wait().unwrap();
 }

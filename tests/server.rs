@@ -621,6 +621,23 @@ async fn leaderboard_ranks_filters_exports_and_compares() {
         assert!(text.contains(needle), "{format}: {text}");
         assert!(text.contains("Good model"));
     }
+    // The Markdown export gives the interval of Overall the page and the JSON give.
+    let (_, board) = s.get(&format!("{B}/leaderboard")).await;
+    let ci = &board["rows"][0]["ci"]["overall"];
+    let shown =
+        |v: &serde_json::Value| chronograph::metrics::aggregate::display(v.as_f64().unwrap());
+    let interval = format!("[{}, {}] |", shown(&ci[0]), shown(&ci[1]));
+    let md = s
+        .client
+        .get(s.url(&format!("{B}/leaderboard?format=md")))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(md.contains("Overall 95% CI"), "{md}");
+    assert!(md.contains(&interval), "{interval} not in {md}");
     let latex = s
         .client
         .get(s.url(&format!("{B}/leaderboard?format=latex")))

@@ -196,8 +196,9 @@ impl Service {
             let (x, y) = (a.row.overall.unwrap_or(0.0), b.row.overall.unwrap_or(0.0));
             y.total_cmp(&x)
         });
-        for (i, r) in rows.iter_mut().enumerate() {
-            r.rank = i as u32 + 1;
+        let overall: Vec<f64> = rows.iter().map(|r| r.row.overall.unwrap_or(0.0)).collect();
+        for (r, rank) in rows.iter_mut().zip(competition_ranks(&overall)) {
+            r.rank = rank;
         }
         let board = Arc::new(Leaderboard {
             benchmark: version.benchmark,
@@ -288,5 +289,31 @@ impl Service {
             split,
             figures,
         })
+    }
+}
+
+/// Ranks of figures sorted best first, ties sharing a rank and the next rank skipping as many
+/// ("1224" ranking): two submissions with the same overall figure are neither above the other.
+fn competition_ranks(sorted: &[f64]) -> Vec<u32> {
+    let mut ranks = Vec::with_capacity(sorted.len());
+    for (i, x) in sorted.iter().enumerate() {
+        let rank = match (i.checked_sub(1), ranks.last()) {
+            (Some(prev), Some(&r)) if sorted[prev] == *x => r,
+            _ => i as u32 + 1,
+        };
+        ranks.push(rank);
+    }
+    ranks
+}
+
+#[cfg(test)]
+mod rank_tests {
+    use super::competition_ranks;
+
+    #[test]
+    fn ties_share_a_rank_and_the_next_skips() {
+        assert_eq!(competition_ranks(&[0.9, 0.8, 0.8, 0.7]), [1, 2, 2, 4]);
+        assert_eq!(competition_ranks(&[0.5, 0.5, 0.5]), [1, 1, 1]);
+        assert_eq!(competition_ranks(&[]), Vec::<u32>::new());
     }
 }
