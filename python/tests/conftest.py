@@ -44,6 +44,9 @@ class Server:
     def __init__(self, work, grpc_addr="127.0.0.1:0"):
         self.work = pathlib.Path(work)
         self.work.mkdir(parents=True, exist_ok=True)
+        # The built-in defaults: an empty file (a --config naming no file is refused).
+        self.config = self.work / "defaults.toml"
+        self.config.write_text("")
         self.env = dict(os.environ, CHRONOGRAPH__DATABASE__PATH=str(self.work / "cg.db"),
                         CHRONOGRAPH__MEDIA__ROOT=str(self.work / "media"),
                         CHRONOGRAPH__SERVER__HTTP_ADDR="127.0.0.1:0", CHRONOGRAPH__SERVER__GRPC_ADDR=grpc_addr,
@@ -53,7 +56,7 @@ class Server:
         self.http = self.grpc = None
 
     def cli(self, *args):
-        done = subprocess.run([str(self.bin), "--config", str(self.work / "absent.toml"), *map(str, args)],
+        done = subprocess.run([str(self.bin), "--config", str(self.config), *map(str, args)],
                               env=self.env, capture_output=True, text=True, timeout=120)
         if done.returncode != 0:
             raise AssertionError(f"chronograph {' '.join(map(str, args))} exited {done.returncode}:\n"
@@ -62,7 +65,7 @@ class Server:
 
     def start(self, timeout=60):
         self.log = open(self.work / "server.log", "w")
-        self.process = subprocess.Popen([str(self.bin), "--config", str(self.work / "absent.toml"), "serve"],
+        self.process = subprocess.Popen([str(self.bin), "--config", str(self.config), "serve"],
                                         env=self.env, stdout=subprocess.PIPE, stderr=self.log, text=True)
         lines = queue.Queue()
         threading.Thread(target=lambda: [lines.put(line) for line in self.process.stdout], daemon=True).start()
