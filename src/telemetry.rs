@@ -109,7 +109,8 @@ impl Default for Telemetry {
 }
 
 impl Telemetry {
-    /// The metrics in the Prometheus text format.
+    /// The metrics in the OpenMetrics text format (`application/openmetrics-text`), as
+    /// prometheus-client writes them.
     pub fn render(&self) -> String {
         let mut out = String::new();
         if prometheus_client::encoding::text::encode(&mut out, &self.registry).is_err() {
@@ -117,4 +118,74 @@ impl Telemetry {
         }
         out
     }
+
+    /// The metrics in the Prometheus text format 0.0.4 (`text/plain`), for scrapers and tools
+    /// that do not ask for OpenMetrics (`promtool check metrics`, older Prometheus servers).
+    pub fn render_prometheus(&self) -> String {
+        prometheus_text(&self.render())
+    }
+}
+
+/// Rewrites OpenMetrics text as the Prometheus text format 0.0.4. The two differ where a
+/// family's name is not its samples' name: an OpenMetrics counter `x` has samples `x_total`,
+/// and the older format names the family `x_total` in its `HELP` and `TYPE` lines (promtool
+/// reports "no help text" otherwise). `UNIT` lines, `_created` samples, exemplars and the
+/// closing `# EOF` have no place in the older format; `info` families become gauges and
+/// `unknown` ones `untyped`.
+pub fn prometheus_text(openmetrics: &str) -> String {
+    let mut counters = std::collections::HashSet::new();
+    let mut infos = std::collections::HashSet::new();
+    for line in openmetrics.lines() {
+        if let Some(rest) = line.strip_prefix("# TYPE ") {
+            match rest.split_once(' ') {
+                Some((name, "counter")) => {
+                    counters.insert(name.to_string());
+                }
+                Some((name, "info")) => {
+                    infos.insert(name.to_string());
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = String::with_capacity(openmetrics.len());
+    for line in openmetrics.lines() {
+        if line == "# EOF" || line.starts_with("# UNIT ") {
+            continue;
+        }
+        if let Some((kind, rest)) = line
+            .strip_prefix("# HELP ")
+            .map(|r| ("HELP", r))
+            .or_else(|| line.strip_prefix("# TYPE ").map(|r| ("TYPE", r)))
+        {
+            let (name, text) = rest.split_once(' ').unwrap_or((rest, ""));
+            let (name, text) = if counters.contains(name) {
+                (format!("{name}_total"), text)
+            } else if infos.contains(name) {
+                (
+                    format!("{name}_info"),
+                    if kind == "TYPE" { "gauge" } else { text },
+                )
+            } else if kind == "TYPE" && text == "unknown" {
+                (name.to_string(), "untyped")
+            } else {
+                (name.to_string(), text)
+            };
+            out.push_str(&format!("# {kind} {name} {text}\n"));
+            continue;
+        }
+        if line.starts_with('#') {
+            out.push_str(line);
+            out.push('\n');
+            continue;
+        }
+        let sample = line.split(" # ").next().unwrap_or(line);
+        let metric = sample.split(['{', ' ']).next().unwrap_or("");
+        if metric.ends_with("_created") {
+            continue;
+        }
+        out.push_str(sample);
+        out.push('\n');
+    }
+    out
 }

@@ -100,10 +100,12 @@ pub(super) async fn prompt(
 #[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",
     params(("b" = String, Path), ("path" = String, Path, description = "The media name a prompt's `media[].url` gives (a hash of the content and its extension)"),
         ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
-    responses((status = 200, description = "The file"),
-        (status = 206, description = "The requested range of the file"),
+    responses((status = 200, description = "The file, with the media type its extension names",
+            content(("image/*"), ("video/*"), ("application/octet-stream"))),
+        (status = 206, description = "The requested range of the file",
+            content(("image/*"), ("video/*"), ("application/octet-stream"), ("multipart/byteranges"))),
         (status = 304, description = "Not modified since the client's copy"),
-        (status = 416, description = "A range outside the file"),
+        (status = 416, description = "A range outside the file", content(("text/plain"))),
         (status = 400, description = "A bad parameter", body = openapi::ErrorBody),
         (status = 404, description = "No file of that name that an item lists", body = openapi::ErrorBody)))]
 pub(super) async fn media(

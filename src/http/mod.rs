@@ -44,6 +44,12 @@ pub fn router(service: Service) -> Router {
             "/benchmarks/{b}/score",
             axum::routing::post(submissions::score),
         )
+        .route("/submissions", get(submissions::list_submissions))
+        .route("/teams/me", get(submissions::team_me))
+        .route(
+            "/submissions/{id}/items/{item}",
+            get(submissions::submission_item),
+        )
         .route(
             "/submissions/{id}",
             get(submissions::submission).patch(submissions::patch_submission),
@@ -175,16 +181,48 @@ async fn record_request(
 }
 
 #[utoipa::path(get, path = "/metrics", tag = "operations",
-    responses((status = 200, description = "Prometheus metrics (OpenMetrics text)")))]
-async fn metrics_text(State(s): State<Service>) -> Response {
-    (
-        [(
-            header::CONTENT_TYPE,
-            "application/openmetrics-text; version=1.0.0; charset=utf-8",
-        )],
-        s.telemetry().render(),
-    )
-        .into_response()
+    responses((status = 200, description = "The metrics: OpenMetrics text when `Accept` asks for `application/openmetrics-text`, else the Prometheus text format 0.0.4",
+        content((String = "application/openmetrics-text"), (String = "text/plain")))))]
+async fn metrics_text(State(s): State<Service>, headers: axum::http::HeaderMap) -> Response {
+    if wants_openmetrics(&headers) {
+        (
+            [(
+                header::CONTENT_TYPE,
+                "application/openmetrics-text; version=1.0.0; charset=utf-8",
+            )],
+            s.telemetry().render(),
+        )
+            .into_response()
+    } else {
+        (
+            [(
+                header::CONTENT_TYPE,
+                "text/plain; version=0.0.4; charset=utf-8",
+            )],
+            s.telemetry().render_prometheus(),
+        )
+            .into_response()
+    }
+}
+
+/// Whether `Accept` names `application/openmetrics-text` with a weight above zero (Prometheus
+/// asks for it first; curl and promtool's fetchers do not).
+fn wants_openmetrics(headers: &axum::http::HeaderMap) -> bool {
+    headers
+        .get_all(header::ACCEPT)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|range| {
+            let mut parts = range.split(';').map(str::trim);
+            let kind = parts.next().unwrap_or("");
+            let refused = parts.any(|p| {
+                p.strip_prefix("q=")
+                    .and_then(|q| q.parse::<f64>().ok())
+                    .is_some_and(|q| q <= 0.0)
+            });
+            kind.eq_ignore_ascii_case("application/openmetrics-text") && !refused
+        })
 }
 
 fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
@@ -206,7 +244,8 @@ async fn method_not_allowed(method: axum::http::Method) -> ApiError {
 }
 
 #[utoipa::path(get, path = "/readyz", tag = "operations",
-    responses((status = 200, description = "The database answers and a benchmark is loaded"), (status = 503, description = "Not yet")))]
+    responses((status = 200, description = "The database answers and a benchmark is loaded", content((String = "text/plain"))),
+        (status = 503, description = "Not yet", content((String = "text/plain")))))]
 async fn readyz(State(s): State<Service>) -> Response {
     if s.ready().await {
         (StatusCode::OK, "ready").into_response()

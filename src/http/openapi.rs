@@ -88,13 +88,69 @@ impl utoipa::Modify for Security {
     }
 }
 
+/// Gives every response without a description the meaning its status has in every route (the
+/// error map of docs/server.md): OpenAPI requires a description on each response, and
+/// generators (openapi-python-client) refuse a document without them.
+struct Descriptions;
+
+impl utoipa::Modify for Descriptions {
+    fn modify(&self, api: &mut utoipa::openapi::OpenApi) {
+        for item in api.paths.paths.values_mut() {
+            let operations = [
+                &mut item.get,
+                &mut item.put,
+                &mut item.post,
+                &mut item.delete,
+                &mut item.options,
+                &mut item.head,
+                &mut item.patch,
+                &mut item.trace,
+            ];
+            for operation in operations.into_iter().flatten() {
+                for (status, response) in operation.responses.responses.iter_mut() {
+                    if let utoipa::openapi::RefOr::T(response) = response
+                        && response.description.is_empty()
+                    {
+                        response.description = status_meaning(status).to_string();
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What a status means wherever it is answered.
+fn status_meaning(status: &str) -> &'static str {
+    match status {
+        "200" => "OK",
+        "201" => "Created",
+        "204" => "No content",
+        "400" => "A malformed request: a bad parameter, header or body; the message names it",
+        "401" => "No token, a malformed `Authorization`, or a token no team has",
+        "403" => {
+            "The token may not do this (a reward-scoped token, a team's token on an admin route, a read-only replica)"
+        }
+        "404" => "No such benchmark, version, item or submission (or one the caller may not see)",
+        "405" => "The route does not take this method",
+        "409" => "The request conflicts with what is stored; the message says with what",
+        "413" => "The body is larger than the configured limit",
+        "422" => "Invalid records: `details` names each record and field",
+        "429" => "A quota is used up; `Retry-After` says when it resets",
+        "500" => "An internal error: logged with its cause, the client is told nothing more",
+        "503" => "Not ready yet, or shutting down",
+        _ => "See docs/server.md",
+    }
+}
+
 #[derive(OpenApi)]
 #[openapi(
     info(title = "chronograph", description = "The evaluation server of ChronoGraphBench"),
     paths(
         super::items::benchmarks, super::items::items, super::items::item, super::items::prompt,
         super::items::media, super::submissions::submit, super::submissions::submission,
-        super::submissions::patch_submission, super::leaderboards::leaderboard,
+        super::submissions::patch_submission, super::submissions::list_submissions,
+        super::submissions::team_me, super::submissions::submission_item,
+        super::leaderboards::leaderboard,
         super::leaderboards::compare, super::submissions::score, super::admin::admin_teams,
         super::admin::admin_create_team, super::admin::admin_rotate_token, super::admin::admin_flags,
         super::admin::admin_create_token, super::admin::admin_promote, super::readyz,
@@ -105,7 +161,7 @@ impl utoipa::Modify for Security {
         crate::protocol::Prompt, crate::protocol::MediaInput, crate::protocol::Style,
         crate::domain::Split, crate::domain::Setting, crate::domain::Category, crate::domain::Domain,
         crate::domain::Horizon, crate::domain::CoordMode)),
-    modifiers(&Security)
+    modifiers(&Security, &Descriptions)
 )]
 struct ApiDoc;
 
