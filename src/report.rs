@@ -224,7 +224,7 @@ pub fn board_csv(board: &Leaderboard) -> String {
     let quote = |s: &str| csv_field(s);
     for r in &board.rows {
         let mut fields = vec![
-            r.rank.to_string(),
+            r.rank.map(|k| k.to_string()).unwrap_or_default(),
             quote(&r.submission),
             quote(&r.team),
             quote(&r.model.name),
@@ -268,7 +268,7 @@ pub fn board_markdown(board: &Leaderboard) -> String {
         let mark = if r.baseline { " †" } else { "" };
         out.push_str(&format!(
             "| {} | {}{} | {} |",
-            r.rank,
+            r.rank.map_or_else(|| "–".to_string(), |k| k.to_string()),
             escape(&r.model.name),
             mark,
             escape(&r.team)

@@ -5,7 +5,7 @@ use super::extract::{Params, Path};
 use super::{benchmark, openapi};
 use crate::domain::Split;
 use crate::error::Error;
-use crate::service::{BoardFilter, Service};
+use crate::service::{BoardFilter, RunFilter, Service};
 use axum::Json;
 use axum::extract::State;
 use axum::http::header;
@@ -15,23 +15,50 @@ use axum::response::{IntoResponse, Response};
     params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
         ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
         ("format" = Option<String>, Query, description = "json (default), csv, md or latex"),
+        ("prompt_style" = Option<String>, Query, description = "Only submissions whose model info has this prompt_style (baselines stay)"),
+        ("frames_protocol" = Option<String>, Query, description = "Only this frames_protocol (baselines stay)"),
+        ("reasoning_effort" = Option<String>, Query, description = "Only this reasoning_effort (baselines stay)"),
+        ("base_model" = Option<String>, Query, description = "Only this base_model (baselines stay)"),
         ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
-    responses((status = 200, description = "Public rows ranked by overall, with 95% CIs", body = crate::service::Leaderboard),
+    responses((status = 200, description = "Public rows ranked by overall, with 95% CIs: JSON, or the text `format` names",
+            content((crate::service::Leaderboard = "application/json"), (String = "text/csv"),
+                (String = "text/markdown"), (String = "application/x-latex"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn leaderboard(
     State(s): State<Service>,
     Path(b): Path<String>,
     params: Params,
 ) -> ApiResult<Response> {
-    params.only(&["split", "domain", "horizon", "format", "version"])?;
+    params.only(&[
+        "split",
+        "domain",
+        "horizon",
+        "format",
+        "version",
+        "prompt_style",
+        "frames_protocol",
+        "reasoning_effort",
+        "base_model",
+    ])?;
     let split = params.parse("split")?.unwrap_or(Split::Eval);
     let filter = BoardFilter {
         domain: params.parse("domain")?,
         horizon: params.parse("horizon")?,
     };
+    let runs = RunFilter {
+        prompt_style: params.get("prompt_style").map(str::to_string),
+        frames_protocol: params.get("frames_protocol").map(str::to_string),
+        reasoning_effort: params.get("reasoning_effort").map(str::to_string),
+        base_model: params.get("base_model").map(str::to_string),
+    };
     let board = s
         .leaderboard(&benchmark(&b, &params)?, split, filter)
         .await?;
+    let board = if runs.is_empty() {
+        board
+    } else {
+        std::sync::Arc::new(board.narrowed(&runs))
+    };
     let format = params.get("format").unwrap_or("json");
     let (content_type, text) = match format {
         "json" => return Ok(Json(&*board).into_response()),

@@ -18,6 +18,51 @@ pub struct BoardFilter {
     pub horizon: Option<Horizon>,
 }
 
+/// Run conditions a leaderboard may be narrowed to, matched exactly against the submissions'
+/// model info (docs/server.md § Leaderboards). Baselines are kept: they are the reference
+/// points of every view.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RunFilter {
+    pub prompt_style: Option<String>,
+    pub frames_protocol: Option<String>,
+    pub reasoning_effort: Option<String>,
+    pub base_model: Option<String>,
+}
+
+impl RunFilter {
+    pub fn is_empty(&self) -> bool {
+        *self == RunFilter::default()
+    }
+
+    fn keeps(&self, row: &BoardRow) -> bool {
+        let RunFilter {
+            prompt_style,
+            frames_protocol,
+            reasoning_effort,
+            base_model,
+        } = self;
+        let m = &row.model;
+        let matches = |want: &Option<String>, have: &Option<String>| {
+            want.as_ref().is_none_or(|w| have.as_ref() == Some(w))
+        };
+        row.baseline
+            || (matches(prompt_style, &m.prompt_style)
+                && matches(frames_protocol, &m.frames_protocol)
+                && matches(reasoning_effort, &m.reasoning_effort)
+                && matches(base_model, &m.base_model))
+    }
+}
+
+impl Leaderboard {
+    /// The rows a run filter keeps, ranked again among themselves (ties share a rank).
+    pub fn narrowed(&self, runs: &RunFilter) -> Leaderboard {
+        let mut board = self.clone();
+        board.rows.retain(|r| runs.keeps(r));
+        rank_rows(&mut board.rows);
+        board
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(super) struct BoardKey {
     version_pk: i64,
@@ -28,7 +73,9 @@ pub(super) struct BoardKey {
 /// One ranked row.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct BoardRow {
-    pub rank: u32,
+    /// The rank among the submitted models; none for a baseline (listed after them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rank: Option<u32>,
     pub submission: String,
     pub team: String,
     pub model: ModelInfo,
@@ -183,7 +230,7 @@ impl Service {
             .await
             .map_err(Error::internal)?;
             rows.push(BoardRow {
-                rank: 0,
+                rank: None,
                 submission: record.id,
                 team: record.team,
                 model: record.model,
@@ -192,14 +239,7 @@ impl Service {
                 ci,
             });
         }
-        rows.sort_by(|a, b| {
-            let (x, y) = (a.row.overall.unwrap_or(0.0), b.row.overall.unwrap_or(0.0));
-            y.total_cmp(&x)
-        });
-        let overall: Vec<f64> = rows.iter().map(|r| r.row.overall.unwrap_or(0.0)).collect();
-        for (r, rank) in rows.iter_mut().zip(competition_ranks(&overall)) {
-            r.rank = rank;
-        }
+        rank_rows(&mut rows);
         let board = Arc::new(Leaderboard {
             benchmark: version.benchmark,
             version: version.version,
@@ -289,6 +329,26 @@ impl Service {
             split,
             figures,
         })
+    }
+}
+
+/// Orders rows as every view shows them: the submitted models by overall, best first, ranked
+/// among themselves (ties share a rank), then the baselines by overall, unranked. A baseline
+/// is a reference point: an oracle would otherwise take every first place (docs/server.md §
+/// Leaderboards).
+fn rank_rows(rows: &mut [BoardRow]) {
+    rows.sort_by(|a, b| {
+        let (x, y) = (a.row.overall.unwrap_or(0.0), b.row.overall.unwrap_or(0.0));
+        a.baseline.cmp(&b.baseline).then(y.total_cmp(&x))
+    });
+    let overall: Vec<f64> = rows
+        .iter()
+        .filter(|r| !r.baseline)
+        .map(|r| r.row.overall.unwrap_or(0.0))
+        .collect();
+    let ranks = competition_ranks(&overall);
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.rank = ranks.get(i).copied().filter(|_| !r.baseline);
     }
 }
 

@@ -181,6 +181,7 @@ fn baseline_model(b: Baseline) -> ModelInfo {
         kind: Some("baseline".into()),
         url: None,
         description: Some(b.description().into()),
+        ..ModelInfo::default()
     }
 }
 

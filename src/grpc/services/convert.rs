@@ -142,6 +142,14 @@ pub(super) fn model_message(model: &ModelInfo) -> pb::ModelInfo {
         kind,
         url,
         description,
+        prompt_style,
+        prompt_version,
+        frames_protocol,
+        reasoning_effort,
+        base_model,
+        paper_url,
+        code_url,
+        notes,
     } = model.clone();
     pb::ModelInfo {
         name,
@@ -149,6 +157,14 @@ pub(super) fn model_message(model: &ModelInfo) -> pb::ModelInfo {
         kind,
         url,
         description,
+        prompt_style,
+        prompt_version,
+        frames_protocol,
+        reasoning_effort,
+        base_model,
+        paper_url,
+        code_url,
+        notes,
     }
 }
 
@@ -159,6 +175,14 @@ pub(super) fn model_info(m: pb::ModelInfo) -> ModelInfo {
         kind,
         url,
         description,
+        prompt_style,
+        prompt_version,
+        frames_protocol,
+        reasoning_effort,
+        base_model,
+        paper_url,
+        code_url,
+        notes,
     } = m;
     ModelInfo {
         name,
@@ -166,6 +190,14 @@ pub(super) fn model_info(m: pb::ModelInfo) -> ModelInfo {
         kind,
         url,
         description,
+        prompt_style,
+        prompt_version,
+        frames_protocol,
+        reasoning_effort,
+        base_model,
+        paper_url,
+        code_url,
+        notes,
     }
 }
 

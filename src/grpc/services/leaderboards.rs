@@ -60,7 +60,7 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
                         ci,
                     } = r;
                     pb::RankedRow {
-                        rank: *rank,
+                        rank: rank.unwrap_or(0),
                         submission: submission.clone(),
                         team: team.clone(),
                         model: Some(model_message(model)),

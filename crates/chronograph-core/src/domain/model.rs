@@ -11,13 +11,40 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelInfo {
+    /// The model this one was fine-tuned from (run conditions, docs/server.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_model: Option<String>,
+    /// A link to the code that produced the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub code_url: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
+    /// How frames were given to the model, e.g. `protocol` (the items' own frames) or
+    /// `8 frames, 2 fps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames_protocol: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
     pub name: String,
+    /// Anything else about the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub notes: Option<String>,
+    /// A link to the paper that reports the model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper_url: Option<String>,
+    /// The parameter count as the team writes it, e.g. `7B`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub params: Option<String>,
+    /// The prompt style the completions answer: `direct`, `think` or `graph` (the protocol's
+    /// styles, the rows of the paper's Table 3), or a team's own name for its prompt.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prompt_style: Option<String>,
+    /// The version of the prompt, e.g. the protocol version the prompts were fetched at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prompt_version: Option<String>,
+    /// The reasoning effort or thinking budget the model was run with, e.g. `high`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reasoning_effort: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub url: Option<String>,
 }
@@ -27,22 +54,41 @@ impl ModelInfo {
     pub const NAME_LIMIT: usize = 128;
 
     /// The longest text of each field, in characters: every leaderboard read carries them.
-    pub const LIMITS: [(&'static str, usize); 5] = [
+    pub const LIMITS: [(&'static str, usize); 13] = [
         ("name", Self::NAME_LIMIT),
         ("params", 32),
         ("kind", 32),
         ("url", 512),
         ("description", 2000),
+        ("base_model", Self::NAME_LIMIT),
+        ("code_url", 512),
+        ("frames_protocol", 64),
+        ("notes", 2000),
+        ("paper_url", 512),
+        ("prompt_style", 32),
+        ("prompt_version", 32),
+        ("reasoning_effort", 32),
     ];
+
+    /// The fields that may hold line breaks and tabs.
+    const MULTILINE: [&'static str; 2] = ["description", "notes"];
 
     /// What is wrong with it, as `(field, problem)`: an empty name, every field over its limit
     /// (with the limit), and every field holding a character it may not (`text_problem`).
     pub fn problems(&self) -> Vec<(&'static str, String)> {
         let ModelInfo {
+            base_model,
+            code_url,
             description,
+            frames_protocol,
             kind,
             name,
+            notes,
+            paper_url,
             params,
+            prompt_style,
+            prompt_version,
+            reasoning_effort,
             url,
         } = self;
         let mut out = Vec::new();
@@ -54,9 +100,18 @@ impl ModelInfo {
             kind.as_ref(),
             url.as_ref(),
             description.as_ref(),
+            base_model.as_ref(),
+            code_url.as_ref(),
+            frames_protocol.as_ref(),
+            notes.as_ref(),
+            paper_url.as_ref(),
+            prompt_style.as_ref(),
+            prompt_version.as_ref(),
+            reasoning_effort.as_ref(),
         ];
         for ((field, max), value) in Self::LIMITS[1..].iter().zip(others) {
-            if let Some(p) = value.and_then(|v| text_problem(v, *max, *field == "description")) {
+            let multiline = Self::MULTILINE.contains(field);
+            if let Some(p) = value.and_then(|v| text_problem(v, *max, multiline)) {
                 out.push((*field, p));
             }
         }
@@ -108,10 +163,18 @@ mod tests {
     #[test]
     fn serializes_as_a_sorted_json_object_does() {
         let m = ModelInfo {
+            base_model: Some("b".into()),
+            code_url: Some("https://example.org/code".into()),
             description: Some("d".into()),
+            frames_protocol: Some("protocol".into()),
             kind: Some("open".into()),
             name: "m".into(),
+            notes: Some("n".into()),
+            paper_url: Some("https://example.org/paper".into()),
             params: Some("7B".into()),
+            prompt_style: Some("graph".into()),
+            prompt_version: Some("1".into()),
+            reasoning_effort: Some("high".into()),
             url: Some("https://example.org".into()),
         };
         let sorted: serde_json::Value = serde_json::to_value(&m).unwrap();
