@@ -86,6 +86,10 @@ pub enum Command {
     /// Manages benchmark versions.
     #[command(subcommand)]
     Benchmark(BenchmarkCommand),
+    /// Submits a predictions file to a running server, over HTTP (gzip, an Idempotency-Key,
+    /// a progress bar); prints the Table 1 row with its rank, page and the quota left.
+    /// `--dry-run` checks it without scoring or storing it.
+    Submit(Box<crate::client::SubmitArgs>),
     /// Prints or exports a leaderboard.
     Leaderboard {
         /// The benchmark (the only one, if there is one).
@@ -306,6 +310,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             unreachable!("run without a runtime")
         }
         Command::Serve => serve(config).await,
+        Command::Submit(args) => crate::client::submit(*args).await,
         Command::Import { bundle } => import(&config, &bundle).await,
         Command::Rescore => rescore(&config).await,
         Command::Backup { out } => {
@@ -465,7 +470,8 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
                                 .map(|c| if c.is_control() { ' ' } else { c })
                                 .collect();
                             let mark = if r.baseline { " (baseline)" } else { "" };
-                            (format!("{}. {name}{mark}", r.rank), &r.row)
+                            let rank = r.rank.map_or_else(|| "–".to_string(), |k| k.to_string());
+                            (format!("{rank}. {name}{mark}"), &r.row)
                         })
                         .collect();
                     format!(
@@ -761,9 +767,18 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
     let scores = metrics::score_split(&set, args.split, &predictions, args.coord_mode);
 
     if let Some(path) = &args.per_item {
+        // Each score with its item's cell, template, domain and horizon, the answer read, the
+        // reference answer and, when none was read, why (docs/data.md § Per-item records).
+        let records = metrics::explain::item_records(
+            &set,
+            args.split,
+            &predictions,
+            args.coord_mode,
+            scores.items.clone(),
+        );
         let mut out = String::new();
-        for s in &scores.items {
-            out.push_str(&serde_json::to_string(s).expect("scores serialize"));
+        for r in &records {
+            out.push_str(&serde_json::to_string(r).expect("records serialize"));
             out.push('\n');
         }
         std::fs::write(path, out)

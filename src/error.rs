@@ -9,7 +9,7 @@ use crate::bundle::FieldError;
 pub type Cause = Box<dyn std::error::Error + Send + Sync>;
 
 /// One invalid field of a request: the record (an item id, or a line), the field, the problem.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct Detail {
     /// The record the problem is in: an item id, or `line N` of a predictions file.
     pub record: String,

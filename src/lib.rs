@@ -11,6 +11,8 @@ pub use chronograph_demo as demo;
 
 /// The command line: clap arguments and every command (serving, importing, scoring, teams).
 pub mod cli;
+// The command line's HTTP client of a running server (`chronograph submit`).
+pub mod client;
 /// Configuration: `config.toml` and `CHRONOGRAPH__…` environment overrides.
 pub mod config;
 /// The one error type of the use cases, mapped by each transport.

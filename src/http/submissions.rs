@@ -75,9 +75,13 @@ pub(super) fn submission_body(
 
 #[utoipa::path(post, path = "/api/v1/benchmarks/{b}/submissions", tag = "submissions",
     params(("b" = String, Path), ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first result"),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
-    request_body(content = openapi::SubmitBody, description = "JSON; or application/x-ndjson whose first line is the metadata; gzip with Content-Encoding"),
+        ("Content-Encoding" = Option<String>, Header, description = "`gzip`: the body is gzip-compressed"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one"),
+        ("dry_run" = Option<bool>, Query, description = "`true`: read and check the submission (records, model, quota) without scoring or storing it; no quota is spent, the reply is a DryRunReply")),
+    request_body(description = "JSON; or NDJSON whose first line is the metadata (a submission without `predictions`) and each further line one prediction record; either may be gzip-compressed (`Content-Encoding: gzip`)",
+        content((openapi::SubmitBody = "application/json"), (String = "application/x-ndjson"))),
     responses((status = 201, description = "Scored and stored", body = crate::service::SubmitReply),
+        (status = 202, description = "`dry_run=true`: the submission would be accepted; nothing was scored or stored", body = crate::service::DryRunReply),
         (status = 200, description = "A retried Idempotency-Key: the first result", body = crate::service::SubmitReply),
         (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
         (status = 403, description = "A read-only replica, or a reward-scoped token", body = openapi::ErrorBody),
@@ -93,8 +97,9 @@ pub(super) async fn submit(
     headers: HeaderMap,
     body: Body,
 ) -> ApiResult<Response> {
-    params.only(&["version"])?;
+    params.only(&["version", "dry_run"])?;
     let benchmark = benchmark(&b, &params)?;
+    let dry_run: bool = params.parse("dry_run")?.unwrap_or(false);
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
     let (meta, predictions) = submission_body(&headers, &bytes)?;
@@ -117,6 +122,10 @@ pub(super) async fn submit(
         public: meta.public,
         predictions,
     };
+    if dry_run {
+        let reply = s.dry_run(&team, &benchmark, request).await?;
+        return Ok((StatusCode::ACCEPTED, Json(reply)).into_response());
+    }
     Ok(match s.submit(&team, &benchmark, request, key).await? {
         Submitted::Created(reply) => (StatusCode::CREATED, Json(reply)).into_response(),
         Submitted::Replayed(reply) => (
@@ -197,4 +206,72 @@ pub(super) async fn score(
         .score(&team, &benchmark, meta.split, meta.coord_mode, predictions)
         .await?;
     Ok(Json(reply))
+}
+
+#[utoipa::path(get, path = "/api/v1/teams/me", tag = "submissions",
+    responses((status = 200, description = "The calling team and, per split, the submissions it has made and has left today and in all, with the next reset", body = crate::service::TeamView),
+        (status = 401, body = openapi::ErrorBody), (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
+pub(super) async fn team_me(
+    State(s): State<Service>,
+    params: Params,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<crate::service::TeamView>> {
+    params.only(&[])?;
+    let team = s.authenticate(token.as_deref()).await?;
+    Ok(Json(s.team_view(&team).await?))
+}
+
+#[utoipa::path(get, path = "/api/v1/submissions", tag = "submissions",
+    params(("team" = String, Query, description = "`me`: the calling team's submissions (the only listing there is)"),
+        ("cursor" = Option<String>, Query, description = "`next_cursor` of the previous page"),
+        ("limit" = Option<u32>, Query, description = "1 to 200, default 20")),
+    responses((status = 200, description = "A page of the team's submissions, newest first, private ones included, without per-item scores", body = crate::service::SubmissionsPage),
+        (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
+        (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
+pub(super) async fn list_submissions(
+    State(s): State<Service>,
+    params: Params,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<crate::service::SubmissionsPage>> {
+    params.only(&["team", "cursor", "limit"])?;
+    match params.get("team") {
+        Some("me") => {}
+        Some(other) => {
+            return Err(Error::BadRequest(format!(
+                "query parameter `team`: `{}` is not `me`; a team lists its own submissions only (the leaderboard lists public ones)",
+                other.chars().take(64).collect::<String>()
+            ))
+            .into());
+        }
+        None => {
+            return Err(Error::BadRequest(
+                "query parameter `team` is required: `?team=me` lists your own submissions".into(),
+            )
+            .into());
+        }
+    }
+    let team = s.authenticate(token.as_deref()).await?;
+    let page = s
+        .team_submissions(&team, params.get("cursor"), params.parse("limit")?)
+        .await?;
+    Ok(Json(page))
+}
+
+#[utoipa::path(get, path = "/api/v1/submissions/{id}/items/{item}", tag = "submissions",
+    params(("id" = String, Path), ("item" = String, Path)),
+    responses((status = 200, description = "The item's record, the prediction as submitted, and the predicted trace as the graph score read it with what it matched in the reference", body = crate::service::SubmissionItem),
+        (status = 401, body = openapi::ErrorBody), (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody),
+        (status = 404, description = "Not your submission, an eval submission (aggregate only), or no such item in its split", body = openapi::ErrorBody)),
+    security(("bearer" = [])))]
+pub(super) async fn submission_item(
+    State(s): State<Service>,
+    params: Params,
+    Path((id, item)): Path<(String, String)>,
+    Bearer(token): Bearer,
+) -> ApiResult<Json<crate::service::SubmissionItem>> {
+    params.only(&[])?;
+    let team = s.authenticate(token.as_deref()).await?;
+    Ok(Json(s.submission_item(&id, &item, &team).await?))
 }

@@ -27,6 +27,7 @@ mod rewards;
 mod score;
 mod submissions;
 mod submit;
+mod teams;
 mod versions;
 pub use auth::bearer_token;
 // Who calls, as the store keeps teams: the transports name them through the service.
@@ -34,13 +35,16 @@ pub use crate::domain::ModelInfo;
 pub use crate::store::{BenchmarkVersion, Scope, Team};
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
-pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard};
+pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard, RunFilter};
 pub use media::MediaNames;
 pub use prompts::media_url;
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
-pub use submissions::{SubmissionPatch, SubmissionView};
-pub use submit::{MAX_DETAILS, SubmitReply, SubmitRequest, Submitted};
+pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView};
+pub use submit::{DryRunReply, MAX_DETAILS, SubmitReply, SubmitRequest, Submitted};
+pub use teams::{
+    DEFAULT_SUBMISSIONS_PAGE, MAX_SUBMISSIONS_PAGE, SplitQuota, SubmissionsPage, TeamView,
+};
 pub use versions::BenchmarkRef;
 
 /// The splits whose items may be shown with their ground truth.

@@ -30,6 +30,28 @@ pub struct SubmitReply {
     pub id: String,
     pub row: Row,
     pub fingerprint: String,
+    /// Its rank on the split's leaderboard as of this reply (ties share a rank); none while it
+    /// is private, hidden, or not the team's entry for its model name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rank: Option<u32>,
+    /// Its page: a path on this server (`/#/submission/{id}`).
+    pub page: String,
+    /// The quota of its split after it.
+    pub quota: super::SplitQuota,
+}
+
+/// The reply to a dry run (`?dry_run=true`, `chronograph submit --dry-run`): the submission
+/// was read and checked as it would be, but not scored nor stored, and cost no quota.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct DryRunReply {
+    /// The records read, each matched to an item of the split.
+    pub predictions: u64,
+    /// The items of the split; those without a record score 0.
+    pub items: u64,
+    /// Items without a record.
+    pub missing: u64,
+    /// The quota of the split now (a real submission would take one of `left_today`).
+    pub quota: super::SplitQuota,
 }
 
 /// What `submit` did: stored a new submission, or found the first one for a retried key.
@@ -41,6 +63,23 @@ pub enum Submitted {
 
 /// The most errors a refused submission lists (the message gives the total).
 pub const MAX_DETAILS: usize = 1000;
+
+/// Refuses a submission without one prediction: it would score 0 on every figure, and on the
+/// eval split spend a slot of the day's quota (a loop whose model answered nothing).
+fn check_not_empty(request: &SubmitRequest) -> Result<()> {
+    if request.predictions.is_empty() {
+        return Err(Error::invalid(
+            "the submission has no predictions: it would score 0 on every figure; nothing was \
+             stored and no quota was spent",
+            vec![Detail {
+                record: "submission".into(),
+                field: "predictions".into(),
+                message: "must hold at least one record".into(),
+            }],
+        ));
+    }
+    Ok(())
+}
 
 pub(super) fn new_submission_id() -> Result<String> {
     let mut bytes = [0u8; 12];
@@ -204,6 +243,9 @@ impl Service {
     ) -> Result<Submitted> {
         super::model::check_model(&request.model, "model")?;
         let version = self.resolve(benchmark).await?;
+        if !baseline {
+            check_not_empty(&request)?;
+        }
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
         let team_lock = {
@@ -225,11 +267,8 @@ impl Service {
                 .await?
             {
                 return if first.request_hash == request_hash {
-                    Ok(Submitted::Replayed(SubmitReply {
-                        id: first.id,
-                        row: first.row,
-                        fingerprint: first.fingerprint,
-                    }))
+                    let reply = self.reply(team, &version, first).await?;
+                    Ok(Submitted::Replayed(reply))
                 } else {
                     Err(Error::Conflict(format!(
                         "Idempotency-Key `{key}` was used for another request ({})",
@@ -297,11 +336,95 @@ impl Service {
             })
             .inc();
         tracing::info!(submission = %record.id, team = %team.name, split = %record.split, "submission stored");
-        Ok(Submitted::Created(SubmitReply {
+        Ok(Submitted::Created(
+            self.reply(team, &version, record).await?,
+        ))
+    }
+
+    /// The reply for a stored submission: its rank as of now, its page and the quota left.
+    async fn reply(
+        &self,
+        team: &Team,
+        version: &BenchmarkVersion,
+        record: crate::store::SubmissionRecord,
+    ) -> Result<SubmitReply> {
+        let rank = if record.public && !record.hidden {
+            let board = self
+                .leaderboard(
+                    &BenchmarkRef {
+                        id: version.benchmark.clone(),
+                        version: Some(version.version.clone()),
+                    },
+                    record.split,
+                    super::BoardFilter::default(),
+                )
+                .await?;
+            board
+                .rows
+                .iter()
+                .find(|r| r.submission == record.id)
+                .and_then(|r| r.rank)
+        } else {
+            None
+        };
+        let quota = self
+            .quotas(team)
+            .await?
+            .into_iter()
+            .find(|q| q.split == record.split)
+            .ok_or_else(|| Error::internal("no quota entry for the split"))?;
+        Ok(SubmitReply {
+            page: format!("/#/submission/{}", record.id),
             id: record.id,
             row: record.row,
             fingerprint: record.fingerprint,
-        }))
+            rank,
+            quota,
+        })
+    }
+
+    /// Reads and checks a submission as `submit` would (model, records, quota, the eval rule
+    /// on changed answers), without scoring or storing it: no quota is spent.
+    pub async fn dry_run(
+        &self,
+        team: &Team,
+        benchmark: &BenchmarkRef,
+        request: SubmitRequest,
+    ) -> Result<DryRunReply> {
+        super::model::check_model(&request.model, "model")?;
+        let version = self.resolve(benchmark).await?;
+        check_not_empty(&request)?;
+        let set = self.scoring_set(&version).await?;
+        let quota = self
+            .quotas(team)
+            .await?
+            .into_iter()
+            .find(|q| q.split == request.split)
+            .ok_or_else(|| Error::internal("no quota entry for the split"))?;
+        if request.split == Split::Eval {
+            let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
+            let (today, total) = self
+                .inner
+                .store
+                .eval_counts(team.pk, &crate::store::timestamp(day_start))
+                .await?;
+            self.quota_error(team, today, total)?;
+            let digests = answer_digests(&set, &request.predictions);
+            self.check_changed(team, &version, &digests).await?;
+        }
+        let items = set
+            .items
+            .iter()
+            .filter(|i| i.split == request.split)
+            .count() as u64;
+        let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        let predictions = bodies.len() as u64;
+        Ok(DryRunReply {
+            predictions,
+            items,
+            missing: items.saturating_sub(predictions),
+            quota,
+        })
     }
 
     /// Refuses an eval submission that changes fewer than `quotas.eval_min_changed` answers of

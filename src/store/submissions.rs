@@ -218,6 +218,17 @@ impl Store {
             .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
     }
 
+    /// A submission's predictions as submitted: one JSON array.
+    pub async fn submission_records(&self, submission_pk: i64) -> Result<String> {
+        sqlx::query_scalar("SELECT records FROM submission_predictions WHERE submission_pk = ?")
+            .bind(submission_pk)
+            .fetch_optional(&self.pool)
+            .await?
+            .ok_or_else(|| {
+                Error::internal(format!("submission {submission_pk} has no predictions"))
+            })
+    }
+
     /// The per-item scores of a submission, in item order.
     pub async fn item_scores(&self, submission_pk: i64) -> Result<Vec<StoredScore>> {
         let rows = sqlx::query(
@@ -247,6 +258,67 @@ impl Store {
         .fetch_one(&self.pool)
         .await?;
         Ok((today as u64, total as u64))
+    }
+
+    /// A team's own submissions (baselines excluded) by split: since `day_start` (a stored
+    /// timestamp), and in all.
+    pub async fn team_split_counts(
+        &self,
+        team_pk: i64,
+        day_start: &str,
+    ) -> Result<Vec<(Split, u64, u64)>> {
+        let rows: Vec<(String, i64, i64)> = sqlx::query_as(
+            "SELECT split, COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions \
+             WHERE team_pk = ? AND baseline = 0 GROUP BY split",
+        )
+        .bind(day_start)
+        .bind(team_pk)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.into_iter()
+            .map(|(split, today, total)| {
+                Ok((
+                    split.parse().map_err(Error::internal)?,
+                    today as u64,
+                    total as u64,
+                ))
+            })
+            .collect()
+    }
+
+    /// A page of a team's submissions, newest first: `limit` of them made before the team's
+    /// submission `before` (from the newest when `None`). An id that is not the team's is a
+    /// bad cursor.
+    pub async fn team_submissions(
+        &self,
+        team_pk: i64,
+        before: Option<&str>,
+        limit: u32,
+    ) -> Result<Vec<SubmissionRecord>> {
+        let before_pk = match before {
+            None => i64::MAX,
+            Some(id) => sqlx::query_scalar::<_, i64>(
+                "SELECT pk FROM submissions WHERE id = ? AND team_pk = ?",
+            )
+            .bind(id)
+            .bind(team_pk)
+            .fetch_optional(&self.pool)
+            .await?
+            .ok_or_else(|| {
+                Error::BadRequest(format!(
+                    "query parameter `cursor`: `{id}` is not a cursor this listing gave"
+                ))
+            })?,
+        };
+        let rows = sqlx::query(select!(
+            "WHERE s.team_pk = ? AND s.pk < ? ORDER BY s.pk DESC LIMIT ?"
+        ))
+        .bind(team_pk)
+        .bind(before_pk)
+        .bind(i64::from(limit))
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(record_of).collect()
     }
 
     /// The answer digests of a team's earlier eval submissions of a version (those that have

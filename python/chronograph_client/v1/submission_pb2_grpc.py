@@ -44,6 +44,16 @@ class SubmissionServiceStub:
                 request_serializer=chronograph_dot_v1_dot_submission__pb2.GetSubmissionRequest.SerializeToString,
                 response_deserializer=chronograph_dot_v1_dot_submission__pb2.Submission.FromString,
                 _registered_method=True)
+        self.GetTeam = channel.unary_unary(
+                '/chronograph.v1.SubmissionService/GetTeam',
+                request_serializer=chronograph_dot_v1_dot_submission__pb2.GetTeamRequest.SerializeToString,
+                response_deserializer=chronograph_dot_v1_dot_submission__pb2.Team.FromString,
+                _registered_method=True)
+        self.ListSubmissions = channel.unary_unary(
+                '/chronograph.v1.SubmissionService/ListSubmissions',
+                request_serializer=chronograph_dot_v1_dot_submission__pb2.ListSubmissionsRequest.SerializeToString,
+                response_deserializer=chronograph_dot_v1_dot_submission__pb2.ListSubmissionsResponse.FromString,
+                _registered_method=True)
 
 
 class SubmissionServiceServicer:
@@ -63,6 +73,22 @@ class SubmissionServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def GetTeam(self, request, context):
+        """The calling team and, per split, the submissions it has made and has left
+        (GET /api/v1/teams/me).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def ListSubmissions(self, request, context):
+        """The calling team's submissions, newest first, without per-item scores
+        (GET /api/v1/submissions?team=me).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_SubmissionServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -75,6 +101,16 @@ def add_SubmissionServiceServicer_to_server(servicer, server):
                     servicer.GetSubmission,
                     request_deserializer=chronograph_dot_v1_dot_submission__pb2.GetSubmissionRequest.FromString,
                     response_serializer=chronograph_dot_v1_dot_submission__pb2.Submission.SerializeToString,
+            ),
+            'GetTeam': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetTeam,
+                    request_deserializer=chronograph_dot_v1_dot_submission__pb2.GetTeamRequest.FromString,
+                    response_serializer=chronograph_dot_v1_dot_submission__pb2.Team.SerializeToString,
+            ),
+            'ListSubmissions': grpc.unary_unary_rpc_method_handler(
+                    servicer.ListSubmissions,
+                    request_deserializer=chronograph_dot_v1_dot_submission__pb2.ListSubmissionsRequest.FromString,
+                    response_serializer=chronograph_dot_v1_dot_submission__pb2.ListSubmissionsResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -131,6 +167,60 @@ class SubmissionService:
             '/chronograph.v1.SubmissionService/GetSubmission',
             chronograph_dot_v1_dot_submission__pb2.GetSubmissionRequest.SerializeToString,
             chronograph_dot_v1_dot_submission__pb2.Submission.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetTeam(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/chronograph.v1.SubmissionService/GetTeam',
+            chronograph_dot_v1_dot_submission__pb2.GetTeamRequest.SerializeToString,
+            chronograph_dot_v1_dot_submission__pb2.Team.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ListSubmissions(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/chronograph.v1.SubmissionService/ListSubmissions',
+            chronograph_dot_v1_dot_submission__pb2.ListSubmissionsRequest.SerializeToString,
+            chronograph_dot_v1_dot_submission__pb2.ListSubmissionsResponse.FromString,
             options,
             channel_credentials,
             insecure,

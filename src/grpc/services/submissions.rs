@@ -87,10 +87,67 @@ impl pb::submission_service_server::SubmissionService for Submissions {
         {
             Submitted::Created(r) | Submitted::Replayed(r) => r,
         };
+        let crate::service::SubmitReply {
+            id,
+            row,
+            fingerprint,
+            rank,
+            page,
+            quota,
+        } = reply;
         Ok(Response::new(pb::SubmitResponse {
-            row: Some(row_message(&reply.row)),
-            id: reply.id,
-            fingerprint: reply.fingerprint,
+            row: Some(row_message(&row)),
+            id,
+            fingerprint,
+            rank,
+            page,
+            quota: Some(quota_message(quota)),
+        }))
+    }
+
+    async fn get_team(
+        &self,
+        request: Request<pb::GetTeamRequest>,
+    ) -> Result<Response<pb::Team>, Status> {
+        let team = self
+            .0
+            .authenticate(bearer(&request)?.as_deref())
+            .await
+            .map_err(status)?;
+        let pb::GetTeamRequest {} = request.into_inner();
+        let crate::service::TeamView {
+            team,
+            created_at,
+            quotas,
+        } = self.0.team_view(&team).await.map_err(status)?;
+        Ok(Response::new(pb::Team {
+            team,
+            created_at,
+            quotas: quotas.into_iter().map(quota_message).collect(),
+        }))
+    }
+
+    async fn list_submissions(
+        &self,
+        request: Request<pb::ListSubmissionsRequest>,
+    ) -> Result<Response<pb::ListSubmissionsResponse>, Status> {
+        let team = self
+            .0
+            .authenticate(bearer(&request)?.as_deref())
+            .await
+            .map_err(status)?;
+        let pb::ListSubmissionsRequest { cursor, limit } = request.into_inner();
+        let crate::service::SubmissionsPage {
+            submissions,
+            next_cursor,
+        } = self
+            .0
+            .team_submissions(&team, cursor.as_deref(), limit)
+            .await
+            .map_err(status)?;
+        Ok(Response::new(pb::ListSubmissionsResponse {
+            submissions: submissions.into_iter().map(submission_message).collect(),
+            next_cursor,
         }))
     }
 
@@ -108,41 +165,97 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             .submission(&id, caller.as_ref())
             .await
             .map_err(status)?;
-        let crate::service::SubmissionView {
-            id,
-            benchmark,
-            version,
-            team,
-            split,
-            model,
-            coord_mode,
-            public,
-            baseline,
-            created_at,
-            metrics,
-            fingerprint,
-            row,
-            items,
-        } = view;
-        Ok(Response::new(pb::Submission {
-            id,
-            benchmark,
-            version,
-            team,
-            split: split.to_string(),
-            model: Some(model_message(&model)),
-            coord_mode: coord_mode.to_string(),
-            public,
-            baseline,
-            created_at,
-            metrics,
-            fingerprint,
-            row: Some(row_message(&row)),
-            items: items
-                .unwrap_or_default()
-                .iter()
-                .map(item_score_message)
-                .collect(),
-        }))
+        Ok(Response::new(submission_message(view)))
+    }
+}
+
+/// A submission as gRPC carries it.
+fn submission_message(view: crate::service::SubmissionView) -> pb::Submission {
+    let crate::service::SubmissionView {
+        id,
+        benchmark,
+        version,
+        team,
+        split,
+        model,
+        coord_mode,
+        public,
+        baseline,
+        created_at,
+        metrics,
+        fingerprint,
+        row,
+        items,
+    } = view;
+    let records = items.unwrap_or_default();
+    pb::Submission {
+        id,
+        benchmark,
+        version,
+        team,
+        split: split.to_string(),
+        model: Some(model_message(&model)),
+        coord_mode: coord_mode.to_string(),
+        public,
+        baseline,
+        created_at,
+        metrics,
+        fingerprint,
+        row: Some(row_message(&row)),
+        items: records
+            .iter()
+            .map(|r| item_score_message(&r.score))
+            .collect(),
+        contexts: records.into_iter().map(item_context_message).collect(),
+    }
+}
+
+fn quota_message(q: crate::service::SplitQuota) -> pb::SplitQuota {
+    let crate::service::SplitQuota {
+        split,
+        used_today,
+        used_total,
+        per_day,
+        total,
+        left_today,
+        left_total,
+        resets_at,
+    } = q;
+    pb::SplitQuota {
+        split: split.to_string(),
+        used_today,
+        used_total,
+        per_day,
+        total,
+        left_today,
+        left_total,
+        resets_at,
+    }
+}
+
+fn item_context_message(r: crate::domain::ItemRecord) -> pb::ItemContext {
+    let crate::domain::ItemRecord {
+        score,
+        setting,
+        category,
+        template,
+        domain,
+        horizon,
+        missing,
+        extracted,
+        reference_answer,
+        reason,
+    } = r;
+    pb::ItemContext {
+        item: score.item,
+        setting: setting.to_string(),
+        category: category.to_string(),
+        template,
+        domain: domain.to_string(),
+        horizon: horizon.to_string(),
+        missing,
+        extracted_json: extracted.map(|v| v.to_string()),
+        reference_answer_json: reference_answer.to_string(),
+        reason,
     }
 }
