@@ -67,6 +67,43 @@ fn compare(path: &str, expected: &Value, actual: &Value, diffs: &mut Vec<String>
     }
 }
 
+/// The fields a per-item record adds to the shared contract's score (docs/data.md § Per-item
+/// records): always there, never compared with the vectors, which predate them.
+const RECORD_EXTRAS: [&str; 7] = [
+    "setting",
+    "category",
+    "template",
+    "domain",
+    "horizon",
+    "missing",
+    "reference_answer",
+];
+/// Extras present only sometimes: the answer read, and why none was.
+const RECORD_OPTIONAL: [&str; 2] = ["extracted", "reason"];
+
+/// A per-item record against its expected score: the score's fields as `compare` does, the
+/// record's own fields present.
+fn compare_record(path: &str, expected: &Value, actual: &Value, diffs: &mut Vec<String>) {
+    let mut score = actual.clone();
+    if let Some(fields) = score.as_object_mut() {
+        for k in RECORD_EXTRAS {
+            if fields.remove(k).is_none() {
+                diffs.push(format!("{path}.{k}: missing from the per-item record"));
+            }
+        }
+        for k in RECORD_OPTIONAL {
+            fields.remove(k);
+        }
+        let unread = actual["parsed"] == false;
+        if unread != actual.get("reason").is_some() {
+            diffs.push(format!(
+                "{path}: a reason is given exactly when parsed is false: {actual}"
+            ));
+        }
+    }
+    compare(path, expected, &score, diffs);
+}
+
 /// The eval row's figures to the tolerance and its counts exactly.
 fn compare_row(expected: &Value, actual: &Value, diffs: &mut Vec<String>) {
     for part in ["cells", "tracks", "overall", "graph", "counts"] {
@@ -126,7 +163,7 @@ fn scoring_cases_reproduce_per_item_records_and_rows() {
                 ));
             }
             for (e, a) in expected.iter().zip(&actual) {
-                compare(e["item"].as_str().unwrap_or("?"), e, a, &mut diffs);
+                compare_record(e["item"].as_str().unwrap_or("?"), e, a, &mut diffs);
             }
             if split == "eval" && case.join("expected-row.json").exists() {
                 let expected_row: Value = serde_json::from_str(
@@ -238,7 +275,7 @@ fn accept_cases_are_scored() {
             ));
         }
         for (e, a) in expected.iter().zip(&actual) {
-            compare(e["item"].as_str().unwrap_or("?"), e, a, &mut diffs);
+            compare_record(e["item"].as_str().unwrap_or("?"), e, a, &mut diffs);
         }
         failures.extend(diffs.into_iter().map(|d| format!("{name}: {d}")));
     }

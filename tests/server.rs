@@ -277,7 +277,9 @@ async fn submissions_score_store_and_read_back() {
     let items = view["items"].as_array().unwrap();
     assert_eq!(items.len(), expected_items.len());
     for (e, got) in expected_items.iter().zip(items) {
-        assert!(differences("item", e, got).is_empty(), "{e} vs {got}");
+        assert!(got.get("template").is_some(), "a per-item record: {got}");
+        let got = common::score_of(got);
+        assert!(differences("item", e, &got).is_empty(), "{e} vs {got}");
     }
     assert_eq!(
         s.get_as(&format!("/api/v1/submissions/{pid}"), &b).await.0,
@@ -699,7 +701,8 @@ async fn score_route_stores_nothing_and_refuses_eval() {
     let items = reply["items"].as_array().unwrap();
     assert_eq!(items.len(), expected.len());
     for (e, got) in expected.iter().zip(items) {
-        assert!(differences("item", e, got).is_empty());
+        assert!(got.get("template").is_some(), "a per-item record: {got}");
+        assert!(differences("item", e, &common::score_of(got)).is_empty());
     }
     let (status, _, reply) = s
         .post(

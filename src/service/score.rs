@@ -1,16 +1,18 @@
 //! Scoring without storing (`POST /score`, `chronograph score` against a server).
 
 use super::{BenchmarkRef, Service};
-use crate::domain::{CoordMode, ItemScore, Row, Split};
+use crate::domain::{CoordMode, ItemRecord, PredictionBody, Row, Split};
 use crate::error::{Error, Result};
 use crate::store::Team;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use std::collections::HashMap;
 
 /// Scores of predictions that are not stored (`POST /score`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ScoreReply {
-    pub items: Vec<ItemScore>,
+    /// Per-item records (docs/data.md § Per-item records), in item order.
+    pub items: Vec<ItemRecord>,
     pub row: Row,
     pub fingerprint: String,
 }
@@ -35,10 +37,13 @@ impl Service {
         let set = self.scoring_set(&version).await?;
         let bodies = Self::read_records(&set, split, predictions)?;
         let scores = self
-            .score_blocking(set.clone(), split, bodies, coord_mode)
+            .score_blocking(set.clone(), split, bodies.clone(), coord_mode)
             .await?;
+        let by_pos: HashMap<usize, &PredictionBody> = bodies.iter().map(|(p, b)| (*p, b)).collect();
+        let items =
+            crate::metrics::explain::item_records(&set, split, &by_pos, coord_mode, scores.items);
         Ok(ScoreReply {
-            items: scores.items,
+            items,
             row: scores.row,
             fingerprint: set.fingerprint.clone(),
         })

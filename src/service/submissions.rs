@@ -3,10 +3,12 @@
 
 use super::auth::{owns, visible_to};
 use super::{ModelInfo, Service};
-use crate::domain::{CoordMode, ItemScore, Row, Split};
+use crate::domain::{CoordMode, ItemRecord, PredictionBody, Row, Split};
 use crate::error::{Detail, Error, Result};
+use crate::metrics::explain::{self, TraceMatching};
 use crate::store::{SubmissionRecord, Team};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 
 /// A submission as its reader may see it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -24,9 +26,29 @@ pub struct SubmissionView {
     pub metrics: String,
     pub fingerprint: String,
     pub row: Row,
-    /// Per-item scores: only for the owner, and never for the eval split.
+    /// Per-item records (docs/data.md § Per-item records): only for the owner, and never for
+    /// the eval split.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub items: Option<Vec<ItemScore>>,
+    pub items: Option<Vec<ItemRecord>>,
+}
+
+/// One item of a submission as its owner sees it (`GET /submissions/{id}/items/{item}`):
+/// its record, the prediction as submitted, and the predicted trace as the graph score read it
+/// with what it matched in the reference (the item itself, with its reference trace, is
+/// `GET /benchmarks/{b}/items/{item}`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct SubmissionItem {
+    pub submission: String,
+    pub benchmark: String,
+    pub version: String,
+    pub record: ItemRecord,
+    /// The record as submitted; absent for a missing item.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub prediction: Option<serde_json::Value>,
+    /// Absent when the item has no reference trace or the prediction no trace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trace: Option<TraceMatching>,
 }
 
 /// A change to a submission by its owner.
@@ -54,25 +76,109 @@ impl Service {
         }
         let owner = owns(&record, caller);
         let items = if owner && record.split != Split::Eval {
-            Some(
-                self.inner
-                    .store
-                    .item_scores(record.pk)
-                    .await?
-                    .into_iter()
-                    .map(|s| s.score)
-                    .collect(),
-            )
+            Some(self.item_records(&record).await?.0)
         } else {
             None
         };
         self.view(record, items).await
     }
 
+    /// The per-item records of a stored submission, in item order, with its predictions by
+    /// item position (the raw records as submitted and as read).
+    async fn item_records(
+        &self,
+        record: &SubmissionRecord,
+    ) -> Result<(
+        Vec<ItemRecord>,
+        HashMap<usize, (serde_json::Value, PredictionBody)>,
+    )> {
+        let version = self.inner.store.version_by_pk(record.version_pk).await?;
+        let set = self.scoring_set(&version).await?;
+        let raw: Vec<serde_json::Value> =
+            serde_json::from_str(&self.inner.store.submission_records(record.pk).await?)
+                .map_err(|e| Error::internal(format!("stored predictions: {e}")))?;
+        let ids: HashMap<String, serde_json::Value> = raw
+            .iter()
+            .filter_map(|v| Some((v.get("item")?.as_str()?.to_string(), v.clone())))
+            .collect();
+        let bodies = Self::read_records(&set, record.split, raw)
+            .map_err(|e| Error::internal(format!("stored predictions no longer read: {e}")))?;
+        let predictions: HashMap<usize, (serde_json::Value, PredictionBody)> = bodies
+            .into_iter()
+            .filter_map(|(pos, body)| {
+                let raw = ids.get(&set.items[pos].id)?.clone();
+                Some((pos, (raw, body)))
+            })
+            .collect();
+        let by_pos: HashMap<usize, &PredictionBody> =
+            predictions.iter().map(|(&pos, (_, b))| (pos, b)).collect();
+        let records = self
+            .inner
+            .store
+            .item_scores(record.pk)
+            .await?
+            .into_iter()
+            .filter_map(|s| {
+                let pos = usize::try_from(s.pos).ok()?;
+                let item = set.items.get(pos)?;
+                Some(explain::item_record(
+                    item,
+                    by_pos.get(&pos).copied(),
+                    record.coord_mode,
+                    s.score,
+                ))
+            })
+            .collect();
+        Ok((records, predictions))
+    }
+
+    /// One item of a submission, for its owner: its record, the prediction as submitted, and
+    /// the predicted trace against the reference. Eval submissions have none (404 as for any
+    /// item the caller may not see).
+    pub async fn submission_item(
+        &self,
+        id: &str,
+        item: &str,
+        caller: &Team,
+    ) -> Result<SubmissionItem> {
+        let record = self.inner.store.submission(id).await?;
+        if !owns(&record, Some(caller)) {
+            return Err(Error::NotFound(format!("no submission `{id}` of yours")));
+        }
+        if record.split == Split::Eval {
+            return Err(Error::NotFound(
+                "eval submissions are shown in aggregate only: they have no per-item view".into(),
+            ));
+        }
+        let version = self.inner.store.version_by_pk(record.version_pk).await?;
+        let set = self.scoring_set(&version).await?;
+        let not_found = || Error::NotFound(format!("no item `{item}` in the submission's split"));
+        let pos = set.position(item).ok_or_else(not_found)?;
+        if set.items[pos].split != record.split {
+            return Err(not_found());
+        }
+        let (records, predictions) = self.item_records(&record).await?;
+        let record_of_item = records
+            .into_iter()
+            .find(|r| r.score.item == item)
+            .ok_or_else(not_found)?;
+        let prediction = predictions.get(&pos);
+        let trace =
+            prediction.and_then(|(_, body)| set.scorer().trace_matching(&set.items[pos], body));
+        Ok(SubmissionItem {
+            submission: record.id,
+            benchmark: version.benchmark,
+            version: version.version,
+            record: record_of_item,
+            prediction: prediction.map(|(raw, _)| raw.clone()),
+            trace,
+        })
+    }
+
     pub(super) async fn view(
         &self,
         r: SubmissionRecord,
-        items: Option<Vec<ItemScore>>,
+        items: Option<Vec<ItemRecord>>,
     ) -> Result<SubmissionView> {
         let version = self.inner.store.version_by_pk(r.version_pk).await?;
         Ok(SubmissionView {

@@ -212,6 +212,28 @@ pub fn submission_body(case: &str, split: &str, public: bool, model: &str) -> Va
     })
 }
 
+/// The score part of a per-item record (docs/data.md § Per-item records): the record without
+/// the fields it adds to the shared contract's score, for comparing with the conformance vectors.
+pub fn score_of(record: &Value) -> Value {
+    let mut score = record.clone();
+    if let Some(fields) = score.as_object_mut() {
+        for k in [
+            "setting",
+            "category",
+            "template",
+            "domain",
+            "horizon",
+            "missing",
+            "reference_answer",
+            "extracted",
+            "reason",
+        ] {
+            fields.remove(k);
+        }
+    }
+    score
+}
+
 /// Compares numbers to 1e-9 and everything else exactly, key by key; returns the differences.
 pub fn differences(path: &str, expected: &Value, actual: &Value) -> Vec<String> {
     let mut out = Vec::new();

@@ -13,6 +13,8 @@ pub use prediction::{Prediction, PredictionBody};
 pub use record::{
     BenchItem, BenchmarkInfo, Item, ItemInput, Letter, Reference, Sample, SampleMedia, Target,
 };
-pub use score::{COMPONENT_NAMES, CellCounts, Components, Figure, GraphMeans, ItemScore, Row};
+pub use score::{
+    COMPONENT_NAMES, CellCounts, Components, Figure, GraphMeans, ItemRecord, ItemScore, Row,
+};
 pub use trace::{Action, Edge, Evidence, Node, NodeKind, State, Trace};
 pub use vocab::{Category, Cell, CoordMode, Domain, Horizon, ItemFilter, Setting, Split};

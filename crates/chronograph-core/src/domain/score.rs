@@ -97,6 +97,34 @@ pub struct ItemScore {
     pub reward: f64,
 }
 
+/// One item's score with what error analysis needs (docs/data.md § Per-item records): the
+/// score's fields, then the item's cell, template, domain and horizon, the answer the scorer
+/// read, the reference answer, and why no answer was read. Only for the splits whose truth may
+/// be shown (`score --per-item` offline, a team's own sft and rl submissions).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct ItemRecord {
+    #[serde(flatten)]
+    pub score: ItemScore,
+    pub setting: Setting,
+    pub category: super::vocab::Category,
+    pub template: String,
+    pub domain: super::vocab::Domain,
+    pub horizon: super::vocab::Horizon,
+    /// No record was submitted for the item.
+    pub missing: bool,
+    /// The answer the scorer read: a letter (`"B"`), or the numbers of a grounding answer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub extracted: Option<serde_json::Value>,
+    /// The reference answer: a letter, or `{"box2d"|"box3d": {"min", "max"}}`.
+    #[schema(value_type = Object)]
+    pub reference_answer: serde_json::Value,
+    /// Why `parsed` is false: missing, no answer, not one of the choices, not a number, the
+    /// wrong number of coordinates...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
 /// Item counts of one cell.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CellCounts {

@@ -22,6 +22,8 @@ static TAG: LazyLock<Regex> = LazyLock::new(|| {
 pub struct Completion {
     text: String,
     answer: Range<usize>,
+    /// Whether `answer` is an `<answer>` block (else it is the rest of the completion).
+    answer_block: bool,
     /// The graph block, when the tags of the wrapper are right (its JSON is read by `trace`).
     graph: Option<Range<usize>>,
     evidence: Option<Range<usize>>,
@@ -31,6 +33,11 @@ impl Completion {
     /// The answer block, or the whole remaining completion when there is none.
     pub fn answer_text(&self) -> &str {
         &self.text[self.answer.clone()]
+    }
+
+    /// Whether the completion has an `<answer>` block.
+    pub fn has_answer_block(&self) -> bool {
+        self.answer_block
     }
 
     /// The predicted trace, present exactly when the wrapper holds (check c1): the tags are
@@ -155,6 +162,7 @@ pub fn read_completion(raw: &str) -> Completion {
     };
     Completion {
         answer: answer_range,
+        answer_block: answer.is_some(),
         graph: graph
             .filter(|_| wrapper)
             .map(|g| g.inner_start..g.inner_end),

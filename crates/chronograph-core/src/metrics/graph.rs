@@ -500,16 +500,27 @@ fn match_pairs(
 }
 
 /// The eight graph components of a predicted trace against a reference (evidence apart).
-pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) -> Components {
-    let p = &pred.states;
-    let q = &reference.trace.states;
-    let (m, n) = (p.len(), q.len());
-    let pred_names = NameIndex::new(p);
-    let name_sims = NameSims::new(&pred_names, &reference.names);
-    let sims = StateSims::new(p, &pred_names.ids, reference, &name_sims, params.eta);
+/// Node pairs `(predicted, reference)` of one aligned pair of states.
+pub type NodePairs = Vec<(usize, usize)>;
+
+/// For each reference state: the predicted state aligned with it and their matched nodes.
+pub type StateMatches = Vec<Option<(usize, NodePairs)>>;
+
+/// The alignment of states and, in each aligned pair, the matched nodes: for each reference
+/// state `j`, `aligned[j]` is the predicted state aligned with it and `matches[j]` its node
+/// pairs `(predicted, reference)`.
+fn align_and_match(
+    p: &[GState],
+    reference: &RefGraph,
+    params: &MetricParams,
+    pred_names: &NameIndex,
+    name_sims: &NameSims,
+    sims: &StateSims,
+) -> (Vec<Option<usize>>, Vec<Option<NodePairs>>) {
+    let (m, n) = (p.len(), reference.trace.states.len());
     let aligned = needleman_wunsch(m, n, |i, j| sims.sim(i, j), params.gap);
     let mut candidates = Vec::new();
-    let matches: Vec<Option<Vec<(usize, usize)>>> = aligned
+    let matches = aligned
         .iter()
         .enumerate()
         .map(|(j, a)| {
@@ -520,6 +531,33 @@ pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) ->
             })
         })
         .collect();
+    (aligned, matches)
+}
+
+/// What the graph score matched, for drawing a predicted trace against its reference: for
+/// each reference state, the predicted state aligned with it and their matched node pairs
+/// `(predicted node, reference node)`.
+pub fn matching(pred: &GTrace, reference: &RefGraph, params: &MetricParams) -> StateMatches {
+    let p = &pred.states;
+    let pred_names = NameIndex::new(p);
+    let name_sims = NameSims::new(&pred_names, &reference.names);
+    let sims = StateSims::new(p, &pred_names.ids, reference, &name_sims, params.eta);
+    let (aligned, matches) = align_and_match(p, reference, params, &pred_names, &name_sims, &sims);
+    aligned
+        .into_iter()
+        .zip(matches)
+        .map(|(a, m)| a.zip(m))
+        .collect()
+}
+
+pub fn components(pred: &GTrace, reference: &RefGraph, params: &MetricParams) -> Components {
+    let p = &pred.states;
+    let q = &reference.trace.states;
+    let pred_names = NameIndex::new(p);
+    let name_sims = NameSims::new(&pred_names, &reference.names);
+    let sims = StateSims::new(p, &pred_names.ids, reference, &name_sims, params.eta);
+    let (aligned, matches) = align_and_match(p, reference, params, &pred_names, &name_sims, &sims);
+    let (m, n) = (p.len(), q.len());
 
     let mut node_f1 = 0.0;
     let mut edge_f1 = 0.0;

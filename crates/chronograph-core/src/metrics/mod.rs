@@ -7,6 +7,7 @@ pub mod aggregate;
 pub mod answer;
 pub mod bootstrap;
 pub mod completion;
+pub mod explain;
 pub mod fingerprint;
 pub mod format;
 pub mod graph;
@@ -47,6 +48,8 @@ pub enum AnswerKey {
 pub struct ScoringItem {
     pub id: String,
     pub split: Split,
+    /// The template that made the item (per-item records, breakdowns).
+    pub template: String,
     pub cell: Cell,
     pub domain: Domain,
     pub horizon: Horizon,
@@ -141,6 +144,7 @@ impl ScoringSet {
             prepared.push(ScoringItem {
                 id: item.id.clone(),
                 split: b.split,
+                template: item.template.clone(),
                 cell: Cell {
                     setting: item.setting,
                     category: item.category,
@@ -302,6 +306,28 @@ impl<'s> Scorer<'s> {
                 weights,
             ),
         }
+    }
+
+    /// The predicted trace of `prediction` as the graph score reads it, and what it matched in
+    /// the item's reference (for drawing one against the other); `None` when the item has no
+    /// reference trace or the prediction no trace.
+    pub fn trace_matching(
+        &mut self,
+        item: &ScoringItem,
+        prediction: &PredictionBody,
+    ) -> Option<explain::TraceMatching> {
+        let reference = item.reference.as_ref()?;
+        let completion;
+        let trace = match prediction {
+            PredictionBody::Output { output } => {
+                completion = read_completion(output);
+                completion.trace()?
+            }
+            PredictionBody::Structured { trace, .. } => read_trace(trace.as_ref()?)?,
+        };
+        let prepared = self.prepare(&trace);
+        let alignment = graph::matching(&prepared, reference, &self.set.params);
+        Some(explain::TraceMatching::new(&trace, alignment))
     }
 
     fn text(&mut self, s: &str) -> Arc<Text> {
