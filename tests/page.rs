@@ -1,8 +1,10 @@
 //! The leaderboard page in a real browser: Debian's headless Chromium driven through
 //! chromedriver (WebDriver, fantoccini) against a real server on the demo benchmark with three
 //! submitted models. Checks the columns and rows, the podium marks, a filter, sorting, the graph
-//! columns, the compare view, a submission's page, keyboard focus on a figure, phone width, and
-//! saves the screenshot the README shows (docs/leaderboard.png).
+//! columns, the compare view, a submission's page, the team's own view with a pasted token, the
+//! item table and an item's view with its trace drawing (computed colours), keyboard focus on a
+//! figure, phone width and an empty console; saves the screenshots docs/ shows
+//! (docs/leaderboard.png, docs/submission.png, docs/item.png).
 
 use chronograph_testkit as common;
 
@@ -56,6 +58,9 @@ async fn browser(profile: &std::path::Path) -> (Reaped, Client) {
             .unwrap(),
     );
     let mut caps = serde_json::Map::new();
+    // The browser's console, read back at the end: no error may be logged (a refused style or
+    // script under the Content-Security-Policy is logged as one).
+    caps.insert("goog:loggingPrefs".into(), json!({"browser": "ALL"}));
     caps.insert(
         "goog:chromeOptions".into(),
         json!({
@@ -99,6 +104,73 @@ async fn js(c: &Client, script: &str) -> Value {
     c.execute(script, vec![]).await.unwrap()
 }
 
+/// chromedriver's log of the browser's console since the last read (`POST /session/{id}/se/log`).
+#[derive(Debug)]
+struct BrowserLog;
+
+impl fantoccini::wd::WebDriverCompatibleCommand for BrowserLog {
+    fn endpoint(
+        &self,
+        base: &url::Url,
+        session: Option<&str>,
+    ) -> Result<url::Url, url::ParseError> {
+        base.join(&format!("session/{}/se/log", session.unwrap_or_default()))
+    }
+
+    fn method_and_body(&self, _: &url::Url) -> (http::Method, Option<String>) {
+        (http::Method::POST, Some(r#"{"type": "browser"}"#.into()))
+    }
+}
+
+/// The console's errors (level SEVERE) since the last read.
+async fn console_errors(c: &Client) -> Vec<String> {
+    let log = c.issue_cmd(BrowserLog).await.unwrap();
+    log.as_array()
+        .unwrap_or(&Vec::new())
+        .iter()
+        .filter(|e| e["level"] == "SEVERE")
+        .map(|e| e["message"].as_str().unwrap_or_default().to_string())
+        .collect()
+}
+
+/// A team's sft submission of the demo: the reference traces with a node and an edge dropped
+/// from each state (so that some nodes go unmatched), every fifth answer unreadable.
+fn sft_predictions(bundle: &demo::DemoBundle) -> (Vec<Value>, String) {
+    let mut records = Vec::new();
+    let mut with_trace = None;
+    for (item, provenance) in bundle.items.iter().zip(&bundle.provenance) {
+        if provenance.split != chronograph::domain::Split::Sft || records.len() >= 60 {
+            continue;
+        }
+        let answer = match (&item.answer, &item.target, records.len() % 5) {
+            (Some(_), _, 0) => json!("I cannot tell."),
+            (Some(letter), _, _) => json!(letter.as_char().to_string()),
+            (None, Some(chronograph::domain::Target::Box2d { min, max }), _) => {
+                json!([(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0])
+            }
+            (None, Some(chronograph::domain::Target::Box3d { min, .. }), _) => json!(min),
+            (None, None, _) => json!("A"),
+        };
+        let mut record = json!({"item": item.id, "answer": answer});
+        if let Some(trace) = item.reference.as_ref().and_then(|r| r.trace.as_ref()) {
+            let mut trace = serde_json::to_value(trace).unwrap();
+            for state in trace["states"].as_array_mut().unwrap() {
+                state["nodes"].as_array_mut().unwrap().pop();
+                state["edges"].as_array_mut().unwrap().pop();
+            }
+            record["trace"] = trace;
+            if with_trace.is_none() && item.choices.is_some() && records.len() % 5 != 0 {
+                with_trace = Some(item.id.clone());
+            }
+        }
+        records.push(record);
+    }
+    (
+        records,
+        with_trace.expect("an sft item with a reference trace"),
+    )
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_leaderboard_page_in_a_real_browser() {
     let dir = tempfile::tempdir().unwrap();
@@ -131,7 +203,7 @@ async fn the_leaderboard_page_in_a_real_browser() {
         ("Model C", Baseline::Random),
     ] {
         let body = json!({
-            "split": "eval", "model": {"name": name, "params": "7B"}, "coord_mode": "norm01",
+            "split": "eval", "model": {"name": name, "params": "7B", "prompt_style": "graph"}, "coord_mode": "norm01",
             "public": true, "predictions": demo::baseline_predictions(&bundle, baseline),
         });
         let r = http
@@ -151,6 +223,30 @@ async fn the_leaderboard_page_in_a_real_browser() {
                 .to_string(),
         );
     }
+
+    // A private sft submission of the team, for the item views.
+    let (records, trace_item) = sft_predictions(&bundle);
+    let unreadable = records
+        .iter()
+        .filter(|r| r["answer"] == "I cannot tell.")
+        .count();
+    let r = http
+        .post(format!(
+            "{base}/api/v1/benchmarks/chronograph-demo/submissions"
+        ))
+        .bearer_auth(&token)
+        .json(
+            &json!({"split": "sft", "model": {"name": "Model S", "prompt_style": "graph"},
+            "predictions": records}),
+        )
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    let sft_id = r.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
 
     let (_driver, c) = browser(&dir.path().join("profile")).await;
     c.set_window_size(1400, 900).await.unwrap();
@@ -358,8 +454,10 @@ async fn the_leaderboard_page_in_a_real_browser() {
     let csv = js(&c, "return document.getElementById('export-csv').href").await;
     assert!(csv.as_str().unwrap().contains("format=csv"), "{csv}");
 
-    // Screenshot of the page as it is, for the README.
+    // Screenshot of the page as it is, for the README: loaded, not "Loading…".
     tokio::time::sleep(Duration::from_millis(300)).await;
+    let shown = js(&c, "return document.getElementById('status').textContent").await;
+    assert!(!shown.as_str().unwrap().contains("Loading"), "{shown}");
     let png = c.screenshot().await.unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     std::fs::write(
@@ -486,6 +584,220 @@ async fn the_leaderboard_page_in_a_real_browser() {
     )
     .await;
     assert!(components.as_u64().unwrap() >= 10, "{components}");
+    // Run conditions are shown with the model's facts.
+    let meta = js(
+        &c,
+        "return document.getElementById('submission-meta').innerText",
+    )
+    .await;
+    assert!(
+        meta.as_str().unwrap().contains("graph"),
+        "the prompt style: {meta}"
+    );
+    let png = c.screenshot().await.unwrap();
+    std::fs::write(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/docs/submission.png"),
+        &png,
+    )
+    .unwrap();
+
+    // The team's own view: the token pasted into "Your team", kept in the tab's session only.
+    c.goto(&format!("{base}/")).await.unwrap();
+    wait_until(
+        &c,
+        "return document.querySelectorAll('#models tr').length === 3",
+    )
+    .await;
+    c.find(Locator::Css("#team summary"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    c.find(Locator::Id("team-token"))
+        .await
+        .unwrap()
+        .send_keys(&token)
+        .await
+        .unwrap();
+    c.find(Locator::Css("#team-form button[type=submit]"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    let quota = wait_until(
+        &c,
+        "const li = document.querySelector('#team-quotas li[data-split=eval]'); return li && li.innerText",
+    )
+    .await;
+    let me: Value = http
+        .get(format!("{base}/api/v1/teams/me"))
+        .bearer_auth(&token)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let eval = me["quotas"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|q| q["split"] == "eval")
+        .unwrap();
+    assert_eq!(
+        quota.as_str().unwrap(),
+        format!(
+            "eval: {} of {} left today (resets {}), {} of {} left in all",
+            eval["left_today"],
+            eval["per_day"],
+            eval["resets_at"].as_str().unwrap(),
+            eval["left_total"],
+            eval["total"]
+        )
+    );
+    let stored = js(&c, "return [sessionStorage.getItem('chronograph.token') !== null, localStorage.length, document.cookie]").await;
+    assert_eq!(
+        stored,
+        json!([true, 0, ""]),
+        "the token is in session storage only"
+    );
+    let listed = wait_until(
+        &c,
+        "return document.querySelectorAll('#team-submissions li').length === 4 && 4",
+    )
+    .await;
+    assert_eq!(
+        listed,
+        json!(4),
+        "the team's four submissions, the private one included"
+    );
+
+    // The items of the team's own sft submission: a table, sortable and filtered.
+    c.goto(&format!("{base}/#/submission/{sft_id}"))
+        .await
+        .unwrap();
+    let sft_items = bundle
+        .provenance
+        .iter()
+        .filter(|p| p.split == chronograph::domain::Split::Sft)
+        .count();
+    let caption = wait_until(
+        &c,
+        "const c = document.getElementById('items-caption').textContent; return c.length > 0 && c",
+    )
+    .await;
+    assert!(
+        caption
+            .as_str()
+            .unwrap()
+            .starts_with(&format!("{sft_items} of {sft_items} items")),
+        "every item of the split, the missing ones included: {caption}"
+    );
+    let shown = js(
+        &c,
+        "return document.querySelectorAll('#items tbody tr').length",
+    )
+    .await;
+    assert_eq!(shown, json!(sft_items.min(500)));
+    c.find(Locator::Id("i-read"))
+        .await
+        .unwrap()
+        .select_by_value("unparsed")
+        .await
+        .unwrap();
+    let reasons = wait_until(
+        &c,
+        &format!(
+            "const r = [...document.querySelectorAll('#items tbody tr td.reason')].map(td => td.textContent); \
+             return r.length === {unreadable} && r"
+        ),
+    )
+    .await;
+    for r in reasons.as_array().unwrap() {
+        assert!(
+            r.as_str().unwrap().starts_with("not one of the choices"),
+            "{r}"
+        );
+    }
+    c.find(Locator::Id("i-read"))
+        .await
+        .unwrap()
+        .select_by_value("")
+        .await
+        .unwrap();
+    c.find(Locator::Css(
+        "#items thead button[aria-label='Sort items by graph']",
+    ))
+    .await
+    .unwrap()
+    .click()
+    .await
+    .unwrap();
+    let graph_scores = wait_until(
+        &c,
+        "const th = [...document.querySelectorAll('#items thead th')]; const i = th.findIndex(t => t.innerText.startsWith('graph')); \
+         return th[i].getAttribute('aria-sort') === 'ascending' && [...document.querySelectorAll('#items tbody tr')].map(tr => tr.children[i].textContent)",
+    )
+    .await;
+    let values: Vec<f64> = graph_scores
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v.as_str().unwrap().parse().ok())
+        .collect();
+    assert!(
+        !values.is_empty() && values.windows(2).all(|w| w[0] <= w[1]),
+        "{values:?}"
+    );
+
+    // One item: the frames, the answers, the scores, and the predicted ChronoGraph drawn against
+    // the reference with matched and unmatched nodes in their colours.
+    c.goto(&format!("{base}/#/submission/{sft_id}/item/{trace_item}"))
+        .await
+        .unwrap();
+    wait_until(
+        &c,
+        "return document.querySelectorAll('#trace-drawing circle.node').length > 0",
+    )
+    .await;
+    let drawn = js(
+        &c,
+        "const fill = s => { const e = document.querySelector(s); return e && getComputedStyle(e).fill; };
+         return { matched: fill('#trace-drawing circle.node.matched'), unmatched: fill('#trace-drawing circle.node.unmatched'),
+                  refStates: document.querySelectorAll('#trace-drawing g.state.ref').length,
+                  predStates: document.querySelectorAll('#trace-drawing g.state.pred').length,
+                  centres: document.querySelectorAll('#centres-drawing circle.ref-centre').length,
+                  frames: [...document.querySelectorAll('#item-frames img')].map(i => i.complete && i.naturalWidth > 0),
+                  answers: document.querySelector('#item-body').innerText.includes('Reference answer'),
+                  scores: document.querySelectorAll('#item-scores .bar').length }",
+    )
+    .await;
+    assert_eq!(drawn["matched"], "rgb(23, 100, 58)", "{drawn}");
+    assert_eq!(
+        drawn["unmatched"], "rgb(155, 28, 28)",
+        "a dropped node is unmatched: {drawn}"
+    );
+    assert!(drawn["refStates"].as_u64().unwrap() >= 2, "{drawn}");
+    assert_eq!(drawn["refStates"], drawn["predStates"], "{drawn}");
+    assert!(drawn["centres"].as_u64().unwrap() > 0, "{drawn}");
+    let frames = drawn["frames"].as_array().unwrap();
+    assert!(
+        !frames.is_empty() && frames.iter().all(|f| f == true),
+        "{drawn}"
+    );
+    assert_eq!(drawn["answers"], true);
+    assert!(drawn["scores"].as_u64().unwrap() >= 4, "{drawn}");
+    // The picture shows the answers, the scores and the drawing.
+    js(
+        &c,
+        "document.getElementById('trace-drawing').scrollIntoView({block: 'center'}); return true",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let png = c.screenshot().await.unwrap();
+    std::fs::write(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/item.png"), &png).unwrap();
 
     // Phone width: the page does not overflow; the table scrolls in its own region.
     c.set_window_size(390, 844).await.unwrap();
@@ -501,6 +813,10 @@ async fn the_leaderboard_page_in_a_real_browser() {
     )
     .await;
     assert_eq!(fits, json!(true));
+
+    // Nothing the page did was refused or failed: no console error in any view.
+    let errors = console_errors(&c).await;
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
 
     c.close().await.unwrap();
 }
