@@ -7,7 +7,9 @@ temporary database with a conformance case imported, then:
 - verl_reward.py: compute_score gives the same rewards;
 - submit_http.py: the eval row equals expected-row.json;
 - eval_loop.py: fetching every eval item with its prompt and media and submitting the stub
-  model's completions gives the same row as submitting those completions directly.
+  model's completions (--submit) gives the same row as submitting those completions directly,
+  with the run conditions in the model info; without --submit it writes the predictions file
+  and submits nothing; with no answers it exits non-zero and submits nothing.
 
     python3 -m pip install ./python                      # chronograph_client, which the examples use
     python3 examples/python/run_examples.py target/debug/chronograph
@@ -16,9 +18,11 @@ temporary database with a conformance case imported, then:
 import json
 import os
 import pathlib
+import shlex
 import subprocess
 import sys
 import tempfile
+import urllib.request
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 CASE = ROOT / "tests" / "conformance" / "case-101"
@@ -31,6 +35,11 @@ def close(a, b, path=""):
     if isinstance(a, (int, float)) and not isinstance(a, bool):
         return b is not None and abs(a - b) <= 1e-9
     return a == b
+
+
+def get(base, path):
+    with urllib.request.urlopen(base + path) as reply:
+        return json.load(reply)
 
 
 def main():
@@ -92,13 +101,53 @@ def main():
         answers = work / "answers.jsonl"
         answers.write_text("".join(json.dumps(p) + "\n" for p in outputs))
         direct = json.loads(run(HERE / "submit_http.py", "cgtest", answers, "completions only", "eval", coord_mode))
-        loop = json.loads(run(HERE / "eval_loop.py", "cgtest", "--style", "graph", "--coord-mode", coord_mode,
-                              "--answers", answers, "--model", "eval loop"))
+        eval_loop = [HERE / "eval_loop.py", "cgtest", "--style", "graph", "--coord-mode", coord_mode]
+        rows = lambda: len(get(http, "/api/v1/benchmarks/cgtest/leaderboard")["rows"])
+        before = rows()
+
+        # Without --submit: the predictions file is written, nothing is sent.
+        dry_out = work / "eval-loop-dry.jsonl"
+        dry = json.loads(run(*eval_loop, "--answers", answers, "--model", "eval loop dry", "--out", dry_out))
+        written = [json.loads(line) for line in open(dry_out)]
+        if dry["submitted"] or "row" in dry or rows() != before:
+            failures.append("eval_loop: a run without --submit submitted")
+        if written != [{"item": p["item"], "output": p["output"]} for p in outputs] or dry["out"] != str(dry_out):
+            failures.append(f"eval_loop: {dry_out} does not hold the completions")
+        # The command it prints works as printed: `chronograph submit ... --dry-run` checks the
+        # file with the run conditions, and spends nothing.
+        printed = shlex.split(dry["submit_command"])
+        checked = subprocess.run([str(binary), *printed[1:], "--dry-run"], env=dict(env, CHRONOGRAPH_TOKEN=token),
+                                 capture_output=True, text=True, timeout=120)
+        if checked.returncode != 0 or "the submission is valid" not in checked.stdout or rows() != before:
+            failures.append(f"eval_loop: its submit command failed (exit {checked.returncode}): "
+                            f"{checked.stdout}{checked.stderr}")
+
+        # No answers: refused, nothing written or sent.
+        empty = work / "empty.jsonl"
+        empty.write_text("")
+        refused = subprocess.run([sys.executable, *map(str, eval_loop), "--answers", empty, "--model", "eval loop empty",
+                                  "--out", work / "eval-loop-empty.jsonl", "--submit"],
+                                 env=env, cwd=HERE, capture_output=True, text=True)
+        if refused.returncode == 0 or (work / "eval-loop-empty.jsonl").exists() or rows() != before:
+            failures.append(f"eval_loop: an empty run was not refused (exit {refused.returncode})")
+        if "answered none" not in refused.stderr:
+            failures.append(f"eval_loop: an empty run's message: {refused.stderr.strip()!r}")
+
+        # With --submit: the same row as submitting the completions directly, the run conditions
+        # in the model info.
+        loop = json.loads(run(*eval_loop, "--answers", answers, "--model", "eval loop", "--out", work / "eval-loop.jsonl",
+                              "--submit", "--params", "7B", "--reasoning-effort", "high"))
         if loop["predictions"] != len(outputs) or loop["items"] != sum(c["items"] for c in direct["row"]["counts"].values()):
             failures.append(f"eval_loop: {loop['items']} items, {loop['predictions']} predictions")
         if not all(close(direct["row"][k], loop["row"][k]) for k in ["cells", "tracks", "overall", "graph", "counts"]):
             failures.append("eval_loop: the row differs from the direct submission's")
-        print(f"eval_loop: {loop['items']} items with prompts, {loop['predictions']} completions, the same row")
+        conditions = {"name": "eval loop", "prompt_style": "graph", "frames_protocol": "protocol", "params": "7B",
+                      "reasoning_effort": "high"}
+        model = get(http, f"/api/v1/submissions/{loop['id']}")["model"]
+        if not close(conditions, model) or not model.get("prompt_version"):
+            failures.append(f"eval_loop: the submission's model info is {model}")
+        print(f"eval_loop: {loop['items']} items with prompts, {loop['predictions']} completions, the same row; "
+              "no submission without --submit or with no answers; the run conditions recorded")
 
         if failures:
             sys.exit("\n".join(failures))
