@@ -114,10 +114,8 @@ pub struct ItemRecord {
     pub missing: bool,
     /// The answer the scorer read: a letter (`"B"`), or the numbers of a grounding answer.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
     pub extracted: Option<serde_json::Value>,
     /// The reference answer: a letter, or `{"box2d"|"box3d": {"min", "max"}}`.
-    #[schema(value_type = Object)]
     pub reference_answer: serde_json::Value,
     /// Why `parsed` is false: missing, no answer, not one of the choices, not a number, the
     /// wrong number of coordinates...
