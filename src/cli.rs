@@ -196,10 +196,17 @@ pub fn run() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Refused(what, errors)) => {
             let n = errors.len();
-            eprintln!(
-                "error: {what} ({n} error{}):",
-                if n == 1 { "" } else { "s" }
-            );
+            if n == 0 {
+                eprintln!("error: {what}");
+            } else if what.contains(" errors ") || what.contains(" error ") {
+                // The message counts them already ("300 errors in the predictions; ...").
+                eprintln!("error: {what}:");
+            } else {
+                eprintln!(
+                    "error: {what} ({n} error{}):",
+                    if n == 1 { "" } else { "s" }
+                );
+            }
             for e in &errors {
                 eprintln!("  {e}");
             }

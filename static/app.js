@@ -698,9 +698,11 @@ async function showAblation(team, model) {
   thead.replaceChildren();
   tbody.replaceChildren();
   title.textContent = `${model} (${team}) by prompt style`;
-  let board = state.board;
+  // The unfiltered board of the split shown: a run-condition filter would hide the other styles.
+  const split = (state.board && state.board.split) || "eval";
+  let board;
   try {
-    if (!board) board = await getJSON(`/benchmarks/${encodeURIComponent(state.benchmark)}/leaderboard?split=eval`);
+    board = await getJSON(`/benchmarks/${encodeURIComponent(state.benchmark)}/leaderboard?split=${encodeURIComponent(split)}`);
   } catch (e) {
     title.textContent = `Ablation: ${e.message}`;
     return;
@@ -783,7 +785,14 @@ async function showTeam() {
       out.append(more);
     }
   } catch (e) {
-    out.append(el("p", { text: e.status === 401 ? "The server does not know this token." : `Your team could not be loaded: ${e.message}` }));
+    if (e.status === 401) {
+      // A token the server refuses is not kept.
+      try { sessionStorage.removeItem(TOKEN_KEY); } catch (_) { /* nothing kept */ }
+      document.getElementById("team-forget").hidden = true;
+      out.append(el("p", { text: "The server does not know this token; it was not kept." }));
+    } else {
+      out.append(el("p", { text: `Your team could not be loaded: ${e.message}` }));
+    }
   }
 }
 
@@ -821,7 +830,9 @@ async function showCompare(a, b) {
 
 function route() {
   const hash = location.hash.replace(/^#\/?/, "");
-  const parts = hash.split("/").map(decodeURIComponent);
+  // A malformed escape in the hash is shown as it is, not thrown (a blank view).
+  const decode = (p) => { try { return decodeURIComponent(p); } catch (_) { return p; } };
+  const parts = hash.split("/").map(decode);
   const views = { board: "board-view", submission: "submission-view", item: "item-view", compare: "compare-view", ablation: "ablation-view" };
   let which = "board";
   if (parts[0] === "submission" && parts[1]) which = parts[2] === "item" && parts[3] ? "item" : "submission";

@@ -1122,8 +1122,10 @@ async fn eval_scores_are_no_oracle_for_single_items() {
             changed.push(i[0].clone());
         }
     }
+    // 24: an answer the first submission left unread and the second leaves empty is no change
+    // to the rule (it counts answers as the score reads them), and a few of the case's are.
     for i in items.iter().filter(|i| records.contains_key(&i[0])) {
-        if changed.len() >= 20 {
+        if changed.len() >= 24 {
             break;
         }
         if !changed.contains(&i[0]) {

@@ -546,6 +546,7 @@ async fn an_empty_submission_is_refused_and_spends_no_quota() {
 #[tokio::test(flavor = "multi_thread")]
 async fn run_conditions_are_kept_and_filter_the_leaderboard() {
     let server = TestServer::start(&[bundle()], 1, |_| {}).await;
+    let mut replies = Vec::new();
     for style in ["direct", "graph"] {
         let mut body = submission_body("case-101", "eval", true, "ablated");
         body["model"]["prompt_style"] = json!(style);
@@ -553,9 +554,21 @@ async fn run_conditions_are_kept_and_filter_the_leaderboard() {
         body["model"]["paper_url"] = json!("https://example.org/paper");
         let (status, reply) = post(&server, &server.tokens[0], &body).await;
         assert_eq!(status, 201, "{reply}");
+        replies.push(reply);
     }
     let (_, all) = server.get("/api/v1/benchmarks/cgtest/leaderboard").await;
     assert_eq!(all["rows"].as_array().unwrap().len(), 2);
+    // The reply's rank is the board's: the same predictions tie, and share rank 1.
+    for reply in &replies {
+        let row = all["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["submission"] == reply["id"])
+            .unwrap();
+        assert_eq!(row["rank"], 1);
+        assert_eq!(reply["rank"], row["rank"], "{reply}");
+    }
     let (_, graph) = server
         .get("/api/v1/benchmarks/cgtest/leaderboard?prompt_style=graph")
         .await;
@@ -583,5 +596,52 @@ async fn run_conditions_are_kept_and_filter_the_leaderboard() {
     let (status, reply) = post(&server, &server.tokens[0], &body).await;
     assert!(status == 400 || status == 422, "{status} {reply}");
     assert!(reply.to_string().contains("promt_style"), "{reply}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn changed_answers_are_counted_as_the_score_reads_them() {
+    // The rule on, as deployed: an eval submission changes at least 20 answers of each earlier.
+    let server = TestServer::start(&[bundle()], 1, |c| c.quotas.eval_min_changed = 20).await;
+    let first = submission_body("case-101", "eval", false, "first");
+    let (status, _) = post(&server, &server.tokens[0], &first).await;
+    assert_eq!(status, 201);
+    // Case and white space changed in 30 answers, each read as before: to the score no answer
+    // changed, so the submission is refused before scoring, at no quota.
+    let mut cosmetic = first.clone();
+    let mut touched = 0;
+    for record in cosmetic["predictions"].as_array_mut().unwrap() {
+        if touched >= 30 {
+            break;
+        }
+        if let Some(Value::String(answer)) = record.get("answer").cloned()
+            && answer.trim().len() == 1
+        {
+            record["answer"] = json!(format!(" {} ", answer.to_lowercase()));
+            touched += 1;
+        } else if let Some(Value::String(output)) = record.get("output").cloned() {
+            record["output"] = json!(format!("{output}  \n"));
+            touched += 1;
+        }
+    }
+    assert_eq!(touched, 30, "the case has 30 answers to touch");
+    let (status, reply) = post(&server, &server.tokens[0], &cosmetic).await;
+    assert_eq!(status, 422, "cosmetic changes are no changes: {reply}");
+    assert!(
+        reply["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("changes 0 answers"),
+        "{reply}"
+    );
+    let (status, _, reply) = server
+        .post(
+            "/api/v1/benchmarks/cgtest/submissions?dry_run=true",
+            Some(&server.tokens[0]),
+            &cosmetic,
+        )
+        .await;
+    assert_eq!(status, 422, "a dry run says so too: {reply}");
+    assert_eq!(eval_quota(&server).await["used_total"], 1);
     server.stop().await;
 }

@@ -136,3 +136,7 @@ def test_metrics_pass_promtool_and_negotiate(server):
     assert headers["Content-Type"].startswith("application/openmetrics-text"), headers["Content-Type"]
     assert text.rstrip().endswith(b"# EOF")
     assert b"# TYPE chronograph_http_requests counter" in text
+
+    # Weights count: text preferred over OpenMetrics gets text.
+    headers, _ = fetch(server, "/metrics", {"Accept": "text/plain;q=0.5,application/openmetrics-text;q=0.1"})
+    assert headers["Content-Type"].startswith("text/plain"), headers["Content-Type"]

@@ -82,6 +82,9 @@ impl Params {
         unknown.sort_unstable();
         match unknown.first() {
             None => Ok(()),
+            Some(k) if allowed.is_empty() => Err(Error::BadRequest(format!(
+                "unknown query parameter `{k}` (this route takes none)"
+            ))),
             Some(k) => Err(Error::BadRequest(format!(
                 "unknown query parameter `{k}` (this route takes {})",
                 allowed

@@ -205,24 +205,29 @@ async fn metrics_text(State(s): State<Service>, headers: axum::http::HeaderMap) 
     }
 }
 
-/// Whether `Accept` names `application/openmetrics-text` with a weight above zero (Prometheus
-/// asks for it first; curl and promtool's fetchers do not).
+/// Whether `Accept` prefers `application/openmetrics-text`: named with a weight above zero
+/// and at least that of the text format (`text/plain`, or a wildcard). Prometheus asks for it
+/// first; curl and promtool's fetchers do not.
 fn wants_openmetrics(headers: &axum::http::HeaderMap) -> bool {
-    headers
+    let (mut openmetrics, mut text) = (0.0f64, 0.0f64);
+    for range in headers
         .get_all(header::ACCEPT)
         .iter()
         .filter_map(|v| v.to_str().ok())
         .flat_map(|v| v.split(','))
-        .any(|range| {
-            let mut parts = range.split(';').map(str::trim);
-            let kind = parts.next().unwrap_or("");
-            let refused = parts.any(|p| {
-                p.strip_prefix("q=")
-                    .and_then(|q| q.parse::<f64>().ok())
-                    .is_some_and(|q| q <= 0.0)
-            });
-            kind.eq_ignore_ascii_case("application/openmetrics-text") && !refused
-        })
+    {
+        let mut parts = range.split(';').map(str::trim);
+        let kind = parts.next().unwrap_or("").to_ascii_lowercase();
+        let q = parts
+            .find_map(|p| p.strip_prefix("q=").and_then(|q| q.parse::<f64>().ok()))
+            .unwrap_or(1.0);
+        match kind.as_str() {
+            "application/openmetrics-text" => openmetrics = openmetrics.max(q),
+            "text/plain" | "text/*" | "*/*" => text = text.max(q),
+            _ => {}
+        }
+    }
+    openmetrics > 0.0 && openmetrics >= text
 }
 
 fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {

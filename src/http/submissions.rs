@@ -225,7 +225,7 @@ pub(super) async fn team_me(
 #[utoipa::path(get, path = "/api/v1/submissions", tag = "submissions",
     params(("team" = String, Query, description = "`me`: the calling team's submissions (the only listing there is)"),
         ("cursor" = Option<String>, Query, description = "`next_cursor` of the previous page"),
-        ("limit" = Option<u32>, Query, description = "1 to 200, default 20")),
+        ("limit" = Option<u32>, Query, minimum = 1, maximum = 200, description = "1 to 200, default 20")),
     responses((status = 200, description = "A page of the team's submissions, newest first, private ones included, without per-item scores", body = crate::service::SubmissionsPage),
         (status = 400, body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
         (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody)),

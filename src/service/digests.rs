@@ -1,42 +1,29 @@
 //! Answer digests: what a submission answered, item by item, kept so that a new eval
 //! submission must change enough answers to be scored (`quotas.eval_min_changed`).
 
-use crate::metrics::ScoringSet;
-use serde_json::Value;
+use crate::domain::{CoordMode, PredictionBody};
+use crate::metrics::{ScoringSet, explain};
 
-/// An item as the API shows it: its public part, with its truth for the open splits.
 /// The answer digests of a submission's records: `(item position u32, hash u64)` little-endian,
-/// by position; a record's hash covers everything but `item` and `meta` (which scoring
-/// ignores), so an answer changes exactly when what is scored changes. Records of unknown
-/// items are left out (the submission is refused for them anyway).
-pub(super) fn answer_digests(set: &ScoringSet, records: &[Value]) -> Vec<u8> {
+/// by position. A record's hash is of its answer as the answer score takes it
+/// (`metrics::explain::scored_answer`: the letter read, or the point scored to 1e-3), so that
+/// changing an answer's case or white space, or a box for its centre, changes no answer, and a
+/// trace or evidence alone is no answer either: what the rule counts is what moves Table 1's
+/// cells. Digests stored before this rule compare as all changed.
+pub(super) fn answer_digests(
+    set: &ScoringSet,
+    bodies: &[(usize, PredictionBody)],
+    coord_mode: CoordMode,
+) -> Vec<u8> {
     use std::hash::Hasher;
-    /// Feeds what serde_json writes straight into the hasher, with no string in between.
-    struct Feed(rustc_hash::FxHasher);
-    impl std::io::Write for Feed {
-        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-            self.0.write(buf);
-            Ok(buf.len())
-        }
-        fn flush(&mut self) -> std::io::Result<()> {
-            Ok(())
-        }
-    }
-    let mut pairs: Vec<(u32, u64)> = records
+    let mut pairs: Vec<(u32, u64)> = bodies
         .iter()
-        .filter_map(|v| {
-            let obj = v.as_object()?;
-            let pos = set.position(obj.get("item")?.as_str()?)? as u32;
-            // Keys in order (serde_json's map is sorted), each with its value, but `item` and
-            // `meta`: a fast hash, since a collision can only refuse the team's own submission.
-            let mut feed = Feed(rustc_hash::FxHasher::default());
-            for (key, value) in obj.iter().filter(|(k, _)| *k != "item" && *k != "meta") {
-                feed.0.write(key.as_bytes());
-                feed.0.write_u8(0);
-                serde_json::to_writer(&mut feed, value).ok()?;
-                feed.0.write_u8(0);
-            }
-            Some((pos, feed.0.finish()))
+        .filter_map(|(pos, body)| {
+            let item = set.items.get(*pos)?;
+            // A fast hash: a collision can only refuse the team's own submission.
+            let mut hasher = rustc_hash::FxHasher::default();
+            hasher.write(explain::scored_answer(item, body, coord_mode).as_bytes());
+            Some((*pos as u32, hasher.finish()))
         })
         .collect();
     pairs.sort_unstable();

@@ -185,22 +185,14 @@ impl Service {
         let bootstrap = self.inner.config.leaderboard;
         let mut rows = Vec::new();
         let records = self.inner.store.board(version.pk, split).await?;
-        // Where a team marked an entry for a model name, that one stands alone for it.
-        let entries: std::collections::HashSet<(i64, String)> = records
-            .iter()
-            .filter(|r| r.entry)
-            .map(|r| (r.team_pk, r.model.name.clone()))
-            .collect();
+        let entries = entries(&records);
         // Eval figures finer than Table 1's cells (a domain or horizon breakdown) are shown for
         // baselines only: any exact figure over part of a cell, from two submissions a team
         // controls, pins the one item they differ in there (docs/security.md, "Scores as an
         // oracle"). Baselines are flagged by the admins, never by a team.
         let breakdown = split == Split::Eval && filter != BoardFilter::default();
         for record in records {
-            if record.fingerprint != set.fingerprint
-                || (!record.entry && entries.contains(&(record.team_pk, record.model.name.clone())))
-                || (breakdown && !record.baseline)
-            {
+            if !on_board(&record, &entries, &set.fingerprint) || (breakdown && !record.baseline) {
                 continue;
             }
             let items = self.board_items(&set, &record, filter).await?;
@@ -329,6 +321,55 @@ impl Service {
             split,
             figures,
         })
+    }
+}
+
+/// The team and model names for which a team marked an entry: that one stands alone for it.
+fn entries(records: &[SubmissionRecord]) -> std::collections::HashSet<(i64, String)> {
+    records
+        .iter()
+        .filter(|r| r.entry)
+        .map(|r| (r.team_pk, r.model.name.clone()))
+        .collect()
+}
+
+/// Whether a public, visible record is a row of its board: scored under the parameters in
+/// force, and not set aside by its team's entry for the model name.
+fn on_board(
+    record: &SubmissionRecord,
+    entries: &std::collections::HashSet<(i64, String)>,
+    fingerprint: &str,
+) -> bool {
+    record.fingerprint == fingerprint
+        && (record.entry || !entries.contains(&(record.team_pk, record.model.name.clone())))
+}
+
+impl Service {
+    /// The rank a submission has on its split's unfiltered board now, as `leaderboard` ranks
+    /// it (models only, ties sharing a rank), from the stored rows alone: a submission's reply
+    /// does not pay for recomputing the board's intervals. None when it is not a ranked row.
+    pub(super) async fn rank_of(
+        &self,
+        version: &crate::store::BenchmarkVersion,
+        id: &str,
+        split: Split,
+    ) -> Result<Option<u32>> {
+        let set = self.scoring_set(version).await?;
+        let records = self.inner.store.board(version.pk, split).await?;
+        let entries = entries(&records);
+        let ranked: Vec<&SubmissionRecord> = records
+            .iter()
+            .filter(|r| !r.baseline && on_board(r, &entries, &set.fingerprint))
+            .collect();
+        let Some(mine) = ranked.iter().find(|r| r.id == id) else {
+            return Ok(None);
+        };
+        let overall = mine.row.overall.unwrap_or(0.0);
+        let better = ranked
+            .iter()
+            .filter(|r| r.row.overall.unwrap_or(0.0) > overall)
+            .count();
+        Ok(Some(better as u32 + 1))
     }
 }
 

@@ -143,7 +143,9 @@ impl Service {
     ) -> Result<SubmissionItem> {
         let record = self.inner.store.submission(id).await?;
         if !owns(&record, Some(caller)) {
-            return Err(Error::NotFound(format!("no submission `{id}` of yours")));
+            // The message of a submission that does not exist: a private one of another team
+            // is not revealed by its id.
+            return Err(Error::NotFound(format!("no submission `{id}`")));
         }
         if record.split == Split::Eval {
             return Err(Error::NotFound(

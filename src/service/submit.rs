@@ -294,8 +294,8 @@ impl Service {
 
         let set = self.scoring_set(&version).await?;
         let records_json = serde_json::to_string(&request.predictions).map_err(Error::internal)?;
-        let digests = counted.then(|| answer_digests(&set, &request.predictions));
         let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
         if let Some(digests) = &digests {
             self.check_changed(team, &version, digests).await?;
         }
@@ -349,21 +349,7 @@ impl Service {
         record: crate::store::SubmissionRecord,
     ) -> Result<SubmitReply> {
         let rank = if record.public && !record.hidden {
-            let board = self
-                .leaderboard(
-                    &BenchmarkRef {
-                        id: version.benchmark.clone(),
-                        version: Some(version.version.clone()),
-                    },
-                    record.split,
-                    super::BoardFilter::default(),
-                )
-                .await?;
-            board
-                .rows
-                .iter()
-                .find(|r| r.submission == record.id)
-                .and_then(|r| r.rank)
+            self.rank_of(version, &record.id, record.split).await?
         } else {
             None
         };
@@ -409,8 +395,6 @@ impl Service {
                 .eval_counts(team.pk, &crate::store::timestamp(day_start))
                 .await?;
             self.quota_error(team, today, total)?;
-            let digests = answer_digests(&set, &request.predictions);
-            self.check_changed(team, &version, &digests).await?;
         }
         let items = set
             .items
@@ -418,6 +402,10 @@ impl Service {
             .filter(|i| i.split == request.split)
             .count() as u64;
         let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        if request.split == Split::Eval {
+            let digests = answer_digests(&set, &bodies, request.coord_mode);
+            self.check_changed(team, &version, &digests).await?;
+        }
         let predictions = bodies.len() as u64;
         Ok(DryRunReply {
             predictions,

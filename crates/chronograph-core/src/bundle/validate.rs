@@ -42,6 +42,10 @@ impl FieldError {
 
 impl fmt::Display for FieldError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Line 0: a record named by its id rather than a line of a file.
+        if self.line == 0 {
+            return write!(f, "{}: {}: {}", self.file, self.field, self.message);
+        }
         write!(
             f,
             "{}:{}: {}: {}",

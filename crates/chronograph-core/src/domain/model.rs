@@ -13,39 +13,52 @@ use serde::{Deserialize, Serialize};
 pub struct ModelInfo {
     /// The model this one was fine-tuned from (run conditions, docs/server.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 128)]
     pub base_model: Option<String>,
     /// A link to the code that produced the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 512)]
     pub code_url: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 2000)]
     pub description: Option<String>,
     /// How frames were given to the model, e.g. `protocol` (the items' own frames) or
     /// `8 frames, 2 fps`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 64)]
     pub frames_protocol: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 32)]
     pub kind: Option<String>,
+    #[schema(min_length = 1, max_length = 128)]
     pub name: String,
     /// Anything else about the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 2000)]
     pub notes: Option<String>,
     /// A link to the paper that reports the model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 512)]
     pub paper_url: Option<String>,
     /// The parameter count as the team writes it, e.g. `7B`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 32)]
     pub params: Option<String>,
     /// The prompt style the completions answer: `direct`, `think` or `graph` (the protocol's
     /// styles, the rows of the paper's Table 3), or a team's own name for its prompt.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 32)]
     pub prompt_style: Option<String>,
     /// The version of the prompt, e.g. the protocol version the prompts were fetched at.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 32)]
     pub prompt_version: Option<String>,
     /// The reasoning effort or thinking budget the model was run with, e.g. `high`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 32)]
     pub reasoning_effort: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 512)]
     pub url: Option<String>,
 }
 
@@ -135,6 +148,14 @@ impl ModelInfo {
 /// U+2066–U+2069) makes a name read other than it is stored. A description may hold line
 /// breaks and tabs.
 fn text_problem(text: &str, max: usize, multiline: bool) -> Option<String> {
+    // Characters that show nothing or break a line where none is allowed: a name or a prompt
+    // style holding one reads as another (`graph` with a zero-width space is no `graph`
+    // filter) or breaks a table row.
+    fn invisible(c: char) -> bool {
+        matches!(c,
+            '\u{061C}' | '\u{180E}' | '\u{200B}'..='\u{200F}' | '\u{2028}' | '\u{2029}'
+            | '\u{2060}'..='\u{2064}' | '\u{FEFF}' | '\u{E0000}'..='\u{E007F}')
+    }
     let count = text.chars().count();
     if count > max {
         return Some(format!("is {count} characters; at most {max}"));
@@ -142,14 +163,16 @@ fn text_problem(text: &str, max: usize, multiline: bool) -> Option<String> {
     let refused = |c: char| {
         (c.is_control() && !(multiline && matches!(c, '\n' | '\r' | '\t')))
             || matches!(c, '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+            || invisible(c)
     };
     text.chars()
         .enumerate()
         .find(|&(_, c)| refused(c))
         .map(|(i, c)| {
             format!(
-                "holds U+{:04X} at character {}: control characters and bidirectional overrides \
-             are refused (the text is shown in terminals and exports)",
+                "holds U+{:04X} at character {}: control characters, bidirectional overrides and \
+             invisible characters are refused (the text is shown in terminals and exports, and \
+             filtered on)",
                 c as u32,
                 i + 1
             )
@@ -205,6 +228,18 @@ mod tests {
             assert!(p.starts_with("holds U+"), "{p}");
         }
         assert_eq!(ModelInfo::name_problem("Qwen2.5-VL «7B» ü 模型"), None);
+        for invisible in [
+            "gr\u{200B}aph",
+            "a\u{2028}b",
+            "\u{FEFF}graph",
+            "x\u{E0001}",
+            "l\u{200F}r",
+        ] {
+            assert!(
+                ModelInfo::name_problem(invisible).is_some(),
+                "{invisible:?}"
+            );
+        }
         let m = ModelInfo {
             name: "m".into(),
             description: Some("line one\nline two\ttab".into()),

@@ -304,3 +304,108 @@ pub fn item_records(
         })
         .collect()
 }
+
+/// The answer as the answer score takes it, written canonically: the letter read (or
+/// `unread`) for multiple choice; for grounding the point scored, in normalized image
+/// coordinates (2D) or the target's (3D), to 1e-3. Two predictions with the same key are the
+/// same answer to the score whatever their text (case, white space, a box instead of its
+/// centre); the key depends on the item's choices and coordinates, never on its truth, so the
+/// eval rule on changed answers (`quotas.eval_min_changed`) can compare keys without being an
+/// oracle.
+pub fn scored_answer(
+    item: &ScoringItem,
+    prediction: &PredictionBody,
+    coord_mode: CoordMode,
+) -> String {
+    let Reading { extracted, reason } = reading(item, Some(prediction), coord_mode);
+    if reason.is_some() {
+        return "unread".into();
+    }
+    match (&item.key, extracted) {
+        (AnswerKey::Choice { .. }, Some(Value::String(letter))) => letter,
+        (AnswerKey::Grounding { target, image_size }, Some(Value::Array(values))) => {
+            let nums: Vec<f64> = values.iter().filter_map(Value::as_f64).collect();
+            let point: Vec<f64> = match (target, nums.as_slice()) {
+                (Target::Box2d { .. }, [x1, y1, x2, y2]) => vec![(x1 + x2) / 2.0, (y1 + y2) / 2.0],
+                (Target::Box2d { .. }, [u, v, ..]) => vec![*u, *v],
+                (Target::Box3d { .. }, [x, y, z, ..]) => vec![*x, *y, *z],
+                _ => return "unread".into(),
+            };
+            let point = match (target, coord_mode, image_size) {
+                (Target::Box2d { .. }, CoordMode::Rel1000, _) => {
+                    point.iter().map(|x| x / 1000.0).collect()
+                }
+                (Target::Box2d { .. }, CoordMode::Pixels, Some([w, h])) => {
+                    vec![point[0] / f64::from(*w), point[1] / f64::from(*h)]
+                }
+                _ => point,
+            };
+            let quantized: Vec<String> = point
+                .iter()
+                .map(|x| format!("{}", (x * 1000.0).round() as i64))
+                .collect();
+            format!("p:{}", quantized.join(","))
+        }
+        _ => "unread".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::{Category, Cell, Domain, Horizon, Letter, Setting, Split};
+
+    fn item(key: AnswerKey) -> ScoringItem {
+        ScoringItem {
+            id: "x".into(),
+            split: Split::Eval,
+            template: "t".into(),
+            cell: Cell {
+                setting: Setting::Static,
+                category: Category::Grounding,
+            },
+            domain: Domain::Human,
+            horizon: Horizon::Short,
+            key,
+            reference: None,
+            evidence: Vec::new(),
+        }
+    }
+
+    fn output(text: &str) -> PredictionBody {
+        PredictionBody::Output {
+            output: text.into(),
+        }
+    }
+
+    #[test]
+    fn the_scored_answer_ignores_what_the_score_ignores() {
+        let choices = ["open the lid", "close the door", "push", "pull"].map(String::from);
+        let mc = item(AnswerKey::Choice {
+            choices: Choices::new(&choices),
+            answer: Letter::from_char('A').unwrap(),
+        });
+        let key = |t: &str| scored_answer(&mc, &output(t), CoordMode::Norm01);
+        assert_eq!(key("<answer>C</answer>"), "C");
+        assert_eq!(key("<answer>c</answer>"), "C");
+        assert_eq!(key("<answer> C </answer>"), "C");
+        assert_eq!(key("C"), "C");
+        assert_eq!(key("<answer>B</answer>"), "B");
+        assert_eq!(key("no idea"), "unread");
+        let grounding = item(AnswerKey::Grounding {
+            target: Target::Box2d {
+                min: [0.1, 0.1],
+                max: [0.2, 0.2],
+            },
+            image_size: Some([640, 480]),
+        });
+        let key = |t: &str, m| scored_answer(&grounding, &output(t), m);
+        assert_eq!(key("(0.5, 0.25)", CoordMode::Norm01), "p:500,250");
+        assert_eq!(key("[0.4, 0.2, 0.6, 0.3]", CoordMode::Norm01), "p:500,250");
+        assert_eq!(key("0.50001 0.25", CoordMode::Norm01), "p:500,250");
+        assert_eq!(key("500, 250", CoordMode::Rel1000), "p:500,250");
+        assert_eq!(key("320, 120", CoordMode::Pixels), "p:500,250");
+        assert_eq!(key("0.6, 0.25", CoordMode::Norm01), "p:600,250");
+        assert_eq!(key("0.5", CoordMode::Norm01), "unread");
+    }
+}
