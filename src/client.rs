@@ -1,4 +1,5 @@
-//! `chronograph submit`: the command line's HTTP client of a running server (docs/server.md §
+//! `chronograph submit`: the command line's HTTP client of a running server (hyper's client,
+//! rustls with the ring provider for https) (docs/server.md §
 //! Submitting from the command line). It reads a predictions file, sends it as gzip-compressed
 //! NDJSON with an Idempotency-Key it makes (and prints) so that a retry never spends a second
 //! slot, shows the upload as a progress bar, and prints the reply as the Table 1 row with its
@@ -10,12 +11,18 @@ use crate::domain::{CoordMode, ModelInfo, Split};
 use crate::error::Detail;
 use crate::report;
 use crate::service::{DryRunReply, SplitQuota, SubmitReply};
+use bytes::Bytes;
 use clap::Args;
 use flate2::Compression;
 use flate2::write::GzEncoder;
+use http::StatusCode;
+use http_body_util::combinators::BoxBody;
+use http_body_util::{BodyExt, StreamBody};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
+
+const USER_AGENT: &str = concat!("chronograph/", env!("CARGO_PKG_VERSION"));
 
 /// The arguments of `chronograph submit`.
 #[derive(Debug, Args)]
@@ -111,11 +118,7 @@ pub async fn submit(args: SubmitArgs) -> Result<(), Failure> {
         reasoning_effort: args.reasoning_effort.clone(),
         url: None,
     };
-    let client = reqwest::Client::builder()
-        .timeout(TIMEOUT)
-        .user_agent(concat!("chronograph/", env!("CARGO_PKG_VERSION")))
-        .build()
-        .map_err(|e| Failure::Failed(format!("cannot make an HTTP client: {e}")))?;
+    let client = http_client()?;
     let benchmark = match &args.benchmark {
         Some(b) => b.clone(),
         None => only_benchmark(&client, &server).await?,
@@ -168,7 +171,7 @@ pub async fn submit(args: SubmitArgs) -> Result<(), Failure> {
     }
     let reply: SubmitReply = serde_json::from_str(&text)
         .map_err(|e| Failure::Failed(format!("the server's reply is not a submission's: {e}")))?;
-    if status == reqwest::StatusCode::OK {
+    if status == StatusCode::OK {
         eprintln!(
             "this key was used before: the reply is the first submission's, nothing new was stored"
         );
@@ -288,16 +291,59 @@ fn encode_segment(s: &str) -> String {
         .collect()
 }
 
+/// The client: http and https (rustls, ring, the platform's roots), HTTP/1.1 and HTTP/2.
+type HttpClient = hyper_util::client::legacy::Client<
+    hyper_rustls::HttpsConnector<hyper_util::client::legacy::connect::HttpConnector>,
+    BoxBody<Bytes, std::io::Error>,
+>;
+
+fn http_client() -> Result<HttpClient, Failure> {
+    // ring: rustls now prefers aws-lc-rs (for its post-quantum key exchange), whose C library
+    // takes minutes of CPU to build and CMake on some platforms.
+    #[allow(deprecated)]
+    let provider = std::sync::Arc::new(rustls::crypto::ring::default_provider());
+    let https = hyper_rustls::HttpsConnectorBuilder::new()
+        .with_provider_and_native_roots(provider)
+        .map_err(|e| Failure::Failed(format!("cannot read the platform's certificates: {e}")))?
+        .https_or_http()
+        .enable_http1()
+        .enable_http2()
+        .build();
+    Ok(
+        hyper_util::client::legacy::Client::builder(hyper_util::rt::TokioExecutor::new())
+            .build(https),
+    )
+}
+
+/// One request: its status and body as text, within `TIMEOUT`.
+async fn request(
+    client: &HttpClient,
+    request: http::Request<BoxBody<Bytes, std::io::Error>>,
+) -> Result<(StatusCode, String), String> {
+    let url = request.uri().to_string();
+    let reply = tokio::time::timeout(TIMEOUT, client.request(request))
+        .await
+        .map_err(|_| format!("{url} did not answer in {} s", TIMEOUT.as_secs()))?
+        .map_err(|e| format!("cannot reach {url}: {e}"))?;
+    let status = reply.status();
+    let body = tokio::time::timeout(TIMEOUT, reply.into_body().collect())
+        .await
+        .map_err(|_| format!("{url} did not finish its reply in {} s", TIMEOUT.as_secs()))?
+        .map_err(|e| format!("{url}: the reply was cut: {e}"))?
+        .to_bytes();
+    Ok((status, String::from_utf8_lossy(&body).into_owned()))
+}
+
 /// Sends the body with a progress bar of the bytes uploaded; retries a lost connection and a
 /// 502, 503 or 504 with the same key, so that at most one submission is stored.
 async fn send(
-    client: &reqwest::Client,
+    client: &HttpClient,
     url: &str,
     token: &str,
     key: &str,
     body: Vec<u8>,
-) -> Result<(reqwest::StatusCode, String), Failure> {
-    let body = bytes::Bytes::from(body);
+) -> Result<(StatusCode, String), Failure> {
+    let body = Bytes::from(body);
     let mut last = String::new();
     for attempt in 1..=ATTEMPTS {
         let bar = indicatif::ProgressBar::new(body.len() as u64);
@@ -309,54 +355,50 @@ async fn send(
             .progress_chars("=> "),
         );
         bar.set_message("uploading");
-        let chunks: Vec<bytes::Bytes> = body.chunks(64 * 1024).map(|c| body.slice_ref(c)).collect();
+        let chunks: Vec<Bytes> = body.chunks(64 * 1024).map(|c| body.slice_ref(c)).collect();
         let progress = bar.clone();
-        let stream = tokio_stream::iter(chunks.into_iter().map(move |c| {
+        let frames = tokio_stream::iter(chunks.into_iter().map(move |c| {
             progress.inc(c.len() as u64);
             if progress.position() >= progress.length().unwrap_or(0) {
                 progress.set_message("scoring on the server");
             }
-            Ok::<_, std::io::Error>(c)
+            Ok::<_, std::io::Error>(hyper::body::Frame::data(c))
         }));
-        let sent = client
-            .post(url)
-            .bearer_auth(token)
-            .header("Idempotency-Key", key)
-            .header(reqwest::header::CONTENT_TYPE, "application/x-ndjson")
-            .header(reqwest::header::CONTENT_ENCODING, "gzip")
-            .body(reqwest::Body::wrap_stream(stream))
-            .send()
-            .await;
-        let reply = match sent {
-            Ok(reply) => reply,
-            Err(e) => {
+        let built = http::Request::post(url)
+            .header(http::header::AUTHORIZATION, format!("Bearer {token}"))
+            .header("idempotency-key", key)
+            .header(http::header::CONTENT_TYPE, "application/x-ndjson")
+            .header(http::header::CONTENT_ENCODING, "gzip")
+            .header(http::header::USER_AGENT, USER_AGENT)
+            .body(BoxBody::new(StreamBody::new(frames)))
+            .map_err(|e| Failure::Failed(format!("{url} is no URL to send to: {e}")))?;
+        match request(client, built).await {
+            Ok((status, text)) => {
                 bar.finish_and_clear();
-                last = format!("cannot reach {url}: {e}");
-                if attempt < ATTEMPTS && !e.is_builder() {
-                    eprintln!("{last}; retrying with the same key ({attempt}/{ATTEMPTS})");
+                if matches!(status.as_u16(), 502..=504) && attempt < ATTEMPTS {
+                    eprintln!(
+                        "the server answered {status}; retrying with the same key ({attempt}/{ATTEMPTS})"
+                    );
                     tokio::time::sleep(Duration::from_secs(u64::from(attempt) * 2)).await;
                     continue;
                 }
-                break;
+                return Ok((status, text));
             }
-        };
-        let status = reply.status();
-        let text = reply.text().await.unwrap_or_default();
-        bar.finish_and_clear();
-        if matches!(status.as_u16(), 502..=504) && attempt < ATTEMPTS {
-            eprintln!(
-                "the server answered {status}; retrying with the same key ({attempt}/{ATTEMPTS})"
-            );
-            tokio::time::sleep(Duration::from_secs(u64::from(attempt) * 2)).await;
-            continue;
+            Err(e) => {
+                bar.finish_and_clear();
+                last = e;
+                if attempt < ATTEMPTS {
+                    eprintln!("{last}; retrying with the same key ({attempt}/{ATTEMPTS})");
+                    tokio::time::sleep(Duration::from_secs(u64::from(attempt) * 2)).await;
+                }
+            }
         }
-        return Ok((status, text));
     }
     Err(Failure::Failed(last))
 }
 
 /// The benchmark when the server has one.
-async fn only_benchmark(client: &reqwest::Client, server: &str) -> Result<String, Failure> {
+async fn only_benchmark(client: &HttpClient, server: &str) -> Result<String, Failure> {
     #[derive(serde::Deserialize)]
     struct Listed {
         benchmarks: Vec<Summary>,
@@ -366,13 +408,13 @@ async fn only_benchmark(client: &reqwest::Client, server: &str) -> Result<String
         id: String,
     }
     let url = format!("{server}/api/v1/benchmarks");
-    let reply = client
-        .get(&url)
-        .send()
-        .await
-        .map_err(|e| Failure::Failed(format!("cannot reach {url}: {e}")))?;
-    let status = reply.status();
-    let text = reply.text().await.unwrap_or_default();
+    let get = http::Request::get(&url)
+        .header(http::header::USER_AGENT, USER_AGENT)
+        .body(BoxBody::new(
+            http_body_util::Empty::<Bytes>::new().map_err(|never| match never {}),
+        ))
+        .map_err(|e| Failure::Failed(format!("{url} is no URL to ask: {e}")))?;
+    let (status, text) = request(client, get).await.map_err(Failure::Failed)?;
     if !status.is_success() {
         return Err(refusal(status, &text));
     }
@@ -394,7 +436,7 @@ async fn only_benchmark(client: &reqwest::Client, server: &str) -> Result<String
 
 /// A refused request as the command line reports it: a 422's details one a line (exit 2),
 /// anything else as the server's message (exit 1).
-fn refusal(status: reqwest::StatusCode, text: &str) -> Failure {
+fn refusal(status: StatusCode, text: &str) -> Failure {
     #[derive(serde::Deserialize)]
     struct Body {
         error: Inner,
@@ -406,16 +448,14 @@ fn refusal(status: reqwest::StatusCode, text: &str) -> Failure {
         details: Vec<Detail>,
     }
     match serde_json::from_str::<Body>(text) {
-        Ok(Body { error }) if status == reqwest::StatusCode::UNPROCESSABLE_ENTITY => {
-            Failure::Refused(
-                format!("the server refused the submission: {}", error.message),
-                error
-                    .details
-                    .into_iter()
-                    .map(|d| crate::bundle::FieldError::new(d.record, 0, d.field, d.message))
-                    .collect(),
-            )
-        }
+        Ok(Body { error }) if status == StatusCode::UNPROCESSABLE_ENTITY => Failure::Refused(
+            format!("the server refused the submission: {}", error.message),
+            error
+                .details
+                .into_iter()
+                .map(|d| crate::bundle::FieldError::new(d.record, 0, d.field, d.message))
+                .collect(),
+        ),
         Ok(Body { error }) => {
             Failure::Failed(format!("the server answered {status}: {}", error.message))
         }

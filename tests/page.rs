@@ -799,12 +799,60 @@ async fn the_leaderboard_page_in_a_real_browser() {
     let png = c.screenshot().await.unwrap();
     std::fs::write(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/item.png"), &png).unwrap();
 
+    // By prompt style (the paper's Table 3): Model A again, prompted `direct`; its two rows side
+    // by side, the graph one with its difference from direct.
+    let direct = json!({
+        "split": "eval", "model": {"name": "Model A", "params": "7B", "prompt_style": "direct"},
+        "coord_mode": "norm01", "public": true,
+        "predictions": demo::baseline_predictions(&bundle, Baseline::AlwaysA),
+    });
+    let r = http
+        .post(format!(
+            "{base}/api/v1/benchmarks/chronograph-demo/submissions"
+        ))
+        .bearer_auth(&token)
+        .json(&direct)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    c.goto(&format!("{base}/")).await.unwrap();
+    wait_until(
+        &c,
+        "return document.querySelectorAll('#models tr').length === 4",
+    )
+    .await;
+    let link = js(
+        &c,
+        "const a = document.querySelector('a.ablation-link'); return a && a.getAttribute('href')",
+    )
+    .await;
+    assert_eq!(link, json!("#/ablation/lab/Model%20A"));
+    c.goto(&format!("{base}/#/ablation/lab/Model%20A"))
+        .await
+        .unwrap();
+    let styles = wait_until(
+        &c,
+        "const r = [...document.querySelectorAll('#ablation tbody tr')]; return r.length === 2 && r.map(t => t.dataset.style)",
+    )
+    .await;
+    assert_eq!(styles, json!(["direct", "graph"]));
+    let delta = wait_until(
+        &c,
+        "const d = document.querySelector('#ablation tbody tr[data-style=graph] .delta'); return d && d.textContent",
+    )
+    .await;
+    assert!(
+        delta.as_str().unwrap().contains('★'),
+        "noisy beats always-A significantly: {delta}"
+    );
+
     // Phone width: the page does not overflow; the table scrolls in its own region.
     c.set_window_size(390, 844).await.unwrap();
     c.goto(&format!("{base}/")).await.unwrap();
     wait_until(
         &c,
-        "return document.querySelectorAll('#models tr').length === 3",
+        "return document.querySelectorAll('#models tr').length === 4",
     )
     .await;
     let fits = js(
