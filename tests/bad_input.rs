@@ -40,8 +40,7 @@ async fn counts(s: &TestServer) -> Vec<i64> {
     let mut out = Vec::new();
     for query in [
         "SELECT count(*) FROM submissions",
-        "SELECT count(*) FROM submission_predictions",
-        "SELECT count(*) FROM item_scores",
+        "SELECT count(*) FROM submission_data",
         "SELECT count(*) FROM teams",
         "SELECT count(*) FROM items",
         "SELECT count(*) FROM samples",

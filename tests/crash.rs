@@ -91,16 +91,27 @@ async fn acknowledged_submissions_survive_sigkill() {
         .await
         .unwrap();
     assert_eq!(check, "ok");
-    // Nothing in part: every stored submission has its predictions and all 180 item scores.
-    let partial: Vec<(i64, i64)> = sqlx::query_as(
-        "SELECT s.pk, (SELECT COUNT(*) FROM item_scores i WHERE i.submission_pk = s.pk) AS n
-         FROM submissions s
-         WHERE n != 180 OR NOT EXISTS (SELECT 1 FROM submission_predictions p WHERE p.submission_pk = s.pk)",
+    // Nothing in part: every stored submission has its packed predictions and scores, and
+    // they read back as all 180 items of the split.
+    let partial: Vec<(i64,)> = sqlx::query_as(
+        "SELECT s.pk FROM submissions s
+         WHERE NOT EXISTS (SELECT 1 FROM submission_data d WHERE d.submission_pk = s.pk)",
     )
     .fetch_all(&pool)
     .await
     .unwrap();
     assert!(partial.is_empty(), "{partial:?}");
+    let store = chronograph::store::Store::open(&dir.path().join("cg.db"))
+        .await
+        .unwrap();
+    let pks: Vec<(i64,)> = sqlx::query_as("SELECT pk FROM submissions")
+        .fetch_all(&pool)
+        .await
+        .unwrap();
+    for (pk,) in pks {
+        assert_eq!(store.item_scores(pk).await.unwrap().len(), 180, "{pk}");
+        assert!(!store.submission_records(pk).await.unwrap().is_empty());
+    }
     let (stored,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM submissions")
         .fetch_one(&pool)
         .await

@@ -1346,3 +1346,94 @@ fn commands_that_open_one_new_database_at_once_all_succeed() {
         }
     }
 }
+
+/// The rules that must hold between submissions are checked by the writer inside the
+/// transaction that stores them, not only before scoring: concurrent requests that each pass
+/// the early checks (nothing stored yet) cannot all be stored. Ten identical eval submissions at
+/// once with `quotas.eval_min_changed = 20` store one; ten concurrent retries of one request
+/// with one Idempotency-Key store one and all answer with its id.
+#[tokio::test]
+async fn concurrent_submissions_are_checked_where_they_are_stored() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.quotas.eval_min_changed = 20;
+        c.quotas.eval_per_day = 1000;
+        c.quotas.eval_total = 1000;
+    })
+    .await;
+    let token = s.tokens[0].clone();
+    let path = "/api/v1/benchmarks/cgtest/submissions";
+    let send = |key: Option<&'static str>| {
+        let mut req = s
+            .client
+            .post(s.url(path))
+            .bearer_auth(&token)
+            .json(&submission_body("case-101", "eval", true, "same"));
+        if let Some(k) = key {
+            req = req.header("Idempotency-Key", k);
+        }
+        async move {
+            let r = req.send().await.unwrap();
+            (r.status().as_u16(), r.json::<Value>().await.unwrap())
+        }
+    };
+    let replies = futures_join(send, None).await;
+    let stored: Vec<&Value> = replies
+        .iter()
+        .filter(|(c, _)| *c == 201)
+        .map(|(_, v)| v)
+        .collect();
+    assert_eq!(stored.len(), 1, "{replies:?}");
+    for (code, v) in &replies {
+        assert!(
+            *code == 201 || (*code == 422 && v.to_string().contains("eval_min_changed")),
+            "{code} {v}"
+        );
+    }
+    s.stop().await;
+
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let token = s.tokens[0].clone();
+    let send = |key: Option<&'static str>| {
+        let mut req = s
+            .client
+            .post(s.url(path))
+            .bearer_auth(&token)
+            .json(&submission_body("case-101", "eval", true, "same"));
+        if let Some(k) = key {
+            req = req.header("Idempotency-Key", k);
+        }
+        async move {
+            let r = req.send().await.unwrap();
+            (r.status().as_u16(), r.json::<Value>().await.unwrap())
+        }
+    };
+    let replies = futures_join(send, Some("one-key")).await;
+    let ids: std::collections::BTreeSet<&str> = replies
+        .iter()
+        .map(|(_, v)| v["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 1, "{replies:?}");
+    assert_eq!(replies.iter().filter(|(c, _)| *c == 201).count(), 1);
+    assert!(replies.iter().all(|(c, _)| *c == 201 || *c == 200));
+    let (_, listing) = s.get_as("/api/v1/submissions?team=me", &token).await;
+    assert_eq!(
+        listing["submissions"].as_array().unwrap().len(),
+        1,
+        "{listing}"
+    );
+    s.stop().await;
+}
+
+/// Ten requests made by `send(key)` at once.
+async fn futures_join<F, Fut>(send: F, key: Option<&'static str>) -> Vec<(u16, Value)>
+where
+    F: Fn(Option<&'static str>) -> Fut,
+    Fut: std::future::Future<Output = (u16, Value)> + Send + 'static,
+{
+    let tasks: Vec<_> = (0..10).map(|_| tokio::spawn(send(key))).collect();
+    let mut out = Vec::new();
+    for t in tasks {
+        out.push(t.await.unwrap());
+    }
+    out
+}

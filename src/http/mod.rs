@@ -141,8 +141,19 @@ async fn body_deadline(
         return next.run(request).await;
     }
     let timeout = std::time::Duration::from_secs(s.config().server.body_timeout_s);
+    let http1 = request.version() < axum::http::Version::HTTP_2;
     let request = request.map(|body| Body::new(extract::Deadline::new(body, timeout)));
-    next.run(request).await
+    let mut response = next.run(request).await;
+    // A refusal may come before the body was read (a reward token POSTing a submission): hyper
+    // then closes the connection after the reply, and a client that sent its next request on
+    // it saw the connection drop (`IncompleteMessage`). Saying so lets it open a new one.
+    if http1 && (response.status().is_client_error() || response.status().is_server_error()) {
+        response.headers_mut().insert(
+            axum::http::header::CONNECTION,
+            axum::http::HeaderValue::from_static("close"),
+        );
+    }
+    response
 }
 
 /// Counts a request and its latency under its route template.

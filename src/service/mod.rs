@@ -65,8 +65,6 @@ struct Inner {
     media_names: std::sync::RwLock<HashMap<i64, Arc<MediaNames>>>,
     /// Held while a version's media names are built, so that they are built once.
     media_names_building: Mutex<()>,
-    /// One lock per team, so that a quota check and the insert it allows are not interleaved.
-    team_locks: Mutex<HashMap<i64, Arc<Mutex<()>>>>,
     /// Leaderboards by what they rank, with the board generation (of their version and split)
     /// they were computed at.
     boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
@@ -103,7 +101,6 @@ impl Service {
                 sets: Mutex::new(HashMap::new()),
                 media_names: std::sync::RwLock::new(HashMap::new()),
                 media_names_building: Mutex::new(()),
-                team_locks: Mutex::new(HashMap::new()),
                 boards: Mutex::new(HashMap::new()),
                 board_locks: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),

@@ -6,7 +6,7 @@ use super::{BenchmarkRef, ModelInfo, Service};
 use crate::domain::{CoordMode, PredictionBody, Row, Split};
 use crate::error::{Detail, Error, Result};
 use crate::metrics::{self, ScoringSet};
-use crate::store::{BenchmarkVersion, NewSubmission, StoredScore, Team};
+use crate::store::{BenchmarkVersion, NewSubmission, Packed, Rules, Stored, StoredScore, Team};
 use crate::submission;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -59,6 +59,23 @@ pub struct DryRunReply {
 pub enum Submitted {
     Created(SubmitReply),
     Replayed(SubmitReply),
+}
+
+/// Refuses an eval submission (its answer `digests`) that changes fewer than `min` answers of
+/// the team's earlier submission `id` (its digests `earlier`).
+fn changed_enough(digests: &[u8], id: &str, earlier: &[u8], min: usize) -> Result<()> {
+    let changed = changed_answers(digests, earlier);
+    if changed < min {
+        return Err(Error::invalid(
+            format!(
+                "this evaluation submission changes {changed} answers of your submission \
+                 `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
+                 two submissions cannot single out items. Nothing was scored or counted."
+            ),
+            Vec::new(),
+        ));
+    }
+    Ok(())
 }
 
 /// The most errors a refused submission lists (the message gives the total).
@@ -248,18 +265,14 @@ impl Service {
         }
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
-        let team_lock = {
-            let mut locks = self.inner.team_locks.lock().await;
-            locks.entry(team.pk).or_default().clone()
-        };
-        let _serialized = team_lock.lock().await;
-
         if let Some(key) = idempotency_key {
             if key.is_empty() || key.len() > 200 {
                 return Err(Error::BadRequest(
                     "Idempotency-Key must be 1 to 200 characters".into(),
                 ));
             }
+            // A retry of a stored request is answered before scoring; the writer checks the key
+            // again inside the transaction, for retries that race.
             if let Some(first) = self
                 .inner
                 .store
@@ -278,23 +291,29 @@ impl Service {
             }
         }
         // Checked here so that a team over its quota is refused before scoring, and again by
-        // the store inside the transaction that stores the submission, so that it holds across
-        // processes too.
+        // the writer inside the transaction that stores the submission, so that it holds for
+        // concurrent requests and across processes too.
         let counted = request.split == Split::Eval && !baseline;
         let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
-        let quota_check = |today: u64, total: u64| self.quota_error(team, today, total);
         if counted {
             let (today, total) = self
                 .inner
                 .store
                 .eval_counts(team.pk, &crate::store::timestamp(day_start))
                 .await?;
-            quota_check(today, total)?;
+            self.quota_error(team, today, total)?;
         }
 
         let set = self.scoring_set(&version).await?;
-        let records_json = serde_json::to_string(&request.predictions).map_err(Error::internal)?;
-        let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        let predictions = request.predictions;
+        let records_json = tokio::task::spawn_blocking(move || {
+            serde_json::to_string(&predictions).map(|json| (json, predictions))
+        })
+        .await
+        .map_err(Error::internal)?
+        .map_err(Error::internal)?;
+        let (records_json, predictions) = records_json;
+        let bodies = Self::read_records(&set, request.split, predictions)?;
         let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
         if let Some(digests) = &digests {
             self.check_changed(team, &version, digests).await?;
@@ -302,32 +321,65 @@ impl Service {
         let scores = self
             .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
             .await?;
-        let stored = stored_scores(&set, request.split, &scores);
-        let record = self
+        let (packed, row) = {
+            let set = set.clone();
+            let split = request.split;
+            tokio::task::spawn_blocking(move || {
+                let stored = stored_scores(&set, split, &scores);
+                Packed::new(&records_json, &stored).map(|p| (p, scores.row))
+            })
+            .await
+            .map_err(Error::internal)??
+        };
+        let rules = Rules {
+            quota: counted.then(|| {
+                let (service, team) = (self.clone(), team.clone());
+                let check: crate::store::QuotaCheck =
+                    Box::new(move |today, total| service.quota_error(&team, today, total));
+                (crate::store::timestamp(day_start), check)
+            }),
+            changed: match (&digests, self.inner.config.quotas.eval_min_changed as usize) {
+                (Some(digests), min) if min > 0 => {
+                    let digests = digests.clone();
+                    let check: crate::store::ChangedCheck =
+                        Box::new(move |id, earlier| changed_enough(&digests, id, earlier, min));
+                    Some(check)
+                }
+                _ => None,
+            },
+        };
+        let stored = self
             .inner
             .store
             .insert_submission(
-                &NewSubmission {
+                NewSubmission {
                     id: new_submission_id()?,
                     version_pk: version.pk,
                     team_pk: team.pk,
                     split: request.split,
-                    model: request.model.clone(),
+                    model: request.model,
                     coord_mode: request.coord_mode,
                     public: request.public,
                     baseline,
                     metrics: metrics::METRICS_VERSION.into(),
                     fingerprint: set.fingerprint.clone(),
-                    row: scores.row,
-                    records: records_json,
-                    scores: stored,
+                    row,
+                    packed,
                     idempotency_key: idempotency_key.map(|k| scoped_key(&version, k)),
                     request_hash,
                     answer_digests: digests,
                 },
-                counted.then(|| (crate::store::timestamp(day_start), quota_check)),
+                rules,
             )
             .await?;
+        let record = match stored {
+            Stored::Created(record) => record,
+            Stored::Replayed(first) => {
+                return Ok(Submitted::Replayed(
+                    self.reply(team, &version, first).await?,
+                ));
+            }
+        };
         self.inner
             .telemetry
             .submissions
@@ -433,17 +485,7 @@ impl Service {
             .eval_answer_digests(team.pk, version.pk)
             .await?
         {
-            let changed = changed_answers(digests, &earlier);
-            if changed < min {
-                return Err(Error::invalid(
-                    format!(
-                        "this evaluation submission changes {changed} answers of your submission \
-                         `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
-                         two submissions cannot single out items. Nothing was scored or counted."
-                    ),
-                    Vec::new(),
-                ));
-            }
+            changed_enough(digests, &id, &earlier, min)?;
         }
         Ok(())
     }

@@ -3,11 +3,15 @@
 //! in `truth` columns that the public queries never select.
 
 mod benchmarks;
+pub mod packed;
 mod submissions;
 mod teams;
 
 pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, split_item};
-pub use submissions::{NewSubmission, StoredScore, SubmissionRecord, WriteTx};
+pub use packed::Packed;
+pub use submissions::{
+    ChangedCheck, NewSubmission, QuotaCheck, Rules, Stored, StoredScore, SubmissionRecord, WriteTx,
+};
 pub use teams::{Scope, Team};
 
 use crate::error::{Error, Result};
@@ -24,6 +28,8 @@ static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
 #[derive(Clone, Debug)]
 pub struct Store {
     pool: SqlitePool,
+    /// The one task that writes submissions, in groups (`submissions::Writer`).
+    writer: submissions::Writer,
 }
 
 impl Store {
@@ -50,8 +56,19 @@ impl Store {
         // be made (a replica's read-only folder), nothing migrates there anyway.
         let lock = migration_lock(path).await?;
         MIGRATOR.run(&pool).await?;
+        let store = Store {
+            writer: submissions::Writer::spawn(pool.clone()),
+            pool,
+        };
+        let converted = store.convert_legacy().await?;
+        if converted > 0 {
+            tracing::info!(
+                converted,
+                "stored submissions converted to the packed form (migration 0008)"
+            );
+        }
         drop(lock);
-        Ok(Store { pool })
+        Ok(store)
     }
 
     /// Whether the database answers.

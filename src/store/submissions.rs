@@ -1,7 +1,9 @@
-//! Submissions in the store. A submission, its raw predictions and its per-item scores are
-//! written in one transaction, so an acknowledged submission is there whole after a crash and an
-//! unacknowledged one leaves nothing behind.
+//! Submissions in the store. A submission, its raw predictions and its per-item scores (packed,
+//! `store::packed`) are written in one transaction by the writer (`store::writer`), so an
+//! acknowledged submission is there whole after a crash and an unacknowledged one leaves nothing
+//! behind.
 
+use super::packed::{self, Packed};
 use super::{Store, now};
 use crate::domain::{CoordMode, ItemScore, ModelInfo, Row, Split};
 use crate::error::{Error, Result};
@@ -30,9 +32,8 @@ pub struct NewSubmission {
     pub metrics: String,
     pub fingerprint: String,
     pub row: Row,
-    /// The predictions as submitted, one JSON array.
-    pub records: String,
-    pub scores: Vec<StoredScore>,
+    /// The predictions as submitted and every item's score of the split, packed.
+    pub packed: Packed,
     pub idempotency_key: Option<String>,
     pub request_hash: Option<String>,
     /// For an eval submission: `(item position u32, answer hash u64)` little-endian, by
@@ -100,97 +101,98 @@ fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
     })
 }
 
-async fn insert_scores(
-    tx: &mut sqlx::SqliteConnection,
-    submission_pk: i64,
-    scores: &[StoredScore],
-) -> Result<()> {
-    // Batched: SQLite allows 32,766 parameters a statement; 5 a row.
-    for chunk in scores.chunks(500) {
-        let mut sql = String::from(
-            "INSERT INTO item_scores (submission_pk, pos, item, missing, score, answer) VALUES ",
-        );
-        sql.push_str(&vec!["(?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
-        // Safe: the statement is built from fixed fragments only; every value is bound.
-        let mut q = sqlx::query(sqlx::AssertSqlSafe(sql));
-        for s in chunk {
-            q = q
-                .bind(submission_pk)
-                .bind(s.pos)
-                .bind(&s.score.item)
-                .bind(s.missing)
-                .bind(serde_json::to_string(&s.score).map_err(Error::internal)?)
-                .bind(s.score.answer);
-        }
-        q.execute(&mut *tx).await?;
-    }
-    Ok(())
-}
+mod writer;
+pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
 
 impl Store {
-    /// Stores a submission with its predictions and scores, in one transaction.
-    /// With `quota` (the start of the UTC day, and a check of the team's eval submissions made
-    /// that day and in all), the count is taken and checked inside the transaction, which
-    /// begins IMMEDIATE: it holds the database's write lock, so no other process can store a
-    /// submission between the count and the insert, and a quota holds whatever the number of
-    /// servers on the file.
-    pub async fn insert_submission(
-        &self,
-        s: &NewSubmission,
-        quota: Option<(String, impl FnOnce(u64, u64) -> Result<()>)>,
-    ) -> Result<SubmissionRecord> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        if let Some((day_start, check)) = quota {
-            let (today, total): (i64, i64) = sqlx::query_as(
-                "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
-            )
-            .bind(&day_start)
-            .bind(s.team_pk)
-            .fetch_one(&mut *tx)
-            .await?;
-            check(today as u64, total as u64)?;
-        }
-        let pk: i64 = sqlx::query(
-            "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
-                 created_at, metrics, fingerprint, row, idempotency_key, request_hash, answer_digests)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING pk",
+    /// Stores a submission once `rules` hold, through the writer (`writer`): with others that
+    /// queued meanwhile, in one transaction; returns after the commit that stored it.
+    pub async fn insert_submission(&self, s: NewSubmission, rules: Rules) -> Result<Stored> {
+        self.writer.store(s, rules).await
+    }
+
+    /// Converts the submissions stored before migration 0008 (an `item_scores` row per item and
+    /// their `submission_predictions` record) into the packed form, one transaction per
+    /// submission, deleting the old rows; returns how many it converted. A conversion cut short
+    /// resumes at the next call: a submission is converted or not at all.
+    pub(super) async fn convert_legacy(&self) -> Result<usize> {
+        let pks: Vec<i64> = sqlx::query_scalar(
+            "SELECT s.pk FROM submissions s WHERE NOT EXISTS \
+             (SELECT 1 FROM submission_data d WHERE d.submission_pk = s.pk) ORDER BY s.pk",
         )
-        .bind(&s.id)
-        .bind(s.version_pk)
-        .bind(s.team_pk)
-        .bind(s.split.as_str())
-        .bind(serde_json::to_string(&s.model).map_err(Error::internal)?)
-        .bind(s.coord_mode.as_str())
-        .bind(s.public)
-        .bind(s.baseline)
-        .bind(now())
-        .bind(&s.metrics)
-        .bind(&s.fingerprint)
-        .bind(serde_json::to_string(&s.row).map_err(Error::internal)?)
-        .bind(&s.idempotency_key)
-        .bind(&s.request_hash)
-        .bind(&s.answer_digests)
-        .fetch_one(&mut *tx)
-        .await
-        .map_err(|e| match e {
-            sqlx::Error::Database(d) if d.is_unique_violation() => {
-                Error::Conflict("this idempotency key was used by a concurrent request".into())
-            }
-            other => other.into(),
-        })?
-        .get(0);
-        sqlx::query("INSERT INTO submission_predictions (submission_pk, records) VALUES (?, ?)")
+        .fetch_all(&self.pool)
+        .await?;
+        for &pk in &pks {
+            let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+            let (id, version_pk, split): (String, i64, String) =
+                sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = ?")
+                    .bind(pk)
+                    .fetch_one(&mut *tx)
+                    .await?;
+            let fail = |what: String| {
+                Error::internal(format!(
+                    "cannot convert the stored submission `{id}` (migration 0008): {what}"
+                ))
+            };
+            let records: String = sqlx::query_scalar(
+                "SELECT records FROM submission_predictions WHERE submission_pk = ?",
+            )
             .bind(pk)
-            .bind(&s.records)
+            .fetch_optional(&mut *tx)
+            .await?
+            .ok_or_else(|| fail("it has no predictions".into()))?;
+            let rows = sqlx::query(
+                "SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos",
+            )
+            .bind(pk)
+            .fetch_all(&mut *tx)
+            .await?;
+            let items = self.split_items(version_pk, &split).await?;
+            if rows.len() != items.len()
+                || rows
+                    .iter()
+                    .zip(&items)
+                    .any(|(r, (pos, _))| r.get::<i64, _>("pos") != *pos)
+            {
+                return Err(fail(format!(
+                    "{} item scores for the {} items of its split",
+                    rows.len(),
+                    items.len()
+                )));
+            }
+            let scores = rows
+                .iter()
+                .map(|r| {
+                    Ok(StoredScore {
+                        pos: r.get("pos"),
+                        missing: r.get::<i64, _>("missing") != 0,
+                        score: serde_json::from_str(r.get("score"))
+                            .map_err(|e| fail(format!("a stored score: {e}")))?,
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let packed = tokio::task::spawn_blocking(move || Packed::new(&records, &scores))
+                .await
+                .map_err(Error::internal)??;
+            sqlx::query(
+                "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES (?, ?, ?)",
+            )
+            .bind(pk)
+            .bind(&packed.predictions)
+            .bind(&packed.scores)
             .execute(&mut *tx)
             .await?;
-        insert_scores(&mut tx, pk, &s.scores).await?;
-        let row = sqlx::query(select!("WHERE s.pk = ?"))
-            .bind(pk)
-            .fetch_one(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        record_of(&row)
+            sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?")
+                .bind(pk)
+                .execute(&mut *tx)
+                .await?;
+            sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = ?")
+                .bind(pk)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+        }
+        Ok(pks.len())
     }
 
     /// The submission a team made with an idempotency key, if any.
@@ -220,32 +222,48 @@ impl Store {
 
     /// A submission's predictions as submitted: one JSON array.
     pub async fn submission_records(&self, submission_pk: i64) -> Result<String> {
-        sqlx::query_scalar("SELECT records FROM submission_predictions WHERE submission_pk = ?")
-            .bind(submission_pk)
-            .fetch_optional(&self.pool)
-            .await?
-            .ok_or_else(|| {
-                Error::internal(format!("submission {submission_pk} has no predictions"))
-            })
+        let blob: Vec<u8> =
+            sqlx::query_scalar("SELECT predictions FROM submission_data WHERE submission_pk = ?")
+                .bind(submission_pk)
+                .fetch_optional(&self.pool)
+                .await?
+                .ok_or_else(|| {
+                    Error::internal(format!("submission {submission_pk} has no predictions"))
+                })?;
+        tokio::task::spawn_blocking(move || packed::unpack_predictions(&blob))
+            .await
+            .map_err(Error::internal)?
     }
 
-    /// The per-item scores of a submission, in item order.
+    /// The per-item scores of a submission, in item order: every item of its split.
     pub async fn item_scores(&self, submission_pk: i64) -> Result<Vec<StoredScore>> {
-        let rows = sqlx::query(
-            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos",
+        let (version_pk, split, blob): (i64, String, Vec<u8>) = sqlx::query_as(
+            "SELECT s.version_pk, s.split, d.scores FROM submissions s \
+             JOIN submission_data d ON d.submission_pk = s.pk WHERE s.pk = ?",
         )
         .bind(submission_pk)
+        .fetch_optional(&self.pool)
+        .await?
+        .ok_or_else(|| Error::internal(format!("submission {submission_pk} has no scores")))?;
+        let items = self.split_items(version_pk, &split).await?;
+        packed::unpack_scores(&blob, &items)
+            .map_err(|e| Error::internal(format!("submission {submission_pk}: {e}")))
+    }
+
+    /// The items of a version's split as `(position, id)`, in order: the order a packed
+    /// submission's scores are in.
+    pub(super) async fn split_items(
+        &self,
+        version_pk: i64,
+        split: &str,
+    ) -> Result<Vec<(i64, String)>> {
+        Ok(sqlx::query_as(
+            "SELECT pos, id FROM items WHERE version_pk = ? AND split = ? ORDER BY pos",
+        )
+        .bind(version_pk)
+        .bind(split)
         .fetch_all(&self.pool)
-        .await?;
-        rows.iter()
-            .map(|r| {
-                Ok(StoredScore {
-                    pos: r.get("pos"),
-                    missing: r.get::<i64, _>("missing") != 0,
-                    score: serde_json::from_str(r.get("score")).map_err(Error::internal)?,
-                })
-            })
-            .collect()
+        .await?)
     }
 
     /// A team's evaluation submissions: since `day_start` (a stored timestamp), and in all.
@@ -377,8 +395,8 @@ impl Store {
     /// Every submission's pk, version, split, coordinate mode and raw predictions, for rescoring.
     pub async fn all_predictions(&self) -> Result<Vec<(i64, i64, Split, CoordMode, String)>> {
         let rows = sqlx::query(
-            "SELECT s.pk, s.version_pk, s.split, s.coord_mode, p.records FROM submissions s
-             JOIN submission_predictions p ON p.submission_pk = s.pk ORDER BY s.pk",
+            "SELECT s.pk, s.version_pk, s.split, s.coord_mode, d.predictions FROM submissions s
+             JOIN submission_data d ON d.submission_pk = s.pk ORDER BY s.pk",
         )
         .fetch_all(&self.pool)
         .await?;
@@ -391,7 +409,7 @@ impl Store {
                     r.get::<&str, _>("coord_mode")
                         .parse()
                         .map_err(Error::internal)?,
-                    r.get("records"),
+                    packed::unpack_predictions(r.get("predictions"))?,
                 ))
             })
             .collect()
@@ -405,12 +423,13 @@ impl Store {
         row: &Row,
         scores: &[StoredScore],
     ) -> Result<()> {
+        let blob = packed::pack_scores(scores)?;
         let mut tx = self.pool.begin().await?;
-        sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?")
+        sqlx::query("UPDATE submission_data SET scores = ? WHERE submission_pk = ?")
+            .bind(blob)
             .bind(pk)
             .execute(&mut *tx)
             .await?;
-        insert_scores(&mut tx, pk, scores).await?;
         sqlx::query("UPDATE submissions SET fingerprint = ?, row = ?, metrics = ? WHERE pk = ?")
             .bind(fingerprint)
             .bind(serde_json::to_string(row).map_err(Error::internal)?)
