@@ -1361,22 +1361,7 @@ async fn concurrent_submissions_are_checked_where_they_are_stored() {
     })
     .await;
     let token = s.tokens[0].clone();
-    let path = "/api/v1/benchmarks/cgtest/submissions";
-    let send = |key: Option<&'static str>| {
-        let mut req = s
-            .client
-            .post(s.url(path))
-            .bearer_auth(&token)
-            .json(&submission_body("case-101", "eval", true, "same"));
-        if let Some(k) = key {
-            req = req.header("Idempotency-Key", k);
-        }
-        async move {
-            let r = req.send().await.unwrap();
-            (r.status().as_u16(), r.json::<Value>().await.unwrap())
-        }
-    };
-    let replies = futures_join(send, None).await;
+    let replies = at_once(&s, &token, None).await;
     let stored: Vec<&Value> = replies
         .iter()
         .filter(|(c, _)| *c == 201)
@@ -1393,21 +1378,7 @@ async fn concurrent_submissions_are_checked_where_they_are_stored() {
 
     let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
     let token = s.tokens[0].clone();
-    let send = |key: Option<&'static str>| {
-        let mut req = s
-            .client
-            .post(s.url(path))
-            .bearer_auth(&token)
-            .json(&submission_body("case-101", "eval", true, "same"));
-        if let Some(k) = key {
-            req = req.header("Idempotency-Key", k);
-        }
-        async move {
-            let r = req.send().await.unwrap();
-            (r.status().as_u16(), r.json::<Value>().await.unwrap())
-        }
-    };
-    let replies = futures_join(send, Some("one-key")).await;
+    let replies = at_once(&s, &token, Some("one-key")).await;
     let ids: std::collections::BTreeSet<&str> = replies
         .iter()
         .map(|(_, v)| v["id"].as_str().unwrap())
@@ -1424,13 +1395,24 @@ async fn concurrent_submissions_are_checked_where_they_are_stored() {
     s.stop().await;
 }
 
-/// Ten requests made by `send(key)` at once.
-async fn futures_join<F, Fut>(send: F, key: Option<&'static str>) -> Vec<(u16, Value)>
-where
-    F: Fn(Option<&'static str>) -> Fut,
-    Fut: std::future::Future<Output = (u16, Value)> + Send + 'static,
-{
-    let tasks: Vec<_> = (0..10).map(|_| tokio::spawn(send(key))).collect();
+/// Ten eval submissions of case-101's predictions at once, with the Idempotency-Key `key`.
+async fn at_once(s: &TestServer, token: &str, key: Option<&str>) -> Vec<(u16, Value)> {
+    let tasks: Vec<_> = (0..10)
+        .map(|_| {
+            let mut req = s
+                .client
+                .post(s.url("/api/v1/benchmarks/cgtest/submissions"))
+                .bearer_auth(token)
+                .json(&submission_body("case-101", "eval", true, "same"));
+            if let Some(k) = key {
+                req = req.header("Idempotency-Key", k);
+            }
+            tokio::spawn(async move {
+                let r = req.send().await.unwrap();
+                (r.status().as_u16(), r.json::<Value>().await.unwrap())
+            })
+        })
+        .collect();
     let mut out = Vec::new();
     for t in tasks {
         out.push(t.await.unwrap());

@@ -72,8 +72,9 @@ impl Store {
     }
 
     /// Whether the database answers.
+    /// Whether the database answers and the submission writer runs.
     pub async fn ping(&self) -> bool {
-        sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
+        self.writer.is_running() && sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
     }
 
     /// Writes a consistent copy of the database to `path` with `VACUUM INTO`, while the server

@@ -10,9 +10,10 @@ use super::StoredScore;
 use crate::domain::{Components, ItemScore};
 use crate::error::{Error, Result};
 
-/// The zstd level: 3 is zstd's default, fast enough to pack a full eval submission (5 MB of
-/// traces) in a few milliseconds.
-const LEVEL: i32 = 3;
+/// The zstd level. On the 5.5 MB body of a full eval submission (`zstd -b1 -e3`), level 1
+/// packs at 600 MB/s to 532 KB, level 3 at 500 MB/s to 550 KB: 1 is both faster and smaller
+/// for JSON traces.
+const LEVEL: i32 = 1;
 
 /// The first bytes of a score blob (before compression), naming its layout.
 const MAGIC: &[u8; 4] = b"CGS1";

@@ -101,6 +101,9 @@ fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
     })
 }
 
+/// Submissions a transaction of the conversion of migration 0008 converts.
+const CONVERT_BATCH: usize = 64;
+
 mod writer;
 pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
 
@@ -122,77 +125,109 @@ impl Store {
         )
         .fetch_all(&self.pool)
         .await?;
-        for &pk in &pks {
+        if pks.is_empty() {
+            return Ok(0);
+        }
+        // Said before it starts: a large database takes a while, and nothing listens meanwhile.
+        eprintln!(
+            "converting {} stored submissions to the packed form (migration 0008) ...",
+            pks.len()
+        );
+        let mut splits = std::collections::HashMap::new();
+        // CONVERT_BATCH submissions a transaction: one fsync per batch, not per submission.
+        for (done, batch) in pks.chunks(CONVERT_BATCH).enumerate() {
             let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-            let (id, version_pk, split): (String, i64, String) =
-                sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = ?")
-                    .bind(pk)
-                    .fetch_one(&mut *tx)
-                    .await?;
-            let fail = |what: String| {
-                Error::internal(format!(
-                    "cannot convert the stored submission `{id}` (migration 0008): {what}"
-                ))
-            };
-            let records: String = sqlx::query_scalar(
-                "SELECT records FROM submission_predictions WHERE submission_pk = ?",
-            )
-            .bind(pk)
-            .fetch_optional(&mut *tx)
-            .await?
-            .ok_or_else(|| fail("it has no predictions".into()))?;
-            let rows = sqlx::query(
-                "SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos",
-            )
-            .bind(pk)
-            .fetch_all(&mut *tx)
-            .await?;
-            let items = self.split_items(version_pk, &split).await?;
-            if rows.len() != items.len()
-                || rows
-                    .iter()
-                    .zip(&items)
-                    .any(|(r, (pos, _))| r.get::<i64, _>("pos") != *pos)
-            {
-                return Err(fail(format!(
-                    "{} item scores for the {} items of its split",
-                    rows.len(),
-                    items.len()
-                )));
+            for &pk in batch {
+                self.convert_one(&mut tx, pk, &mut splits).await?;
             }
-            let scores = rows
-                .iter()
-                .map(|r| {
-                    Ok(StoredScore {
-                        pos: r.get("pos"),
-                        missing: r.get::<i64, _>("missing") != 0,
-                        score: serde_json::from_str(r.get("score"))
-                            .map_err(|e| fail(format!("a stored score: {e}")))?,
-                    })
-                })
-                .collect::<Result<Vec<_>>>()?;
-            let packed = tokio::task::spawn_blocking(move || Packed::new(&records, &scores))
-                .await
-                .map_err(Error::internal)??;
-            sqlx::query(
-                "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES (?, ?, ?)",
-            )
-            .bind(pk)
-            .bind(&packed.predictions)
-            .bind(&packed.scores)
-            .execute(&mut *tx)
-            .await?;
-            sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?")
-                .bind(pk)
-                .execute(&mut *tx)
-                .await?;
-            sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = ?")
-                .bind(pk)
-                .execute(&mut *tx)
-                .await?;
             tx.commit().await?;
+            let converted = ((done + 1) * CONVERT_BATCH).min(pks.len());
+            if converted.is_multiple_of(CONVERT_BATCH * 16) || converted == pks.len() {
+                eprintln!("  {converted} of {} converted", pks.len());
+            }
         }
         Ok(pks.len())
+    }
+
+    /// Converts one submission stored before migration 0008, inside `tx`.
+    async fn convert_one(
+        &self,
+        tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+        pk: i64,
+        splits: &mut std::collections::HashMap<(i64, String), Vec<(i64, String)>>,
+    ) -> Result<()> {
+        let (id, version_pk, split): (String, i64, String) =
+            sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = ?")
+                .bind(pk)
+                .fetch_one(&mut **tx)
+                .await?;
+        let fail = |what: String| {
+            Error::internal(format!(
+                "cannot convert the stored submission `{id}` (migration 0008): {what}"
+            ))
+        };
+        let records: String = sqlx::query_scalar(
+            "SELECT records FROM submission_predictions WHERE submission_pk = ?",
+        )
+        .bind(pk)
+        .fetch_optional(&mut **tx)
+        .await?
+        .ok_or_else(|| fail("it has no predictions".into()))?;
+        let rows = sqlx::query(
+            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos",
+        )
+        .bind(pk)
+        .fetch_all(&mut **tx)
+        .await?;
+        let key = (version_pk, split);
+        if !splits.contains_key(&key) {
+            let items = self.split_items(version_pk, &key.1).await?;
+            splits.insert(key.clone(), items);
+        }
+        let items = &splits[&key];
+        if rows.len() != items.len()
+            || rows
+                .iter()
+                .zip(items)
+                .any(|(r, (pos, _))| r.get::<i64, _>("pos") != *pos)
+        {
+            return Err(fail(format!(
+                "{} item scores for the {} items of its split",
+                rows.len(),
+                items.len()
+            )));
+        }
+        let scores = rows
+            .iter()
+            .map(|r| {
+                Ok(StoredScore {
+                    pos: r.get("pos"),
+                    missing: r.get::<i64, _>("missing") != 0,
+                    score: serde_json::from_str(r.get("score"))
+                        .map_err(|e| fail(format!("a stored score: {e}")))?,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let packed = tokio::task::spawn_blocking(move || Packed::new(&records, &scores))
+            .await
+            .map_err(Error::internal)??;
+        sqlx::query(
+            "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES (?, ?, ?)",
+        )
+        .bind(pk)
+        .bind(&packed.predictions)
+        .bind(&packed.scores)
+        .execute(&mut **tx)
+        .await?;
+        sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?")
+            .bind(pk)
+            .execute(&mut **tx)
+            .await?;
+        sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = ?")
+            .bind(pk)
+            .execute(&mut **tx)
+            .await?;
+        Ok(())
     }
 
     /// The submission a team made with an idempotency key, if any.

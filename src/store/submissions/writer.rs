@@ -18,10 +18,10 @@ use tokio::sync::{mpsc, oneshot};
 const MAX_GROUP: usize = 64;
 
 /// The check of a team's eval submission counts (made today, made in all).
-pub type QuotaCheck = Box<dyn FnOnce(u64, u64) -> Result<()> + Send>;
+pub type QuotaCheck = Box<dyn Fn(u64, u64) -> Result<()> + Send + Sync>;
 /// The check of a new eval submission's answer digests against one earlier submission's
 /// (its id and digests).
-pub type ChangedCheck = Box<dyn Fn(&str, &[u8]) -> Result<()> + Send>;
+pub type ChangedCheck = Box<dyn Fn(&str, &[u8]) -> Result<()> + Send + Sync>;
 
 /// What a submission is checked against inside the transaction that stores it.
 #[derive(Default)]
@@ -69,6 +69,11 @@ impl Writer {
         Writer { queue }
     }
 
+    /// Whether the writer task is there to store submissions (readiness).
+    pub fn is_running(&self) -> bool {
+        !self.queue.is_closed()
+    }
+
     /// Stores a submission once its rules hold; returns after the commit that stored it.
     pub async fn store(&self, submission: NewSubmission, rules: Rules) -> Result<Stored> {
         let (reply, answer) = oneshot::channel();
@@ -95,13 +100,43 @@ async fn run(pool: SqlitePool, mut rx: mpsc::Receiver<Pending>) {
                 Err(_) => break,
             }
         }
-        let size = group.len();
-        for (reply, outcome) in write_group(&pool, group).await {
-            // A requester that went away (its client disconnected) finds the submission by its
-            // idempotency key.
-            let _ = reply.send(outcome);
+        // Each group in a task of its own: a panic in one fails that group's requests (their
+        // replies are dropped, so they hear that the writer stopped) and not the writer.
+        if let Err(e) = tokio::spawn(store_group(pool.clone(), group)).await {
+            tracing::error!(cause = %e, "a group of submissions failed");
         }
-        tracing::debug!(size, "submission group committed");
+    }
+}
+
+/// Stores a group and replies to each member. A member whose failure breaks the whole
+/// transaction (SQLite rolls it back on a full disk) gets its own error, and the others are
+/// stored again without it: one client's submission never fails another's.
+async fn store_group(pool: SqlitePool, mut group: Vec<Pending>) {
+    // A requester that went away before its turn (its client disconnected or timed out) is not
+    // stored, as a transaction of its own would have been rolled back: it spends no quota.
+    group.retain(|p| !p.reply.is_closed());
+    while !group.is_empty() {
+        match write_group(&pool, &group).await {
+            Written::All(outcomes) => {
+                let size = group.len();
+                for (p, outcome) in group.into_iter().zip(outcomes) {
+                    // A requester that went away now finds the submission by its key.
+                    let _ = p.reply.send(outcome);
+                }
+                tracing::debug!(size, "submission group committed");
+                return;
+            }
+            Written::BrokenBy(i, e) => {
+                let p = group.remove(i);
+                let _ = p.reply.send(Err(e));
+            }
+            Written::Failed(e) => {
+                for p in group {
+                    let _ = p.reply.send(Err(again(&e)));
+                }
+                return;
+            }
+        }
     }
 }
 
@@ -113,38 +148,27 @@ fn again(e: &Error) -> Error {
     }
 }
 
-type Reply = oneshot::Sender<Result<Stored>>;
+/// What writing a group came to.
+enum Written {
+    /// Committed: each member's outcome (stored, replayed, or refused by a rule).
+    All(Vec<Result<Stored>>),
+    /// Member `i` failed in a way that broke the transaction (nothing was committed).
+    BrokenBy(usize, Error),
+    /// The transaction could not begin or commit (nothing was committed).
+    Failed(Error),
+}
 
-async fn write_group(pool: &SqlitePool, group: Vec<Pending>) -> Vec<(Reply, Result<Stored>)> {
+async fn write_group(pool: &SqlitePool, group: &[Pending]) -> Written {
     let mut tx = match pool.begin_with("BEGIN IMMEDIATE").await {
         Ok(tx) => tx,
-        Err(e) => {
-            let e = Error::from(e);
-            return group
-                .into_iter()
-                .map(|p| (p.reply, Err(again(&e))))
-                .collect();
-        }
+        Err(e) => return Written::Failed(e.into()),
     };
-    let mut out = Vec::with_capacity(group.len());
-    let mut broken: Option<Error> = None;
-    for p in group {
-        if broken.is_some() {
-            out.push((
-                p.reply,
-                Err(Error::internal("not written: the group failed")),
-            ));
-            continue;
-        }
+    let mut outcomes = Vec::with_capacity(group.len());
+    for (i, p) in group.iter().enumerate() {
         if let Err(e) = sqlx::query("SAVEPOINT submission").execute(&mut *tx).await {
-            broken = Some(e.into());
-            out.push((
-                p.reply,
-                Err(Error::internal("not written: the group failed")),
-            ));
-            continue;
+            return Written::Failed(e.into());
         }
-        let outcome = write_one(&mut tx, p.submission, p.rules).await;
+        let outcome = write_one(&mut tx, &p.submission, &p.rules).await;
         let end = if outcome.is_ok() {
             sqlx::query("RELEASE submission").execute(&mut *tx).await
         } else {
@@ -157,34 +181,26 @@ async fn write_group(pool: &SqlitePool, group: Vec<Pending>) -> Vec<(Reply, Resu
             }
         };
         if let Err(e) = end {
-            broken = Some(e.into());
-        }
-        out.push((p.reply, outcome));
-    }
-    let failure = match broken {
-        Some(e) => {
             let _ = tx.rollback().await;
-            Some(e)
+            return match outcome {
+                // The member's own failure took the transaction with it.
+                Err(own) => Written::BrokenBy(i, own),
+                Ok(_) => Written::Failed(e.into()),
+            };
         }
-        None => tx.commit().await.err().map(Error::from),
-    };
-    if let Some(e) = failure {
-        // Nothing of the group is stored: a refusal stays what it was, every other outcome is
-        // the group's failure.
-        for (_, outcome) in &mut out {
-            if matches!(outcome, Ok(_) | Err(Error::Internal(_))) {
-                *outcome = Err(again(&e));
-            }
-        }
+        outcomes.push(outcome);
     }
-    out
+    match tx.commit().await {
+        Ok(()) => Written::All(outcomes),
+        Err(e) => Written::Failed(e.into()),
+    }
 }
 
 /// Checks and stores one submission inside the group's transaction.
 async fn write_one(
     tx: &mut sqlx::SqliteConnection,
-    s: NewSubmission,
-    rules: Rules,
+    s: &NewSubmission,
+    rules: &Rules,
 ) -> Result<Stored> {
     if let Some(key) = &s.idempotency_key {
         let first = sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
@@ -206,18 +222,18 @@ async fn write_one(
             };
         }
     }
-    if let Some((day_start, check)) = rules.quota {
+    if let Some((day_start, check)) = &rules.quota {
         let (today, total): (i64, i64) = sqlx::query_as(
             "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions \
              WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
         )
-        .bind(&day_start)
+        .bind(day_start)
         .bind(s.team_pk)
         .fetch_one(&mut *tx)
         .await?;
         check(today as u64, total as u64)?;
     }
-    if let Some(check) = rules.changed {
+    if let Some(check) = &rules.changed {
         let earlier: Vec<(String, Vec<u8>)> = sqlx::query_as(
             "SELECT id, answer_digests FROM submissions WHERE team_pk = ? AND version_pk = ? \
              AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
