@@ -283,10 +283,7 @@ impl Service {
                     let reply = self.reply(team, &version, first).await?;
                     Ok(Submitted::Replayed(reply))
                 } else {
-                    Err(Error::Conflict(format!(
-                        "Idempotency-Key `{key}` was used for another request ({})",
-                        first.id
-                    )))
+                    Err(crate::store::key_reused(key, &first.id))
                 };
             }
         }
@@ -306,13 +303,12 @@ impl Service {
 
         let set = self.scoring_set(&version).await?;
         let predictions = request.predictions;
-        let records_json = tokio::task::spawn_blocking(move || {
+        let (records_json, predictions) = tokio::task::spawn_blocking(move || {
             serde_json::to_string(&predictions).map(|json| (json, predictions))
         })
         .await
         .map_err(Error::internal)?
         .map_err(Error::internal)?;
-        let (records_json, predictions) = records_json;
         let bodies = Self::read_records(&set, request.split, predictions)?;
         let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
         if let Some(digests) = &digests {

@@ -11,6 +11,7 @@ pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, split_item};
 pub use packed::Packed;
 pub use submissions::{
     ChangedCheck, NewSubmission, QuotaCheck, Rules, Stored, StoredScore, SubmissionRecord, WriteTx,
+    key_reused,
 };
 pub use teams::{Scope, Team};
 

@@ -77,69 +77,16 @@ pub fn pack_scores(scores: &[StoredScore]) -> Result<Vec<u8>> {
             .iter()
             .map(|s| u8::from(s.score.components.is_some())),
     );
-    let component = |s: &StoredScore, i: usize| {
-        s.score
-            .components
-            .as_ref()
-            .and_then(|c| component_fields(c)[i])
-    };
+    let component =
+        |s: &StoredScore, i: usize| s.score.components.as_ref().and_then(|c| c.values()[i]);
     for i in 0..COMPONENTS {
         push_optional(&mut out, scores.iter().map(move |s| component(s, i)));
     }
     compress(&out)
 }
 
-const COMPONENTS: usize = 9;
-
-fn component_fields(c: &Components) -> [Option<f64>; COMPONENTS] {
-    let Components {
-        node_f1,
-        edge_f1,
-        node_state,
-        state_count,
-        transitions,
-        actions,
-        center,
-        motion,
-        evidence,
-    } = *c;
-    [
-        node_f1,
-        edge_f1,
-        node_state,
-        state_count,
-        transitions,
-        actions,
-        center,
-        motion,
-        evidence,
-    ]
-}
-
-fn components_of(f: [Option<f64>; COMPONENTS]) -> Components {
-    let [
-        node_f1,
-        edge_f1,
-        node_state,
-        state_count,
-        transitions,
-        actions,
-        center,
-        motion,
-        evidence,
-    ] = f;
-    Components {
-        node_f1,
-        edge_f1,
-        node_state,
-        state_count,
-        transitions,
-        actions,
-        center,
-        motion,
-        evidence,
-    }
-}
+/// The components a score may have (`Components::values`).
+const COMPONENTS: usize = crate::domain::COMPONENT_NAMES.len();
 
 /// Reads the columns back off a byte slice, each checked against its end.
 struct Reader<'a> {
@@ -221,7 +168,7 @@ pub fn unpack_scores(blob: &[u8], items: &[(i64, String)]) -> Result<Vec<StoredS
                 format: format[i],
                 graph: graph[i],
                 components: has_components[i]
-                    .then(|| components_of(std::array::from_fn(|c| components[c][i]))),
+                    .then(|| Components::from_values(std::array::from_fn(|c| components[c][i]))),
                 reward: reward[i],
             },
         })

@@ -101,6 +101,65 @@ fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
     })
 }
 
+/// The submission a team made with an idempotency key (as stored), on the pool or inside the
+/// writer's transaction.
+async fn by_key(
+    db: impl sqlx::SqliteExecutor<'_>,
+    team_pk: i64,
+    key: &str,
+) -> Result<Option<SubmissionRecord>> {
+    sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
+        .bind(team_pk)
+        .bind(key)
+        .fetch_optional(db)
+        .await?
+        .map(|r| record_of(&r))
+        .transpose()
+}
+
+/// A team's eval submissions (baselines excluded) since `day_start` and in all: what the quota
+/// counts, before scoring and inside the writer's transaction.
+async fn eval_counts(
+    db: impl sqlx::SqliteExecutor<'_>,
+    team_pk: i64,
+    day_start: &str,
+) -> Result<(u64, u64)> {
+    let (today, total): (i64, i64) = sqlx::query_as(
+        "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions \
+         WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
+    )
+    .bind(day_start)
+    .bind(team_pk)
+    .fetch_one(db)
+    .await?;
+    Ok((today as u64, total as u64))
+}
+
+/// The answer digests of a team's eval submissions of a version (those that have them), by
+/// submission id: what the changed-answers rule compares with.
+async fn eval_answer_digests(
+    db: impl sqlx::SqliteExecutor<'_>,
+    team_pk: i64,
+    version_pk: i64,
+) -> Result<Vec<(String, Vec<u8>)>> {
+    Ok(sqlx::query_as(
+        "SELECT id, answer_digests FROM submissions WHERE team_pk = ? AND version_pk = ? \
+         AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
+    )
+    .bind(team_pk)
+    .bind(version_pk)
+    .fetch_all(db)
+    .await?)
+}
+
+/// The refusal of a request that reuses the Idempotency-Key `sent` (as the client sent it) of
+/// the stored submission `first`.
+pub fn key_reused(sent: &str, first: &str) -> Error {
+    Error::Conflict(format!(
+        "Idempotency-Key `{sent}` was used for another request ({first})"
+    ))
+}
+
 /// Submissions a transaction of the conversion of migration 0008 converts.
 const CONVERT_BATCH: usize = 64;
 
@@ -236,13 +295,7 @@ impl Store {
         team_pk: i64,
         key: &str,
     ) -> Result<Option<SubmissionRecord>> {
-        sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
-            .bind(team_pk)
-            .bind(key)
-            .fetch_optional(&self.pool)
-            .await?
-            .map(|r| record_of(&r))
-            .transpose()
+        by_key(&self.pool, team_pk, key).await
     }
 
     pub async fn submission(&self, id: &str) -> Result<SubmissionRecord> {
@@ -303,14 +356,7 @@ impl Store {
 
     /// A team's evaluation submissions: since `day_start` (a stored timestamp), and in all.
     pub async fn eval_counts(&self, team_pk: i64, day_start: &str) -> Result<(u64, u64)> {
-        let (today, total): (i64, i64) = sqlx::query_as(
-            "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
-        )
-        .bind(day_start)
-        .bind(team_pk)
-        .fetch_one(&self.pool)
-        .await?;
-        Ok((today as u64, total as u64))
+        eval_counts(&self.pool, team_pk, day_start).await
     }
 
     /// A team's own submissions (baselines excluded) by split: since `day_start` (a stored
@@ -381,14 +427,7 @@ impl Store {
         team_pk: i64,
         version_pk: i64,
     ) -> Result<Vec<(String, Vec<u8>)>> {
-        Ok(sqlx::query_as(
-            "SELECT id, answer_digests FROM submissions WHERE team_pk = ? AND version_pk = ? \
-             AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
-        )
-        .bind(team_pk)
-        .bind(version_pk)
-        .fetch_all(&self.pool)
-        .await?)
+        eval_answer_digests(&self.pool, team_pk, version_pk).await
     }
 
     /// The submissions a leaderboard may rank: public, not hidden, of one version and split.

@@ -203,47 +203,23 @@ async fn write_one(
     rules: &Rules,
 ) -> Result<Stored> {
     if let Some(key) = &s.idempotency_key {
-        let first = sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
-            .bind(s.team_pk)
-            .bind(key)
-            .fetch_optional(&mut *tx)
-            .await?;
-        if let Some(first) = first {
-            let first = record_of(&first)?;
+        if let Some(first) = super::by_key(&mut *tx, s.team_pk, key).await? {
             return if first.request_hash == s.request_hash {
                 Ok(Stored::Replayed(first))
             } else {
                 // The key as the client sent it: stored keys are scoped to their version.
                 let sent = key.rsplit('\u{1f}').next().unwrap_or(key);
-                Err(Error::Conflict(format!(
-                    "Idempotency-Key `{sent}` was used for another request ({})",
-                    first.id
-                )))
+                Err(super::key_reused(sent, &first.id))
             };
         }
     }
     if let Some((day_start, check)) = &rules.quota {
-        let (today, total): (i64, i64) = sqlx::query_as(
-            "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions \
-             WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
-        )
-        .bind(day_start)
-        .bind(s.team_pk)
-        .fetch_one(&mut *tx)
-        .await?;
-        check(today as u64, total as u64)?;
+        let (today, total) = super::eval_counts(&mut *tx, s.team_pk, day_start).await?;
+        check(today, total)?;
     }
     if let Some(check) = &rules.changed {
-        let earlier: Vec<(String, Vec<u8>)> = sqlx::query_as(
-            "SELECT id, answer_digests FROM submissions WHERE team_pk = ? AND version_pk = ? \
-             AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
-        )
-        .bind(s.team_pk)
-        .bind(s.version_pk)
-        .fetch_all(&mut *tx)
-        .await?;
-        for (id, digests) in &earlier {
-            check(id, digests)?;
+        for (id, digests) in super::eval_answer_digests(&mut *tx, s.team_pk, s.version_pk).await? {
+            check(&id, &digests)?;
         }
     }
     let pk: i64 = sqlx::query(

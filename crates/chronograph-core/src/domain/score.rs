@@ -58,6 +58,32 @@ impl Components {
         ]
     }
 
+    /// The components from their values in `COMPONENT_NAMES` order (`values` read back).
+    pub fn from_values(values: [Option<f64>; 9]) -> Components {
+        let [
+            node_f1,
+            edge_f1,
+            node_state,
+            state_count,
+            transitions,
+            actions,
+            center,
+            motion,
+            evidence,
+        ] = values;
+        Components {
+            node_f1,
+            edge_f1,
+            node_state,
+            state_count,
+            transitions,
+            actions,
+            center,
+            motion,
+            evidence,
+        }
+    }
+
     /// `(name, value)` for every applicable component.
     pub fn applicable(&self) -> impl Iterator<Item = (&'static str, f64)> {
         COMPONENT_NAMES
