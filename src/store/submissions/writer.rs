@@ -202,16 +202,16 @@ async fn write_one(
     s: &NewSubmission,
     rules: &Rules,
 ) -> Result<Stored> {
-    if let Some(key) = &s.idempotency_key {
-        if let Some(first) = super::by_key(&mut *tx, s.team_pk, key).await? {
-            return if first.request_hash == s.request_hash {
-                Ok(Stored::Replayed(first))
-            } else {
-                // The key as the client sent it: stored keys are scoped to their version.
-                let sent = key.rsplit('\u{1f}').next().unwrap_or(key);
-                Err(super::key_reused(sent, &first.id))
-            };
-        }
+    if let Some(key) = &s.idempotency_key
+        && let Some(first) = super::by_key(&mut *tx, s.team_pk, key).await?
+    {
+        return if first.request_hash == s.request_hash {
+            Ok(Stored::Replayed(first))
+        } else {
+            // The key as the client sent it: stored keys are scoped to their version.
+            let sent = key.rsplit('\u{1f}').next().unwrap_or(key);
+            Err(super::key_reused(sent, &first.id))
+        };
     }
     if let Some((day_start, check)) = &rules.quota {
         let (today, total) = super::eval_counts(&mut *tx, s.team_pk, day_start).await?;
