@@ -14,7 +14,7 @@ use workload::{Rng, items, prediction};
 
 // The allocator the `chronograph` binary runs with (src/main.rs).
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: tikv_jemallocator::Jemalloc = tikv_jemallocator::Jemalloc;
 
 fn bench(c: &mut Criterion) {
     let mut rng = Rng::new(2027);

@@ -4,6 +4,10 @@
 # exercised by CI.)
 
 FROM rust:1.95-slim-bookworm AS build
+# make: tikv-jemalloc-sys builds jemalloc, the binary's allocator, from its C sources.
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends make \
+ && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY src src

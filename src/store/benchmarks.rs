@@ -96,6 +96,35 @@ fn item_row(r: &sqlx::sqlite::SqliteRow) -> Result<ItemRow> {
     })
 }
 
+/// An item's row as read, with its truth, before its JSON is parsed.
+#[derive(Debug)]
+pub struct StoredItem {
+    split: String,
+    domain: String,
+    horizon: String,
+    public: String,
+    truth: String,
+}
+
+impl StoredItem {
+    /// The item the row holds: its public part and its truth joined again.
+    pub fn parse(self) -> Result<BenchItem> {
+        let mut item = json_of(&self.public)?;
+        if let (Some(obj), Value::Object(truth)) = (item.as_object_mut(), json_of(&self.truth)?) {
+            for key in ["split", "domain", "horizon"] {
+                obj.remove(key);
+            }
+            obj.extend(truth);
+        }
+        Ok(BenchItem {
+            item: serde_json::from_value::<Item>(item).map_err(Error::internal)?,
+            split: parse(&self.split)?,
+            domain: parse(&self.domain)?,
+            horizon: parse(&self.horizon)?,
+        })
+    }
+}
+
 /// Splits an item into what anyone may see and its ground truth.
 pub fn split_item(b: &BenchItem) -> Result<(Value, Value)> {
     let mut public = serde_json::to_value(&b.item).map_err(Error::internal)?;
@@ -416,31 +445,38 @@ impl Store {
         Ok(counts)
     }
 
-    /// Every item of a version with its truth, in order: what the scorer is built from.
-    pub async fn bench_items(&self, version_pk: i64) -> Result<Vec<BenchItem>> {
-        let rows = sqlx::query("SELECT split, domain, horizon, public, truth FROM items WHERE version_pk = ? ORDER BY pos")
-            .bind(version_pk)
-            .fetch_all(&self.pool)
-            .await?;
-        rows.iter()
-            .map(|r| {
-                let mut item = json_of(r.get("public"))?;
-                if let (Some(obj), Value::Object(truth)) =
-                    (item.as_object_mut(), json_of(r.get("truth"))?)
-                {
-                    for key in ["split", "domain", "horizon"] {
-                        obj.remove(key);
-                    }
-                    obj.extend(truth);
-                }
-                Ok(BenchItem {
-                    item: serde_json::from_value::<Item>(item).map_err(Error::internal)?,
-                    split: parse(r.get("split"))?,
-                    domain: parse(r.get("domain"))?,
-                    horizon: parse(r.get("horizon"))?,
-                })
+    /// Items of a version with their truth, in order, after position `after`, at most
+    /// `limit`, unparsed: a scoring set is built from them page by page, off the runtime
+    /// (`StoredItem::parse`), so that it never holds every item at once and no read
+    /// transaction stays open while it is built.
+    pub async fn bench_item_page(
+        &self,
+        version_pk: i64,
+        after: i64,
+        limit: i64,
+    ) -> Result<Vec<(i64, StoredItem)>> {
+        let rows = sqlx::query_as::<_, (i64, String, String, String, String, String)>(
+            "SELECT pos, split, domain, horizon, public, truth FROM items \
+             WHERE version_pk = ? AND pos > ? ORDER BY pos LIMIT ?",
+        )
+        .bind(version_pk)
+        .bind(after)
+        .bind(limit)
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows
+            .into_iter()
+            .map(|(pos, split, domain, horizon, public, truth)| {
+                let item = StoredItem {
+                    split,
+                    domain,
+                    horizon,
+                    public,
+                    truth,
+                };
+                (pos, item)
             })
-            .collect()
+            .collect())
     }
 
     /// A page of items after position `after`, in order; truth only for the splits in `truth_for`.

@@ -54,7 +54,8 @@ pub struct ScoringItem {
     pub domain: Domain,
     pub horizon: Horizon,
     pub key: AnswerKey,
-    pub reference: Option<RefGraph>,
+    /// Shared by the items whose reference traces are equal (the questions of one sample).
+    pub reference: Option<Arc<RefGraph>>,
     pub evidence: Vec<GEvidence>,
 }
 
@@ -122,45 +123,98 @@ fn prepare_evidence(evidence: &[Evidence], lexicon: &mut Lexicon) -> Vec<GEviden
         .collect()
 }
 
-impl ScoringSet {
-    /// Prepares validated items (a bundle that passed `bundle::validate`).
-    pub fn new<'a>(items: impl IntoIterator<Item = &'a BenchItem>, params: MetricParams) -> Self {
-        let mut lexicon = Lexicon::default();
-        let mut prepared = Vec::new();
-        for b in items {
-            let item = &b.item;
-            let key = match (&item.target, &item.choices, item.answer) {
-                (Some(target), _, _) => AnswerKey::Grounding {
-                    target: target.clone(),
-                    image_size: item.input.image_size,
-                },
-                (None, Some(choices), Some(answer)) => AnswerKey::Choice {
-                    choices: Choices::new(choices),
-                    answer,
-                },
-                _ => unreachable!("validated items have choices and an answer, or a target"),
-            };
-            let reference = item.reference.as_ref();
-            prepared.push(ScoringItem {
-                id: item.id.clone(),
-                split: b.split,
-                template: item.template.clone(),
-                cell: Cell {
-                    setting: item.setting,
-                    category: item.category,
-                },
-                domain: b.domain,
-                horizon: b.horizon,
-                key,
-                reference: reference
-                    .and_then(|r| r.trace.as_ref())
-                    .map(|t| RefGraph::new(prepare_trace(t, &mut lexicon), params.motion_min)),
-                evidence: reference
-                    .map(|r| prepare_evidence(&r.evidence, &mut lexicon))
-                    .unwrap_or_default(),
-            });
+/// Builds a `ScoringSet` one item at a time, so that a store can stream its rows into it
+/// without ever holding every item (`Service::scoring_set`).
+#[derive(Debug)]
+pub struct ScoringSetBuilder {
+    params: MetricParams,
+    items: Vec<ScoringItem>,
+    lexicon: Lexicon,
+    /// The reference graphs prepared so far, by the SHA-256 of their trace's JSON: a sample's
+    /// questions mostly share one trace (5,593 distinct traces among the demo's 15,092 items).
+    graphs: HashMap<[u8; 32], Arc<RefGraph>>,
+}
+
+/// Hashes what is written to it.
+struct DigestWriter(sha2::Sha256);
+
+impl std::io::Write for DigestWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        sha2::Digest::update(&mut self.0, buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl ScoringSetBuilder {
+    pub fn new(params: MetricParams) -> Self {
+        ScoringSetBuilder {
+            params,
+            items: Vec::new(),
+            lexicon: Lexicon::default(),
+            graphs: HashMap::new(),
         }
-        let index = prepared
+    }
+
+    /// Prepares one validated item (of a bundle that passed `bundle::validate`).
+    pub fn push(&mut self, b: &BenchItem) {
+        let item = &b.item;
+        let key = match (&item.target, &item.choices, item.answer) {
+            (Some(target), _, _) => AnswerKey::Grounding {
+                target: target.clone(),
+                image_size: item.input.image_size,
+            },
+            (None, Some(choices), Some(answer)) => AnswerKey::Choice {
+                choices: Choices::new(choices),
+                answer,
+            },
+            _ => unreachable!("validated items have choices and an answer, or a target"),
+        };
+        let reference = item.reference.as_ref();
+        let lexicon = &mut self.lexicon;
+        let graph = reference.and_then(|r| r.trace.as_ref()).map(|t| {
+            let mut digest = DigestWriter(sha2::Sha256::default());
+            serde_json::to_writer(&mut digest, t).expect("traces serialize");
+            self.graphs
+                .entry(sha2::Digest::finalize(digest.0).into())
+                .or_insert_with(|| {
+                    Arc::new(RefGraph::new(
+                        prepare_trace(t, lexicon),
+                        self.params.motion_min,
+                    ))
+                })
+                .clone()
+        });
+        self.items.push(ScoringItem {
+            id: item.id.clone(),
+            split: b.split,
+            template: item.template.clone(),
+            cell: Cell {
+                setting: item.setting,
+                category: item.category,
+            },
+            domain: b.domain,
+            horizon: b.horizon,
+            key,
+            reference: graph,
+            evidence: reference
+                .map(|r| prepare_evidence(&r.evidence, &mut self.lexicon))
+                .unwrap_or_default(),
+        });
+    }
+
+    pub fn finish(self) -> ScoringSet {
+        let ScoringSetBuilder {
+            params,
+            mut items,
+            lexicon,
+            graphs: _,
+        } = self;
+        items.shrink_to_fit();
+        let index = items
             .iter()
             .enumerate()
             .map(|(i, it)| (it.id.clone(), i))
@@ -168,10 +222,21 @@ impl ScoringSet {
         ScoringSet {
             fingerprint: fingerprint(&params),
             params,
-            items: prepared,
+            items,
             index,
             lexicon,
         }
+    }
+}
+
+impl ScoringSet {
+    /// Prepares validated items (a bundle that passed `bundle::validate`).
+    pub fn new<'a>(items: impl IntoIterator<Item = &'a BenchItem>, params: MetricParams) -> Self {
+        let mut builder = ScoringSetBuilder::new(params);
+        for b in items {
+            builder.push(b);
+        }
+        builder.finish()
     }
 
     pub fn position(&self, id: &str) -> Option<usize> {

@@ -28,14 +28,60 @@ fn is_letter_or_number(c: char) -> bool {
     )
 }
 
-fn tokenize(s: &str, digit_steps: bool) -> Vec<String> {
+/// The words of `s` after NFKC, lower case and non-letters/numbers to spaces, joined by
+/// spaces. ASCII text, which NFKC leaves as it is, skips normalization.
+fn spaced(s: &str) -> String {
+    if s.is_ascii() {
+        return s
+            .bytes()
+            .map(|b| {
+                if b.is_ascii_alphanumeric() {
+                    char::from(b.to_ascii_lowercase())
+                } else {
+                    ' '
+                }
+            })
+            .collect();
+    }
+    spaced_unicode(s)
+}
+
+/// `spaced` for any text: NFKC, then Unicode's lower case and categories.
+fn spaced_unicode(s: &str) -> String {
     let normalized: String = s.nfkc().collect();
-    let lowered = normalized.to_lowercase();
-    let spaced: String = lowered
+    normalized
+        .to_lowercase()
         .chars()
         .map(|c| if is_letter_or_number(c) { c } else { ' ' })
-        .collect();
-    spaced
+        .collect()
+}
+
+/// Words stemmed so far on this thread, so that a word is stemmed once however many strings
+/// hold it (Snowball is the costly part of tokenizing). Cleared when full, so that a client
+/// sending endless new words costs at most `STEMS_HELD` entries a thread.
+const STEMS_HELD: usize = 4_096;
+
+thread_local! {
+    static STEMS: std::cell::RefCell<FxHashMap<Box<str>, Box<str>>> =
+        std::cell::RefCell::new(FxHashMap::default());
+}
+
+fn stem(word: &str) -> String {
+    STEMS.with_borrow_mut(|stems| {
+        if let Some(s) = stems.get(word) {
+            return s.to_string();
+        }
+        let stemmed = STEMMER.stem(word).into_owned();
+        if stems.len() >= STEMS_HELD {
+            stems.clear();
+        }
+        stems.insert(word.into(), stemmed.as_str().into());
+        stemmed
+    })
+}
+
+fn tokenize(s: &str, digit_steps: bool) -> Vec<String> {
+    spaced(s)
         .split_whitespace()
         .filter_map(|token| {
             let token = if digit_steps {
@@ -49,7 +95,7 @@ fn tokenize(s: &str, digit_steps: bool) -> Vec<String> {
             if STOP_WORDS.contains(&token) {
                 return None;
             }
-            Some(STEMMER.stem(token).into_owned())
+            Some(stem(token))
         })
         .collect()
 }
@@ -374,6 +420,34 @@ mod tests {
         assert!(tokens("\u{0301}").is_empty());
         assert!(tokens("\u{1c}").is_empty());
         assert_eq!(key("3d printer"), "3d printer");
+    }
+
+    #[test]
+    fn ascii_takes_the_short_path_to_the_same_words() {
+        let every: String = (0u8..128).map(char::from).collect();
+        for s in [
+            every.as_str(),
+            "The Drawer_Handle-2 at 2.5 s",
+            "\t\u{1c}KETTLE",
+        ] {
+            assert!(s.is_ascii());
+            assert_eq!(spaced(s), spaced_unicode(s));
+        }
+    }
+
+    #[test]
+    fn stemming_from_the_memo_is_stemming() {
+        for word in ["handles", "glowing", "opened", "kettle"] {
+            let fresh = STEMMER.stem(word).into_owned();
+            assert_eq!(stem(word), fresh);
+            assert_eq!(stem(word), fresh, "the second time, from the memo");
+        }
+        // Past its bound the memo starts again, and stems stay right.
+        for i in 0..STEMS_HELD + 10 {
+            stem(&format!("word{i}s"));
+        }
+        assert!(STEMS.with_borrow(|m| m.len()) <= STEMS_HELD);
+        assert_eq!(stem("handles"), "handl");
     }
 
     #[test]
