@@ -8,7 +8,7 @@ use crate::config::Config;
 use crate::domain::Split;
 use crate::error::{Error, Result};
 use crate::metrics::{ScoringSet, ScoringSetBuilder};
-use crate::store::{Store, StoredItem};
+use crate::store::Store;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -142,20 +142,10 @@ impl Service {
         if let Some(set) = sets.get(&version.pk) {
             return Ok(set.clone());
         }
-        // Rows go a page at a time to a blocking task that parses and prepares them, so that
+        // A page of rows at a time is parsed and prepared on a blocking thread, so that
         // neither every row nor every parsed item is ever held, only the set being built.
         const PAGE: i64 = 512;
-        let (tx, mut rx) = tokio::sync::mpsc::channel::<Vec<(i64, StoredItem)>>(2);
-        let params = self.inner.config.metrics.clone();
-        let build = tokio::task::spawn_blocking(move || -> Result<ScoringSet> {
-            let mut builder = ScoringSetBuilder::new(params);
-            while let Some(page) = rx.blocking_recv() {
-                for (_, row) in page {
-                    builder.push(&row.parse()?);
-                }
-            }
-            Ok(builder.finish())
-        });
+        let mut builder = ScoringSetBuilder::new(self.inner.config.metrics.clone());
         let mut after = -1;
         loop {
             let page = self
@@ -165,12 +155,16 @@ impl Service {
                 .await?;
             let Some(&(last, _)) = page.last() else { break };
             after = last;
-            if tx.send(page).await.is_err() {
-                break; // the builder failed: its error is below
-            }
+            builder = tokio::task::spawn_blocking(move || -> Result<ScoringSetBuilder> {
+                for (_, row) in page {
+                    builder.push(&row.parse()?);
+                }
+                Ok(builder)
+            })
+            .await
+            .map_err(Error::internal)??;
         }
-        drop(tx);
-        let set = build.await.map_err(Error::internal)??;
+        let set = builder.finish();
         let set = Arc::new(set);
         sets.insert(version.pk, set.clone());
         Ok(set)
