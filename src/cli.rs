@@ -9,7 +9,7 @@ use crate::error::Error;
 use crate::metrics::{self, ScoringSet};
 use crate::report;
 use crate::service::{BoardFilter, Service};
-use crate::store::Store;
+use crate::store::{Location, Store};
 use crate::submission;
 use clap::{Parser, Subcommand};
 use std::collections::HashMap;
@@ -306,8 +306,13 @@ fn writer_lock(config: &Config) -> Result<std::fs::File, Failure> {
     }
 }
 
+/// The database the configuration names (`database.url`, else `database.path`).
+fn location(config: &Config) -> Result<Location, Failure> {
+    config.database.location().map_err(Failure::Failed)
+}
+
 async fn open_service(config: &Config) -> Result<Service, Failure> {
-    let store = Store::open(Path::new(&config.database.path)).await?;
+    let store = Store::connect(&location(config)?).await?;
     Ok(Service::new(store, config.clone()))
 }
 
@@ -343,21 +348,27 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         Command::Team(TeamCommand::Create { name }) => {
             // Named, with whether it is new: run in another folder, the command used to make a
             // database of its own in silence and print a token the server then refused.
-            let db = Path::new(&config.database.path);
-            let existed = db.exists();
+            let (shown, existed) = match location(&config)? {
+                Location::Sqlite(db) => (
+                    std::path::absolute(&db)
+                        .unwrap_or_else(|_| db.clone())
+                        .display()
+                        .to_string(),
+                    db.exists(),
+                ),
+                postgres @ Location::Postgres(_) => (postgres.shown(), true),
+            };
             let service = open_service(&config).await?;
             let (_, token) = service.create_team(&name).await?;
-            let shown = std::path::absolute(db).unwrap_or_else(|_| db.to_path_buf());
             println!("{token}");
             eprintln!(
-                "team `{name}` created in {}; keep the token above, it is not shown again",
-                shown.display()
+                "team `{name}` created in {shown}; keep the token above, it is not shown again"
             );
             if !existed {
                 eprintln!(
                     "note: {} did not exist and was made now: a server on another database \
                      will not know this team (set database.path, or run where the server runs)",
-                    shown.display()
+                    shown
                 );
             }
             Ok(())
@@ -572,10 +583,11 @@ fn prompt(
 async fn serve(config: Config) -> Result<(), Failure> {
     crate::server::init_tracing(&config.log);
     // One writing server per database file, held until this process ends (however it ends).
-    let _writer = if config.server.read_only {
-        None
-    } else {
-        Some(writer_lock(&config)?)
+    // On PostgreSQL any number of servers write: the rules live in its transactions.
+    let database = location(&config)?;
+    let _writer = match &database {
+        Location::Sqlite(_) if !config.server.read_only => Some(writer_lock(&config)?),
+        Location::Sqlite(_) | Location::Postgres(_) => None,
     };
     let service = open_service(&config).await?;
     let listener = tokio::net::TcpListener::bind(&config.server.http_addr)
@@ -594,7 +606,7 @@ async fn serve(config: Config) -> Result<(), Failure> {
     let grpc_addr = grpc
         .local_addr()
         .map_err(|e| Failure::Failed(e.to_string()))?;
-    tracing::info!(%addr, %grpc_addr, database = %config.database.path, "listening");
+    tracing::info!(%addr, %grpc_addr, database = %database.shown(), "listening");
     // Scripts read these two lines for the addresses (port 0 picks free ones); a closed
     // standard output must not stop the server.
     {
@@ -617,7 +629,7 @@ async fn serve(config: Config) -> Result<(), Failure> {
         if loader.demo_pending().await.unwrap_or(false) {
             eprintln!(
                 "loading the built-in demo benchmark into {} (about 10 s the first time)...",
-                loader.config().database.path
+                database.shown()
             );
         }
         match loader.load_demo_if_empty().await {

@@ -87,14 +87,29 @@ impl Default for ServerConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DatabaseConfig {
-    /// The SQLite file.
+    /// The SQLite file, when `url` is empty.
     pub path: String,
+    /// `sqlite://PATH` or `postgres://USER@HOST/DB`; empty: the SQLite file `path`.
+    pub url: String,
 }
 
 impl Default for DatabaseConfig {
     fn default() -> Self {
         DatabaseConfig {
             path: "chronograph.db".into(),
+            url: String::new(),
+        }
+    }
+}
+
+impl DatabaseConfig {
+    /// The database this configuration names: `url` when set, else the file `path`.
+    pub fn location(&self) -> Result<crate::store::Location, String> {
+        if self.url.is_empty() {
+            Ok(crate::store::Location::Sqlite(self.path.clone().into()))
+        } else {
+            crate::store::Location::parse(&self.url)
+                .map_err(|e| format!("configuration: database.url: {e}"))
         }
     }
 }
@@ -201,6 +216,7 @@ impl Config {
                 self.log.format
             ));
         }
+        self.database.location()?;
         let s = &self.server;
         for (name, value) in [
             ("server.header_timeout_s", s.header_timeout_s),

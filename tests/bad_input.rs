@@ -31,12 +31,7 @@ fn deep(n: usize) -> String {
 }
 
 async fn counts(s: &TestServer) -> Vec<i64> {
-    let pool = sqlx::SqlitePool::connect(&format!(
-        "sqlite://{}",
-        s.dir.path().join("chronograph.db").display()
-    ))
-    .await
-    .unwrap();
+    let pool = s.pool().await;
     let mut out = Vec::new();
     for query in [
         "SELECT count(*) FROM submissions",

@@ -59,6 +59,11 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
         c.quotas.eval_total = 1000;
     })
     .await;
+    if s.on_postgres() {
+        // A PostgreSQL database is backed up with its own tools; tests/postgres.rs checks that
+        // `backup` says so.
+        return;
+    }
     let db = Path::new(&s.service.config().database.path).to_path_buf();
     let media = Path::new(&s.service.config().media.root).to_path_buf();
 

@@ -535,12 +535,7 @@ async fn eval_quotas_per_day_and_in_all() {
     assert_eq!(s.post(&path, Some(&b), &body).await.0, 201);
 
     // The day turns (UTC): yesterday's submissions no longer count against today.
-    let pool = sqlx::SqlitePool::connect(&format!(
-        "sqlite://{}",
-        s.dir.path().join("chronograph.db").display()
-    ))
-    .await
-    .unwrap();
+    let pool = s.pool().await;
     sqlx::query("UPDATE submissions SET created_at = '2000-01-01T00:00:00Z'")
         .execute(&pool)
         .await
@@ -994,12 +989,7 @@ async fn the_cached_leaderboard_follows_changes_made_by_other_processes() {
     let (_, board) = s.get(&format!("{B}/leaderboard")).await;
     assert_eq!(board["rows"].as_array().unwrap().len(), 1);
     // Another connection (as `chronograph rescore` or an operator would) changes the store.
-    let pool = sqlx::SqlitePool::connect(&format!(
-        "sqlite://{}",
-        s.dir.path().join("chronograph.db").display()
-    ))
-    .await
-    .unwrap();
+    let pool = s.pool().await;
     sqlx::query("UPDATE submissions SET public = 0")
         .execute(&pool)
         .await

@@ -168,6 +168,10 @@ async fn a_change_to_a_submission_lands_whole_or_not_at_all() {
 
     // The last write of the change fails (a trigger of the test refuses the entry flag), after
     // the visibility and the name were written in the same request.
+    if s.on_postgres() {
+        // The injected failure is a SQLite trigger.
+        return;
+    }
     let db = s.dir.path().join("chronograph.db");
     let options = sqlx::sqlite::SqliteConnectOptions::new().filename(&db);
     let pool = sqlx::SqlitePool::connect_with(options).await.unwrap();

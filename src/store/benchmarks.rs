@@ -41,7 +41,7 @@ pub struct ItemRow {
     pub truth: Option<Value>,
 }
 
-fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
+fn version_of(row: &sqlx::any::AnyRow) -> BenchmarkVersion {
     BenchmarkVersion {
         pk: row.get("pk"),
         benchmark: row.get("benchmark"),
@@ -50,7 +50,7 @@ fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
         description: row.get("description"),
         metrics: row.get("metrics"),
         imported_at: row.get("imported_at"),
-        current: row.get("current"),
+        current: row.get::<i64, _>("current") != 0,
     }
 }
 
@@ -58,7 +58,8 @@ fn version_of(row: &sqlx::sqlite::SqliteRow) -> BenchmarkVersion {
 macro_rules! versions {
     ($rest:literal) => {
         concat!(
-            "SELECT v.*, c.version_pk IS NOT NULL AS current FROM benchmark_versions v \
+            "SELECT v.*, CASE WHEN c.version_pk IS NULL THEN 0 ELSE 1 END AS current \
+             FROM benchmark_versions v \
              LEFT JOIN current_versions c ON c.version_pk = v.pk ",
             $rest
         )
@@ -87,7 +88,7 @@ fn truth_column(truth_for: &[Split]) -> String {
     format!("CASE WHEN split IN ({}) THEN truth END", splits.join(", "))
 }
 
-fn item_row(r: &sqlx::sqlite::SqliteRow) -> Result<ItemRow> {
+fn item_row(r: &sqlx::any::AnyRow) -> Result<ItemRow> {
     Ok(ItemRow {
         pos: r.get("pos"),
         split: parse(r.get("split"))?,
@@ -146,10 +147,7 @@ pub fn split_item(b: &BenchItem) -> Result<(Value, Value)> {
 /// Refuses a version in which a sample or item that is eval in another version of the benchmark
 /// is open (sft or rl), or the other way round: every version is reachable (`?version=`), so
 /// the open one would serve the other's eval answers, and its rewards would score them.
-async fn check_splits_across_versions(
-    tx: &mut sqlx::SqliteConnection,
-    bundle: &Bundle,
-) -> Result<()> {
+async fn check_splits_across_versions(tx: &mut sqlx::AnyConnection, bundle: &Bundle) -> Result<()> {
     let mut errors = Vec::new();
     let mut total = 0usize;
     let tables = [
@@ -174,11 +172,11 @@ async fn check_splits_across_versions(
         let sql = match table {
             "samples" => {
                 "SELECT t.id, t.split, v.version FROM samples t JOIN benchmark_versions v \
-                 ON v.pk = t.version_pk WHERE v.benchmark = ?"
+                 ON v.pk = t.version_pk WHERE v.benchmark = $1"
             }
             _ => {
                 "SELECT t.id, t.split, v.version FROM items t JOIN benchmark_versions v \
-                 ON v.pk = t.version_pk WHERE v.benchmark = ?"
+                 ON v.pk = t.version_pk WHERE v.benchmark = $1"
             }
         };
         let rows: Vec<(String, String, String)> = sqlx::query_as(sql)
@@ -241,9 +239,11 @@ impl Store {
         // IMMEDIATE: the write lock is taken first and waited for (busy timeout), so an import
         // beside a busy server waits its turn instead of failing on a read-then-write upgrade,
         // and of two imports of one version the second sees the first's and answers 409.
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        // On PostgreSQL, imports from several servers take turns by an advisory lock.
+        let mut tx = self.begin_immediate().await?;
+        super::advisory_locks(&mut tx, self.dialect, [super::IMPORT_LOCK]).await?;
         let exists =
-            sqlx::query("SELECT 1 FROM benchmark_versions WHERE benchmark = ? AND version = ?")
+            sqlx::query("SELECT 1 FROM benchmark_versions WHERE benchmark = $1 AND version = $2")
                 .bind(&info.id)
                 .bind(&info.version)
                 .fetch_optional(&mut *tx)
@@ -257,7 +257,7 @@ impl Store {
         check_splits_across_versions(&mut tx, bundle).await?;
         let pk: i64 = sqlx::query(
             "INSERT INTO benchmark_versions (benchmark, version, name, description, metrics, imported_at)
-             VALUES (?, ?, ?, ?, ?, ?) RETURNING pk",
+             VALUES ($1, $2, $3, $4, $5, $6) RETURNING pk",
         )
         .bind(&info.id)
         .bind(&info.version)
@@ -271,7 +271,7 @@ impl Store {
         for s in &bundle.samples {
             let mut public = serde_json::to_value(s).map_err(Error::internal)?;
             let graph = public.as_object_mut().and_then(|o| o.remove("graph"));
-            sqlx::query("INSERT INTO samples (version_pk, id, split, domain, horizon, public, truth) VALUES (?, ?, ?, ?, ?, ?, ?)")
+            sqlx::query("INSERT INTO samples (version_pk, id, split, domain, horizon, public, truth) VALUES ($1, $2, $3, $4, $5, $6, $7)")
                 .bind(pk)
                 .bind(&s.id)
                 .bind(s.split.as_str())
@@ -286,7 +286,7 @@ impl Store {
             let (public, truth) = split_item(b)?;
             sqlx::query(
                 "INSERT INTO items (version_pk, pos, id, sample, split, setting, category, domain, horizon, public, truth)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11)",
             )
             .bind(pk)
             .bind(pos as i64)
@@ -304,7 +304,7 @@ impl Store {
         }
         for m in media {
             sqlx::query(
-                "INSERT INTO media (version_pk, path, stored_as, bytes, digest) VALUES (?, ?, ?, ?, ?)",
+                "INSERT INTO media (version_pk, path, stored_as, bytes, digest) VALUES ($1, $2, $3, $4, $5)",
             )
             .bind(pk)
             .bind(&m.path)
@@ -316,7 +316,7 @@ impl Store {
         }
         // The first version of an id is current at once; a later one waits for `promote`.
         sqlx::query(
-            "INSERT INTO current_versions (benchmark, version_pk, since) VALUES (?, ?, ?)
+            "INSERT INTO current_versions (benchmark, version_pk, since) VALUES ($1, $2, $3)
              ON CONFLICT (benchmark) DO NOTHING",
         )
         .bind(&info.id)
@@ -324,7 +324,7 @@ impl Store {
         .bind(now())
         .execute(&mut *tx)
         .await?;
-        let version = sqlx::query(versions!("WHERE v.pk = ?"))
+        let version = sqlx::query(versions!("WHERE v.pk = $1"))
             .bind(pk)
             .fetch_one(&mut *tx)
             .await?;
@@ -364,20 +364,21 @@ impl Store {
     /// Whether any stored media file is kept under `prefix/`.
     pub async fn media_prefix_used(&self, prefix: &str) -> Result<bool> {
         let under = format!("{prefix}/");
-        let (used,): (bool,) =
-            sqlx::query_as("SELECT EXISTS (SELECT 1 FROM media WHERE substr(stored_as, 1, ?) = ?)")
-                .bind(under.chars().count() as i64)
-                .bind(&under)
-                .fetch_one(&self.pool)
-                .await?;
-        Ok(used)
+        let (used,): (i64,) = sqlx::query_as(
+            "SELECT COUNT(*) FROM (SELECT 1 FROM media \
+             WHERE substr(stored_as, 1, length($1)) = $1 LIMIT 1) AS m",
+        )
+        .bind(&under)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok(used > 0)
     }
 
     /// Makes a version the one served to requests that name none; returns it.
     pub async fn promote(&self, benchmark: &str, version: &str) -> Result<BenchmarkVersion> {
         let target = self.version(benchmark, Some(version)).await?;
         sqlx::query(
-            "INSERT INTO current_versions (benchmark, version_pk, since) VALUES (?, ?, ?)
+            "INSERT INTO current_versions (benchmark, version_pk, since) VALUES ($1, $2, $3)
              ON CONFLICT (benchmark) DO UPDATE SET version_pk = excluded.version_pk, since = excluded.since",
         )
         .bind(benchmark)
@@ -396,7 +397,7 @@ impl Store {
     ) -> Result<BenchmarkVersion> {
         let row = match version {
             Some(v) => {
-                sqlx::query(versions!("WHERE v.benchmark = ? AND v.version = ?"))
+                sqlx::query(versions!("WHERE v.benchmark = $1 AND v.version = $2"))
                     .bind(benchmark)
                     .bind(v)
                     .fetch_optional(&self.pool)
@@ -405,7 +406,7 @@ impl Store {
             None => {
                 // The current one; were none marked, the newest.
                 sqlx::query(versions!(
-                    "WHERE v.benchmark = ? ORDER BY current DESC, v.pk DESC LIMIT 1"
+                    "WHERE v.benchmark = $1 ORDER BY current DESC, v.pk DESC LIMIT 1"
                 ))
                 .bind(benchmark)
                 .fetch_optional(&self.pool)
@@ -420,7 +421,7 @@ impl Store {
 
     /// A version by its key.
     pub async fn version_by_pk(&self, pk: i64) -> Result<BenchmarkVersion> {
-        let row = sqlx::query(versions!("WHERE v.pk = ?"))
+        let row = sqlx::query(versions!("WHERE v.pk = $1"))
             .bind(pk)
             .fetch_one(&self.pool)
             .await?;
@@ -430,7 +431,7 @@ impl Store {
     /// Item counts per split of a version.
     pub async fn split_counts(&self, version_pk: i64) -> Result<BTreeMap<Split, u64>> {
         let rows = sqlx::query(
-            "SELECT split, COUNT(*) AS n FROM items WHERE version_pk = ? GROUP BY split",
+            "SELECT split, COUNT(*) AS n FROM items WHERE version_pk = $1 GROUP BY split",
         )
         .bind(version_pk)
         .fetch_all(&self.pool)
@@ -457,7 +458,7 @@ impl Store {
     ) -> Result<Vec<(i64, StoredItem)>> {
         let rows = sqlx::query_as::<_, (i64, String, String, String, String, String)>(
             "SELECT pos, split, domain, horizon, public, truth FROM items \
-             WHERE version_pk = ? AND pos > ? ORDER BY pos LIMIT ?",
+             WHERE version_pk = $1 AND pos > $2 ORDER BY pos LIMIT $3",
         )
         .bind(version_pk)
         .bind(after)
@@ -489,7 +490,7 @@ impl Store {
         truth_for: &[Split],
     ) -> Result<Vec<ItemRow>> {
         let mut sql = format!(
-            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = ? AND pos > ?",
+            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = $1 AND pos > $2",
             truth_column(truth_for)
         );
         let conditions = [
@@ -499,12 +500,14 @@ impl Store {
             ("domain", filter.domain.map(Domain::as_str)),
             ("horizon", filter.horizon.map(Horizon::as_str)),
         ];
+        let mut bound = 2;
         for (column, value) in &conditions {
             if value.is_some() {
-                sql.push_str(&format!(" AND {column} = ?"));
+                bound += 1;
+                sql.push_str(&format!(" AND {column} = ${bound}"));
             }
         }
-        sql.push_str(" ORDER BY pos LIMIT ?");
+        sql.push_str(&format!(" ORDER BY pos LIMIT ${}", bound + 1));
         // Safe: the statement is built from fixed fragments (column names and the closed split
         // vocabulary); every value is bound.
         let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
@@ -522,7 +525,7 @@ impl Store {
     /// One item by id; truth only if its split is in `truth_for`.
     pub async fn item(&self, version_pk: i64, id: &str, truth_for: &[Split]) -> Result<ItemRow> {
         let sql = format!(
-            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = ? AND id = ?",
+            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = $1 AND id = $2",
             truth_column(truth_for)
         );
         // Safe: fixed fragments only (see `truth_column`); the values are bound.
@@ -543,16 +546,26 @@ impl Store {
     /// The media files of a version that an item lists (its frames or its image): the only
     /// ones the server serves.
     pub async fn listed_media(&self, version_pk: i64) -> Result<Vec<ListedMedia>> {
-        let rows: Vec<(String, String, Option<String>)> = sqlx::query_as(
-            "SELECT path, stored_as, digest FROM media WHERE version_pk = ?1 AND path IN (
-                 SELECT f.value FROM items, json_each(items.public, '$.input.frames') AS f
-                 WHERE items.version_pk = ?1
-                 UNION
-                 SELECT json_extract(public, '$.input.image') FROM items WHERE version_pk = ?1)",
-        )
-        .bind(version_pk)
-        .fetch_all(&self.pool)
-        .await?;
+        let sql = match self.dialect {
+            super::Dialect::Sqlite => {
+                "SELECT path, stored_as, digest FROM media WHERE version_pk = $1 AND path IN (
+                     SELECT f.value FROM items, json_each(items.public, '$.input.frames') AS f
+                     WHERE items.version_pk = $1
+                     UNION
+                     SELECT json_extract(public, '$.input.image') FROM items WHERE version_pk = $1)"
+            }
+            super::Dialect::Postgres => {
+                "SELECT path, stored_as, digest FROM media WHERE version_pk = $1 AND path IN (
+                     SELECT jsonb_array_elements_text(public::jsonb->'input'->'frames')
+                     FROM items WHERE version_pk = $1
+                     UNION
+                     SELECT public::jsonb->'input'->>'image' FROM items WHERE version_pk = $1)"
+            }
+        };
+        let rows: Vec<(String, String, Option<String>)> = sqlx::query_as(sql)
+            .bind(version_pk)
+            .fetch_all(&self.pool)
+            .await?;
         Ok(rows
             .into_iter()
             .map(|(path, stored_as, digest)| ListedMedia {
@@ -565,7 +578,7 @@ impl Store {
 
     /// Records the content digest of a media file imported before digests were kept.
     pub async fn set_media_digest(&self, version_pk: i64, path: &str, digest: &str) -> Result<()> {
-        sqlx::query("UPDATE media SET digest = ? WHERE version_pk = ? AND path = ?")
+        sqlx::query("UPDATE media SET digest = $1 WHERE version_pk = $2 AND path = $3")
             .bind(digest)
             .bind(version_pk)
             .bind(path)

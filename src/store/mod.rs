@@ -1,6 +1,9 @@
-//! The store: one SQLite file through sqlx (WAL, foreign keys on, a busy timeout), its schema
-//! only ever changed by `migrations/`. Every query of the project is here. Ground truth is kept
-//! in `truth` columns that the public queries never select.
+//! The store: one SQLite file (WAL, foreign keys on, a busy timeout) or one PostgreSQL
+//! database, through sqlx's `Any` driver, so that every query is written once, with `$N`
+//! placeholders, which both accept. What differs between the two (how a writer takes its
+//! lock, JSON paths, backups, the migrations) is in `Dialect`. The schema only ever changes by
+//! `migrations/` (SQLite) and `migrations/postgres/`. Every query of the project is here.
+//! Ground truth is kept in `truth` columns that the public queries never select.
 
 mod benchmarks;
 pub mod packed;
@@ -16,63 +19,179 @@ pub use submissions::{
 pub use teams::{Scope, Team};
 
 use crate::error::{Error, Result};
-use sqlx::sqlite::{
-    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
-};
+use sqlx::AnyPool;
+use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
+use sqlx::{Any, Executor, Transaction};
 use std::path::Path;
 use std::str::FromStr;
-use std::time::Duration;
 
-static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+static SQLITE_MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+static POSTGRES_MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/postgres");
+
+/// Which database the store is on, for the few statements that differ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dialect {
+    Sqlite,
+    Postgres,
+}
+
+/// Where a store is: a SQLite file, or a PostgreSQL database by its URL.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Location {
+    Sqlite(std::path::PathBuf),
+    Postgres(String),
+}
+
+impl Location {
+    /// `sqlite://PATH` or a bare path is a SQLite file; `postgres://…` or `postgresql://…` a
+    /// PostgreSQL database.
+    pub fn parse(url: &str) -> Result<Location> {
+        if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            Ok(Location::Postgres(url.to_string()))
+        } else if let Some(path) = url.strip_prefix("sqlite://") {
+            Ok(Location::Sqlite(path.into()))
+        } else if url.contains("://") {
+            Err(Error::BadRequest(format!(
+                "database `{}`: not a sqlite:// or postgres:// URL",
+                redact(url)
+            )))
+        } else {
+            Ok(Location::Sqlite(url.into()))
+        }
+    }
+
+    /// How the location may be shown in a log or an error: a PostgreSQL URL without its
+    /// password.
+    pub fn shown(&self) -> String {
+        match self {
+            Location::Sqlite(path) => path.display().to_string(),
+            Location::Postgres(url) => redact(url),
+        }
+    }
+}
+
+/// A database URL without the password it may carry.
+fn redact(url: &str) -> String {
+    match (url.find("://"), url.rfind('@')) {
+        (Some(scheme), Some(at)) if at > scheme => {
+            let userinfo = &url[scheme + 3..at];
+            let user = userinfo.split(':').next().unwrap_or("");
+            if userinfo.contains(':') {
+                format!("{}{user}:***{}", &url[..scheme + 3], &url[at..])
+            } else {
+                url.to_string()
+            }
+        }
+        _ => url.to_string(),
+    }
+}
+
+/// The PostgreSQL advisory lock key that serializes imports across servers (team keys, taken
+/// by the submission writer, are team pks, all positive).
+const IMPORT_LOCK: i64 = -1;
 
 /// The database, shared by every request and command.
 #[derive(Clone, Debug)]
 pub struct Store {
-    pool: SqlitePool,
+    pool: AnyPool,
+    dialect: Dialect,
     /// The one task that writes submissions, in groups (`submissions::Writer`).
     writer: submissions::Writer,
 }
 
 impl Store {
-    /// Opens (creating if need be) the database file and brings its schema up to date.
+    /// Opens (creating if need be) the SQLite database file and brings its schema up to date.
     pub async fn open(path: &Path) -> Result<Store> {
-        let options = SqliteConnectOptions::from_str(&format!("sqlite://{}", path.display()))
-            .map_err(Error::internal)?
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            // FULL: a commit is on disk before the reply that acknowledges it.
-            .synchronous(SqliteSynchronous::Full)
-            .foreign_keys(true)
-            .busy_timeout(Duration::from_secs(10));
-        let pool = SqlitePoolOptions::new()
-            .max_connections(8)
-            .connect_with(options)
-            .await
-            .map_err(|e| {
-                Error::internal(format!("cannot open the database {}: {e}", path.display()))
-            })?;
-        // Two processes opening one new database at once (two imports, a command beside a
-        // starting server) would both run the migrations, and the second fail on a table the
-        // first created: they take turns by a lock file beside the database. Where it cannot
-        // be made (a replica's read-only folder), nothing migrates there anyway.
-        let lock = migration_lock(path).await?;
-        MIGRATOR.run(&pool).await?;
-        let store = Store {
-            writer: submissions::Writer::spawn(pool.clone()),
-            pool,
-        };
-        let converted = store.convert_legacy().await?;
-        if converted > 0 {
-            tracing::info!(
-                converted,
-                "stored submissions converted to the packed form (migration 0008)"
-            );
-        }
-        drop(lock);
-        Ok(store)
+        Store::connect(&Location::Sqlite(path.to_path_buf())).await
     }
 
-    /// Whether the database answers.
+    /// Opens the store at `location` (creating a SQLite file if need be) and brings its schema
+    /// up to date.
+    pub async fn connect(location: &Location) -> Result<Store> {
+        sqlx::any::install_default_drivers();
+        let cannot = |e: sqlx::Error| {
+            Error::internal(format!(
+                "cannot open the database {}: {e}",
+                location.shown()
+            ))
+        };
+        match location {
+            Location::Sqlite(path) => {
+                let options =
+                    AnyConnectOptions::from_str(&format!("sqlite://{}?mode=rwc", path.display()))
+                        .map_err(cannot)?;
+                let pool = AnyPoolOptions::new()
+                    .max_connections(8)
+                    .after_connect(|conn, _| {
+                        Box::pin(async move {
+                            // FULL: a commit is on disk before the reply that acknowledges
+                            // it. The busy timeout comes first, so that a connection opened
+                            // beside a writer waits for it instead of failing.
+                            conn.execute(
+                                "PRAGMA busy_timeout = 10000; PRAGMA journal_mode = WAL; \
+                                 PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;",
+                            )
+                            .await?;
+                            Ok(())
+                        })
+                    })
+                    .connect_with(options)
+                    .await
+                    .map_err(cannot)?;
+                // Two processes opening one new database at once (two imports, a command
+                // beside a starting server) would both run the migrations, and the second
+                // fail on a table the first created: they take turns by a lock file beside
+                // the database. Where it cannot be made (a replica's read-only folder),
+                // nothing migrates there anyway.
+                let lock = migration_lock(path).await?;
+                SQLITE_MIGRATOR.run(&pool).await?;
+                let store = Store {
+                    writer: submissions::Writer::spawn(pool.clone(), Dialect::Sqlite),
+                    pool,
+                    dialect: Dialect::Sqlite,
+                };
+                let converted = store.convert_legacy().await?;
+                if converted > 0 {
+                    tracing::info!(
+                        converted,
+                        "stored submissions converted to the packed form (migration 0008)"
+                    );
+                }
+                drop(lock);
+                Ok(store)
+            }
+            Location::Postgres(url) => {
+                let options = AnyConnectOptions::from_str(url).map_err(cannot)?;
+                let pool = AnyPoolOptions::new()
+                    .max_connections(8)
+                    .connect_with(options)
+                    .await
+                    .map_err(cannot)?;
+                // sqlx's PostgreSQL migrator takes an advisory lock of its own: servers
+                // starting together take turns.
+                POSTGRES_MIGRATOR.run(&pool).await?;
+                Ok(Store {
+                    writer: submissions::Writer::spawn(pool.clone(), Dialect::Postgres),
+                    pool,
+                    dialect: Dialect::Postgres,
+                })
+            }
+        }
+    }
+
+    /// Which database the store is on.
+    pub fn dialect(&self) -> Dialect {
+        self.dialect
+    }
+
+    /// Begins a transaction that writes: on SQLite with `BEGIN IMMEDIATE`, so that it holds
+    /// the write lock from its first read (no read-then-write upgrade that a concurrent writer
+    /// could make fail); on PostgreSQL with `BEGIN`, the callers taking the row or advisory
+    /// locks their rule needs (`lock_teams`, `IMPORT_LOCK`).
+    async fn begin_immediate(&self) -> Result<Transaction<'static, Any>> {
+        begin_immediate(&self.pool, self.dialect).await
+    }
+
     /// Whether the database answers and the submission writer runs.
     pub async fn ping(&self) -> bool {
         self.writer.is_running() && sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
@@ -91,7 +210,14 @@ impl Store {
         let target = path.to_str().ok_or_else(|| {
             Error::BadRequest(format!("the backup path {} is not UTF-8", path.display()))
         })?;
-        sqlx::query("VACUUM INTO ?")
+        if self.dialect == Dialect::Postgres {
+            return Err(Error::BadRequest(
+                "backup copies a SQLite database; back up a PostgreSQL database with its own \
+                 tools (pg_dump, or continuous archiving)"
+                    .into(),
+            ));
+        }
+        sqlx::query("VACUUM INTO $1")
             .bind(target)
             .execute(&self.pool)
             .await
@@ -107,7 +233,7 @@ impl Store {
         split: crate::domain::Split,
     ) -> Result<i64> {
         let value: Option<(i64,)> = sqlx::query_as(
-            "SELECT value FROM board_generations WHERE version_pk = ? AND split = ?",
+            "SELECT value FROM board_generations WHERE version_pk = $1 AND split = $2",
         )
         .bind(version_pk)
         .bind(split.as_str())
@@ -116,8 +242,13 @@ impl Store {
         Ok(value.map_or(0, |(v,)| v))
     }
 
-    /// `PRAGMA integrity_check`: `ok`, or the problems SQLite found.
+    /// `PRAGMA integrity_check`: `ok`, or the problems SQLite found. PostgreSQL checks its
+    /// pages itself (with data checksums, where enabled): `ok` when it answers.
     pub async fn integrity_check(&self) -> Result<String> {
+        if self.dialect == Dialect::Postgres {
+            sqlx::query("SELECT 1").execute(&self.pool).await?;
+            return Ok("ok".into());
+        }
         let rows: Vec<(String,)> = sqlx::query_as("PRAGMA integrity_check")
             .fetch_all(&self.pool)
             .await?;
@@ -131,6 +262,36 @@ impl Store {
     pub async fn close(&self) {
         self.pool.close().await;
     }
+}
+
+/// Begins a writing transaction on `pool` (`Store::begin_immediate`).
+async fn begin_immediate(pool: &AnyPool, dialect: Dialect) -> Result<Transaction<'static, Any>> {
+    Ok(match dialect {
+        Dialect::Sqlite => pool.begin_with("BEGIN IMMEDIATE").await?,
+        Dialect::Postgres => pool.begin().await?,
+    })
+}
+
+/// On PostgreSQL, takes the transaction-scoped advisory lock of each key, in ascending order
+/// (so that two servers' transactions never wait on each other in a cycle); on SQLite, where
+/// `BEGIN IMMEDIATE` holds the one write lock already, nothing.
+async fn advisory_locks(
+    tx: &mut sqlx::AnyConnection,
+    dialect: Dialect,
+    keys: impl IntoIterator<Item = i64>,
+) -> Result<()> {
+    if dialect == Dialect::Sqlite {
+        return Ok(());
+    }
+    let keys: std::collections::BTreeSet<i64> = keys.into_iter().collect();
+    for key in keys {
+        // The function returns void, which sqlx's Any driver does not decode: select a number.
+        sqlx::query("SELECT 1 FROM (SELECT pg_advisory_xact_lock($1)) AS l")
+            .bind(key)
+            .execute(&mut *tx)
+            .await?;
+    }
+    Ok(())
 }
 
 /// A time as stored: RFC 3339 in UTC, whole seconds (`2026-12-12T21:55:00Z`), so that stored

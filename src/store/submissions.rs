@@ -74,7 +74,7 @@ macro_rules! select {
     };
 }
 
-fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
+fn record_of(r: &sqlx::any::AnyRow) -> Result<SubmissionRecord> {
     let json = |col: &str| -> Result<Value> {
         serde_json::from_str(r.get::<&str, _>(col))
             .map_err(|e| Error::internal(format!("stored {col}: {e}")))
@@ -104,11 +104,11 @@ fn record_of(r: &sqlx::sqlite::SqliteRow) -> Result<SubmissionRecord> {
 /// The submission a team made with an idempotency key (as stored), on the pool or inside the
 /// writer's transaction.
 async fn by_key(
-    db: impl sqlx::SqliteExecutor<'_>,
+    db: impl sqlx::AnyExecutor<'_>,
     team_pk: i64,
     key: &str,
 ) -> Result<Option<SubmissionRecord>> {
-    sqlx::query(select!("WHERE s.team_pk = ? AND s.idempotency_key = ?"))
+    sqlx::query(select!("WHERE s.team_pk = $1 AND s.idempotency_key = $2"))
         .bind(team_pk)
         .bind(key)
         .fetch_optional(db)
@@ -120,13 +120,13 @@ async fn by_key(
 /// A team's eval submissions (baselines excluded) since `day_start` and in all: what the quota
 /// counts, before scoring and inside the writer's transaction.
 async fn eval_counts(
-    db: impl sqlx::SqliteExecutor<'_>,
+    db: impl sqlx::AnyExecutor<'_>,
     team_pk: i64,
     day_start: &str,
 ) -> Result<(u64, u64)> {
     let (today, total): (i64, i64) = sqlx::query_as(
-        "SELECT COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions \
-         WHERE team_pk = ? AND split = 'eval' AND baseline = 0",
+        "SELECT COALESCE(SUM(CASE WHEN created_at >= $1 THEN 1 ELSE 0 END), 0), COUNT(*) FROM submissions \
+         WHERE team_pk = $2 AND split = 'eval' AND baseline = 0",
     )
     .bind(day_start)
     .bind(team_pk)
@@ -138,12 +138,12 @@ async fn eval_counts(
 /// The answer digests of a team's eval submissions of a version (those that have them), by
 /// submission id: what the changed-answers rule compares with.
 async fn eval_answer_digests(
-    db: impl sqlx::SqliteExecutor<'_>,
+    db: impl sqlx::AnyExecutor<'_>,
     team_pk: i64,
     version_pk: i64,
 ) -> Result<Vec<(String, Vec<u8>)>> {
     Ok(sqlx::query_as(
-        "SELECT id, answer_digests FROM submissions WHERE team_pk = ? AND version_pk = ? \
+        "SELECT id, answer_digests FROM submissions WHERE team_pk = $1 AND version_pk = $2 \
          AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
     )
     .bind(team_pk)
@@ -195,7 +195,7 @@ impl Store {
         let mut splits = std::collections::HashMap::new();
         // CONVERT_BATCH submissions a transaction: one fsync per batch, not per submission.
         for (done, batch) in pks.chunks(CONVERT_BATCH).enumerate() {
-            let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+            let mut tx = self.begin_immediate().await?;
             for &pk in batch {
                 self.convert_one(&mut tx, pk, &mut splits).await?;
             }
@@ -211,12 +211,12 @@ impl Store {
     /// Converts one submission stored before migration 0008, inside `tx`.
     async fn convert_one(
         &self,
-        tx: &mut sqlx::Transaction<'static, sqlx::Sqlite>,
+        tx: &mut sqlx::Transaction<'static, sqlx::Any>,
         pk: i64,
         splits: &mut std::collections::HashMap<(i64, String), Vec<(i64, String)>>,
     ) -> Result<()> {
         let (id, version_pk, split): (String, i64, String) =
-            sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = ?")
+            sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = $1")
                 .bind(pk)
                 .fetch_one(&mut **tx)
                 .await?;
@@ -226,14 +226,14 @@ impl Store {
             ))
         };
         let records: String = sqlx::query_scalar(
-            "SELECT records FROM submission_predictions WHERE submission_pk = ?",
+            "SELECT records FROM submission_predictions WHERE submission_pk = $1",
         )
         .bind(pk)
         .fetch_optional(&mut **tx)
         .await?
         .ok_or_else(|| fail("it has no predictions".into()))?;
         let rows = sqlx::query(
-            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = ? ORDER BY pos",
+            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = $1 ORDER BY pos",
         )
         .bind(pk)
         .fetch_all(&mut **tx)
@@ -271,18 +271,18 @@ impl Store {
             .await
             .map_err(Error::internal)??;
         sqlx::query(
-            "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES (?, ?, ?)",
+            "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES ($1, $2, $3)",
         )
         .bind(pk)
         .bind(&packed.predictions)
         .bind(&packed.scores)
         .execute(&mut **tx)
         .await?;
-        sqlx::query("DELETE FROM item_scores WHERE submission_pk = ?")
+        sqlx::query("DELETE FROM item_scores WHERE submission_pk = $1")
             .bind(pk)
             .execute(&mut **tx)
             .await?;
-        sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = ?")
+        sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = $1")
             .bind(pk)
             .execute(&mut **tx)
             .await?;
@@ -299,7 +299,7 @@ impl Store {
     }
 
     pub async fn submission(&self, id: &str) -> Result<SubmissionRecord> {
-        sqlx::query(select!("WHERE s.id = ?"))
+        sqlx::query(select!("WHERE s.id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
@@ -311,7 +311,7 @@ impl Store {
     /// A submission's predictions as submitted: one JSON array.
     pub async fn submission_records(&self, submission_pk: i64) -> Result<String> {
         let blob: Vec<u8> =
-            sqlx::query_scalar("SELECT predictions FROM submission_data WHERE submission_pk = ?")
+            sqlx::query_scalar("SELECT predictions FROM submission_data WHERE submission_pk = $1")
                 .bind(submission_pk)
                 .fetch_optional(&self.pool)
                 .await?
@@ -327,7 +327,7 @@ impl Store {
     pub async fn item_scores(&self, submission_pk: i64) -> Result<Vec<StoredScore>> {
         let (version_pk, split, blob): (i64, String, Vec<u8>) = sqlx::query_as(
             "SELECT s.version_pk, s.split, d.scores FROM submissions s \
-             JOIN submission_data d ON d.submission_pk = s.pk WHERE s.pk = ?",
+             JOIN submission_data d ON d.submission_pk = s.pk WHERE s.pk = $1",
         )
         .bind(submission_pk)
         .fetch_optional(&self.pool)
@@ -346,7 +346,7 @@ impl Store {
         split: &str,
     ) -> Result<Vec<(i64, String)>> {
         Ok(sqlx::query_as(
-            "SELECT pos, id FROM items WHERE version_pk = ? AND split = ? ORDER BY pos",
+            "SELECT pos, id FROM items WHERE version_pk = $1 AND split = $2 ORDER BY pos",
         )
         .bind(version_pk)
         .bind(split)
@@ -367,8 +367,8 @@ impl Store {
         day_start: &str,
     ) -> Result<Vec<(Split, u64, u64)>> {
         let rows: Vec<(String, i64, i64)> = sqlx::query_as(
-            "SELECT split, COALESCE(SUM(created_at >= ?), 0), COUNT(*) FROM submissions \
-             WHERE team_pk = ? AND baseline = 0 GROUP BY split",
+            "SELECT split, COALESCE(SUM(CASE WHEN created_at >= $1 THEN 1 ELSE 0 END), 0), COUNT(*) FROM submissions \
+             WHERE team_pk = $2 AND baseline = 0 GROUP BY split",
         )
         .bind(day_start)
         .bind(team_pk)
@@ -397,7 +397,7 @@ impl Store {
         let before_pk = match before {
             None => i64::MAX,
             Some(id) => sqlx::query_scalar::<_, i64>(
-                "SELECT pk FROM submissions WHERE id = ? AND team_pk = ?",
+                "SELECT pk FROM submissions WHERE id = $1 AND team_pk = $2",
             )
             .bind(id)
             .bind(team_pk)
@@ -410,7 +410,7 @@ impl Store {
             })?,
         };
         let rows = sqlx::query(select!(
-            "WHERE s.team_pk = ? AND s.pk < ? ORDER BY s.pk DESC LIMIT ?"
+            "WHERE s.team_pk = $1 AND s.pk < $2 ORDER BY s.pk DESC LIMIT $3"
         ))
         .bind(team_pk)
         .bind(before_pk)
@@ -433,7 +433,7 @@ impl Store {
     /// The submissions a leaderboard may rank: public, not hidden, of one version and split.
     pub async fn board(&self, version_pk: i64, split: Split) -> Result<Vec<SubmissionRecord>> {
         let rows = sqlx::query(select!(
-            "WHERE s.version_pk = ? AND s.split = ? AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"
+            "WHERE s.version_pk = $1 AND s.split = $2 AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"
         ))
         .bind(version_pk)
         .bind(split.as_str())
@@ -450,15 +450,15 @@ impl Store {
         hidden: Option<bool>,
     ) -> Result<()> {
         if let Some(b) = baseline {
-            sqlx::query("UPDATE submissions SET baseline = ? WHERE pk = ?")
-                .bind(b)
+            sqlx::query("UPDATE submissions SET baseline = $1 WHERE pk = $2")
+                .bind(i64::from(b))
                 .bind(pk)
                 .execute(&self.pool)
                 .await?;
         }
         if let Some(h) = hidden {
-            sqlx::query("UPDATE submissions SET hidden = ? WHERE pk = ?")
-                .bind(h)
+            sqlx::query("UPDATE submissions SET hidden = $1 WHERE pk = $2")
+                .bind(i64::from(h))
                 .bind(pk)
                 .execute(&self.pool)
                 .await?;
@@ -499,18 +499,20 @@ impl Store {
     ) -> Result<()> {
         let blob = packed::pack_scores(scores)?;
         let mut tx = self.pool.begin().await?;
-        sqlx::query("UPDATE submission_data SET scores = ? WHERE submission_pk = ?")
+        sqlx::query("UPDATE submission_data SET scores = $1 WHERE submission_pk = $2")
             .bind(blob)
             .bind(pk)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("UPDATE submissions SET fingerprint = ?, row = ?, metrics = ? WHERE pk = ?")
-            .bind(fingerprint)
-            .bind(serde_json::to_string(row).map_err(Error::internal)?)
-            .bind(crate::metrics::METRICS_VERSION)
-            .bind(pk)
-            .execute(&mut *tx)
-            .await?;
+        sqlx::query(
+            "UPDATE submissions SET fingerprint = $1, row = $2, metrics = $3 WHERE pk = $4",
+        )
+        .bind(fingerprint)
+        .bind(serde_json::to_string(row).map_err(Error::internal)?)
+        .bind(crate::metrics::METRICS_VERSION)
+        .bind(pk)
+        .execute(&mut *tx)
+        .await?;
         tx.commit().await?;
         Ok(())
     }
@@ -519,28 +521,39 @@ impl Store {
 /// One use case's reads and writes in one transaction (`Store::begin_write`): a submission's
 /// changes by its owner (PATCH) are read, checked and written under one write lock, so that
 /// they land together or not at all and no other writer comes between the check and the write.
-pub struct WriteTx(sqlx::Transaction<'static, sqlx::Sqlite>);
+pub struct WriteTx {
+    tx: sqlx::Transaction<'static, sqlx::Any>,
+    dialect: super::Dialect,
+}
 
 impl Store {
-    /// Begins a write transaction with `BEGIN IMMEDIATE`: it holds the write lock from its first
-    /// read (no read-then-write upgrade that a concurrent writer could make fail).
+    /// Begins a write transaction (`Store::begin_immediate`): on SQLite it holds the write
+    /// lock from its first read; on PostgreSQL `WriteTx::submission` locks the row it reads.
     pub async fn begin_write(&self) -> Result<WriteTx> {
-        Ok(WriteTx(self.pool.begin_with("BEGIN IMMEDIATE").await?))
+        Ok(WriteTx {
+            tx: self.begin_immediate().await?,
+            dialect: self.dialect,
+        })
     }
 }
 
 impl WriteTx {
     /// Commits every change made through this transaction.
     pub async fn commit(self) -> Result<()> {
-        self.0.commit().await?;
+        self.tx.commit().await?;
         Ok(())
     }
 
-    /// A submission by id, read inside the transaction.
+    /// A submission by id, read inside the transaction; on PostgreSQL its row stays locked
+    /// until the transaction ends, so that two servers' changes to it take turns.
     pub async fn submission(&mut self, id: &str) -> Result<SubmissionRecord> {
-        sqlx::query(select!("WHERE s.id = ?"))
+        let sql = match self.dialect {
+            super::Dialect::Sqlite => select!("WHERE s.id = $1"),
+            super::Dialect::Postgres => select!("WHERE s.id = $1 FOR UPDATE OF s"),
+        };
+        sqlx::query(sql)
             .bind(id)
-            .fetch_optional(&mut *self.0)
+            .fetch_optional(&mut *self.tx)
             .await?
             .map(|r| record_of(&r))
             .transpose()?
@@ -555,17 +568,17 @@ impl WriteTx {
         model: Option<&ModelInfo>,
     ) -> Result<()> {
         if let Some(p) = public {
-            sqlx::query("UPDATE submissions SET public = ? WHERE pk = ?")
-                .bind(p)
+            sqlx::query("UPDATE submissions SET public = $1 WHERE pk = $2")
+                .bind(i64::from(p))
                 .bind(pk)
-                .execute(&mut *self.0)
+                .execute(&mut *self.tx)
                 .await?;
         }
         if let Some(m) = model {
-            sqlx::query("UPDATE submissions SET model = ? WHERE pk = ?")
+            sqlx::query("UPDATE submissions SET model = $1 WHERE pk = $2")
                 .bind(serde_json::to_string(m).map_err(Error::internal)?)
                 .bind(pk)
-                .execute(&mut *self.0)
+                .execute(&mut *self.tx)
                 .await?;
         }
         Ok(())
@@ -576,21 +589,28 @@ impl WriteTx {
     /// being the entry.
     pub async fn set_entry(&mut self, record: &SubmissionRecord, entry: bool) -> Result<()> {
         if entry {
-            sqlx::query(
-                "UPDATE submissions SET entry = 0 WHERE team_pk = ? AND version_pk = ? AND split = ?
-                 AND json_extract(model, '$.name') = ?",
-            )
-            .bind(record.team_pk)
-            .bind(record.version_pk)
-            .bind(record.split.as_str())
-            .bind(&record.model.name)
-            .execute(&mut *self.0)
-            .await?;
+            let sql = match self.dialect {
+                super::Dialect::Sqlite => {
+                    "UPDATE submissions SET entry = 0 WHERE team_pk = $1 AND version_pk = $2 \
+                     AND split = $3 AND json_extract(model, '$.name') = $4"
+                }
+                super::Dialect::Postgres => {
+                    "UPDATE submissions SET entry = 0 WHERE team_pk = $1 AND version_pk = $2 \
+                     AND split = $3 AND model::jsonb->>'name' = $4"
+                }
+            };
+            sqlx::query(sql)
+                .bind(record.team_pk)
+                .bind(record.version_pk)
+                .bind(record.split.as_str())
+                .bind(&record.model.name)
+                .execute(&mut *self.tx)
+                .await?;
         }
-        sqlx::query("UPDATE submissions SET entry = ? WHERE pk = ?")
-            .bind(entry)
+        sqlx::query("UPDATE submissions SET entry = $1 WHERE pk = $2")
+            .bind(i64::from(entry))
             .bind(record.pk)
-            .execute(&mut *self.0)
+            .execute(&mut *self.tx)
             .await?;
         Ok(())
     }

@@ -62,7 +62,7 @@ fn token_hash(token: &str) -> Vec<u8> {
     Sha256::digest(token.as_bytes()).to_vec()
 }
 
-fn team_of(r: &sqlx::sqlite::SqliteRow, scope: Scope) -> Team {
+fn team_of(r: &sqlx::any::AnyRow, scope: Scope) -> Team {
     Team {
         pk: r.get("pk"),
         name: r.get("name"),
@@ -98,7 +98,7 @@ impl Store {
         check_team_name(name)?;
         let token = new_token()?;
         let row = sqlx::query(
-            "INSERT INTO teams (name, token_hash, created_at) VALUES (?, ?, ?) RETURNING *",
+            "INSERT INTO teams (name, token_hash, created_at) VALUES ($1, $2, $3) RETURNING *",
         )
         .bind(name)
         .bind(token_hash(&token))
@@ -124,7 +124,7 @@ impl Store {
     /// Replaces a team's token; the old one stops working at once.
     pub async fn rotate_token(&self, name: &str) -> Result<String> {
         let token = new_token()?;
-        let done = sqlx::query("UPDATE teams SET token_hash = ? WHERE name = ?")
+        let done = sqlx::query("UPDATE teams SET token_hash = $1 WHERE name = $2")
             .bind(token_hash(&token))
             .bind(name)
             .execute(&self.pool)
@@ -146,7 +146,7 @@ impl Store {
         let token = new_token()?;
         let done = sqlx::query(
             "INSERT INTO team_tokens (team_pk, scope, token_hash, created_at)
-             SELECT pk, ?, ?, ? FROM teams WHERE name = ?",
+             SELECT pk, $1, $2, $3 FROM teams WHERE name = $4",
         )
         .bind(scope.as_str())
         .bind(token_hash(&token))
@@ -169,8 +169,8 @@ impl Store {
         keep: &str,
     ) -> Result<u64> {
         let done = sqlx::query(
-            "DELETE FROM team_tokens WHERE scope = ? AND token_hash != ?
-             AND team_pk = (SELECT pk FROM teams WHERE name = ?)",
+            "DELETE FROM team_tokens WHERE scope = $1 AND token_hash != $2
+             AND team_pk = (SELECT pk FROM teams WHERE name = $3)",
         )
         .bind(scope.as_str())
         .bind(token_hash(keep))
@@ -184,10 +184,10 @@ impl Store {
     pub async fn team_by_token(&self, token: &str) -> Result<Option<Team>> {
         let hash = token_hash(token);
         let row = sqlx::query(
-            "SELECT pk, name, created_at, token_hash, 'full' AS scope FROM teams WHERE token_hash = ?1
+            "SELECT pk, name, created_at, token_hash, 'full' AS scope FROM teams WHERE token_hash = $1
              UNION ALL
              SELECT t.pk, t.name, t.created_at, k.token_hash, k.scope
-             FROM team_tokens k JOIN teams t ON t.pk = k.team_pk WHERE k.token_hash = ?1",
+             FROM team_tokens k JOIN teams t ON t.pk = k.team_pk WHERE k.token_hash = $1",
         )
         .bind(&hash)
         .fetch_optional(&self.pool)

@@ -1,5 +1,6 @@
 //! The test helpers of chronograph, shared by its tests, benches and examples (a dev-only
 //! crate, never a dependency of the server): a real server for tests (a temporary SQLite file,
+//! or a new database on the PostgreSQL server that `CHRONOGRAPH_TEST_POSTGRES` names,
 //! a bundle imported through the store, teams with tokens, the HTTP server on port 0, and a
 //! reqwest client), the `chronograph` binary run on a temporary folder, the mixed load of
 //! docs/benchmarks.md (`load`) and the scoring workload (`workload`).
@@ -9,7 +10,7 @@ pub mod workload;
 
 use chronograph::config::Config;
 use chronograph::service::Service;
-use chronograph::store::Store;
+use chronograph::store::{Location, Store};
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -50,8 +51,63 @@ pub fn read_jsonl(path: &Path) -> Vec<Value> {
         .collect()
 }
 
+/// The PostgreSQL server the tests run on instead of SQLite files, when set:
+/// `CHRONOGRAPH_TEST_POSTGRES=postgres://USER@HOST:PORT` (`.ci/test` starts one and sets it).
+pub const POSTGRES_ENV: &str = "CHRONOGRAPH_TEST_POSTGRES";
+
+/// The PostgreSQL server of `POSTGRES_ENV`, if the tests run on one.
+pub fn test_postgres() -> Option<String> {
+    std::env::var(POSTGRES_ENV)
+        .ok()
+        .filter(|s| !s.is_empty())
+        .map(|s| s.trim_end_matches('/').to_string())
+}
+
+/// A new, empty database on the PostgreSQL server `server` (`postgres://USER@HOST:PORT`);
+/// returns its URL.
+pub async fn new_postgres_database(server: &str) -> String {
+    use sqlx::Connection;
+    let mut bytes = [0u8; 8];
+    rand::fill(&mut bytes);
+    let name = format!(
+        "t_{}",
+        bytes.iter().map(|b| format!("{b:02x}")).collect::<String>()
+    );
+    let mut admin = sqlx::PgConnection::connect(&format!("{server}/postgres"))
+        .await
+        .unwrap_or_else(|e| panic!("cannot reach the test PostgreSQL at {server}: {e}"));
+    sqlx::raw_sql(sqlx::AssertSqlSafe(format!("CREATE DATABASE {name}")))
+        .execute(&mut admin)
+        .await
+        .unwrap();
+    admin.close().await.unwrap();
+    format!("{server}/{name}")
+}
+
+/// Where a test's store is: a SQLite file in `dir`, or a new PostgreSQL database when the
+/// tests run on one (`POSTGRES_ENV`).
+pub async fn test_location(dir: &Path) -> Location {
+    match test_postgres() {
+        Some(server) => Location::Postgres(new_postgres_database(&server).await),
+        None => Location::Sqlite(dir.join("chronograph.db")),
+    }
+}
+
+/// A pool on a store's database beside the server's own (what an operator or a second
+/// process would use).
+pub async fn connect_pool(location: &Location) -> sqlx::AnyPool {
+    sqlx::any::install_default_drivers();
+    let url = match location {
+        Location::Sqlite(path) => format!("sqlite://{}", path.display()),
+        Location::Postgres(url) => url.clone(),
+    };
+    sqlx::AnyPool::connect(&url).await.unwrap()
+}
+
 pub struct TestServer {
     pub base: String,
+    /// Where its store is (SQLite file or PostgreSQL database).
+    pub database: Location,
     /// The gRPC endpoint, `http://127.0.0.1:PORT`.
     pub grpc: String,
     pub client: reqwest::Client,
@@ -77,12 +133,16 @@ impl TestServer {
             .join("chronograph.db")
             .to_string_lossy()
             .into_owned();
+        if let Location::Postgres(url) = test_location(dir.path()).await {
+            config.database.url = url;
+        }
         config.media.root = dir.path().join("media").to_string_lossy().into_owned();
         config.server.http_addr = "127.0.0.1:0".into();
         // Tests submit one case's predictions many times; tests/security.rs checks the rule.
         config.quotas.eval_min_changed = 0;
         tune(&mut config);
-        let store = Store::open(Path::new(&config.database.path)).await.unwrap();
+        let database = config.database.location().unwrap();
+        let store = Store::connect(&database).await.unwrap();
         for path in bundles {
             let bundle = chronograph::bundle::load(path).unwrap();
             let prefix = format!("{}/{}", bundle.info.id, bundle.info.version);
@@ -116,6 +176,7 @@ impl TestServer {
         ));
         TestServer {
             base,
+            database,
             grpc: grpc_base,
             client: reqwest::Client::new(),
             service,
@@ -124,6 +185,16 @@ impl TestServer {
             stop: Some(stop),
             task: Some(task),
         }
+    }
+
+    /// A pool of its own on the server's database.
+    pub async fn pool(&self) -> sqlx::AnyPool {
+        connect_pool(&self.database).await
+    }
+
+    /// Whether the server's store is PostgreSQL.
+    pub fn on_postgres(&self) -> bool {
+        matches!(self.database, Location::Postgres(_))
     }
 
     pub fn url(&self, path: &str) -> String {

@@ -8,10 +8,11 @@
 //! process on the same file (a second server, `rescore`) cannot write between a check and its
 //! insert.
 
+use super::super::Dialect;
 use super::{NewSubmission, SubmissionRecord, record_of};
 use crate::error::{Error, Result};
+use sqlx::AnyPool;
 use sqlx::Row as _;
-use sqlx::SqlitePool;
 use tokio::sync::{mpsc, oneshot};
 
 /// The most submissions one transaction stores.
@@ -63,9 +64,9 @@ impl std::fmt::Debug for Pending {
 
 impl Writer {
     /// Starts the writer task on `pool`; it ends when every handle is dropped.
-    pub fn spawn(pool: SqlitePool) -> Writer {
+    pub fn spawn(pool: AnyPool, dialect: Dialect) -> Writer {
         let (queue, rx) = mpsc::channel(1024);
-        tokio::spawn(run(pool, rx));
+        tokio::spawn(run(pool, dialect, rx));
         Writer { queue }
     }
 
@@ -91,7 +92,7 @@ impl Writer {
     }
 }
 
-async fn run(pool: SqlitePool, mut rx: mpsc::Receiver<Pending>) {
+async fn run(pool: AnyPool, dialect: Dialect, mut rx: mpsc::Receiver<Pending>) {
     while let Some(first) = rx.recv().await {
         let mut group = vec![first];
         while group.len() < MAX_GROUP {
@@ -102,7 +103,7 @@ async fn run(pool: SqlitePool, mut rx: mpsc::Receiver<Pending>) {
         }
         // Each group in a task of its own: a panic in one fails that group's requests (their
         // replies are dropped, so they hear that the writer stopped) and not the writer.
-        if let Err(e) = tokio::spawn(store_group(pool.clone(), group)).await {
+        if let Err(e) = tokio::spawn(store_group(pool.clone(), dialect, group)).await {
             tracing::error!(cause = %e, "a group of submissions failed");
         }
     }
@@ -111,12 +112,12 @@ async fn run(pool: SqlitePool, mut rx: mpsc::Receiver<Pending>) {
 /// Stores a group and replies to each member. A member whose failure breaks the whole
 /// transaction (SQLite rolls it back on a full disk) gets its own error, and the others are
 /// stored again without it: one client's submission never fails another's.
-async fn store_group(pool: SqlitePool, mut group: Vec<Pending>) {
+async fn store_group(pool: AnyPool, dialect: Dialect, mut group: Vec<Pending>) {
     // A requester that went away before its turn (its client disconnected or timed out) is not
     // stored, as a transaction of its own would have been rolled back: it spends no quota.
     group.retain(|p| !p.reply.is_closed());
     while !group.is_empty() {
-        match write_group(&pool, &group).await {
+        match write_group(&pool, dialect, &group).await {
             Written::All(outcomes) => {
                 let size = group.len();
                 for (p, outcome) in group.into_iter().zip(outcomes) {
@@ -158,11 +159,18 @@ enum Written {
     Failed(Error),
 }
 
-async fn write_group(pool: &SqlitePool, group: &[Pending]) -> Written {
-    let mut tx = match pool.begin_with("BEGIN IMMEDIATE").await {
+async fn write_group(pool: &AnyPool, dialect: Dialect, group: &[Pending]) -> Written {
+    let mut tx = match super::super::begin_immediate(pool, dialect).await {
         Ok(tx) => tx,
-        Err(e) => return Written::Failed(e.into()),
+        Err(e) => return Written::Failed(e),
     };
+    // On PostgreSQL, where servers write side by side, each member's team is locked for the
+    // transaction before its rules are read: a quota, an idempotency key and the
+    // changed-answers rule are checked and spent by one server at a time.
+    let teams = group.iter().map(|p| p.submission.team_pk);
+    if let Err(e) = super::super::advisory_locks(&mut tx, dialect, teams).await {
+        return Written::Failed(e);
+    }
     let mut outcomes = Vec::with_capacity(group.len());
     for (i, p) in group.iter().enumerate() {
         if let Err(e) = sqlx::query("SAVEPOINT submission").execute(&mut *tx).await {
@@ -198,7 +206,7 @@ async fn write_group(pool: &SqlitePool, group: &[Pending]) -> Written {
 
 /// Checks and stores one submission inside the group's transaction.
 async fn write_one(
-    tx: &mut sqlx::SqliteConnection,
+    tx: &mut sqlx::AnyConnection,
     s: &NewSubmission,
     rules: &Rules,
 ) -> Result<Stored> {
@@ -225,7 +233,7 @@ async fn write_one(
     let pk: i64 = sqlx::query(
         "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
              created_at, metrics, fingerprint, row, idempotency_key, request_hash, answer_digests)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING pk",
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15) RETURNING pk",
     )
     .bind(&s.id)
     .bind(s.version_pk)
@@ -233,8 +241,8 @@ async fn write_one(
     .bind(s.split.as_str())
     .bind(serde_json::to_string(&s.model).map_err(Error::internal)?)
     .bind(s.coord_mode.as_str())
-    .bind(s.public)
-    .bind(s.baseline)
+    .bind(i64::from(s.public))
+    .bind(i64::from(s.baseline))
     .bind(super::now())
     .bind(&s.metrics)
     .bind(&s.fingerprint)
@@ -246,14 +254,14 @@ async fn write_one(
     .await?
     .get(0);
     sqlx::query(
-        "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES (?, ?, ?)",
+        "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES ($1, $2, $3)",
     )
     .bind(pk)
     .bind(&s.packed.predictions)
     .bind(&s.packed.scores)
     .execute(&mut *tx)
     .await?;
-    let row = sqlx::query(select!("WHERE s.pk = ?"))
+    let row = sqlx::query(select!("WHERE s.pk = $1"))
         .bind(pk)
         .fetch_one(&mut *tx)
         .await?;
