@@ -350,6 +350,14 @@ pub fn command(dir: &Path) -> Command {
     c
 }
 
+/// The `chronograph` binary working in `dir` (as `command`) on the database at `url`
+/// (`postgres://…` or `sqlite://…`) instead of the file in `dir`.
+pub fn command_on(dir: &Path, url: &str) -> Command {
+    let mut c = command(dir);
+    c.env("CHRONOGRAPH__DATABASE__URL", url);
+    c
+}
+
 /// Runs `chronograph serve` in `dir`; returns the process and its HTTP base URL.
 pub fn start_server(dir: &Path) -> (Child, String) {
     let (child, http, _) = start_server_with_grpc(dir);
@@ -386,7 +394,16 @@ pub fn spawn_server(mut command: Command) -> (Child, String, String) {
 
 /// Imports a conformance case's bundle and creates teams with the binary; returns their tokens.
 pub fn import_with_teams(dir: &Path, case: &str, teams: usize) -> Vec<String> {
-    let out = command(dir)
+    import_with_teams_using(|| command(dir), case, teams)
+}
+
+/// `import_with_teams` with the binary as `command` prepares it (`command_on`, …).
+pub fn import_with_teams_using(
+    command: impl Fn() -> Command,
+    case: &str,
+    teams: usize,
+) -> Vec<String> {
+    let out = command()
         .arg("import")
         .arg(conformance(case).join("bundle"))
         .output()
@@ -398,7 +415,7 @@ pub fn import_with_teams(dir: &Path, case: &str, teams: usize) -> Vec<String> {
     );
     (0..teams)
         .map(|t| {
-            let out = command(dir)
+            let out = command()
                 .args(["team", "create", &format!("team-{t}")])
                 .output()
                 .unwrap();
