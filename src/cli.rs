@@ -77,6 +77,17 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Moves a deployment to another store: copies every benchmark, team, token and
+    /// submission from one database into a new, empty one (SQLite to PostgreSQL or back),
+    /// keys kept, in one transaction. Stop the servers first; media files stay in media.root.
+    MigrateStore {
+        /// The store to copy: `sqlite://PATH`, a file path, or `postgres://…`.
+        #[arg(long)]
+        from: String,
+        /// The new store, made (its schema migrated) if need be; it must hold no rows.
+        #[arg(long)]
+        to: String,
+    },
     /// Manages teams.
     #[command(subcommand)]
     Team(TeamCommand),
@@ -325,6 +336,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         Command::Submit(args) => crate::client::submit(*args).await,
         Command::Import { bundle } => import(&config, &bundle).await,
         Command::Rescore => rescore(&config).await,
+        Command::MigrateStore { from, to } => migrate_store(&from, &to).await,
         Command::Backup { out } => {
             let service = open_service(&config).await?;
             service.store().backup(&out).await?;
@@ -730,6 +742,45 @@ fn demo(out: &Path, seed: u64) -> Result<(), Failure> {
         bundle.info.id,
         bundle.info.version,
         out.display()
+    );
+    Ok(())
+}
+
+async fn migrate_store(from: &str, to: &str) -> Result<(), Failure> {
+    let (from, to) = (Location::parse(from)?, Location::parse(to)?);
+    if from == to {
+        return Err(Failure::Failed(
+            "--from and --to name the same store; name a new, empty one as --to".into(),
+        ));
+    }
+    if let Location::Sqlite(path) = &from
+        && !path.exists()
+    {
+        return Err(Failure::Failed(format!(
+            "--from {}: there is no such database file",
+            path.display()
+        )));
+    }
+    let source = Store::connect(&from).await?;
+    let target = Store::connect(&to).await?;
+    let bar = indicatif::ProgressBar::new_spinner();
+    let copied = source
+        .copy_into(&target, |table, rows| {
+            bar.set_message(format!("copying {table}: {rows} rows"));
+            bar.tick();
+        })
+        .await;
+    bar.finish_and_clear();
+    source.close().await;
+    target.close().await;
+    let copied = copied?;
+    for (table, rows) in &copied {
+        eprintln!("{table:<20} {rows:>8} rows");
+    }
+    eprintln!(
+        "copied {} into {}; point database.url at it",
+        from.shown(),
+        to.shown()
     );
     Ok(())
 }

@@ -6,8 +6,12 @@
 //! records, the item views, every leaderboard in every format with its filters, comparisons and
 //! the teams' listings (`record.py`). The server of today opens a copy of that file, converts
 //! it, and must answer every one of those requests with the same status and the same bytes.
+//! With a PostgreSQL server for the tests (`CHRONOGRAPH_TEST_POSTGRES`), `migrate-store` then
+//! moves it to PostgreSQL and back to a new SQLite file, and each must answer the same.
 
-use chronograph_testkit::{command, spawn_server};
+use chronograph_testkit::{
+    command, command_on, new_postgres_database, spawn_server, test_postgres,
+};
 use flate2::read::GzDecoder;
 use serde_json::Value;
 use std::io::Read;
@@ -92,4 +96,82 @@ async fn a_database_of_the_last_schema_keeps_every_submission_and_score() {
                 .unwrap();
         assert_eq!(n, rows, "{table}");
     }
+}
+
+/// Serves the store at `url` from `dir` and returns the answers that differ from `expected`.
+async fn differences_on(dir: &Path, url: &str, expected: &Value) -> Vec<String> {
+    let (mut child, http, _) = spawn_server(command_on(dir, url));
+    let differences = answers(&http, expected).await;
+    child.kill().unwrap();
+    child.wait().unwrap();
+    differences
+}
+
+fn migrate_store(dir: &Path, from: &str, to: &str) -> std::process::Output {
+    command(dir)
+        .args(["migrate-store", "--from", from, "--to", to])
+        .output()
+        .unwrap()
+}
+
+#[tokio::test]
+async fn migrate_store_moves_it_to_postgresql_and_back_with_the_same_answers() {
+    let Some(pg) = test_postgres() else {
+        assert!(
+            std::env::var_os("CHRONOGRAPH_REQUIRE_POSTGRES").is_none(),
+            "CHRONOGRAPH_REQUIRE_POSTGRES is set but CHRONOGRAPH_TEST_POSTGRES is not"
+        );
+        eprintln!("migrate_store: skipped, CHRONOGRAPH_TEST_POSTGRES is not set");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let sqlite = dir.path().join("cg.db");
+    std::fs::write(&sqlite, fixture("cg.db.gz")).unwrap();
+    std::fs::create_dir_all(dir.path().join("media")).unwrap();
+    let expected: Value = serde_json::from_slice(&fixture("expected.json.gz")).unwrap();
+    let sqlite = format!("sqlite://{}", sqlite.display());
+    let postgres = new_postgres_database(&pg).await;
+
+    // The old file (converted on the way) to PostgreSQL.
+    let out = migrate_store(dir.path(), &sqlite, &postgres);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("submissions") && stderr.contains("6 rows"),
+        "{stderr}"
+    );
+    let differences = differences_on(dir.path(), &postgres, &expected).await;
+    assert!(
+        differences.is_empty(),
+        "on PostgreSQL, {} answers differ from main at 3e1780a:\n{}",
+        differences.len(),
+        differences.join("\n")
+    );
+
+    // A target that holds rows already is refused, and keeps them.
+    let out = migrate_store(dir.path(), &sqlite, &postgres);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("new, empty database"), "{stderr}");
+    assert!(
+        differences_on(dir.path(), &postgres, &expected)
+            .await
+            .is_empty()
+    );
+
+    // And back, to a new SQLite file.
+    let back = format!("sqlite://{}", dir.path().join("back.db").display());
+    let out = migrate_store(dir.path(), &postgres, &back);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let differences = differences_on(dir.path(), &back, &expected).await;
+    assert!(
+        differences.is_empty(),
+        "back on SQLite, {} answers differ from main at 3e1780a:\n{}",
+        differences.len(),
+        differences.join("\n")
+    );
 }

@@ -6,6 +6,7 @@
 //! Ground truth is kept in `truth` columns that the public queries never select.
 
 mod benchmarks;
+mod copy;
 pub mod packed;
 mod submissions;
 mod teams;
