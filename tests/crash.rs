@@ -1,11 +1,17 @@
 //! Durability: the real `chronograph serve` process is killed with SIGKILL while several teams
 //! submit concurrently, then restarted on the same database file. Every acknowledged
 //! submission must be there with its row; no submission may be there in part; and
-//! `PRAGMA integrity_check` must say ok. Five rounds, each killing at another moment.
+//! `PRAGMA integrity_check` must say ok. Five rounds, each killing at another moment. With a
+//! PostgreSQL server for the tests (`CHRONOGRAPH_TEST_POSTGRES`), the same on a PostgreSQL
+//! database.
 
 use chronograph_testkit as common;
 
-use common::{import_with_teams, start_server as start, submission_body};
+use common::{
+    command_on, connect_pool, import_with_teams, import_with_teams_using, spawn_server,
+    start_server, submission_body, test_location,
+};
+use chronograph::store::Location;
 use serde_json::Value;
 use std::process::Command;
 use std::time::Duration;
@@ -13,7 +19,16 @@ use std::time::Duration;
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn acknowledged_submissions_survive_sigkill() {
     let dir = tempfile::tempdir().unwrap();
-    let tokens = import_with_teams(dir.path(), "case-101", 3);
+    let location = test_location(dir.path()).await;
+    let url = match &location {
+        Location::Sqlite(path) => format!("sqlite://{}", path.display()),
+        Location::Postgres(url) => url.clone(),
+    };
+    let start = |dir: &std::path::Path| {
+        let (child, http, _) = spawn_server(command_on(dir, &url));
+        (child, http)
+    };
+    let tokens = import_with_teams_using(|| command_on(dir.path(), &url), "case-101", 3);
     let body = submission_body("case-101", "eval", true, "m");
     let client = reqwest::Client::new();
     let mut acknowledged: Vec<(String, Value)> = Vec::new();
@@ -82,15 +97,9 @@ async fn acknowledged_submissions_survive_sigkill() {
     child.kill().unwrap();
     child.wait().unwrap();
 
-    let pool =
-        sqlx::SqlitePool::connect(&format!("sqlite://{}", dir.path().join("cg.db").display()))
-            .await
-            .unwrap();
-    let (check,): (String,) = sqlx::query_as("PRAGMA integrity_check")
-        .fetch_one(&pool)
-        .await
-        .unwrap();
-    assert_eq!(check, "ok");
+    let store = chronograph::store::Store::connect(&location).await.unwrap();
+    assert_eq!(store.integrity_check().await.unwrap(), "ok");
+    let pool = connect_pool(&location).await;
     // Nothing in part: every stored submission has its packed predictions and scores, and
     // they read back as all 180 items of the split.
     let partial: Vec<(i64,)> = sqlx::query_as(
@@ -101,9 +110,6 @@ async fn acknowledged_submissions_survive_sigkill() {
     .await
     .unwrap();
     assert!(partial.is_empty(), "{partial:?}");
-    let store = chronograph::store::Store::open(&dir.path().join("cg.db"))
-        .await
-        .unwrap();
     let pks: Vec<(i64,)> = sqlx::query_as("SELECT pk FROM submissions")
         .fetch_all(&pool)
         .await
@@ -127,7 +133,7 @@ async fn acknowledged_submissions_survive_sigkill() {
 async fn sigterm_drains_requests_in_flight_and_exits_0() {
     let dir = tempfile::tempdir().unwrap();
     let token = import_with_teams(dir.path(), "case-101", 1).remove(0);
-    let (mut child, base) = start(dir.path());
+    let (mut child, base) = start_server(dir.path());
     let body = submission_body("case-101", "eval", true, "m");
     let client = reqwest::Client::new();
     // Several submissions in flight, then SIGTERM while they are being scored and stored.
