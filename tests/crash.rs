@@ -7,11 +7,11 @@
 
 use chronograph_testkit as common;
 
+use chronograph::store::Location;
 use common::{
     command_on, connect_pool, import_with_teams, import_with_teams_using, spawn_server,
     start_server, submission_body, test_location,
 };
-use chronograph::store::Location;
 use serde_json::Value;
 use std::process::Command;
 use std::time::Duration;

@@ -125,7 +125,16 @@ impl Service {
         .map_err(Error::internal)??;
         let imported = self.import_bundle(&staging, &loaded, |_| {}).await;
         let _ = std::fs::remove_dir_all(&staging);
-        let version = imported?;
+        let version = match imported {
+            Ok(version) => version,
+            // Another server on the same PostgreSQL database started at the same moment and
+            // imported the demo first: it stores the baselines too.
+            Err(e) if !self.inner.store.versions().await?.is_empty() => {
+                tracing::info!(cause = %e, "another server loaded the demo benchmark first");
+                return Ok(());
+            }
+            Err(e) => return Err(e),
+        };
         let team = match self.inner.store.create_team(BASELINE_TEAM).await {
             Ok((team, _token)) => team,
             Err(Error::Conflict(_)) => self
