@@ -7,6 +7,10 @@
 # kept in PostgreSQL's transactions. Media (imported frames and images) are on one volume that
 # every server mounts. Commands run in any server's container:
 #   docker compose -f docker/compose.postgres.yaml exec chronograph chronograph --config /etc/chronograph/config.toml team create my-lab
+# Bundles to import go in docker/bundles/ (mounted read-only at /bundles):
+#   docker compose -f docker/compose.postgres.yaml exec chronograph chronograph --config /etc/chronograph/config.toml import /bundles/mybench
+# A POSTGRES_PASSWORD with @ : / or % in it must be percent-encoded where it is used in the URL
+# below; choose one of letters and digits.
 # Moving an existing SQLite deployment here: docs/operations.md § Moving between stores.
 services:
   postgres:

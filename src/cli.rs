@@ -80,13 +80,16 @@ pub enum Command {
     /// Moves a deployment to another store: copies every benchmark, team, token and
     /// submission from one database into a new, empty one (SQLite to PostgreSQL or back),
     /// keys kept, in one transaction. Stop the servers first; media files stay in media.root.
+    /// Either may be left out for the configured database (`database.url` or `database.path`,
+    /// so that a password can stay in CHRONOGRAPH__DATABASE__URL).
     MigrateStore {
         /// The store to copy: `sqlite://PATH`, a file path, or `postgres://…`.
         #[arg(long)]
-        from: String,
-        /// The new store, made (its schema migrated) if need be; it must hold no rows.
+        from: Option<String>,
+        /// The new store: a SQLite file is created, a PostgreSQL database must exist (createdb)
+        /// and be empty; its schema is made here.
         #[arg(long)]
-        to: String,
+        to: Option<String>,
     },
     /// Manages teams.
     #[command(subcommand)]
@@ -282,9 +285,9 @@ impl From<Error> for Failure {
 /// would each hold their own caches and per-team locks. The operating system drops it when the
 /// process dies, so a server killed with -9 never blocks the next start. Commands (`import`,
 /// `team`, `backup`, ...) do not take it: they work beside the running server.
-fn writer_lock(config: &Config) -> Result<std::fs::File, Failure> {
+fn writer_lock(database: &Path) -> Result<std::fs::File, Failure> {
     use std::io::{Read, Seek};
-    let path = format!("{}.serve-lock", config.database.path);
+    let path = format!("{}.serve-lock", database.display());
     let mut file = std::fs::OpenOptions::new()
         .read(true)
         .write(true)
@@ -308,7 +311,7 @@ fn writer_lock(config: &Config) -> Result<std::fs::File, Failure> {
                  to a database; start read-only replicas on a backup (server.read_only, \
                  docs/operations.md)",
                 holder.trim(),
-                config.database.path
+                database.display()
             )))
         }
         Err(std::fs::TryLockError::Error(e)) => {
@@ -336,7 +339,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         Command::Submit(args) => crate::client::submit(*args).await,
         Command::Import { bundle } => import(&config, &bundle).await,
         Command::Rescore => rescore(&config).await,
-        Command::MigrateStore { from, to } => migrate_store(&from, &to).await,
+        Command::MigrateStore { from, to } => migrate_store(&config, from, to).await,
         Command::Backup { out } => {
             let service = open_service(&config).await?;
             service.store().backup(&out).await?;
@@ -598,7 +601,7 @@ async fn serve(config: Config) -> Result<(), Failure> {
     // On PostgreSQL any number of servers write: the rules live in its transactions.
     let database = location(&config)?;
     let _writer = match &database {
-        Location::Sqlite(_) if !config.server.read_only => Some(writer_lock(&config)?),
+        Location::Sqlite(path) if !config.server.read_only => Some(writer_lock(path)?),
         Location::Sqlite(_) | Location::Postgres(_) => None,
     };
     let service = open_service(&config).await?;
@@ -746,8 +749,21 @@ fn demo(out: &Path, seed: u64) -> Result<(), Failure> {
     Ok(())
 }
 
-async fn migrate_store(from: &str, to: &str) -> Result<(), Failure> {
-    let (from, to) = (Location::parse(from)?, Location::parse(to)?);
+async fn migrate_store(
+    config: &Config,
+    from: Option<String>,
+    to: Option<String>,
+) -> Result<(), Failure> {
+    let named = |url: Option<String>| match url {
+        Some(url) => Ok(Location::parse(&url)?),
+        None => location(config),
+    };
+    if from.is_none() && to.is_none() {
+        return Err(Failure::Failed(
+            "name --from or --to (or both); the one left out is the configured database".into(),
+        ));
+    }
+    let (from, to) = (named(from)?, named(to)?);
     if from == to {
         return Err(Failure::Failed(
             "--from and --to name the same store; name a new, empty one as --to".into(),
@@ -758,6 +774,17 @@ async fn migrate_store(from: &str, to: &str) -> Result<(), Failure> {
     {
         return Err(Failure::Failed(format!(
             "--from {}: there is no such database file",
+            path.display()
+        )));
+    }
+    // A server writing to the source would add what the copy misses: refuse while one runs.
+    if let Location::Sqlite(path) = &from
+        && let Ok(file) = std::fs::File::open(format!("{}.serve-lock", path.display()))
+        && let Err(std::fs::TryLockError::WouldBlock) = file.try_lock()
+    {
+        return Err(Failure::Failed(format!(
+            "a `chronograph serve` is running on {}: stop it first, so that nothing it stores \
+             after the copy is lost",
             path.display()
         )));
     }

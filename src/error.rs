@@ -162,6 +162,16 @@ impl From<sqlx::Error> for Error {
             tracing::error!(cause = %e, "the database's disk is full");
             return Error::StorageFull(STORAGE_FULL.into());
         }
+        // PostgreSQL's text holds no NUL (SQLSTATE 22021, character_not_in_repertoire): a
+        // lookup or a record with one is the client's text, not a fault of the server.
+        if let sqlx::Error::Database(d) = &e
+            && d.code().as_deref() == Some("22021")
+        {
+            return Error::BadRequest(
+                "the request holds a NUL character (U+0000) in a name or id, which is not accepted"
+                    .into(),
+            );
+        }
         Error::internal_while("database", e)
     }
 }

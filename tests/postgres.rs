@@ -142,6 +142,22 @@ async fn three_servers_on_one_database_keep_quotas_keys_and_boards() {
         );
     }
 
+    // A NUL in an id or name (PostgreSQL's text holds none) is the client's error, not a 500.
+    for path in [
+        "/api/v1/submissions/sub_%00",
+        "/api/v1/benchmarks/cg%00test/leaderboard",
+        "/api/v1/benchmarks/cgtest/items/it%00",
+    ] {
+        let status = client
+            .get(format!("{}{path}", base(0)))
+            .send()
+            .await
+            .unwrap()
+            .status()
+            .as_u16();
+        assert_eq!(status, 400, "{path}");
+    }
+
     // An Idempotency-Key first used on one server is replayed by another.
     let sft = submission_body("case-101", "sft", true, "keyed");
     let send = |i: usize| {
@@ -189,4 +205,39 @@ async fn three_servers_on_one_database_keep_quotas_keys_and_boards() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("pg_dump"), "{stderr}");
     assert!(!out_path.exists());
+}
+
+/// A bundle with a NUL in text stored as it is (here its description) is refused by `import`
+/// on both stores, naming the field, so that a deployment can always move between them.
+#[test]
+fn a_bundle_with_a_nul_in_its_ids_or_names_is_refused_on_both_stores() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("bundle");
+    std::fs::create_dir_all(&bundle).unwrap();
+    let source = common::conformance("case-101").join("bundle");
+    for file in ["items.jsonl", "samples.jsonl"] {
+        std::fs::copy(source.join(file), bundle.join(file)).unwrap();
+    }
+    let mut info: Value =
+        serde_json::from_slice(&std::fs::read(source.join("benchmark.json")).unwrap()).unwrap();
+    info["description"] = Value::String("probes\u{0}".into());
+    std::fs::write(bundle.join("benchmark.json"), info.to_string()).unwrap();
+    let mut stores = vec![format!("sqlite://{}", dir.path().join("cg.db").display())];
+    if let Some(pg) = test_postgres() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        stores.push(rt.block_on(new_postgres_database(&pg)));
+    }
+    for url in stores {
+        let out = command_on(dir.path(), &url)
+            .arg("import")
+            .arg(&bundle)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{url}: {stderr}");
+        assert!(
+            stderr.contains("NUL") && stderr.contains("description"),
+            "{url}: {stderr}"
+        );
+    }
 }

@@ -266,9 +266,12 @@ impl Service {
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
         if let Some(key) = idempotency_key {
-            if key.is_empty() || key.len() > 200 {
+            // No control characters: a key is text a client chose, and PostgreSQL's text holds
+            // no NUL.
+            if key.is_empty() || key.len() > 200 || key.chars().any(char::is_control) {
                 return Err(Error::BadRequest(
-                    "Idempotency-Key must be 1 to 200 characters".into(),
+                    "Idempotency-Key must be 1 to 200 characters, none of them a control character"
+                        .into(),
                 ));
             }
             // A retry of a stored request is answered before scoring; the writer checks the key

@@ -231,11 +231,59 @@ async fn check_splits_across_versions(tx: &mut sqlx::AnyConnection, bundle: &Bun
     }
 }
 
+/// Refuses a bundle whose text stored as it is (ids, names, paths) holds a NUL character, which
+/// PostgreSQL's text cannot hold, on either store, so that a bundle imports into both or
+/// neither. Text inside the JSON columns is stored escaped and may hold anything.
+fn check_no_nul(bundle: &Bundle, media: &[MediaFile]) -> Result<()> {
+    let info = &bundle.info;
+    let mut fields: Vec<(&str, &str, &str)> = vec![
+        ("benchmark", "id", &info.id),
+        ("benchmark", "version", &info.version),
+        ("benchmark", "name", &info.name),
+        ("benchmark", "description", &info.description),
+        ("benchmark", "metrics", &info.metrics),
+    ];
+    fields.extend(
+        bundle
+            .samples
+            .iter()
+            .map(|s| (s.id.as_str(), "id", s.id.as_str())),
+    );
+    for b in &bundle.items {
+        fields.push((&b.item.id, "id", &b.item.id));
+        fields.push((&b.item.id, "sample", &b.item.sample));
+    }
+    fields.extend(
+        media
+            .iter()
+            .map(|m| (m.path.as_str(), "path", m.path.as_str())),
+    );
+    let errors: Vec<crate::error::Detail> = fields
+        .into_iter()
+        .filter(|(_, _, text)| text.contains('\0'))
+        .take(20)
+        .map(|(record, field, _)| crate::error::Detail {
+            record: record.replace('\0', "\\u0000"),
+            field: field.into(),
+            message: "holds a NUL character (U+0000), which cannot be stored".into(),
+        })
+        .collect();
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            "the bundle holds NUL characters in ids, names or paths",
+            errors,
+        ))
+    }
+}
+
 impl Store {
     /// Imports a validated bundle and its copied media, all or nothing. A second import of the
     /// same id and version is refused.
     pub async fn import(&self, bundle: &Bundle, media: &[MediaFile]) -> Result<BenchmarkVersion> {
         let info = &bundle.info;
+        check_no_nul(bundle, media)?;
         // IMMEDIATE: the write lock is taken first and waited for (busy timeout), so an import
         // beside a busy server waits its turn instead of failing on a read-then-write upgrade,
         // and of two imports of one version the second sees the first's and answers 409.
@@ -546,26 +594,35 @@ impl Store {
     /// The media files of a version that an item lists (its frames or its image): the only
     /// ones the server serves.
     pub async fn listed_media(&self, version_pk: i64) -> Result<Vec<ListedMedia>> {
-        let sql = match self.dialect {
+        let rows: Vec<(String, String, Option<String>)> = match self.dialect {
             super::Dialect::Sqlite => {
-                "SELECT path, stored_as, digest FROM media WHERE version_pk = $1 AND path IN (
-                     SELECT f.value FROM items, json_each(items.public, '$.input.frames') AS f
-                     WHERE items.version_pk = $1
-                     UNION
-                     SELECT json_extract(public, '$.input.image') FROM items WHERE version_pk = $1)"
+                sqlx::query_as(
+                    "SELECT path, stored_as, digest FROM media WHERE version_pk = $1 AND path IN (
+                         SELECT f.value FROM items, json_each(items.public, '$.input.frames') AS f
+                         WHERE items.version_pk = $1
+                         UNION
+                         SELECT json_extract(public, '$.input.image') FROM items WHERE version_pk = $1)",
+                )
+                .bind(version_pk)
+                .fetch_all(&self.pool)
+                .await?
             }
+            // PostgreSQL's JSON operators refuse a document holding `\u0000` anywhere (it has
+            // no NUL in text), which an item's text may hold: the paths are read here instead.
             super::Dialect::Postgres => {
-                "SELECT path, stored_as, digest FROM media WHERE version_pk = $1 AND path IN (
-                     SELECT jsonb_array_elements_text(public::jsonb->'input'->'frames')
-                     FROM items WHERE version_pk = $1
-                     UNION
-                     SELECT public::jsonb->'input'->>'image' FROM items WHERE version_pk = $1)"
+                let listed = self.listed_paths(version_pk).await?;
+                let media: Vec<(String, String, Option<String>)> = sqlx::query_as(
+                    "SELECT path, stored_as, digest FROM media WHERE version_pk = $1 ORDER BY path",
+                )
+                .bind(version_pk)
+                .fetch_all(&self.pool)
+                .await?;
+                media
+                    .into_iter()
+                    .filter(|(path, _, _)| listed.contains(path))
+                    .collect()
             }
         };
-        let rows: Vec<(String, String, Option<String>)> = sqlx::query_as(sql)
-            .bind(version_pk)
-            .fetch_all(&self.pool)
-            .await?;
         Ok(rows
             .into_iter()
             .map(|(path, stored_as, digest)| ListedMedia {
@@ -574,6 +631,36 @@ impl Store {
                 digest,
             })
             .collect())
+    }
+
+    /// The frames and images a version's items list, read page by page.
+    async fn listed_paths(&self, version_pk: i64) -> Result<std::collections::HashSet<String>> {
+        let mut listed = std::collections::HashSet::new();
+        let mut after = -1i64;
+        loop {
+            let rows: Vec<(i64, String)> = sqlx::query_as(
+                "SELECT pos, public FROM items WHERE version_pk = $1 AND pos > $2 \
+                 ORDER BY pos LIMIT 512",
+            )
+            .bind(version_pk)
+            .bind(after)
+            .fetch_all(&self.pool)
+            .await?;
+            let Some((last, _)) = rows.last() else {
+                return Ok(listed);
+            };
+            after = *last;
+            for (_, public) in rows {
+                let item = json_of(&public)?;
+                let input = &item["input"];
+                let frames = input["frames"].as_array().into_iter().flatten();
+                for path in frames.chain(std::iter::once(&input["image"])) {
+                    if let Some(path) = path.as_str() {
+                        listed.insert(path.to_string());
+                    }
+                }
+            }
+        }
     }
 
     /// Records the content digest of a media file imported before digests were kept.

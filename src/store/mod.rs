@@ -22,7 +22,7 @@ pub use teams::{Scope, Team};
 use crate::error::{Error, Result};
 use sqlx::AnyPool;
 use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
-use sqlx::{Any, Executor, Transaction};
+use sqlx::{Any, Connection, Executor, Transaction};
 use std::path::Path;
 use std::str::FromStr;
 
@@ -71,8 +71,29 @@ impl Location {
     }
 }
 
-/// A database URL without the password it may carry.
+/// A database URL without the password it may carry, as `user:PASSWORD@` or as a
+/// `password=` parameter.
 fn redact(url: &str) -> String {
+    let (url, query) = match url.split_once('?') {
+        Some((url, query)) => (url, Some(query)),
+        None => (url, None),
+    };
+    let mut shown = redact_userinfo(url);
+    if let Some(query) = query {
+        let params: Vec<String> = query
+            .split('&')
+            .map(|p| match p.split_once('=') {
+                Some((k, _)) if k.eq_ignore_ascii_case("password") => format!("{k}=***"),
+                _ => p.to_string(),
+            })
+            .collect();
+        shown.push('?');
+        shown.push_str(&params.join("&"));
+    }
+    shown
+}
+
+fn redact_userinfo(url: &str) -> String {
     match (url.find("://"), url.rfind('@')) {
         (Some(scheme), Some(at)) if at > scheme => {
             let userinfo = &url[scheme + 3..at];
@@ -145,7 +166,10 @@ impl Store {
                 // the database. Where it cannot be made (a replica's read-only folder),
                 // nothing migrates there anyway.
                 let lock = migration_lock(path).await?;
-                SQLITE_MIGRATOR.run(&pool).await?;
+                SQLITE_MIGRATOR
+                    .run(&pool)
+                    .await
+                    .map_err(|e| migration_failed(location, e))?;
                 let store = Store {
                     writer: submissions::Writer::spawn(pool.clone(), Dialect::Sqlite),
                     pool,
@@ -163,6 +187,14 @@ impl Store {
             }
             Location::Postgres(url) => {
                 let options = AnyConnectOptions::from_str(url).map_err(cannot)?;
+                // One connection first, so that a refused connection or a wrong password is
+                // said as it is, not as a pool that timed out.
+                sqlx::AnyConnection::connect_with(&options)
+                    .await
+                    .map_err(cannot)?
+                    .close()
+                    .await
+                    .map_err(cannot)?;
                 let pool = AnyPoolOptions::new()
                     .max_connections(8)
                     .connect_with(options)
@@ -170,7 +202,10 @@ impl Store {
                     .map_err(cannot)?;
                 // sqlx's PostgreSQL migrator takes an advisory lock of its own: servers
                 // starting together take turns.
-                POSTGRES_MIGRATOR.run(&pool).await?;
+                POSTGRES_MIGRATOR
+                    .run(&pool)
+                    .await
+                    .map_err(|e| migration_failed(location, e))?;
                 Ok(Store {
                     writer: submissions::Writer::spawn(pool.clone(), Dialect::Postgres),
                     pool,
@@ -263,6 +298,22 @@ impl Store {
     pub async fn close(&self) {
         self.pool.close().await;
     }
+}
+
+/// A migration that failed, with its cause (an operator reads it on the terminal) and, on
+/// PostgreSQL, what the user usually lacks.
+fn migration_failed(location: &Location, e: sqlx::migrate::MigrateError) -> Error {
+    let hint = match location {
+        Location::Sqlite(_) => "",
+        Location::Postgres(_) => {
+            " (the user must own the database, or hold CREATE on its schema public: \
+             ALTER DATABASE db OWNER TO user)"
+        }
+    };
+    Error::internal(format!(
+        "cannot bring the schema of {} up to date: {e}{hint}",
+        location.shown()
+    ))
 }
 
 /// Begins a writing transaction on `pool` (`Store::begin_immediate`).

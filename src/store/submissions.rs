@@ -589,23 +589,27 @@ impl WriteTx {
     /// being the entry.
     pub async fn set_entry(&mut self, record: &SubmissionRecord, entry: bool) -> Result<()> {
         if entry {
-            let sql = match self.dialect {
-                super::Dialect::Sqlite => {
-                    "UPDATE submissions SET entry = 0 WHERE team_pk = $1 AND version_pk = $2 \
-                     AND split = $3 AND json_extract(model, '$.name') = $4"
+            // The names compared here rather than in SQL: PostgreSQL's JSON operators refuse a
+            // document holding `\u0000` anywhere, and the marked entries are few.
+            let marked: Vec<(i64, String)> = sqlx::query_as(
+                "SELECT pk, model FROM submissions WHERE team_pk = $1 AND version_pk = $2 \
+                 AND split = $3 AND entry = 1",
+            )
+            .bind(record.team_pk)
+            .bind(record.version_pk)
+            .bind(record.split.as_str())
+            .fetch_all(&mut *self.tx)
+            .await?;
+            for (pk, model) in marked {
+                let model: ModelInfo = serde_json::from_str(&model)
+                    .map_err(|e| Error::internal(format!("stored model of {pk}: {e}")))?;
+                if model.name == record.model.name {
+                    sqlx::query("UPDATE submissions SET entry = 0 WHERE pk = $1")
+                        .bind(pk)
+                        .execute(&mut *self.tx)
+                        .await?;
                 }
-                super::Dialect::Postgres => {
-                    "UPDATE submissions SET entry = 0 WHERE team_pk = $1 AND version_pk = $2 \
-                     AND split = $3 AND model::jsonb->>'name' = $4"
-                }
-            };
-            sqlx::query(sql)
-                .bind(record.team_pk)
-                .bind(record.version_pk)
-                .bind(record.split.as_str())
-                .bind(&record.model.name)
-                .execute(&mut *self.tx)
-                .await?;
+            }
         }
         sqlx::query("UPDATE submissions SET entry = $1 WHERE pk = $2")
             .bind(i64::from(entry))
