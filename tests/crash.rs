@@ -7,7 +7,6 @@
 
 use chronograph_testkit as common;
 
-use chronograph::store::Location;
 use common::{
     command_on, connect_pool, import_with_teams, import_with_teams_using, spawn_server,
     start_server, submission_body, test_location,
@@ -20,10 +19,7 @@ use std::time::Duration;
 async fn acknowledged_submissions_survive_sigkill() {
     let dir = tempfile::tempdir().unwrap();
     let location = test_location(dir.path()).await;
-    let url = match &location {
-        Location::Sqlite(path) => format!("sqlite://{}", path.display()),
-        Location::Postgres(url) => url.clone(),
-    };
+    let url = location.url();
     let start = |dir: &std::path::Path| {
         let (child, http, _) = spawn_server(command_on(dir, &url));
         (child, http)

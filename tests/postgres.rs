@@ -11,24 +11,11 @@
 use chronograph_testkit as common;
 
 use common::{
-    command_on, import_with_teams_using, new_postgres_database, spawn_server, submission_body,
-    test_postgres,
+    command_on, import_with_teams_using, new_postgres_database, postgres_or_skip, spawn_server,
+    submission_body, test_postgres,
 };
 use serde_json::Value;
 use std::process::Child;
-
-/// The test PostgreSQL server, or `None` (with a note) when the tests run without one.
-fn postgres_or_skip(test: &str) -> Option<String> {
-    let server = test_postgres();
-    if server.is_none() {
-        assert!(
-            std::env::var_os("CHRONOGRAPH_REQUIRE_POSTGRES").is_none(),
-            "CHRONOGRAPH_REQUIRE_POSTGRES is set but CHRONOGRAPH_TEST_POSTGRES is not"
-        );
-        eprintln!("{test}: skipped, CHRONOGRAPH_TEST_POSTGRES is not set (bash .ci/test sets it)");
-    }
-    server
-}
 
 struct Servers(Vec<(Child, String)>);
 

@@ -10,7 +10,7 @@
 //! moves it to PostgreSQL and back to a new SQLite file, and each must answer the same.
 
 use chronograph_testkit::{
-    command, command_on, new_postgres_database, spawn_server, test_postgres,
+    command, command_on, new_postgres_database, postgres_or_skip, spawn_server,
 };
 use flate2::read::GzDecoder;
 use serde_json::Value;
@@ -116,12 +116,7 @@ fn migrate_store(dir: &Path, from: &str, to: &str) -> std::process::Output {
 
 #[tokio::test]
 async fn migrate_store_moves_it_to_postgresql_and_back_with_the_same_answers() {
-    let Some(pg) = test_postgres() else {
-        assert!(
-            std::env::var_os("CHRONOGRAPH_REQUIRE_POSTGRES").is_none(),
-            "CHRONOGRAPH_REQUIRE_POSTGRES is set but CHRONOGRAPH_TEST_POSTGRES is not"
-        );
-        eprintln!("migrate_store: skipped, CHRONOGRAPH_TEST_POSTGRES is not set");
+    let Some(pg) = postgres_or_skip("migrate_store") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();

@@ -69,6 +69,15 @@ impl Location {
             Location::Postgres(url) => redact(url),
         }
     }
+
+    /// The location as a URL sqlx connects to (`sqlite://PATH` or the PostgreSQL URL as
+    /// given, password included: not for logs, see [`Location::shown`]).
+    pub fn url(&self) -> String {
+        match self {
+            Location::Sqlite(path) => format!("sqlite://{}", path.display()),
+            Location::Postgres(url) => url.clone(),
+        }
+    }
 }
 
 /// A database URL without the password it may carry, as `user:PASSWORD@` or as a

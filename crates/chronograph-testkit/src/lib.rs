@@ -97,11 +97,22 @@ pub async fn test_location(dir: &Path) -> Location {
 /// process would use).
 pub async fn connect_pool(location: &Location) -> sqlx::AnyPool {
     sqlx::any::install_default_drivers();
-    let url = match location {
-        Location::Sqlite(path) => format!("sqlite://{}", path.display()),
-        Location::Postgres(url) => url.clone(),
-    };
-    sqlx::AnyPool::connect(&url).await.unwrap()
+    sqlx::AnyPool::connect(&location.url()).await.unwrap()
+}
+
+/// The test PostgreSQL server, or `None` (with a note naming `test`) when the tests run
+/// without one; with `CHRONOGRAPH_REQUIRE_POSTGRES` set (as `.ci/test` sets it) a missing
+/// server fails the test instead of skipping it.
+pub fn postgres_or_skip(test: &str) -> Option<String> {
+    let server = test_postgres();
+    if server.is_none() {
+        assert!(
+            std::env::var_os("CHRONOGRAPH_REQUIRE_POSTGRES").is_none(),
+            "CHRONOGRAPH_REQUIRE_POSTGRES is set but CHRONOGRAPH_TEST_POSTGRES is not"
+        );
+        eprintln!("{test}: skipped, CHRONOGRAPH_TEST_POSTGRES is not set (bash .ci/test sets it)");
+    }
+    server
 }
 
 pub struct TestServer {
