@@ -6,6 +6,8 @@
 # The first run (or `fresh`) fills /tmp/cg-memory with 20 s of the 200-client rush and keeps
 # that database as base.db; every run then restores it, starts the server, reads its RSS at
 # ready, drives it for 10 s with 20 mixed clients and reads its RSS (now and peak) again.
+# With CHRONOGRAPH_BENCH_POSTGRES=postgres://USER@HOST:PORT the server runs on PostgreSQL
+# instead: each run copies base.db into a new database cg_memory there (migrate-store).
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${1:-$ROOT/target/release/chronograph}
@@ -29,6 +31,13 @@ if [ "${2:-}" = fresh ] || [ ! -f $D/base.db ]; then
 fi
 cp $D/base.db $D/cg.db && rm -f $D/cg.db-wal $D/cg.db-shm
 echo "stored submissions: $(sqlite3 $D/cg.db 'SELECT count(*) FROM submissions')"
+if [ -n "${CHRONOGRAPH_BENCH_POSTGRES:-}" ]; then
+  PG=$CHRONOGRAPH_BENCH_POSTGRES
+  psql -q "$PG/postgres" -c "DROP DATABASE IF EXISTS cg_memory" -c "CREATE DATABASE cg_memory"
+  "$BIN" --config "$ROOT/config.toml" migrate-store --from "sqlite://$D/cg.db" --to "$PG/cg_memory" > /dev/null
+  export CHRONOGRAPH__DATABASE__URL=$PG/cg_memory
+  echo "store: PostgreSQL ($PG/cg_memory)"
+fi
 serve
 echo "at ready: $(grep VmRSS /proc/$pid/status)"
 "$LOAD" http://127.0.0.1:18290 http://127.0.0.1:18291 20 10 $(cat $D/tok?) > $D/mix.txt
