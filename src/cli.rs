@@ -36,9 +36,14 @@ pub enum Command {
     Serve,
     /// Validates a bundle and imports it in one transaction, copying its media.
     Import {
-        /// A bundle folder, .tar or .tar.gz.
+        /// A bundle folder, .tar or .tar.gz, or a folder in the `hf` form (`export`).
         bundle: PathBuf,
     },
+    /// Writes a bundle where other tools read it, offline (docs/research.md): `hf`, a Hugging
+    /// Face datasets folder (parquet per split; eval rows without their truth unless
+    /// `--eval-truth`), which `import` reads back; `sft`, the sft split as chat-format SFT
+    /// targets (the `graph` prompt and the reply it asks for).
+    Export(ExportArgs),
     /// Scores a predictions file against a bundle, offline: no server, no database.
     Score(ScoreArgs),
     /// Prints an item's prompt offline, from a bundle: the same text the server serves.
@@ -161,6 +166,30 @@ pub enum BoardFormat {
     Latex,
 }
 
+/// What `export` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    Hf,
+    Sft,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// The benchmark bundle: a folder, a .tar or a .tar.gz.
+    #[arg(long)]
+    pub bundle: PathBuf,
+    #[arg(long)]
+    pub format: ExportFormat,
+    /// The folder to write; it must not exist yet (the export is written beside it and
+    /// renamed into place when complete).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// `hf`: keep the eval split's truth (answers, targets, references, sample graphs and
+    /// media): the publisher's own copy, which `import` reads back. Never publish it.
+    #[arg(long)]
+    pub eval_truth: bool,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct ScoreArgs {
     /// The benchmark bundle: a folder, a .tar or a .tar.gz.
@@ -250,6 +279,7 @@ fn execute(cli: Cli) -> Result<(), Failure> {
     .map_err(Failure::Failed)?;
     match cli.command {
         Command::Score(args) => score(&config, args),
+        Command::Export(args) => export(&args),
         Command::Demo { out, seed } => demo(&out, seed),
         Command::Prompt {
             bundle,
@@ -332,7 +362,7 @@ async fn open_service(config: &Config) -> Result<Service, Failure> {
 
 async fn execute_async(config: Config, command: Command) -> Result<(), Failure> {
     match command {
-        Command::Score(_) | Command::Demo { .. } | Command::Prompt { .. } => {
+        Command::Score(_) | Command::Export(_) | Command::Demo { .. } | Command::Prompt { .. } => {
             unreachable!("run without a runtime")
         }
         Command::Serve => serve(config).await,
@@ -526,6 +556,65 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
     }
 }
 
+/// Reads and validates a bundle in the plain form or the `hf` form.
+fn load_bundle(path: &Path) -> Result<bundle::Bundle, bundle::BundleError> {
+    if chronograph_export::hf::is_hf(path) {
+        bundle::validate(chronograph_export::hf::read(path)?).map_err(bundle::BundleError::Invalid)
+    } else {
+        bundle::load(path)
+    }
+}
+
+fn export(args: &ExportArgs) -> Result<(), Failure> {
+    let bundle = load_bundle(&args.bundle)?;
+    match args.format {
+        ExportFormat::Hf => {
+            let summary =
+                chronograph_export::hf::write(&args.bundle, &bundle, &args.out, args.eval_truth)?;
+            let counts = |m: &std::collections::BTreeMap<crate::domain::Split, usize>| {
+                m.iter()
+                    .map(|(s, n)| format!("{s} {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            eprintln!(
+                "wrote {}: items ({}), samples ({}), {} media files{}",
+                args.out.display(),
+                counts(&summary.items),
+                counts(&summary.samples),
+                summary.media,
+                if args.eval_truth {
+                    "; it holds the eval truth: do not publish it"
+                } else {
+                    "; eval rows without their truth"
+                }
+            );
+        }
+        ExportFormat::Sft => {
+            if args.eval_truth {
+                return Err(Failure::Failed(
+                    "--eval-truth is for --format hf; sft targets come from the sft split alone"
+                        .into(),
+                ));
+            }
+            let summary = chronograph_export::sft::write(&args.bundle, &bundle, &args.out)?;
+            eprintln!(
+                "wrote {}: {} conversations, {} media files",
+                args.out.display(),
+                summary.conversations,
+                summary.media
+            );
+            if summary.without_trace > 0 {
+                eprintln!(
+                    "note: {} sft items have no reference trace and were left out",
+                    summary.without_trace
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 fn prompt(
     path: &Path,
     id: &str,
@@ -533,7 +622,7 @@ fn prompt(
     coord_mode: CoordMode,
     json: bool,
 ) -> Result<(), Failure> {
-    let bundle = bundle::load(path)?;
+    let bundle = load_bundle(path)?;
     let found = bundle
         .items
         .iter()
@@ -681,7 +770,7 @@ async fn import(config: &Config, path: &Path) -> Result<(), Failure> {
     let spinner = indicatif::ProgressBar::new_spinner();
     spinner.set_message(format!("validating {}", path.display()));
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-    let bundle = match bundle::load(path) {
+    let bundle = match load_bundle(path) {
         Ok(b) => b,
         Err(e) => {
             spinner.finish_and_clear();
@@ -832,7 +921,7 @@ async fn rescore(config: &Config) -> Result<(), Failure> {
     Ok(())
 }
 fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
-    let bundle = bundle::load(&args.bundle)?;
+    let bundle = load_bundle(&args.bundle)?;
     let file_name = args.predictions.file_name().map_or_else(
         || "predictions".to_string(),
         |n| n.to_string_lossy().into_owned(),

@@ -117,6 +117,20 @@ fn read_dir(root: &Path) -> Result<RawBundle, BundleError> {
         let bytes = fs::read(&p).map_err(|e| read_error(&p, e))?;
         texts.push(utf8(name, bytes)?);
     }
+    let media = list_media(root)?;
+    let [benchmark, samples, items] = <[String; 3]>::try_from(texts).expect("three files");
+    Ok(RawBundle {
+        benchmark,
+        samples,
+        items,
+        media,
+        root: Some(root.to_path_buf()),
+    })
+}
+
+/// The media files in a bundle folder's `media/`, as paths relative to the folder
+/// (`media/x.jpg`). Links are never followed.
+pub fn list_media(root: &Path) -> Result<BTreeSet<String>, BundleError> {
     let mut media = BTreeSet::new();
     // Links are never followed: a `media/` that is a link (to wherever) is refused, and a link
     // inside it is neither a file nor a folder below (`file_type` does not follow it), so
@@ -148,14 +162,7 @@ fn read_dir(root: &Path) -> Result<RawBundle, BundleError> {
             }
         }
     }
-    let [benchmark, samples, items] = <[String; 3]>::try_from(texts).expect("three files");
-    Ok(RawBundle {
-        benchmark,
-        samples,
-        items,
-        media,
-        root: Some(root.to_path_buf()),
-    })
+    Ok(media)
 }
 
 fn read_tar(path: &Path, reader: impl Read) -> Result<RawBundle, BundleError> {
@@ -334,7 +341,7 @@ impl<W: std::io::Write> std::io::Write for Hashing<W> {
 
 /// Calls `visit` with each media file of the bundle whose path is in `wanted` (and that the
 /// bundle holds), read from the folder or the archive; links are never followed.
-fn for_each_media(
+pub fn for_each_media(
     source: &Path,
     bundle: &Bundle,
     wanted: &BTreeSet<String>,

@@ -1,0 +1,201 @@
+//! ChronoGraphBench where the tools that VLM researchers use already read it
+//! (docs/research.md): a bundle written as a Hugging Face `datasets` folder and read back
+//! (`hf`), and the sft split as chat-format SFT targets whose completions are the graph,
+//! evidence and answer the `graph` prompt asks for (`sft`). Each export is written into a
+//! staging folder beside its destination and renamed into place when complete, so a failed or
+//! killed export never leaves a half-written folder under the name asked for. Eval rows never
+//! carry their truth unless asked (`--eval-truth`, the publisher's own copy), and eval media
+//! are named by their content, as the server serves them.
+
+pub mod hf;
+pub mod sft;
+mod table;
+
+use chronograph_core::bundle::{self, Bundle, BundleError};
+use chronograph_core::domain::Split;
+use chronograph_core::protocol::media_name;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+
+pub(crate) fn error(path: &Path, message: impl std::fmt::Display) -> BundleError {
+    BundleError::Read {
+        path: path.to_path_buf(),
+        message: message.to_string(),
+    }
+}
+
+/// A new folder being written: `.{name}.partial-{pid}` beside the destination, renamed to it
+/// by `finish` and removed if dropped before.
+pub(crate) struct Staged {
+    tmp: PathBuf,
+    out: PathBuf,
+    done: bool,
+}
+
+impl Staged {
+    pub(crate) fn new(out: &Path) -> Result<Staged, BundleError> {
+        if out.exists() {
+            return Err(error(
+                out,
+                "already exists: an export writes a new folder (remove it or name another)",
+            ));
+        }
+        let name = out
+            .file_name()
+            .ok_or_else(|| error(out, "names no folder"))?
+            .to_string_lossy()
+            .into_owned();
+        let parent = match out.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent).map_err(|e| error(&parent, e))?;
+        let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| error(&tmp, e))?;
+        }
+        std::fs::create_dir(&tmp).map_err(|e| error(&tmp, e))?;
+        Ok(Staged {
+            tmp,
+            out: out.to_path_buf(),
+            done: false,
+        })
+    }
+
+    pub(crate) fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    pub(crate) fn finish(mut self) -> Result<(), BundleError> {
+        if self.out.exists() {
+            return Err(error(&self.out, "appeared while the export was written"));
+        }
+        std::fs::rename(&self.tmp, &self.out).map_err(|e| error(&self.out, e))?;
+        self.done = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+/// Where each media file a bundle's records name goes in an export: an open split's file
+/// keeps its bundle path; an eval file goes to `media/eval/{name}`, `name` the one the server
+/// serves it under (its content's digest). An eval path whose file the bundle lacks becomes
+/// `""` in a public export (as the server shows it) and stays as it is in the publisher's
+/// copy.
+pub(crate) struct MediaPlan {
+    eval: HashMap<String, String>,
+    eval_truth: bool,
+    /// Bundle path → the export paths it is written to.
+    targets: BTreeMap<String, BTreeSet<String>>,
+}
+
+impl MediaPlan {
+    pub(crate) fn path_of(&self, split: Split, path: &str) -> String {
+        if split != Split::Eval {
+            return path.to_string();
+        }
+        match self.eval.get(path) {
+            Some(p) => p.clone(),
+            None if self.eval_truth => path.to_string(),
+            None => String::new(),
+        }
+    }
+
+    /// Copies the planned files into `dir`; returns how many files were written.
+    pub(crate) fn copy(
+        &self,
+        source: &Path,
+        bundle: &Bundle,
+        dir: &Path,
+    ) -> Result<usize, BundleError> {
+        let wanted: BTreeSet<String> = self.targets.keys().cloned().collect();
+        let mut written = 0;
+        bundle::for_each_media(source, bundle, &wanted, |rel, reader| {
+            let Some(outs) = self.targets.get(rel) else {
+                return Ok(());
+            };
+            let mut first: Option<PathBuf> = None;
+            for out in outs {
+                let target = dir.join(out);
+                if let Some(parent) = target.parent() {
+                    std::fs::create_dir_all(parent).map_err(|e| error(parent, e))?;
+                }
+                match &first {
+                    None => {
+                        let mut file =
+                            std::fs::File::create(&target).map_err(|e| error(&target, e))?;
+                        std::io::copy(reader, &mut file).map_err(|e| error(&target, e))?;
+                        first = Some(target);
+                    }
+                    Some(from) => {
+                        std::fs::copy(from, &target).map_err(|e| error(&target, e))?;
+                    }
+                }
+                written += 1;
+            }
+            Ok(())
+        })?;
+        Ok(written)
+    }
+}
+
+/// Plans the media of an export (`MediaPlan`): the files the items name, and those the
+/// samples name except an eval sample's in a public export.
+pub(crate) fn media_plan(
+    source: &Path,
+    bundle: &Bundle,
+    eval_truth: bool,
+) -> Result<MediaPlan, BundleError> {
+    let mut named: Vec<(Split, &str)> = Vec::new();
+    for b in &bundle.items {
+        let input = &b.item.input;
+        for p in input.frames.iter().chain(input.image.iter()) {
+            named.push((b.split, p));
+        }
+    }
+    for s in &bundle.samples {
+        if s.split == Split::Eval && !eval_truth {
+            continue;
+        }
+        if let Some(m) = &s.media {
+            for p in m.frames.iter().chain(m.video.iter()) {
+                named.push((s.split, p));
+            }
+        }
+    }
+    named.retain(|(_, p)| !p.is_empty() && bundle.media.contains(*p));
+    let eval_wanted: BTreeSet<String> = named
+        .iter()
+        .filter(|(split, _)| *split == Split::Eval)
+        .map(|(_, p)| p.to_string())
+        .collect();
+    let digests = bundle::media_digests(source, bundle, &eval_wanted)?;
+    let eval: HashMap<String, String> = digests
+        .iter()
+        .map(|(p, d)| (p.clone(), format!("media/eval/{}", media_name(d, p))))
+        .collect();
+    let mut targets: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for (split, p) in named {
+        let out = if split == Split::Eval {
+            match eval.get(p) {
+                Some(out) => out.clone(),
+                None => continue,
+            }
+        } else {
+            p.to_string()
+        };
+        targets.entry(p.to_string()).or_default().insert(out);
+    }
+    Ok(MediaPlan {
+        eval,
+        eval_truth,
+        targets,
+    })
+}
