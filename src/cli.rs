@@ -42,7 +42,8 @@ pub enum Command {
     /// Writes a bundle where other tools read it, offline (docs/research.md): `hf`, a Hugging
     /// Face datasets folder (parquet per split; eval rows without their truth unless
     /// `--eval-truth`), which `import` reads back; `sft`, the sft split as chat-format SFT
-    /// targets (the `graph` prompt and the reply it asks for).
+    /// targets (the `graph` prompt and the reply it asks for); `vlmevalkit`, one TSV per split
+    /// in VLMEvalKit's layout with a dataset class that scores with chronograph.
     Export(ExportArgs),
     /// Scores a predictions file against a bundle, offline: no server, no database.
     Score(ScoreArgs),
@@ -171,6 +172,7 @@ pub enum BoardFormat {
 pub enum ExportFormat {
     Hf,
     Sft,
+    Vlmevalkit,
 }
 
 #[derive(Debug, clap::Args)]
@@ -188,6 +190,9 @@ pub struct ExportArgs {
     /// media): the publisher's own copy, which `import` reads back. Never publish it.
     #[arg(long)]
     pub eval_truth: bool,
+    /// `vlmevalkit`: the prompt style of the rows' `prompt` (direct, think or graph).
+    #[arg(long, default_value = "direct")]
+    pub style: crate::protocol::Style,
 }
 
 #[derive(Debug, clap::Args)]
@@ -559,7 +564,11 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
 /// Reads and validates a bundle in the plain form or the `hf` form.
 fn load_bundle(path: &Path) -> Result<bundle::Bundle, bundle::BundleError> {
     if chronograph_export::hf::is_hf(path) {
-        bundle::validate(chronograph_export::hf::read(path)?).map_err(bundle::BundleError::Invalid)
+        // Errors name the parquet file and row a record came from.
+        let (raw, origins) = chronograph_export::hf::read_mapped(path)?;
+        bundle::validate(raw).map_err(|errors| {
+            bundle::BundleError::Invalid(errors.into_iter().map(|e| origins.locate(e)).collect())
+        })
     } else {
         bundle::load(path)
     }
@@ -567,6 +576,12 @@ fn load_bundle(path: &Path) -> Result<bundle::Bundle, bundle::BundleError> {
 
 fn export(args: &ExportArgs) -> Result<(), Failure> {
     let bundle = load_bundle(&args.bundle)?;
+    if args.eval_truth && args.format != ExportFormat::Hf {
+        return Err(Failure::Failed(
+            "--eval-truth is for --format hf alone: the other forms never carry the eval truth"
+                .into(),
+        ));
+    }
     match args.format {
         ExportFormat::Hf => {
             let summary =
@@ -577,6 +592,14 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                     .collect::<Vec<_>>()
                     .join(", ")
             };
+            if summary.shared_with_eval > 0 && !args.eval_truth {
+                eprintln!(
+                    "warning: {} media files are named by both an eval row and an sft or rl row: \
+                     the open row shows the file's bundle path, which tells its sample and time, \
+                     beside the eval row's content name (the server shows the same)",
+                    summary.shared_with_eval
+                );
+            }
             eprintln!(
                 "wrote {}: items ({}), samples ({}), {} media files{}",
                 args.out.display(),
@@ -590,13 +613,36 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                 }
             );
         }
-        ExportFormat::Sft => {
-            if args.eval_truth {
-                return Err(Failure::Failed(
-                    "--eval-truth is for --format hf; sft targets come from the sft split alone"
-                        .into(),
-                ));
+        ExportFormat::Vlmevalkit => {
+            let summary = chronograph_export::vlmevalkit::write(
+                &args.bundle,
+                &bundle,
+                &args.out,
+                args.style,
+            )?;
+            let rows: Vec<String> = summary
+                .rows
+                .iter()
+                .map(|(s, n)| {
+                    format!(
+                        "{} ({n} rows)",
+                        chronograph_export::vlmevalkit::dataset_name(*s)
+                    )
+                })
+                .collect();
+            eprintln!(
+                "wrote {}: {}; chronograph_vlmeval.py",
+                args.out.display(),
+                rows.join(", ")
+            );
+            if summary.without_media > 0 {
+                eprintln!(
+                    "note: {} items without media were left out (VLMEvalKit needs an image in every row of a split that has images)",
+                    summary.without_media
+                );
             }
+        }
+        ExportFormat::Sft => {
             let summary = chronograph_export::sft::write(&args.bundle, &bundle, &args.out)?;
             eprintln!(
                 "wrote {}: {} conversations, {} media files",

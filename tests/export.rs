@@ -139,7 +139,7 @@ fn a_public_hf_export_holds_no_eval_truth_and_is_not_importable() {
     let bundle = demo(dir.path());
     let hf = dir.path().join("public");
     export(dir.path(), &bundle, "hf", hf.to_str().unwrap(), &[]);
-    let raw = chronograph_export::hf::read(&hf).unwrap();
+    let (raw, _) = chronograph_export::hf::read_records(&hf).unwrap();
     let eval_samples: std::collections::HashSet<String> = raw
         .samples
         .lines()
@@ -181,10 +181,31 @@ fn a_public_hf_export_holds_no_eval_truth_and_is_not_importable() {
         }
     }
     assert!(eval_items > 100, "{eval_items} eval items");
+    // No time tells the bundle order: every eval file carries one fixed mtime. (They are
+    // also created in the order of their names, which inode numbers roughly follow; the file
+    // system does not promise an order, so that is not asserted.)
+    {
+        use std::os::unix::fs::MetadataExt;
+        let times: Vec<i64> = std::fs::read_dir(hf.join("media/eval"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.metadata().unwrap().mtime())
+            .collect();
+        assert!(!times.is_empty());
+        assert!(
+            times.iter().all(|t| *t == 946_684_800),
+            "eval files carry their own times"
+        );
+    }
     for line in raw.samples.lines() {
         let s: Value = serde_json::from_str(line).unwrap();
         if s["split"] == "eval" {
             assert!(s.get("graph").is_none(), "{}: eval graph exported", s["id"]);
+            assert!(
+                s.get("media").is_none() && s["goal"] == "",
+                "{}: eval media or goal",
+                s["id"]
+            );
             assert!(s["media"]["frames"].as_array().is_none_or(Vec::is_empty));
             assert!(s["media"].get("video").is_none());
         }
@@ -223,7 +244,7 @@ fn a_public_hf_export_holds_no_eval_truth_and_is_not_importable() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(
-        stderr.contains("items.jsonl:") && stderr.contains("answer: is missing"),
+        stderr.contains("is a public hf export") && stderr.contains("--eval-truth"),
         "{stderr}"
     );
 }
@@ -308,6 +329,25 @@ fn an_export_never_writes_over_a_folder_nor_leaves_half_of_one() {
         std::fs::read_to_string(taken.join("keep.txt")).unwrap(),
         "mine"
     );
+    // Nor inside the bundle folder, where the next import would copy it.
+    let bundle = dir.path().join("taken");
+    for f in ["benchmark.json", "samples.jsonl", "items.jsonl"] {
+        std::fs::copy(
+            conformance("case-101").join("bundle").join(f),
+            bundle.join(f),
+        )
+        .unwrap();
+    }
+    let out = command(dir.path())
+        .args(["export", "--bundle"])
+        .arg(&bundle)
+        .args(["--format", "hf", "--eval-truth", "--out"])
+        .arg(bundle.join("media").join("copy"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is inside the bundle"));
+    assert!(!bundle.join("media").exists());
     // A bundle that is refused leaves nothing behind, not even the staging folder.
     let out = command(dir.path())
         .args(["export", "--bundle"])
@@ -328,4 +368,66 @@ fn an_export_never_writes_over_a_folder_nor_leaves_half_of_one() {
         .filter(|n| n != "taken")
         .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn the_vlmevalkit_tsv_has_no_eval_answers_and_reads_back_as_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("vlmeval");
+    let case = conformance("case-101");
+    export(
+        dir.path(),
+        &case.join("bundle"),
+        "vlmevalkit",
+        out.to_str().unwrap(),
+        &["--style", "graph"],
+    );
+    let items = read_jsonl(&case.join("bundle").join("items.jsonl"));
+    for split in ["sft", "rl", "eval"] {
+        let text =
+            std::fs::read_to_string(out.join(format!("ChronoGraphBench_{split}.tsv"))).unwrap();
+        // Quoted fields may hold line breaks: split records the way pandas does.
+        let mut records: Vec<Vec<String>> = Vec::new();
+        let (mut record, mut cell, mut quoted, mut chars) =
+            (Vec::new(), String::new(), false, text.chars().peekable());
+        while let Some(c) = chars.next() {
+            match (c, quoted) {
+                ('"', true) if chars.peek() == Some(&'"') => {
+                    cell.push('"');
+                    chars.next();
+                }
+                ('"', _) => quoted = !quoted,
+                ('\t', false) => record.push(std::mem::take(&mut cell)),
+                ('\n', false) => {
+                    record.push(std::mem::take(&mut cell));
+                    records.push(std::mem::take(&mut record));
+                }
+                (c, _) => cell.push(c),
+            }
+        }
+        let header = &records[0];
+        assert!(
+            !header.contains(&"image".to_string()),
+            "case-101 has no media: {header:?}"
+        );
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        for row in &records[1..] {
+            assert_eq!(row.len(), header.len());
+            let item = items
+                .iter()
+                .find(|i| i["id"] == row[col("item")].as_str())
+                .unwrap();
+            assert_eq!(row[col("split")], split);
+            assert_eq!(row[col("question")], item["question"].as_str().unwrap());
+            let answer = &row[col("answer")];
+            if split == "eval" {
+                assert!(answer.is_empty(), "an eval answer: {answer}");
+            } else {
+                assert_eq!(answer.as_str(), item["answer"].as_str().unwrap_or(""));
+            }
+            assert!(row[col("prompt")].contains("<graph>"));
+        }
+    }
+    let hook = std::fs::read_to_string(out.join("chronograph_vlmeval.py")).unwrap();
+    assert!(hook.contains("STYLE = \"graph\"") && hook.contains("\"ChronoGraphBench_eval\": \"\""));
 }

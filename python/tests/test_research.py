@@ -1,14 +1,25 @@
-"""The exports of docs/research.md read by the consumer researchers use: Hugging Face `datasets`
+"""The exports of docs/research.md read by the consumers researchers use: Hugging Face `datasets`
 loads the `hf` folder (items and samples per split, offline) and the `sft` folder (TRL's vision
-chat layout), and their images open with Pillow. The binary writes them from the demo bundle."""
+chat layout), and their images open with Pillow. The binary writes them from the demo bundle.
 
+VLMEvalKit cannot be imported here: its package imports its model zoo, and with it torch, on
+import. Its dataset loading is replayed instead (`vlmeval_replay` below, written from VLMEvalKit's
+`vlmeval/smp/file.py` `load` and `vlmeval/dataset/image_base.py` `ImageBaseDataset.__init__` and
+`dump_image`): `pd.read_csv(sep="\t")`, `toliststr` on `image` and `image_path`, base64 decoded
+into `$LMUData/images/{dataset}/`. The exported `chronograph_vlmeval.py` runs on that replay
+unchanged, and its `evaluate` calls the real binary and the real server."""
+
+import base64
+import io
 import json
 import os
 import subprocess
+import sys
+import types
 
 import pytest
 
-from conftest import binary
+from conftest import Server, binary
 
 datasets = pytest.importorskip("datasets")
 from PIL import Image  # noqa: E402
@@ -24,6 +35,7 @@ def exports(tmp_path_factory):
     run("demo", "--out", work / "demo")
     run("export", "--bundle", work / "demo", "--format", "hf", "--out", work / "hf")
     run("export", "--bundle", work / "demo", "--format", "sft", "--out", work / "sft")
+    run("export", "--bundle", work / "demo", "--format", "vlmevalkit", "--out", work / "vlmevalkit")
     bundle = [json.loads(line) for line in (work / "demo" / "items.jsonl").open()]
     samples = {s["id"]: s for s in map(json.loads, (work / "demo" / "samples.jsonl").open())}
     return work, bundle, samples
@@ -59,6 +71,36 @@ def test_datasets_loads_the_hf_folder_with_every_split_and_no_eval_truth(exports
     assert all(row["graph"] is None and row["frames"] == [] for row in sample_rows["eval"])
 
 
+def test_a_copy_rewritten_by_pyarrow_imports_and_a_bad_row_is_named(exports, tmp_path):
+    """The publisher's copy rewritten as pyarrow writes by default (snappy) still imports; a
+    tampered `position` is refused naming the parquet file and row."""
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    work, _, _ = exports
+    subprocess.run([str(binary()), "export", "--bundle", work / "demo", "--format", "hf",
+                    "--out", tmp_path / "truth", "--eval-truth"], check=True, capture_output=True)
+    for config in ["items", "samples"]:
+        for path in (tmp_path / "truth" / "data" / config).glob("*.parquet"):
+            pq.write_table(pq.read_table(path), path)          # snappy, pyarrow's default
+    assert pq.ParquetFile(tmp_path / "truth/data/items/rl.parquet").metadata.row_group(0).column(0).compression == "SNAPPY"
+    server = Server(tmp_path / "db")
+    server.cli("import", tmp_path / "truth")
+
+    shutil.copytree(tmp_path / "truth", tmp_path / "bad")
+    table = pq.read_table(tmp_path / "bad/data/items/rl.parquet")
+    positions = table.column("position").to_pylist()
+    positions[3] = positions[2]
+    table = table.set_column(0, "position", __import__("pyarrow").array(positions))
+    pq.write_table(table, tmp_path / "bad/data/items/rl.parquet")
+    (tmp_path / "none.jsonl").write_text("")
+    done = subprocess.run([str(binary()), "score", "--bundle", tmp_path / "bad", "--predictions",
+                           tmp_path / "none.jsonl"], capture_output=True, text=True)
+    assert done.returncode != 0
+    assert "data/items/rl.parquet row" in done.stderr and "position" in done.stderr, done.stderr
+
+
 def test_datasets_loads_the_sft_targets_in_trls_vision_chat_layout(exports):
     work, bundle, samples = exports
     sft = datasets.load_dataset(str(work / "sft"))["train"]
@@ -75,3 +117,124 @@ def test_datasets_loads_the_sft_targets_in_trls_vision_chat_layout(exports):
     for path in row["images"]:
         with Image.open(work / "sft" / path) as image:
             image.load()
+    # docs/research.md's TRL snippet: the rows then hold PIL images.
+    root = str(work / "sft")
+    ready = sft.select(range(3)).map(lambda r: {"images": [f"{root}/{p}" for p in r["images"]]})
+    ready = ready.cast_column("images", datasets.List(datasets.Image()))
+    assert all(isinstance(image, Image.Image) for image in ready[0]["images"])
+
+
+def vlmeval_replay(lmudata):
+    """The parts of VLMEvalKit that `chronograph_vlmeval.py` uses, as VLMEvalKit behaves."""
+    import ast
+
+    import pandas as pd
+    from PIL import Image
+
+    def toliststr(s):
+        if isinstance(s, str) and len(s) > 1 and s[0] == "[" and s[-1] == "]":
+            return [str(x) for x in ast.literal_eval(s)]
+        return [str(s)] if isinstance(s, str) else [str(x) for x in s]
+
+    def load(path):
+        if path.endswith(".tsv"):
+            return pd.read_csv(path, sep="\t")
+        if path.endswith(".xlsx"):
+            return pd.read_excel(path)
+        raise ValueError(path)
+
+    class ImageBaseDataset:
+        def __init__(self, dataset):
+            self.dataset_name = dataset
+            self.img_root = os.path.join(lmudata, "images", dataset)
+            data = self.load_data(dataset)
+            if "image" in data:
+                data["image"] = [str(x) for x in data["image"]]
+                assert all(len(x) > 64 for x in data["image"]), "short image: a reference to another row"
+                images = [toliststr(x) for x in data["image"]]
+                data["image"] = [x[0] if len(x) == 1 else x for x in images]
+            if "image_path" in data:
+                paths = [toliststr(x) for x in data["image_path"]]
+                data["image_path"] = [x[0] if len(x) == 1 else x for x in paths]
+            self.data = data
+
+        def dump_image(self, line):
+            os.makedirs(self.img_root, exist_ok=True)
+            if "image" not in line:
+                return []
+            images, names = line["image"], line["image_path"]
+            if not isinstance(images, list):
+                images, names = [images], [names]
+            paths = []
+            for image, name in zip(images, names):
+                path = os.path.join(self.img_root, name)
+                Image.open(io.BytesIO(base64.b64decode(image))).save(path)
+                paths.append(path)
+            return paths
+
+    vlmeval = types.ModuleType("vlmeval")
+    smp = types.ModuleType("vlmeval.smp")
+    smp.load, smp.LMUDataRoot = load, lambda: lmudata
+    dataset = types.ModuleType("vlmeval.dataset")
+    image_base = types.ModuleType("vlmeval.dataset.image_base")
+    image_base.ImageBaseDataset = ImageBaseDataset
+    return {"vlmeval": vlmeval, "vlmeval.smp": smp, "vlmeval.dataset": dataset,
+            "vlmeval.dataset.image_base": image_base}
+
+
+def test_vlmevalkit_reads_the_tsv_and_the_hook_scores_with_chronograph(exports, tmp_path, monkeypatch):
+    import pandas as pd
+
+    work, bundle, samples = exports
+    folder = work / "vlmevalkit"
+    for name, module in vlmeval_replay(str(folder)).items():
+        monkeypatch.setitem(sys.modules, name, module)
+    monkeypatch.syspath_prepend(str(folder))
+    sys.modules.pop("chronograph_vlmeval", None)
+    from chronograph_vlmeval import ChronoGraphBench
+
+    by_id = {item["id"]: item for item in bundle}
+    rl = ChronoGraphBench("ChronoGraphBench_rl")
+    assert len(rl.data) > 1000
+    for column in ["index", "item", "image", "image_path", "question", "A", "B", "C", "D", "answer",
+                   "category", "l2-category", "split", "prompt"]:
+        assert column in rl.data.columns
+    line = rl.data.iloc[0]
+    messages = rl.build_prompt(line)
+    original = by_id[line["item"]]
+    shown = original["input"]["frames"] if original["setting"] != "static" else [original["input"]["image"]]
+    assert [m["type"] for m in messages] == ["image"] * len(shown) + ["text"]
+    assert messages[-1]["value"].startswith("You are shown")
+    eval_rows = ChronoGraphBench("ChronoGraphBench_eval").data
+    assert eval_rows["answer"].isna().all()
+    assert all(len(n) == 36 for names in eval_rows["image_path"] for n in
+               (names if isinstance(names, list) else [names]))
+
+    # evaluate() on the rl split: the true letters as completions score 100 on every
+    # multiple-choice cell, through `chronograph score`.
+    monkeypatch.setenv("CHRONOGRAPH_BIN", str(binary()))
+    monkeypatch.setenv("CHRONOGRAPH_BUNDLE", str(work / "demo"))
+    answers = rl.data["answer"].fillna("")
+    predictions = rl.data.assign(prediction=[f"<answer>{a}</answer>" for a in answers])
+    eval_file = tmp_path / "model_ChronoGraphBench_rl.xlsx"
+    predictions.drop(columns=["image"]).to_excel(eval_file, index=False)
+    result = rl.evaluate(str(eval_file))
+    assert result["understanding.action"] == 100.0 and result["static.spatial"] == 100.0
+    assert 0 < result["overall"] <= 100
+
+    # evaluate() on eval: submitted to a live server, which returns the row.
+    server = Server(tmp_path / "server")
+    server.cli("import", work / "demo")
+    token = server.cli("team", "create", "vlmevalkit")
+    server.start()
+    try:
+        monkeypatch.setenv("CHRONOGRAPH_SERVER", server.http)
+        monkeypatch.setenv("CHRONOGRAPH_TOKEN", token)
+        ev = ChronoGraphBench("ChronoGraphBench_eval")
+        guesses = ev.data.assign(prediction="<answer>A</answer>")
+        eval_file = tmp_path / "model_ChronoGraphBench_eval.xlsx"
+        guesses.drop(columns=["image"]).to_excel(eval_file, index=False)
+        result = ev.evaluate(str(eval_file))
+        assert set(result) >= {"understanding.action", "static.grounding", "overall"}
+    finally:
+        server.stop()

@@ -18,12 +18,10 @@
 //! bundle in this form imports exactly as one in the plain form.
 
 use crate::table::{self, Column, Kind, col};
-use crate::{Staged, error, media_plan};
-use chronograph_core::bundle::{Bundle, BundleError, RawBundle, list_media};
-use chronograph_core::domain::{
-    BenchItem, Cell, CoordMode, Item, ItemInput, Sample, SampleMedia, Split,
-};
-use chronograph_core::protocol::{self, Context, Dims, Style};
+use crate::{error, media_plan};
+use chronograph_core::bundle::{Bundle, BundleError, FieldError, RawBundle, list_media};
+use chronograph_core::domain::{BenchItem, Cell, Item, ItemInput, Sample, SampleMedia, Split};
+use chronograph_core::protocol::{Dims, Style};
 use serde_json::{Map, Value, json};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -77,7 +75,10 @@ pub const SAMPLE_COLUMNS: &[Column] = &[
 pub struct Summary {
     pub items: BTreeMap<Split, usize>,
     pub samples: BTreeMap<Split, usize>,
+    /// Distinct files written.
     pub media: usize,
+    /// Bundle files named by both an eval row and an open row (`MediaPlan::shared_with_eval`).
+    pub shared_with_eval: usize,
 }
 
 fn to_json<T: serde::Serialize>(value: &T) -> Value {
@@ -117,19 +118,7 @@ fn item_row(
         reference,
     } = item;
     let dims = target.as_ref().map(Dims::of);
-    let prompt = |style| {
-        protocol::render(
-            item,
-            style,
-            CoordMode::Norm01,
-            Context {
-                domain: b.domain,
-                dims,
-                media_url: &|_| String::new(),
-            },
-        )
-        .text
-    };
+    let prompt = |style| crate::prompt(b, style).text;
     let or_null = |keep: bool, v: Value| if keep { v } else { Value::Null };
     vec![
         json!(position),
@@ -191,14 +180,21 @@ fn sample_row(
         json!(source),
         json!(domain),
         json!(scene),
-        json!(goal),
+        // A public eval sample keeps only what the server shows of it: its goal can say what
+        // an understanding item asks, its media show what happens next (an item's own `goal`
+        // and `fps` columns carry what the protocol shows).
+        if open { json!(goal) } else { json!("") },
         json!(horizon),
-        json!(i64::from(media.is_some())),
+        json!(i64::from(open && media.is_some())),
         match video {
             Some(v) if open => json!(path_of(v)),
             _ => Value::Null,
         },
-        fps.map_or(Value::Null, |f| json!(f)),
+        if open {
+            fps.map_or(Value::Null, |f| json!(f))
+        } else {
+            Value::Null
+        },
         if open {
             Value::Array(frames.iter().map(|p| json!(path_of(p))).collect())
         } else {
@@ -307,7 +303,7 @@ pub fn write(
     out: &Path,
     eval_truth: bool,
 ) -> Result<Summary, BundleError> {
-    let staged = Staged::new(out)?;
+    let staged = crate::begin(source, out)?;
     let dir = staged.path();
     let plan = media_plan(source, bundle, eval_truth)?;
     let fps: BTreeMap<&str, f64> = bundle
@@ -356,6 +352,7 @@ pub fn write(
         }
     }
     summary.media = plan.copy(source, bundle, dir)?;
+    summary.shared_with_eval = plan.shared_with_eval();
     let header = dir.join("benchmark.json");
     let mut text = serde_json::to_string_pretty(&bundle.info).expect("the header serializes");
     text.push('\n');
@@ -371,7 +368,7 @@ pub fn is_hf(path: &Path) -> bool {
     path.is_dir() && !path.join("items.jsonl").exists() && path.join("data").join("items").is_dir()
 }
 
-/// The parquet files of one table, in split order (sft, rl, eval, then any other name).
+/// The parquet files of one table, by name; hidden files (`.old.parquet`) are not read.
 fn table_files(root: &Path, config: &str) -> Result<Vec<PathBuf>, BundleError> {
     let folder = root.join("data").join(config);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&folder)
@@ -379,6 +376,10 @@ fn table_files(root: &Path, config: &str) -> Result<Vec<PathBuf>, BundleError> {
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .filter(|p| {
+            !p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
         .collect();
     files.sort();
     Ok(files)
@@ -387,7 +388,7 @@ fn table_files(root: &Path, config: &str) -> Result<Vec<PathBuf>, BundleError> {
 /// A row of a table read back, with where it came from (`data/items/rl.parquet row 7`).
 type Row = (String, Map<String, Value>);
 
-/// The rows of a table, ordered by `position`.
+/// The rows of a table, ordered by `position`, which must number them 0 to N − 1, each once.
 fn rows(root: &Path, config: &str) -> Result<Vec<Row>, BundleError> {
     let mut all = Vec::new();
     for file in table_files(root, config)? {
@@ -401,11 +402,30 @@ fn rows(root: &Path, config: &str) -> Result<Vec<Row>, BundleError> {
             all.push((format!("{shown} row {i}"), row));
         }
     }
-    let position = |row: &Map<String, Value>| {
-        row.get("position")
-            .and_then(Value::as_i64)
-            .unwrap_or(i64::MAX)
-    };
+    let n = all.len();
+    let mut seen: Vec<Option<&str>> = vec![None; n];
+    for (at, row) in &all {
+        let refused = |message: String| BundleError::Read {
+            path: PathBuf::from(at),
+            message,
+        };
+        let p = row
+            .get("position")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| refused("column `position`: missing or not an integer from 0".into()))?;
+        let slot = usize::try_from(p).ok().filter(|&p| p < n).ok_or_else(|| {
+            refused(format!(
+                "column `position`: {p} is not below the {n} rows of `{config}`"
+            ))
+        })?;
+        if let Some(other) = seen[slot] {
+            return Err(refused(format!(
+                "column `position`: {p} is also the position of {other}"
+            )));
+        }
+        seen[slot] = Some(at);
+    }
+    let position = |row: &Map<String, Value>| row.get("position").and_then(Value::as_u64);
     all.sort_by_key(|(_, row)| position(row));
     Ok(all)
 }
@@ -462,7 +482,20 @@ fn sample_record(row: &Map<String, Value>, at: &str) -> Result<Value, BundleErro
     ] {
         put(&mut obj, key, row.get(key).cloned());
     }
-    if row.get("has_media").and_then(Value::as_i64) == Some(1) {
+    let has_media = match row.get("has_media") {
+        None | Some(Value::Null) => false,
+        Some(v) => match v.as_i64() {
+            Some(0) => false,
+            Some(1) => true,
+            _ => {
+                return Err(BundleError::Read {
+                    path: PathBuf::from(at),
+                    message: format!("column `has_media`: {v} is neither 0 nor 1"),
+                });
+            }
+        },
+    };
+    if has_media {
         let mut media = Map::new();
         put(&mut media, "video", row.get("video").cloned());
         put(&mut media, "fps", row.get("fps").cloned());
@@ -476,26 +509,86 @@ fn sample_record(row: &Map<String, Value>, at: &str) -> Result<Value, BundleErro
     Ok(Value::Object(obj))
 }
 
-/// Reads a folder in the `hf` form as a bundle's files, for the validator: `items.jsonl:N` in
-/// an error is the item at position N − 1 (the rows of every split, in the bundle's order).
+/// Where each line of the bundle files rebuilt by `read_mapped` came from, so that an error
+/// names the parquet file and row instead of a file that is not there.
+#[derive(Debug, Default)]
+pub struct Origins {
+    pub samples: Vec<String>,
+    pub items: Vec<String>,
+    /// Eval items with neither an answer nor a target: a public export's.
+    pub eval_without_truth: usize,
+}
+
+impl Origins {
+    /// `error` with its `items.jsonl:N` or `samples.jsonl:N` named as the row it came from.
+    pub fn locate(&self, mut e: FieldError) -> FieldError {
+        let lines = match e.file.as_str() {
+            "items.jsonl" => &self.items,
+            "samples.jsonl" => &self.samples,
+            _ => return e,
+        };
+        if let Some(at) = e.line.checked_sub(1).and_then(|i| lines.get(i)) {
+            e.file = at.clone();
+            e.line = 0;
+        }
+        e
+    }
+}
+
+/// Reads a folder in the `hf` form as a bundle's files, for the validator.
 pub fn read(root: &Path) -> Result<RawBundle, BundleError> {
+    read_mapped(root).map(|(raw, _)| raw)
+}
+
+/// `read`, with where each rebuilt line came from. A folder whose eval rows carry no truth
+/// (the public form) is refused at once, with what to import instead.
+pub fn read_mapped(root: &Path) -> Result<(RawBundle, Origins), BundleError> {
+    let (raw, origins) = read_records(root)?;
+    if origins.eval_without_truth > 0 {
+        return Err(error(
+            root,
+            format!(
+                "is a public hf export: {} eval rows carry no truth (no answer or target), so it \
+                 is no benchmark to import or score; use the publisher's copy \
+                 (`chronograph export --format hf --eval-truth`)",
+                origins.eval_without_truth
+            ),
+        ));
+    }
+    Ok((raw, origins))
+}
+
+/// The records of a folder in the `hf` form, public or not, as the bundle's files (for a
+/// reader that inspects them; `read_mapped` is what imports).
+pub fn read_records(root: &Path) -> Result<(RawBundle, Origins), BundleError> {
     let header = root.join("benchmark.json");
     let benchmark = std::fs::read_to_string(&header).map_err(|e| error(&header, e))?;
+    let mut origins = Origins::default();
     let mut samples = String::new();
     for (at, row) in rows(root, "samples")? {
         samples.push_str(&sample_record(&row, &at)?.to_string());
         samples.push('\n');
+        origins.samples.push(at);
     }
     let mut items = String::new();
     for (at, row) in rows(root, "items")? {
-        items.push_str(&item_record(&row, &at)?.to_string());
+        let record = item_record(&row, &at)?;
+        if row.get("split").and_then(Value::as_str) == Some("eval")
+            && record.get("answer").is_none()
+            && record.get("target").is_none()
+        {
+            origins.eval_without_truth += 1;
+        }
+        items.push_str(&record.to_string());
         items.push('\n');
+        origins.items.push(at);
     }
-    Ok(RawBundle {
+    let raw = RawBundle {
         benchmark,
         samples,
         items,
         media: list_media(root)?,
         root: Some(root.to_path_buf()),
-    })
+    };
+    Ok((raw, origins))
 }

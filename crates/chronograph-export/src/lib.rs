@@ -1,7 +1,8 @@
 //! ChronoGraphBench where the tools that VLM researchers use already read it
 //! (docs/research.md): a bundle written as a Hugging Face `datasets` folder and read back
 //! (`hf`), and the sft split as chat-format SFT targets whose completions are the graph,
-//! evidence and answer the `graph` prompt asks for (`sft`). Each export is written into a
+//! evidence and answer the `graph` prompt asks for (`sft`), and VLMEvalKit's TSV layout with
+//! a dataset class that scores with chronograph (`vlmevalkit`). Each export is written into a
 //! staging folder beside its destination and renamed into place when complete, so a failed or
 //! killed export never leaves a half-written folder under the name asked for. Eval rows never
 //! carry their truth unless asked (`--eval-truth`, the publisher's own copy), and eval media
@@ -10,12 +11,34 @@
 pub mod hf;
 pub mod sft;
 mod table;
+pub mod vlmevalkit;
 
 use chronograph_core::bundle::{self, Bundle, BundleError};
-use chronograph_core::domain::Split;
-use chronograph_core::protocol::media_name;
+use chronograph_core::domain::{BenchItem, CoordMode, Split};
+use chronograph_core::protocol::{self, Style, media_name};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
+
+/// The server's prompt for an item in `style`, asking for 2D points in norm01, as every
+/// export shows it.
+pub(crate) fn prompt(b: &BenchItem, style: Style) -> protocol::Prompt {
+    protocol::render(
+        &b.item,
+        style,
+        CoordMode::Norm01,
+        protocol::Context {
+            domain: b.domain,
+            dims: b.item.target.as_ref().map(protocol::Dims::of),
+            media_url: &|_| String::new(),
+        },
+    )
+}
+
+/// Starts an export into the new folder `out` of a bundle read from `source`.
+pub(crate) fn begin(source: &Path, out: &Path) -> Result<Staged, BundleError> {
+    check_out(source, out)?;
+    Staged::new(out)
+}
 
 pub(crate) fn error(path: &Path, message: impl std::fmt::Display) -> BundleError {
     BundleError::Read {
@@ -34,7 +57,7 @@ pub(crate) struct Staged {
 
 impl Staged {
     pub(crate) fn new(out: &Path) -> Result<Staged, BundleError> {
-        if out.exists() {
+        if out.exists() || out.symlink_metadata().is_ok() {
             return Err(error(
                 out,
                 "already exists: an export writes a new folder (remove it or name another)",
@@ -108,21 +131,37 @@ impl MediaPlan {
         }
     }
 
-    /// Copies the planned files into `dir`; returns how many files were written.
+    /// Copies the planned files into `dir`; returns how many distinct files were written.
+    ///
+    /// Eval files are created first, empty, in the order of their names (content digests),
+    /// then filled, and all given one fixed modification time: neither the file system's
+    /// inode order nor the times tell the order of the bundle paths they came from.
     pub(crate) fn copy(
         &self,
         source: &Path,
         bundle: &Bundle,
         dir: &Path,
     ) -> Result<usize, BundleError> {
+        let eval_outs: BTreeSet<&String> = self.eval.values().collect();
+        for out in &eval_outs {
+            let target = dir.join(out);
+            if let Some(parent) = target.parent() {
+                std::fs::create_dir_all(parent).map_err(|e| error(parent, e))?;
+            }
+            std::fs::File::create(&target).map_err(|e| error(&target, e))?;
+        }
         let wanted: BTreeSet<String> = self.targets.keys().cloned().collect();
-        let mut written = 0;
+        let mut written: BTreeSet<String> = BTreeSet::new();
         bundle::for_each_media(source, bundle, &wanted, |rel, reader| {
             let Some(outs) = self.targets.get(rel) else {
                 return Ok(());
             };
             let mut first: Option<PathBuf> = None;
             for out in outs {
+                // Two bundle paths of one content are one eval file.
+                if !written.insert(out.clone()) {
+                    continue;
+                }
                 let target = dir.join(out);
                 if let Some(parent) = target.parent() {
                     std::fs::create_dir_all(parent).map_err(|e| error(parent, e))?;
@@ -138,12 +177,62 @@ impl MediaPlan {
                         std::fs::copy(from, &target).map_err(|e| error(&target, e))?;
                     }
                 }
-                written += 1;
             }
             Ok(())
         })?;
-        Ok(written)
+        let fixed = std::time::UNIX_EPOCH + std::time::Duration::from_secs(946_684_800);
+        for out in &eval_outs {
+            let target = dir.join(out);
+            let file = std::fs::File::options()
+                .write(true)
+                .open(&target)
+                .map_err(|e| error(&target, e))?;
+            file.set_modified(fixed).map_err(|e| error(&target, e))?;
+        }
+        Ok(written.len())
     }
+
+    /// Bundle files that both an eval row and an open row name: an open row shows the
+    /// file's bundle path, and so its sample and time, beside the eval row's content name.
+    pub(crate) fn shared_with_eval(&self) -> usize {
+        self.targets
+            .values()
+            .filter(|outs| outs.len() > 1 && outs.iter().any(|o| o.starts_with("media/eval/")))
+            .count()
+    }
+}
+
+/// Refuses an `out` inside a bundle folder: the next import of the bundle would copy the
+/// export (and, for `--eval-truth`, its truth) into the server's media.
+pub(crate) fn check_out(source: &Path, out: &Path) -> Result<(), BundleError> {
+    if !source.is_dir() {
+        return Ok(());
+    }
+    let Ok(bundle) = source.canonicalize() else {
+        return Ok(());
+    };
+    let mut probe = out.to_path_buf();
+    if probe.is_relative() {
+        probe = std::env::current_dir()
+            .map_err(|e| error(out, e))?
+            .join(probe);
+    }
+    // The nearest ancestor that exists, as the file system resolves it.
+    let mut ancestor = probe.as_path();
+    while !ancestor.exists() {
+        match ancestor.parent() {
+            Some(p) => ancestor = p,
+            None => return Ok(()),
+        }
+    }
+    let resolved = ancestor.canonicalize().map_err(|e| error(ancestor, e))?;
+    if resolved.starts_with(&bundle) {
+        return Err(error(
+            out,
+            "is inside the bundle: the next import of the bundle would copy the export with it",
+        ));
+    }
+    Ok(())
 }
 
 /// Plans the media of an export (`MediaPlan`): the files the items name, and those the

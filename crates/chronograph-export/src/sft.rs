@@ -15,10 +15,10 @@
 //! prediction, every target gets 1 for its answer and for its format. Items without a
 //! reference trace have no graph to teach and are left out (and counted).
 
-use crate::{Staged, error};
+use crate::error;
 use chronograph_core::bundle::{self, Bundle, BundleError};
-use chronograph_core::domain::{BenchItem, CoordMode, Split, Target};
-use chronograph_core::protocol::{self, Context, Dims, Style};
+use chronograph_core::domain::{BenchItem, Split, Target};
+use chronograph_core::protocol::{self, Style};
 use serde_json::json;
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -63,7 +63,7 @@ pub fn target_completion(b: &BenchItem) -> Option<String> {
 /// Writes the sft split of `bundle` (read from `source`) as SFT conversations into the new
 /// folder `out`: `sft.jsonl`, the media it names, and a dataset card for `datasets`.
 pub fn write(source: &Path, bundle: &Bundle, out: &Path) -> Result<Summary, BundleError> {
-    let staged = Staged::new(out)?;
+    let staged = crate::begin(source, out)?;
     let dir = staged.path();
     let mut summary = Summary::default();
     let path = dir.join("sft.jsonl");
@@ -75,16 +75,7 @@ pub fn write(source: &Path, bundle: &Bundle, out: &Path) -> Result<Summary, Bund
             summary.without_trace += 1;
             continue;
         };
-        let prompt = protocol::render(
-            &b.item,
-            Style::Graph,
-            CoordMode::Norm01,
-            Context {
-                domain: b.domain,
-                dims: b.item.target.as_ref().map(Dims::of),
-                media_url: &|_| String::new(),
-            },
-        );
+        let prompt = crate::prompt(b, Style::Graph);
         let images: Vec<&str> = prompt.media.iter().map(|m| m.path.as_str()).collect();
         wanted.extend(images.iter().map(|p| p.to_string()));
         let mut user: Vec<serde_json::Value> =

@@ -186,6 +186,18 @@ pub fn write(path: &Path, columns: &[Column], rows: &[Vec<Value>]) -> Result<(),
     Ok(())
 }
 
+/// What a binary cell that is not UTF-8 reads as, for `read` to refuse.
+const NOT_UTF8: &str = "\u{0}chronograph: not UTF-8\u{0}";
+
+fn contains_not_utf8(v: &Value) -> bool {
+    match v {
+        Value::String(s) => s == NOT_UTF8,
+        Value::Array(a) => a.iter().any(contains_not_utf8),
+        Value::Object(o) => o.values().any(contains_not_utf8),
+        _ => false,
+    }
+}
+
 fn field_value(field: &Field) -> Value {
     match field {
         Field::Null => Value::Null,
@@ -198,12 +210,19 @@ fn field_value(field: &Field) -> Value {
         Field::UShort(n) => Value::from(*n),
         Field::UInt(n) => Value::from(*n),
         Field::ULong(n) => Value::from(*n),
-        Field::Float(x) => {
-            serde_json::Number::from_f64(f64::from(*x)).map_or(Value::Null, Value::Number)
-        }
-        Field::Double(x) => serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number),
+        // NaN and infinities are kept as text, which a record then refuses by name, instead of
+        // a null that would drop the field without a word.
+        Field::Float(x) => serde_json::Number::from_f64(f64::from(*x))
+            .map_or_else(|| Value::String(x.to_string()), Value::Number),
+        Field::Double(x) => serde_json::Number::from_f64(*x)
+            .map_or_else(|| Value::String(x.to_string()), Value::Number),
         Field::Str(s) => Value::String(s.clone()),
-        Field::Bytes(b) => Value::String(String::from_utf8_lossy(b.data()).into_owned()),
+        // Binary cells must hold UTF-8 text: anything else is refused by `read`, never
+        // mended into U+FFFD.
+        Field::Bytes(b) => match std::str::from_utf8(b.data()) {
+            Ok(text) => Value::String(text.to_owned()),
+            Err(_) => Value::String(NOT_UTF8.to_owned()),
+        },
         Field::ListInternal(list) => {
             Value::Array(list.elements().iter().map(field_value).collect())
         }
@@ -224,6 +243,16 @@ fn field_value(field: &Field) -> Value {
 pub fn read(path: &Path) -> Result<Vec<Map<String, Value>>, String> {
     std::panic::catch_unwind(|| read_rows(path))
         .unwrap_or_else(|_| Err("not a parquet file this reader can take".into()))
+        .map_err(
+            |e| match e.split_once("Disabled feature at compile time: ") {
+                Some((_, codec)) => format!(
+                    "is compressed with {codec}, which chronograph does not read: rewrite it with \
+                 compression=\"zstd\", \"snappy\", \"gzip\" or \"lz4\" (pyarrow's \
+                 `write_table(..., compression=\"zstd\")`)"
+                ),
+                None => e,
+            },
+        )
 }
 
 fn read_rows(path: &Path) -> Result<Vec<Map<String, Value>>, String> {
@@ -232,11 +261,17 @@ fn read_rows(path: &Path) -> Result<Vec<Map<String, Value>>, String> {
     let mut rows = Vec::new();
     for row in reader.get_row_iter(None).map_err(|e| e.to_string())? {
         let row = row.map_err(|e| e.to_string())?;
-        rows.push(
-            row.get_column_iter()
-                .map(|(k, v)| (k.clone(), field_value(v)))
-                .collect(),
-        );
+        let values: Map<String, Value> = row
+            .get_column_iter()
+            .map(|(k, v)| (k.clone(), field_value(v)))
+            .collect();
+        if let Some((column, _)) = values.iter().find(|(_, v)| contains_not_utf8(v)) {
+            return Err(format!(
+                "row {}: column `{column}` is not UTF-8 text",
+                rows.len()
+            ));
+        }
+        rows.push(values);
     }
     Ok(rows)
 }
