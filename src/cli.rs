@@ -43,7 +43,8 @@ pub enum Command {
     /// Face datasets folder (parquet per split; eval rows without their truth unless
     /// `--eval-truth`), which `import` reads back; `sft`, the sft split as chat-format SFT
     /// targets (the `graph` prompt and the reply it asks for); `vlmevalkit`, one TSV per split
-    /// in VLMEvalKit's layout with a dataset class that scores with chronograph.
+    /// in VLMEvalKit's layout with a dataset class that scores with chronograph; `lmms-eval`,
+    /// the `hf` form with lmms-eval tasks inside it.
     Export(ExportArgs),
     /// Scores a predictions file against a bundle, offline: no server, no database.
     Score(ScoreArgs),
@@ -173,6 +174,8 @@ pub enum ExportFormat {
     Hf,
     Sft,
     Vlmevalkit,
+    #[value(name = "lmms-eval")]
+    LmmsEval,
 }
 
 #[derive(Debug, clap::Args)]
@@ -190,7 +193,7 @@ pub struct ExportArgs {
     /// media): the publisher's own copy, which `import` reads back. Never publish it.
     #[arg(long)]
     pub eval_truth: bool,
-    /// `vlmevalkit`: the prompt style of the rows' `prompt` (direct, think or graph).
+    /// `vlmevalkit` and `lmms-eval`: the prompt style asked (direct, think or graph).
     #[arg(long, default_value = "direct")]
     pub style: crate::protocol::Style,
 }
@@ -641,6 +644,26 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                     summary.without_media
                 );
             }
+        }
+        ExportFormat::LmmsEval => {
+            let summary =
+                chronograph_export::lmms::write(&args.bundle, &bundle, &args.out, args.style)?;
+            let tasks: Vec<String> = summary
+                .items
+                .keys()
+                .map(|s| format!("chronograph_{s}"))
+                .collect();
+            eprintln!(
+                "wrote {}: the hf form (eval rows without their truth) and the tasks {} in {}/{}; \
+                 run lmms_eval --include_path {}/{} --tasks {}",
+                args.out.display(),
+                tasks.join(", "),
+                args.out.display(),
+                chronograph_export::lmms::TASKS,
+                args.out.display(),
+                chronograph_export::lmms::TASKS,
+                tasks.join(",")
+            );
         }
         ExportFormat::Sft => {
             let summary = chronograph_export::sft::write(&args.bundle, &bundle, &args.out)?;

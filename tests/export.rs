@@ -431,3 +431,36 @@ fn the_vlmevalkit_tsv_has_no_eval_answers_and_reads_back_as_written() {
     let hook = std::fs::read_to_string(out.join("chronograph_vlmeval.py")).unwrap();
     assert!(hook.contains("STYLE = \"graph\"") && hook.contains("\"ChronoGraphBench_eval\": \"\""));
 }
+
+#[test]
+fn the_lmms_eval_form_is_the_public_hf_form_with_a_task_per_split() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lmms");
+    let case = conformance("case-101");
+    export(
+        dir.path(),
+        &case.join("bundle"),
+        "lmms-eval",
+        "lmms",
+        &["--style", "think"],
+    );
+    let tasks = out.join("lmms_eval_tasks");
+    let absolute = out.canonicalize().unwrap();
+    for split in ["sft", "rl", "eval"] {
+        let yaml =
+            std::fs::read_to_string(tasks.join(format!("chronograph_{split}.yaml"))).unwrap();
+        assert!(yaml.contains(&format!("task: chronograph_{split}\n")));
+        assert!(yaml.contains(&format!("test_split: {split}\n")));
+        assert!(
+            yaml.contains(&format!("dataset_path: \"{}\"", absolute.display())),
+            "{yaml}"
+        );
+        assert_eq!(yaml.matches("- metric: ").count(), 17);
+    }
+    let utils = std::fs::read_to_string(tasks.join("utils.py")).unwrap();
+    assert!(utils.contains("\"CHRONOGRAPH_STYLE\", \"think\""));
+    assert!(utils.contains("\"static.grounding\""));
+    // The data is the public form: importing it is refused.
+    let (raw, origins) = chronograph_export::hf::read_records(&out).unwrap();
+    assert!(origins.eval_without_truth > 0 && !raw.items.is_empty());
+}

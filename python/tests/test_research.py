@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import types
+import urllib.request
 
 import pytest
 
@@ -36,6 +37,7 @@ def exports(tmp_path_factory):
     run("export", "--bundle", work / "demo", "--format", "hf", "--out", work / "hf")
     run("export", "--bundle", work / "demo", "--format", "sft", "--out", work / "sft")
     run("export", "--bundle", work / "demo", "--format", "vlmevalkit", "--out", work / "vlmevalkit")
+    run("export", "--bundle", work / "demo", "--format", "lmms-eval", "--out", work / "lmms")
     bundle = [json.loads(line) for line in (work / "demo" / "items.jsonl").open()]
     samples = {s["id"]: s for s in map(json.loads, (work / "demo" / "samples.jsonl").open())}
     return work, bundle, samples
@@ -236,5 +238,60 @@ def test_vlmevalkit_reads_the_tsv_and_the_hook_scores_with_chronograph(exports, 
         guesses.drop(columns=["image"]).to_excel(eval_file, index=False)
         result = ev.evaluate(str(eval_file))
         assert set(result) >= {"understanding.action", "static.grounding", "overall"}
+    finally:
+        server.stop()
+
+
+def test_lmms_evals_task_loader_reads_the_tasks_and_they_score_with_chronograph(exports, tmp_path, monkeypatch):
+    """lmms-eval 0.7.3's own TaskManager loads the exported tasks; their doc_to_visual,
+    doc_to_text and process_results run on its docs and the aggregations call chronograph (no
+    model is run: the completions are written here)."""
+    from lmms_eval.tasks import TaskManager
+    from PIL import Image
+
+    work, bundle, samples = exports
+    manager = TaskManager(include_path=str(work / "lmms" / "lmms_eval_tasks"), include_defaults=False)
+    assert {"chronograph_sft", "chronograph_rl", "chronograph_eval"} <= set(manager.all_tasks)
+    monkeypatch.setenv("CHRONOGRAPH_BIN", str(binary()))
+    monkeypatch.setenv("CHRONOGRAPH_BUNDLE", str(work / "demo"))
+
+    task = manager.load_task_or_group(["chronograph_rl"])["chronograph_rl"]
+    docs = task.test_docs()
+    by_id = {item["id"]: item for item in bundle}
+    assert len(docs) == sum(1 for i in bundle if samples[i["sample"]]["split"] == "rl")
+    doc = next(d for d in docs if d["frames"])
+    assert task.doc_to_text(doc) == doc["prompt_direct"]
+    visuals = task.doc_to_visual(doc)
+    assert len(visuals) == len(by_id[doc["id"]]["input"]["frames"])
+    assert all(isinstance(v, Image.Image) for v in visuals)
+    # The true letters as completions: every multiple-choice cell scores 100.
+    results = [task.process_results(d, [f"<answer>{d['answer'] or 'A'}</answer>"]) for d in docs]
+    aggregate = task.aggregation()
+    assert set(aggregate) >= {"overall", "track.static", "understanding.action", "static.grounding"}
+    for cell in ["understanding.action", "history.state_change", "static.spatial"]:
+        assert aggregate[cell]([r[cell] for r in results]) == 100.0
+    assert 0 < aggregate["overall"]([r["overall"] for r in results]) <= 100
+
+    # eval: the completions go to the server once, whatever the number of metrics.
+    server = Server(tmp_path / "server")
+    server.cli("import", work / "demo")
+    token = server.cli("team", "create", "lmms-eval")
+    server.start()
+    try:
+        monkeypatch.setenv("CHRONOGRAPH_SERVER", server.http)
+        monkeypatch.setenv("CHRONOGRAPH_TOKEN", token)
+        task = manager.load_task_or_group(["chronograph_eval"])["chronograph_eval"]
+        docs = task.test_docs()
+        assert all(d["answer"] is None and d["reference"] is None for d in docs)
+        results = [task.process_results(d, ["<answer>B</answer>"]) for d in docs]
+        aggregate = task.aggregation()
+        overall = aggregate["overall"]([r["overall"] for r in results])
+        cell = aggregate["understanding.action"]([r["understanding.action"] for r in results])
+        assert 0 <= cell <= 100 and 0 <= overall <= 100
+        request = urllib.request.Request(server.http + "/api/v1/submissions?team=me",
+                                         headers={"Authorization": f"Bearer {token}"})
+        with urllib.request.urlopen(request, timeout=30) as reply:
+            mine = json.load(reply)
+        assert len(mine["submissions"]) == 1, mine
     finally:
         server.stop()

@@ -304,7 +304,19 @@ pub fn write(
     eval_truth: bool,
 ) -> Result<Summary, BundleError> {
     let staged = crate::begin(source, out)?;
-    let dir = staged.path();
+    let summary = write_into(source, bundle, staged.path(), eval_truth)?;
+    staged.finish()?;
+    Ok(summary)
+}
+
+/// `write`, into a folder already made (the staging folder of `write`, or of another form
+/// built on this one).
+pub(crate) fn write_into(
+    source: &Path,
+    bundle: &Bundle,
+    dir: &Path,
+    eval_truth: bool,
+) -> Result<Summary, BundleError> {
     let plan = media_plan(source, bundle, eval_truth)?;
     let fps: BTreeMap<&str, f64> = bundle
         .samples
@@ -359,7 +371,6 @@ pub fn write(
     std::fs::write(&header, text).map_err(|e| error(&header, e))?;
     let readme = dir.join("README.md");
     std::fs::write(&readme, card(bundle, &summary, eval_truth)).map_err(|e| error(&readme, e))?;
-    staged.finish()?;
     Ok(summary)
 }
 

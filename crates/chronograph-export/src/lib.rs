@@ -2,13 +2,15 @@
 //! (docs/research.md): a bundle written as a Hugging Face `datasets` folder and read back
 //! (`hf`), and the sft split as chat-format SFT targets whose completions are the graph,
 //! evidence and answer the `graph` prompt asks for (`sft`), and VLMEvalKit's TSV layout with
-//! a dataset class that scores with chronograph (`vlmevalkit`). Each export is written into a
+//! a dataset class that scores with chronograph (`vlmevalkit`), and lmms-eval tasks over the
+//! `hf` folder (`lmms-eval`). Each export is written into a
 //! staging folder beside its destination and renamed into place when complete, so a failed or
 //! killed export never leaves a half-written folder under the name asked for. Eval rows never
 //! carry their truth unless asked (`--eval-truth`, the publisher's own copy), and eval media
 //! are named by their content, as the server serves them.
 
 pub mod hf;
+pub mod lmms;
 pub mod sft;
 mod table;
 pub mod vlmevalkit;

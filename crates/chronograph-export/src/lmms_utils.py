@@ -1,0 +1,118 @@
+"""ChronoGraphBench as lmms-eval tasks, written by `chronograph export --format lmms-eval`.
+
+The tasks (`chronograph_sft`, `chronograph_rl`, `chronograph_eval`, one YAML each beside this
+file) read the `hf` folder this folder sits in. Each doc is an item: `doc_to_visual` gives the
+protocol's media (its frames for understanding and history-conditioned planning, its image for
+static-conditioned planning), `doc_to_text` the server's prompt in the style chosen at export
+(or $CHRONOGRAPH_STYLE: direct, think or graph). `process_results` keeps the completion, and the
+aggregations score all of a task's completions with chronograph itself, once, and report one
+metric per Table 1 cell, the three tracks and the overall score (percent):
+
+- sft and rl: `chronograph score` against $CHRONOGRAPH_BUNDLE (the benchmark's bundle, or the
+  publisher's `--eval-truth` copy; default: the folder this one sits in);
+- eval: the truth never leaves the server, so the completions are submitted to it with
+  `chronograph submit` ($CHRONOGRAPH_SERVER, $CHRONOGRAPH_TOKEN, $CHRONOGRAPH_MODEL), once per
+  run, and the server's row is what is reported.
+
+$CHRONOGRAPH_BIN names the binary (default: `chronograph` on PATH).
+"""
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import types
+
+from PIL import Image
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATA = os.path.dirname(HERE)
+STYLE = os.environ.get("CHRONOGRAPH_STYLE", "@STYLE@")
+CELLS = [@CELLS@]
+TRACKS = ["understanding", "history", "static"]
+
+
+def doc_to_visual(doc):
+    paths = [doc["image"]] if doc["setting"] == "static" else list(doc["frames"])
+    return [Image.open(os.path.join(DATA, p)).convert("RGB") for p in paths if p]
+
+
+def doc_to_text(doc, lmms_eval_specific_kwargs=None):
+    return doc[f"prompt_{STYLE}"]
+
+
+def doc_to_target(doc):
+    # Never the truth: eval rows have none, and scoring is chronograph's.
+    return doc["id"]
+
+
+def process_results(doc, results):
+    record = {"item": doc["id"], "output": results[0] if results else "", "split": doc["split"]}
+    return {metric: record for metric in ["overall", *[f"track.{t}" for t in TRACKS], *CELLS]}
+
+
+def _chronograph(*args):
+    binary = os.environ.get("CHRONOGRAPH_BIN", "chronograph")
+    done = subprocess.run([binary, *map(str, args)], capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"chronograph {args[0]} failed: {done.stderr.strip()}")
+    return done.stdout
+
+
+# lmms-eval loads this file afresh for every `!function` a YAML names, so a module-level dict
+# would be one per metric: the rows are kept in one module of their own instead, which every
+# copy finds in sys.modules (one score or submission per set of completions, not one per metric).
+_CACHE = sys.modules.get("_chronograph_lmms_eval_rows")
+if _CACHE is None:
+    _CACHE = types.ModuleType("_chronograph_lmms_eval_rows")
+    _CACHE.rows = {}
+    sys.modules[_CACHE.__name__] = _CACHE
+_ROWS = _CACHE.rows
+
+
+def _row(records):
+    """The leaderboard row of these completions, computed once however many metrics ask."""
+    key = hashlib.sha256(json.dumps(records, sort_keys=True).encode()).hexdigest()
+    if key in _ROWS:
+        return _ROWS[key]
+    split = records[0]["split"]
+    with tempfile.NamedTemporaryFile("w", suffix=".jsonl", delete=False) as out:
+        for r in records:
+            out.write(json.dumps({"item": r["item"], "output": r["output"]}) + "\n")
+        predictions = out.name
+    try:
+        if split == "eval":
+            reply = json.loads(_chronograph(
+                "submit", predictions, "--server", os.environ["CHRONOGRAPH_SERVER"],
+                "--token", os.environ["CHRONOGRAPH_TOKEN"], "--split", "eval",
+                "--model", os.environ.get("CHRONOGRAPH_MODEL", "lmms-eval"),
+                "--prompt-style", STYLE, "--json"))
+            row = reply["row"]
+        else:
+            row = json.loads(_chronograph(
+                "score", "--bundle", os.environ.get("CHRONOGRAPH_BUNDLE", DATA),
+                "--predictions", predictions, "--split", split, "--json"))
+    finally:
+        os.unlink(predictions)
+    _ROWS[key] = row
+    return row
+
+
+def _cell(name):
+    def aggregate(records):
+        row = _row(records)
+        if name == "overall":
+            return row["overall"]
+        if name.startswith("track."):
+            return row["tracks"][name.removeprefix("track.")]
+        value = row["cells"].get(name)
+        return float("nan") if value is None else value
+    aggregate.__name__ = "aggregate_" + name.replace(".", "_")
+    return aggregate
+
+
+# One aggregation per metric, named as the task YAMLs name them (`utils.aggregate_overall`, …).
+for _name in ["overall", *[f"track.{t}" for t in TRACKS], *CELLS]:
+    globals()["aggregate_" + _name.replace(".", "_")] = _cell(_name)
