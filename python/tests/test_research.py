@@ -188,6 +188,7 @@ def test_vlmevalkit_reads_the_tsv_and_the_hook_scores_with_chronograph(exports, 
     import pandas as pd
 
     work, bundle, samples = exports
+    monkeypatch.chdir(tmp_path)    # where evaluate keeps its predictions file
     folder = work / "vlmevalkit"
     for name, module in vlmeval_replay(str(folder)).items():
         monkeypatch.setitem(sys.modules, name, module)
@@ -250,6 +251,7 @@ def test_lmms_evals_task_loader_reads_the_tasks_and_they_score_with_chronograph(
     from PIL import Image
 
     work, bundle, samples = exports
+    monkeypatch.chdir(tmp_path)    # where the tasks keep their predictions files
     manager = TaskManager(include_path=str(work / "lmms" / "lmms_eval_tasks"), include_defaults=False)
     assert {"chronograph_sft", "chronograph_rl", "chronograph_eval"} <= set(manager.all_tasks)
     monkeypatch.setenv("CHRONOGRAPH_BIN", str(binary()))
@@ -285,6 +287,9 @@ def test_lmms_evals_task_loader_reads_the_tasks_and_they_score_with_chronograph(
         assert all(d["answer"] is None and d["reference"] is None for d in docs)
         results = [task.process_results(d, ["<answer>B</answer>"]) for d in docs]
         aggregate = task.aggregation()
+        # A partial run (lmms-eval's --limit) is not submitted: it would spend a slot.
+        with pytest.raises(RuntimeError, match="Not submitted"):
+            aggregate["overall"]([r["overall"] for r in results[:10]])
         overall = aggregate["overall"]([r["overall"] for r in results])
         cell = aggregate["understanding.action"]([r["understanding.action"] for r in results])
         assert 0 <= cell <= 100 and 0 <= overall <= 100

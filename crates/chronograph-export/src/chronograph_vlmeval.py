@@ -18,11 +18,11 @@ scores with chronograph itself, never with a copy of its metrics:
 $CHRONOGRAPH_BIN names the binary (default: `chronograph` on PATH).
 """
 
+import base64
 import json
 import os
 import os.path as osp
 import subprocess
-import tempfile
 
 from vlmeval.dataset.image_base import ImageBaseDataset
 from vlmeval.smp import LMUDataRoot, load
@@ -47,6 +47,25 @@ class ChronoGraphBench(ImageBaseDataset):
     def load_data(self, dataset):
         return load(osp.join(LMUDataRoot(), f"{dataset}.tsv"))
 
+    def dump_image(self, line):
+        """The row's images under their own names (`image_path`: the content digest and
+        extension), byte for byte: never re-encoded (VLMEvalKit's default saves a single image
+        as `{index}.jpg`, which would show the model other pixels than the server does)."""
+        if "image" not in line:
+            return []
+        images, names = line["image"], line["image_path"]
+        if not isinstance(images, list):
+            images, names = [images], [names]
+        os.makedirs(self.img_root, exist_ok=True)
+        paths = []
+        for image, name in zip(images, names):
+            path = osp.join(self.img_root, name)
+            if not osp.exists(path):
+                with open(path, "wb") as out:
+                    out.write(base64.b64decode(image))
+            paths.append(path)
+        return paths
+
     def build_prompt(self, line):
         if isinstance(line, int):
             line = self.data.iloc[line]
@@ -57,25 +76,27 @@ class ChronoGraphBench(ImageBaseDataset):
     def evaluate(self, eval_file, **judge_kwargs):
         data = load(eval_file)
         split = str(data["split"].iloc[0])
-        with tempfile.NamedTemporaryFile("w", suffix=".jsonl", delete=False) as out:
+        # Kept in the working folder: a failed submission can be retried from it.
+        predictions = osp.abspath(f"chronograph-{split}-predictions.jsonl")
+        with open(predictions, "w") as out:
             for _, row in data.iterrows():
                 prediction = row["prediction"]
                 text = "" if prediction is None or prediction != prediction else str(prediction)
                 out.write(json.dumps({"item": str(row["item"]), "output": text}) + "\n")
-            predictions = out.name
-        try:
-            if split == "eval":
-                reply = _chronograph(
-                    "submit", predictions, "--server", os.environ["CHRONOGRAPH_SERVER"],
-                    "--token", os.environ["CHRONOGRAPH_TOKEN"], "--split", "eval",
-                    "--model", os.environ.get("CHRONOGRAPH_MODEL", "vlmevalkit"),
-                    "--prompt-style", STYLE, "--json")
-            else:
-                reply = _chronograph(
-                    "score", "--bundle", os.environ["CHRONOGRAPH_BUNDLE"], "--predictions",
-                    predictions, "--split", split, "--json")
-        finally:
-            os.unlink(predictions)
+        if split == "eval":
+            # $CHRONOGRAPH_SERVER and $CHRONOGRAPH_TOKEN are read by `chronograph submit`
+            # itself: the token never appears on a command line.
+            if not os.environ.get("CHRONOGRAPH_TOKEN"):
+                raise RuntimeError("set CHRONOGRAPH_TOKEN (and CHRONOGRAPH_SERVER) to submit the "
+                                   f"eval predictions; they are in {predictions}")
+            reply = _chronograph(
+                "submit", predictions, "--split", "eval",
+                "--model", os.environ.get("CHRONOGRAPH_MODEL", "vlmevalkit"),
+                "--prompt-style", STYLE, "--json")
+        else:
+            reply = _chronograph(
+                "score", "--bundle", os.environ["CHRONOGRAPH_BUNDLE"], "--predictions",
+                predictions, "--split", split, "--json")
         row = json.loads(reply)
         row = row.get("row", row)
         # One metric per Table 1 cell, the three tracks and the overall score (percent).

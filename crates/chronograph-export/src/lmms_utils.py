@@ -22,7 +22,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import types
 
 from PIL import Image
@@ -61,6 +60,12 @@ def _chronograph(*args):
     return done.stdout
 
 
+def _split_size(split):
+    import pyarrow.parquet as pq
+
+    return pq.ParquetFile(os.path.join(DATA, "data", "items", f"{split}.parquet")).metadata.num_rows
+
+
 # lmms-eval loads this file afresh for every `!function` a YAML names, so a module-level dict
 # would be one per metric: the rows are kept in one module of their own instead, which every
 # copy finds in sys.modules (one score or submission per set of completions, not one per metric).
@@ -73,35 +78,58 @@ _ROWS = _CACHE.rows
 
 
 def _row(records):
-    """The leaderboard row of these completions, computed once however many metrics ask."""
+    """The leaderboard row of these completions, computed once however many metrics ask.
+
+    The completions are written to a predictions file in the working folder first
+    (`chronograph-{split}-{digest}.jsonl`), and kept: a failed submission can be retried from
+    it (`chronograph submit FILE --split eval ...`) without generating again. On eval, a run
+    that covers only part of the split (lmms-eval's --limit) is not submitted, since it would
+    spend a submission on a row whose missing items score 0, unless
+    $CHRONOGRAPH_ALLOW_PARTIAL=1.
+    """
     key = hashlib.sha256(json.dumps(records, sort_keys=True).encode()).hexdigest()
     if key in _ROWS:
         return _ROWS[key]
     split = records[0]["split"]
-    with tempfile.NamedTemporaryFile("w", suffix=".jsonl", delete=False) as out:
+    predictions = os.path.abspath(f"chronograph-{split}-{key[:12]}.jsonl")
+    with open(predictions, "w") as out:
         for r in records:
             out.write(json.dumps({"item": r["item"], "output": r["output"]}) + "\n")
-        predictions = out.name
-    try:
-        if split == "eval":
+    covered, size = len({r["item"] for r in records}), _split_size(split)
+    if covered < size:
+        message = (f"chronograph: {covered} of the {size} {split} items have a completion; "
+                   "the others score 0 in the row")
+        if split == "eval" and os.environ.get("CHRONOGRAPH_ALLOW_PARTIAL") != "1":
+            raise RuntimeError(f"{message}. Not submitted (it would spend an eval submission); "
+                               f"the completions are in {predictions}. Set "
+                               "CHRONOGRAPH_ALLOW_PARTIAL=1 to submit a partial run.")
+        print(message, file=sys.stderr)
+    if split == "eval":
+        # The server and the token come from $CHRONOGRAPH_SERVER and $CHRONOGRAPH_TOKEN, which
+        # `chronograph submit` reads itself: the token never appears on a command line.
+        if not os.environ.get("CHRONOGRAPH_TOKEN"):
+            raise RuntimeError("chronograph: set CHRONOGRAPH_TOKEN (and CHRONOGRAPH_SERVER) to "
+                               f"submit the eval completions; they are in {predictions}")
+        try:
             reply = json.loads(_chronograph(
-                "submit", predictions, "--server", os.environ["CHRONOGRAPH_SERVER"],
-                "--token", os.environ["CHRONOGRAPH_TOKEN"], "--split", "eval",
+                "submit", predictions, "--split", "eval",
                 "--model", os.environ.get("CHRONOGRAPH_MODEL", "lmms-eval"),
                 "--prompt-style", STYLE, "--json"))
-            row = reply["row"]
-        else:
-            row = json.loads(_chronograph(
-                "score", "--bundle", os.environ.get("CHRONOGRAPH_BUNDLE", DATA),
-                "--predictions", predictions, "--split", split, "--json"))
-    finally:
-        os.unlink(predictions)
+        except RuntimeError as e:
+            raise RuntimeError(f"{e}\nThe completions are kept in {predictions}.") from None
+        row = reply["row"]
+    else:
+        row = json.loads(_chronograph(
+            "score", "--bundle", os.environ.get("CHRONOGRAPH_BUNDLE", DATA),
+            "--predictions", predictions, "--split", split, "--json"))
     _ROWS[key] = row
     return row
 
 
 def _cell(name):
     def aggregate(records):
+        if not records:
+            return float("nan")
         row = _row(records)
         if name == "overall":
             return row["overall"]
