@@ -9,8 +9,6 @@ import. Its dataset loading is replayed instead (`vlmeval_replay` below, written
 into `$LMUData/images/{dataset}/`. The exported `chronograph_vlmeval.py` runs on that replay
 unchanged, and its `evaluate` calls the real binary and the real server."""
 
-import base64
-import io
 import json
 import os
 import subprocess
@@ -127,11 +125,11 @@ def test_datasets_loads_the_sft_targets_in_trls_vision_chat_layout(exports):
 
 
 def vlmeval_replay(lmudata):
-    """The parts of VLMEvalKit that `chronograph_vlmeval.py` uses, as VLMEvalKit behaves."""
+    """The parts of VLMEvalKit that `chronograph_vlmeval.py` uses, as VLMEvalKit behaves
+    (`dump_image` is the class's own, so VLMEvalKit's is not replayed)."""
     import ast
 
     import pandas as pd
-    from PIL import Image
 
     def toliststr(s):
         if isinstance(s, str) and len(s) > 1 and s[0] == "[" and s[-1] == "]":
@@ -159,20 +157,6 @@ def vlmeval_replay(lmudata):
                 paths = [toliststr(x) for x in data["image_path"]]
                 data["image_path"] = [x[0] if len(x) == 1 else x for x in paths]
             self.data = data
-
-        def dump_image(self, line):
-            os.makedirs(self.img_root, exist_ok=True)
-            if "image" not in line:
-                return []
-            images, names = line["image"], line["image_path"]
-            if not isinstance(images, list):
-                images, names = [images], [names]
-            paths = []
-            for image, name in zip(images, names):
-                path = os.path.join(self.img_root, name)
-                Image.open(io.BytesIO(base64.b64decode(image))).save(path)
-                paths.append(path)
-            return paths
 
     vlmeval = types.ModuleType("vlmeval")
     smp = types.ModuleType("vlmeval.smp")

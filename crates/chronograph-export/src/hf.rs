@@ -546,11 +546,6 @@ impl Origins {
     }
 }
 
-/// Reads a folder in the `hf` form as a bundle's files, for the validator.
-pub fn read(root: &Path) -> Result<RawBundle, BundleError> {
-    read_mapped(root).map(|(raw, _)| raw)
-}
-
 /// `read`, with where each rebuilt line came from. A folder whose eval rows carry no truth
 /// (the public form) is refused at once, with what to import instead.
 pub fn read_mapped(root: &Path) -> Result<(RawBundle, Origins), BundleError> {

@@ -59,7 +59,8 @@ pub(crate) struct Staged {
 
 impl Staged {
     pub(crate) fn new(out: &Path) -> Result<Staged, BundleError> {
-        if out.exists() || out.symlink_metadata().is_ok() {
+        // A dangling link is a name taken too: `symlink_metadata` does not follow it.
+        if out.symlink_metadata().is_ok() {
             return Err(error(
                 out,
                 "already exists: an export writes a new folder (remove it or name another)",

@@ -94,7 +94,12 @@ pub fn write(
                 .filter_map(|m| files.get(&m.path).cloned())
                 .collect::<Vec<_>>()
         };
-        let with_media = items.iter().any(|b| !shown(b).is_empty());
+        // Whether any item shows a held file, without copying its base64 to find out.
+        let with_media = items.iter().any(|b| {
+            protocol::media(&b.item, &|_| String::new())
+                .iter()
+                .any(|m| files.contains_key(&m.path))
+        });
         let mut header = vec!["index", "item"];
         if with_media {
             header.extend(["image", "image_path"]);
