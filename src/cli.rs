@@ -38,6 +38,11 @@ pub enum Command {
     Import {
         /// A bundle folder, .tar or .tar.gz, or a folder in the `hf` form (`export`).
         bundle: PathBuf,
+        /// Imports a bundle whose splits share a scene (household or set-up), which is refused
+        /// otherwise: the conformance bundles, scoring vectors rather than a partitioned
+        /// benchmark, do so on purpose.
+        #[arg(long)]
+        allow_shared_scenes: bool,
     },
     /// Writes a bundle where other tools read it, offline (docs/research.md): `hf`, a Hugging
     /// Face datasets folder (parquet per split; eval rows without their truth unless
@@ -375,7 +380,10 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         }
         Command::Serve => serve(config).await,
         Command::Submit(args) => crate::client::submit(*args).await,
-        Command::Import { bundle } => import(&config, &bundle).await,
+        Command::Import {
+            bundle,
+            allow_shared_scenes,
+        } => import(&config, &bundle, allow_shared_scenes).await,
         Command::Rescore => rescore(&config).await,
         Command::MigrateStore { from, to } => migrate_store(&config, from, to).await,
         Command::Backup { out } => {
@@ -835,12 +843,22 @@ async fn serve(config: Config) -> Result<(), Failure> {
     Ok(())
 }
 
-async fn import(config: &Config, path: &Path) -> Result<(), Failure> {
+async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Result<(), Failure> {
     let spinner = indicatif::ProgressBar::new_spinner();
     spinner.set_message(format!("validating {}", path.display()));
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-    let bundle = match load_bundle(path) {
-        Ok(b) => b,
+    // The split rule is checked before the database is opened, so a refused bundle leaves no
+    // database file behind.
+    let loaded = load_bundle(path).and_then(|b| {
+        let shared = bundle::shared_scenes(&b.samples);
+        if shared.is_empty() || allow_shared_scenes {
+            Ok((b, shared.len()))
+        } else {
+            Err(bundle::BundleError::Invalid(shared))
+        }
+    });
+    let (bundle, shared) = match loaded {
+        Ok(loaded) => loaded,
         Err(e) => {
             spinner.finish_and_clear();
             return Err(e.into());
@@ -848,6 +866,11 @@ async fn import(config: &Config, path: &Path) -> Result<(), Failure> {
     };
     let service = open_service(config).await?;
     spinner.finish_and_clear();
+    if shared > 0 {
+        eprintln!(
+            "note: {shared} scenes have samples in more than one split (--allow-shared-scenes)"
+        );
+    }
     let bar = indicatif::ProgressBar::new(bundle.media.len() as u64).with_style(
         indicatif::ProgressStyle::with_template("copying media {bar:30} {pos}/{len} files")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),

@@ -22,7 +22,10 @@ fn text(b: &[u8]) -> String {
 fn import_is_all_or_nothing_and_names_every_error() {
     let dir = tempfile::tempdir().unwrap();
     let bad = conformance("invalid/CH10-index-from-1/bundle");
-    let out = chronograph(dir.path(), &["import", bad.to_str().unwrap()]);
+    let out = chronograph(
+        dir.path(),
+        &["import", "--allow-shared-scenes", bad.to_str().unwrap()],
+    );
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
@@ -37,15 +40,65 @@ fn import_is_all_or_nothing_and_names_every_error() {
     );
 
     let good = conformance("case-101/bundle");
-    let out = chronograph(dir.path(), &["import", good.to_str().unwrap()]);
+    let out = chronograph(
+        dir.path(),
+        &["import", "--allow-shared-scenes", good.to_str().unwrap()],
+    );
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(
         text(&out.stdout).lines().last(),
         Some("imported cgtest 1.0")
     );
-    let out = chronograph(dir.path(), &["import", good.to_str().unwrap()]);
+    let out = chronograph(
+        dir.path(),
+        &["import", "--allow-shared-scenes", good.to_str().unwrap()],
+    );
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("imported already"));
+}
+
+#[test]
+fn import_refuses_a_bundle_whose_splits_share_a_household() {
+    // case-101 puts `scene-1` into sft and eval: the paper partitions the splits by household.
+    let dir = tempfile::tempdir().unwrap();
+    let case = conformance("case-101/bundle");
+    let out = chronograph(dir.path(), &["import", case.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("samples.jsonl: scene: scene `scene-1` has samples in sft (`"),
+        "{err}"
+    );
+    assert!(err.contains("--allow-shared-scenes"), "{err}");
+    // One error per scene, each naming its samples, and nothing left behind: no database.
+    let samples = common::read_jsonl(&case.join("samples.jsonl"));
+    let mut splits = std::collections::BTreeMap::<&str, std::collections::BTreeSet<&str>>::new();
+    for s in &samples {
+        splits
+            .entry(s["scene"].as_str().unwrap())
+            .or_default()
+            .insert(s["split"].as_str().unwrap());
+    }
+    let shared = splits.values().filter(|s| s.len() > 1).count();
+    assert_eq!(err.matches("scene: scene `").count(), shared, "{err}");
+    assert!(
+        !dir.path().join("cg.db").exists(),
+        "a refused import made a database"
+    );
+
+    // With the flag it imports, and says how many scenes are shared.
+    let out = chronograph(
+        dir.path(),
+        &["import", "--allow-shared-scenes", case.to_str().unwrap()],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains(&format!(
+            "note: {shared} scenes have samples in more than one split"
+        )),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
@@ -69,7 +122,10 @@ fn every_invalid_bundle_case_is_refused_by_import() {
             .output()
             .unwrap();
         let bundle_is_bad = text(&scored.stderr).contains("the bundle is invalid");
-        let out = chronograph(dir.path(), &["import", bundle.to_str().unwrap()]);
+        let out = chronograph(
+            dir.path(),
+            &["import", "--allow-shared-scenes", bundle.to_str().unwrap()],
+        );
         if bundle_is_bad {
             assert_eq!(
                 out.status.code(),
@@ -104,7 +160,11 @@ fn teams_tokens_and_a_running_server_that_sees_them() {
     assert_eq!(get("/api/v1/benchmarks/cgtest/items").0, 404);
     let out = chronograph(
         dir.path(),
-        &["import", conformance("case-101/bundle").to_str().unwrap()],
+        &[
+            "import",
+            "--allow-shared-scenes",
+            conformance("case-101/bundle").to_str().unwrap(),
+        ],
     );
     assert!(out.status.success());
     assert_eq!(get("/api/v1/benchmarks/cgtest/items").0, 200);
@@ -208,7 +268,11 @@ fn rescore_recomputes_every_submission_with_the_parameters_in_force() {
     assert!(
         chronograph(
             dir.path(),
-            &["import", conformance("case-101/bundle").to_str().unwrap()]
+            &[
+                "import",
+                "--allow-shared-scenes",
+                conformance("case-101/bundle").to_str().unwrap()
+            ]
         )
         .status
         .success()

@@ -217,6 +217,7 @@ fn a_bundle_with_a_nul_in_its_ids_or_names_is_refused_on_both_stores() {
     for url in stores {
         let out = command_on(dir.path(), &url)
             .arg("import")
+            .arg("--allow-shared-scenes")
             .arg(&bundle)
             .output()
             .unwrap();

@@ -111,6 +111,7 @@ fn two_imports_of_one_bundle_at_once_lose_nothing() {
     let spawn = || {
         command(dir.path())
             .arg("import")
+            .arg("--allow-shared-scenes")
             .arg(&bundle)
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())
@@ -150,6 +151,7 @@ fn an_import_killed_with_minus_9_leaves_nothing_the_next_start_keeps() {
     import_with_teams(dir.path(), "case-101", 0);
     let mut child = command(dir.path())
         .arg("import")
+        .arg("--allow-shared-scenes")
         .arg(&bundle)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -189,6 +191,7 @@ fn an_import_killed_with_minus_9_leaves_nothing_the_next_start_keeps() {
     // And the bundle imports cleanly afterwards.
     let out = command(dir.path())
         .arg("import")
+        .arg("--allow-shared-scenes")
         .arg(&bundle)
         .output()
         .unwrap();
@@ -224,6 +227,7 @@ fn an_import_beside_a_busy_server_waits_its_turn() {
         let copy = case_bundle(dir.path(), &format!("v{k}"), "cgtest", &format!("2.{k}"));
         let out = command(dir.path())
             .arg("import")
+            .arg("--allow-shared-scenes")
             .arg(&copy)
             .output()
             .unwrap();
@@ -256,6 +260,7 @@ fn a_bundle_whose_media_is_a_link_is_refused() {
     std::os::unix::fs::symlink(&secret, bundle.join("media")).unwrap();
     let out = command(dir.path())
         .arg("import")
+        .arg("--allow-shared-scenes")
         .arg(&bundle)
         .output()
         .unwrap();
@@ -776,6 +781,7 @@ fn a_database_whose_versions_disagree_on_eval_serves_the_current_version_only() 
     assert!(
         command(dir.path())
             .arg("import")
+            .arg("--allow-shared-scenes")
             .arg(&copy)
             .output()
             .unwrap()

@@ -57,7 +57,7 @@ def main():
                CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED="0")
     (work / "defaults.toml").write_text("")  # the built-in defaults (a --config file must exist)
     cli = [str(binary), "--config", str(work / "defaults.toml")]
-    subprocess.run(cli + ["import", str(CASE / "bundle")], env=env, check=True, capture_output=True)
+    subprocess.run(cli + ["import", "--allow-shared-scenes", str(CASE / "bundle")], env=env, check=True, capture_output=True)
     token = subprocess.run(cli + ["team", "create", "examples"], env=env, check=True, capture_output=True, text=True).stdout.strip()
     server = subprocess.Popen(cli + ["serve"], env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:

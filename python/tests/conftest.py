@@ -102,7 +102,7 @@ class Server:
 @pytest.fixture(scope="session")
 def server(tmp_path_factory):
     s = Server(tmp_path_factory.mktemp("chronograph"))
-    s.cli("import", CASE / "bundle")
+    s.cli("import", "--allow-shared-scenes", CASE / "bundle")
     s.token = s.cli("team", "create", "pytest")
     s.reward_token = s.cli("token", "create", "pytest", "--scope", "reward")
     assert s.reward_token and len(s.reward_token.split()) == 1, \

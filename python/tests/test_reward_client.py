@@ -128,7 +128,7 @@ def test_server_not_up_yet(tmp_path, rollouts, expected):
     """A trainer started before the server: the client retries until the server is up."""
     port = free_port()
     late = Server(tmp_path / "late", grpc_addr=f"127.0.0.1:{port}")
-    late.cli("import", CASE / "bundle")
+    late.cli("import", "--allow-shared-scenes", CASE / "bundle")
     late.cli("team", "create", "late")
     token = late.cli("token", "create", "late", "--scope", "reward")
     client = RewardClient(f"127.0.0.1:{port}", token, "cgtest", max_attempts=12, backoff=0.2, max_backoff=1.0)

@@ -35,7 +35,7 @@ def bundle_copy(dest, version=None, benchmark=None, item_prefix=None, change_ans
 @pytest.fixture
 def versioned(tmp_path):
     s = Server(tmp_path / "server")
-    s.cli("import", CASE / "bundle")
+    s.cli("import", "--allow-shared-scenes", CASE / "bundle")
     s.cli("team", "create", "versions")
     s.reward_token = s.cli("token", "create", "versions", "--scope", "reward")
     s.start()
@@ -65,8 +65,8 @@ def test_imports_change_nothing_until_promote(versioned, tmp_path, rollouts, exp
     before = http([i for i, _ in batch])
     assert before["versions"]["cgtest"]["version"] == "1.0"
 
-    s.cli("import", bundle_copy(tmp_path / "v2", version="2.0", change_answer=CHANGED))
-    s.cli("import", bundle_copy(tmp_path / "other", benchmark="cgother", item_prefix="o"))
+    s.cli("import", "--allow-shared-scenes", bundle_copy(tmp_path / "v2", version="2.0", change_answer=CHANGED))
+    s.cli("import", "--allow-shared-scenes", bundle_copy(tmp_path / "other", benchmark="cgother", item_prefix="o"))
     with caplog.at_level(logging.INFO, logger="chronograph_client"):
         check(bare.score(batch), "1.0")
         check(pinned.score(batch), "1.0")

@@ -416,6 +416,7 @@ pub fn import_with_teams_using(
 ) -> Vec<String> {
     let out = command()
         .arg("import")
+        .arg("--allow-shared-scenes")
         .arg(conformance(case).join("bundle"))
         .output()
         .unwrap();

@@ -2,6 +2,7 @@
 //! and `items.jsonl` from a folder, a `.tar` or a `.tar.gz`, and validating every record
 //! (`validate`). Every error names its file, line and field, and all of them are reported at once.
 
+pub mod partition;
 pub mod validate;
 
 use crate::domain::{BenchItem, BenchmarkInfo, Sample};
@@ -11,6 +12,7 @@ use std::fs;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+pub use partition::shared_scenes;
 pub use validate::{FieldError, validate};
 
 /// The files of a bundle as text, and the media paths it holds.
