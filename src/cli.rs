@@ -61,7 +61,7 @@ pub enum Command {
         /// The item id.
         #[arg(long)]
         item: String,
-        /// direct, think or graph (Graph-as-Chain-of-Thought).
+        /// direct, think, graph (Graph-as-Chain-of-Thought) or blind (no media).
         #[arg(long, default_value = "direct")]
         style: crate::protocol::Style,
         /// The coordinate convention a grounding prompt asks for.
@@ -198,7 +198,7 @@ pub struct ExportArgs {
     /// media): the publisher's own copy, which `import` reads back. Never publish it.
     #[arg(long)]
     pub eval_truth: bool,
-    /// `vlmevalkit` and `lmms-eval`: the prompt style asked (direct, think or graph).
+    /// `vlmevalkit` and `lmms-eval`: the prompt style asked (direct, think, graph or blind).
     #[arg(long, default_value = "direct")]
     pub style: crate::protocol::Style,
 }
@@ -748,6 +748,10 @@ fn prompt(
         crate::protocol::Context {
             domain: found.domain,
             dims: found.item.target.as_ref().map(crate::protocol::Dims::of),
+            fps: bundle
+                .frame_rates()
+                .get(found.item.sample.as_str())
+                .copied(),
             media_url: &url,
         },
     );

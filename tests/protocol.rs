@@ -134,6 +134,7 @@ fn every_style_template_and_cell_round_trips_through_the_scorer() {
                     protocol::Context {
                         domain: b.domain,
                         dims: item.target.as_ref().map(Dims::of),
+                        fps: None,
                         media_url: &|p| p.to_string(),
                     },
                 );
@@ -168,7 +169,12 @@ fn every_style_template_and_cell_round_trips_through_the_scorer() {
 #[test]
 fn media_follow_the_protocol() {
     let bundle = demo::generate(demo::DEFAULT_SEED);
-    for b in bench_items(&bundle).iter().step_by(97) {
+    // The demo's samples are at the protocol's 4 FPS; a sample's own rate is what is stated.
+    for (b, fps) in bench_items(&bundle)
+        .iter()
+        .step_by(97)
+        .zip([Some(4.0), Some(2.5), None].into_iter().cycle())
+    {
         let p = protocol::render(
             &b.item,
             Style::Direct,
@@ -176,6 +182,7 @@ fn media_follow_the_protocol() {
             protocol::Context {
                 domain: b.domain,
                 dims: b.item.target.as_ref().map(Dims::of),
+                fps,
                 media_url: &|p| p.to_string(),
             },
         );
@@ -187,7 +194,9 @@ fn media_follow_the_protocol() {
             Setting::Understanding | Setting::History => {
                 let frames: Vec<&str> = b.item.input.frames.iter().map(String::as_str).collect();
                 assert_eq!(paths, frames);
-                assert!(p.text.contains("4 frames per second"), "{}", p.text);
+                let rate = if fps == Some(2.5) { "2.5" } else { "4" };
+                let said = format!("at {rate} frames per second");
+                assert!(p.text.contains(&said), "{}", p.text);
             }
         }
     }
@@ -208,6 +217,7 @@ fn the_rendered_examples_in_the_docs_are_current() {
             protocol::Context {
                 domain: b.domain,
                 dims: b.item.target.as_ref().map(Dims::of),
+                fps: None,
                 media_url: &|p| p.to_string(),
             },
         )

@@ -25,7 +25,7 @@ records; items it has no answer for are left out (they count as missing and scor
   benchmark promoted during the run cannot mix two versions.
 - The run conditions go into the submission's model info: `prompt_style` (--style),
   `prompt_version` (the `version` of the prompts the server rendered, e.g.
-  `chronograph-prompts-v1`; the benchmark version if it names none), `frames_protocol`
+  `chronograph-prompts-v2`; the benchmark version if it names none), `frames_protocol`
   (--frames-protocol, default `protocol`: the items' own frames, as served), and, when given,
   --reasoning-effort, --base-model, --params, --paper-url, --code-url and --notes. Only fields
   with a value are sent; each is checked against the server's limits (characters: name and

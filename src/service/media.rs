@@ -22,12 +22,19 @@ pub struct MediaNames {
     by_path: HashMap<String, String>,
     /// Each name, to where the file is kept under the media root.
     by_name: HashMap<String, String>,
+    /// The frame rate of each sample that gives one (`media.fps`), which prompts state.
+    frame_rates: HashMap<String, f64>,
 }
 
 impl MediaNames {
     /// The name a listed file is served under.
     pub fn name(&self, path: &str) -> Option<&str> {
         self.by_path.get(path).map(String::as_str)
+    }
+
+    /// The frame rate of a sample's frames, when it gives one.
+    pub fn frame_rate(&self, sample: &str) -> Option<f64> {
+        self.frame_rates.get(sample).copied()
     }
 
     /// The name an item's media entry is served under: the name of a bundle path, or the entry
@@ -63,7 +70,10 @@ impl Service {
         }
         let listed = self.inner.store.listed_media(version.pk).await?;
         let root = PathBuf::from(&self.inner.config.media.root);
-        let mut names = MediaNames::default();
+        let mut names = MediaNames {
+            frame_rates: self.inner.store.frame_rates(version.pk).await?,
+            ..MediaNames::default()
+        };
         for file in listed {
             let digest = match file.digest {
                 Some(d) => d,

@@ -116,6 +116,7 @@ fn render_public(
         protocol::Context {
             domain,
             dims,
+            fps: names.frame_rate(&item.sample),
             media_url: &url,
         },
     ))

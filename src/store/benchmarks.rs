@@ -7,7 +7,7 @@ use crate::domain::{BenchItem, Category, Domain, Horizon, Item, ItemFilter, Sett
 use crate::error::{Error, Result};
 use serde_json::{Value, json};
 use sqlx::Row;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 /// One imported version of a benchmark.
 #[derive(Clone, Debug, PartialEq)]
@@ -589,6 +589,24 @@ impl Store {
                 ))
             })?;
         item_row(&r)
+    }
+
+    /// The frame rate (`media.fps`) of each sample of a version that gives one, by sample id.
+    /// Read from the samples' public JSON here, alike on both stores (PostgreSQL's JSON
+    /// operators refuse a document holding `\u0000`).
+    pub async fn frame_rates(&self, version_pk: i64) -> Result<HashMap<String, f64>> {
+        let rows: Vec<(String, String)> =
+            sqlx::query_as("SELECT id, public FROM samples WHERE version_pk = $1")
+                .bind(version_pk)
+                .fetch_all(&self.pool)
+                .await?;
+        Ok(rows
+            .into_iter()
+            .filter_map(|(id, public)| {
+                let v: serde_json::Value = serde_json::from_str(&public).ok()?;
+                Some((id, v.get("media")?.get("fps")?.as_f64()?))
+            })
+            .collect())
     }
 
     /// The media files of a version that an item lists (its frames or its image): the only

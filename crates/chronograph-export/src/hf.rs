@@ -51,6 +51,7 @@ pub const ITEM_COLUMNS: &[Column] = &[
     col("prompt_direct", Kind::Str, true),
     col("prompt_think", Kind::Str, true),
     col("prompt_graph", Kind::Str, true),
+    col("prompt_blind", Kind::Str, true),
 ];
 
 /// The columns of `data/samples/{split}.parquet`.
@@ -118,7 +119,7 @@ fn item_row(
         reference,
     } = item;
     let dims = target.as_ref().map(Dims::of);
-    let prompt = |style| crate::prompt(b, style).text;
+    let prompt = |style| crate::prompt(b, fps, style).text;
     let or_null = |keep: bool, v: Value| if keep { v } else { Value::Null };
     vec![
         json!(position),
@@ -149,6 +150,7 @@ fn item_row(
         json!(prompt(Style::Direct)),
         json!(prompt(Style::Think)),
         json!(prompt(Style::Graph)),
+        json!(prompt(Style::Blind)),
     ]
 }
 
@@ -245,8 +247,8 @@ fn card(bundle: &Bundle, summary: &Summary, eval_truth: bool) -> String {
         "Exported by `chronograph export --format hf` from the benchmark `{}` version `{}` \
          (metrics `{}`). `datasets.load_dataset(\"PATH\")` reads the items; \
          `load_dataset(\"PATH\", \"samples\")` the samples. Media paths are relative to this folder. \
-         `prompt_direct`, `prompt_think` and `prompt_graph` are the server's prompts \
-         (points asked for in norm01).\n\n",
+         `prompt_direct`, `prompt_think`, `prompt_graph` and `prompt_blind` are the server's \
+         prompts (points asked for in norm01; `blind` is shown no media).\n\n",
         info.id, info.version, info.metrics
     ));
     if eval_truth {
@@ -318,11 +320,7 @@ pub(crate) fn write_into(
     eval_truth: bool,
 ) -> Result<Summary, BundleError> {
     let plan = media_plan(source, bundle, eval_truth)?;
-    let fps: BTreeMap<&str, f64> = bundle
-        .samples
-        .iter()
-        .filter_map(|s| Some((s.id.as_str(), s.media.as_ref()?.fps?)))
-        .collect();
+    let fps = bundle.frame_rates();
     let mut summary = Summary::default();
     let mut item_rows: BTreeMap<Split, Vec<Vec<Value>>> = BTreeMap::new();
     for (position, b) in bundle.items.iter().enumerate() {

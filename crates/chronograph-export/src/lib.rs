@@ -22,8 +22,8 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 /// The server's prompt for an item in `style`, asking for 2D points in norm01, as every
-/// export shows it.
-pub(crate) fn prompt(b: &BenchItem, style: Style) -> protocol::Prompt {
+/// export shows it; `fps` is its sample's frame rate (`Bundle::frame_rates`).
+pub(crate) fn prompt(b: &BenchItem, fps: Option<f64>, style: Style) -> protocol::Prompt {
     protocol::render(
         &b.item,
         style,
@@ -31,6 +31,7 @@ pub(crate) fn prompt(b: &BenchItem, style: Style) -> protocol::Prompt {
         protocol::Context {
             domain: b.domain,
             dims: b.item.target.as_ref().map(protocol::Dims::of),
+            fps,
             media_url: &|_| String::new(),
         },
     )

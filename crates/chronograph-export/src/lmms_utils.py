@@ -4,7 +4,7 @@ The tasks (`chronograph_sft`, `chronograph_rl`, `chronograph_eval`, one YAML eac
 file) read the `hf` folder this folder sits in. Each doc is an item: `doc_to_visual` gives the
 protocol's media (its frames for understanding and history-conditioned planning, its image for
 static-conditioned planning), `doc_to_text` the server's prompt in the style chosen at export
-(or $CHRONOGRAPH_STYLE: direct, think or graph). `process_results` keeps the completion, and the
+(or $CHRONOGRAPH_STYLE: direct, think, graph or blind, which shows no media). `process_results` keeps the completion, and the
 aggregations score all of a task's completions with chronograph itself, once, and report one
 metric per Table 1 cell, the three tracks and the overall score (percent):
 
@@ -34,6 +34,8 @@ TRACKS = ["understanding", "history", "static"]
 
 
 def doc_to_visual(doc):
+    if STYLE == "blind":
+        return []
     paths = [doc["image"]] if doc["setting"] == "static" else list(doc["frames"])
     return [Image.open(os.path.join(DATA, p)).convert("RGB") for p in paths if p]
 

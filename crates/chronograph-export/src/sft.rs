@@ -70,12 +70,13 @@ pub fn write(source: &Path, bundle: &Bundle, out: &Path) -> Result<Summary, Bund
     let file = std::fs::File::create(&path).map_err(|e| error(&path, e))?;
     let mut lines = std::io::BufWriter::new(file);
     let mut wanted = BTreeSet::new();
+    let fps = bundle.frame_rates();
     for b in bundle.items.iter().filter(|b| b.split == Split::Sft) {
         let Some(target) = target_completion(b) else {
             summary.without_trace += 1;
             continue;
         };
-        let prompt = crate::prompt(b, Style::Graph);
+        let prompt = crate::prompt(b, fps.get(b.item.sample.as_str()).copied(), Style::Graph);
         let images: Vec<&str> = prompt.media.iter().map(|m| m.path.as_str()).collect();
         wanted.extend(images.iter().map(|p| p.to_string()));
         let mut user: Vec<serde_json::Value> =

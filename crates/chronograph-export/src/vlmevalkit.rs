@@ -83,23 +83,29 @@ pub fn write(
         files.insert(rel.to_string(), (encoded, media_name(&digest, rel)));
         Ok(())
     })?;
+    let fps = bundle.frame_rates();
     for split in Split::ALL {
         let items: Vec<_> = bundle.items.iter().filter(|b| b.split == *split).collect();
         if items.is_empty() {
             continue;
         }
+        // What the style shows: the protocol's media, or nothing for `blind`.
+        let listed = |b: &chronograph_core::domain::BenchItem| match style {
+            Style::Blind => Vec::new(),
+            Style::Direct | Style::Think | Style::Graph => {
+                protocol::media(&b.item, &|_| String::new())
+            }
+        };
         let shown = |b: &chronograph_core::domain::BenchItem| {
-            protocol::media(&b.item, &|_| String::new())
+            listed(b)
                 .into_iter()
                 .filter_map(|m| files.get(&m.path).cloned())
                 .collect::<Vec<_>>()
         };
         // Whether any item shows a held file, without copying its base64 to find out.
-        let with_media = items.iter().any(|b| {
-            protocol::media(&b.item, &|_| String::new())
-                .iter()
-                .any(|m| files.contains_key(&m.path))
-        });
+        let with_media = items
+            .iter()
+            .any(|b| listed(b).iter().any(|m| files.contains_key(&m.path)));
         let mut header = vec!["index", "item"];
         if with_media {
             header.extend(["image", "image_path"]);
@@ -128,7 +134,7 @@ pub fn write(
             }
             let item = &b.item;
             let dims = item.target.as_ref().map(Dims::of);
-            let prompt = crate::prompt(b, style);
+            let prompt = crate::prompt(b, fps.get(b.item.sample.as_str()).copied(), style);
             let mut cells = vec![index.to_string(), item.id.clone()];
             if with_media {
                 let (images, names): (Vec<String>, Vec<String>) = media.into_iter().unzip();

@@ -281,7 +281,7 @@ pub(super) fn prompt_request(
     match (style, coord_mode) {
         (None, None) => Ok(None),
         (None, Some(_)) => Err(status(Error::BadRequest(
-            "coord_mode is given without prompt_style; name a style (direct, think or graph)"
+            "coord_mode is given without prompt_style; name a style (direct, think, graph or blind)"
                 .into(),
         ))),
         (Some(style), mode) => {

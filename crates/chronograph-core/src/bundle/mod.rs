@@ -37,6 +37,17 @@ pub struct Bundle {
     pub root: Option<PathBuf>,
 }
 
+impl Bundle {
+    /// The frame rate of each sample that gives one (`media.fps`), by sample id: the rate
+    /// the prompt states for its items' frames.
+    pub fn frame_rates(&self) -> std::collections::HashMap<&str, f64> {
+        self.samples
+            .iter()
+            .filter_map(|s| Some((s.id.as_str(), s.media.as_ref()?.fps?)))
+            .collect()
+    }
+}
+
 /// Why a bundle could not be read or was refused.
 #[derive(Debug)]
 pub enum BundleError {

@@ -1,6 +1,7 @@
 //! The evaluation protocol served with every item (docs/protocol.md): the prompt in one of three
-//! answer styles — `direct`, `think` and `graph` (Graph-as-Chain-of-Thought) — and the ordered
-//! media the model is shown (the frames at 4 FPS for understanding and history-conditioned
+//! answer styles — `direct`, `think` and `graph` (Graph-as-Chain-of-Thought) — or `blind` (the
+//! direct style with nothing shown), and the ordered media the model is shown (the frames, at
+//! their sample's `media.fps` or the protocol's 4 FPS, for understanding and history-conditioned
 //! planning, the current image for static-conditioned planning). The templates are the files of
 //! `templates/`, versioned together (`VERSION`); this module only fills them in,
 //! so HTTP, gRPC and the command line render the same text. Pure: no I/O.
@@ -30,6 +31,7 @@ static TEMPLATES: LazyLock<Environment<'static>> = LazyLock::new(|| {
         ("direct.j2", include_str!("templates/direct.j2")),
         ("think.j2", include_str!("templates/think.j2")),
         ("graph.j2", include_str!("templates/graph.j2")),
+        ("blind.j2", include_str!("templates/blind.j2")),
     ];
     for (name, source) in files {
         env.add_template(name, source)
@@ -48,16 +50,20 @@ pub enum Style {
     Think,
     /// Graph-as-Chain-of-Thought: `<graph>`, `<evidence>`, then `<answer>`.
     Graph,
+    /// `direct` with no media: the text says what would be shown and that it is not. A blind
+    /// run finds the questions answerable without the frames.
+    Blind,
 }
 
 impl Style {
-    pub const ALL: [Style; 3] = [Style::Direct, Style::Think, Style::Graph];
+    pub const ALL: [Style; 4] = [Style::Direct, Style::Think, Style::Graph, Style::Blind];
 
     pub fn as_str(self) -> &'static str {
         match self {
             Style::Direct => "direct",
             Style::Think => "think",
             Style::Graph => "graph",
+            Style::Blind => "blind",
         }
     }
 
@@ -66,6 +72,7 @@ impl Style {
             Style::Direct => "direct.j2",
             Style::Think => "think.j2",
             Style::Graph => "graph.j2",
+            Style::Blind => "blind.j2",
         }
     }
 }
@@ -82,7 +89,9 @@ impl FromStr for Style {
         Style::ALL
             .into_iter()
             .find(|style| style.as_str() == s)
-            .ok_or_else(|| format!("unknown prompt style `{s}`; expected direct, think or graph"))
+            .ok_or_else(|| {
+                format!("unknown prompt style `{s}`; expected direct, think, graph or blind")
+            })
     }
 }
 
@@ -121,7 +130,7 @@ pub struct MediaInput {
 pub struct Prompt {
     pub item: String,
     pub style: Style,
-    /// The templates' version (`chronograph-prompts-v1`).
+    /// The templates' version (`chronograph-prompts-v2`).
     pub version: &'static str,
     /// The coordinate convention the text asks for, which the submission must then name.
     pub coord_mode: CoordMode,
@@ -136,6 +145,8 @@ pub struct Context<'a> {
     pub domain: Domain,
     /// For a grounding item: 2D or 3D (`None` for multiple choice).
     pub dims: Option<Dims>,
+    /// The frame rate of the sample's frames (`media.fps`); the protocol's 4 when it gives none.
+    pub fps: Option<f64>,
     /// Maps a media path to its URL (`""` for a file that is not held).
     pub media_url: &'a dyn Fn(&str) -> String,
 }
@@ -228,9 +239,28 @@ pub fn hide_media_paths(item: &mut serde_json::Value, name_of: &dyn Fn(&str) -> 
     }
 }
 
+/// The protocol's frame rate when a sample gives none (data.md: the video prefix at 4 FPS).
+pub const PROTOCOL_FPS: f64 = 4.0;
+
+/// A frame rate as the prompt writes it: `4`, `2.5`, `29.97` (at most three decimals, no
+/// trailing zeros); the protocol's 4 for none, or for one that is not a positive number.
+pub fn fps_text(fps: Option<f64>) -> String {
+    let fps = fps
+        .filter(|f| f.is_finite() && *f > 0.0)
+        .unwrap_or(PROTOCOL_FPS);
+    let text = format!("{fps:.3}");
+    text.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
 /// Renders an item's prompt in `style`, asking for points in `coord_mode`.
 pub fn render(item: &Item, style: Style, coord_mode: CoordMode, cx: Context<'_>) -> Prompt {
-    let media = media(item, cx.media_url);
+    let shown = media(item, cx.media_url);
+    let n_frames = shown.len();
+    let media = if style == Style::Blind {
+        Vec::new()
+    } else {
+        shown
+    };
     let choices: Option<Vec<ChoiceView<'_>>> = item.choices.as_ref().map(|c| {
         c.iter()
             .zip(['A', 'B', 'C', 'D'])
@@ -259,7 +289,9 @@ pub fn render(item: &Item, style: Style, coord_mode: CoordMode, cx: Context<'_>)
         .render(context! {
             setting => item.setting.as_str(),
             domain => cx.domain.as_str(),
-            n_frames => media.len(),
+            n_frames => n_frames,
+            fps => fps_text(cx.fps),
+            blind => style == Style::Blind,
             goal => goal,
             question => item.question.trim(),
             choices => Value::from(Serde(&choices)),
@@ -314,6 +346,7 @@ mod tests {
         Context {
             domain: Domain::Human,
             dims,
+            fps: None,
             media_url: &|p| format!("/m/{p}"),
         }
     }
@@ -399,7 +432,54 @@ mod tests {
             "cot"
                 .parse::<Style>()
                 .unwrap_err()
-                .contains("direct, think or graph")
+                .contains("direct, think, graph or blind")
+        );
+        assert_eq!("blind".parse::<Style>(), Ok(Style::Blind));
+    }
+
+    #[test]
+    fn the_frame_rate_is_the_samples() {
+        let u = item(Setting::Understanding, Category::Action);
+        let text = |fps| {
+            let cx = Context { fps, ..cx(None) };
+            render(&u, Style::Direct, CoordMode::Norm01, cx).text
+        };
+        assert!(text(None).contains("sampled uniformly at 4 frames per second"));
+        assert!(text(Some(4.0)).contains("at 4 frames per second"));
+        assert!(text(Some(2.5)).contains("at 2.5 frames per second"));
+        assert!(text(Some(29.97)).contains("at 29.97 frames per second"));
+        assert!(text(Some(f64::NAN)).contains("at 4 frames per second"));
+        assert_eq!(fps_text(Some(1.0 / 3.0)), "0.333");
+    }
+
+    #[test]
+    fn blind_shows_nothing_and_says_so() {
+        for setting in [Setting::Understanding, Setting::History, Setting::Static] {
+            let it = item(setting, Category::Affordance);
+            let p = render(&it, Style::Blind, CoordMode::Norm01, cx(None));
+            assert!(p.media.is_empty(), "{setting:?}");
+            assert!(
+                p.text.contains("not shown: answer from the question alone"),
+                "{}",
+                p.text
+            );
+            assert!(!p.text.contains("You are shown"), "{}", p.text);
+            let direct = render(&it, Style::Direct, CoordMode::Norm01, cx(None));
+            // Past the first paragraph, the direct prompt word for word.
+            let rest = |t: &str| t.split_once("\n\n").unwrap().1.to_owned();
+            assert_eq!(rest(&p.text), rest(&direct.text));
+        }
+        let u = render(
+            &item(Setting::Understanding, Category::Action),
+            Style::Blind,
+            CoordMode::Norm01,
+            cx(None),
+        );
+        assert!(
+            u.text
+                .starts_with("The question is about 2 frames of an egocentric video"),
+            "{}",
+            u.text
         );
     }
 }
