@@ -220,9 +220,17 @@ pub struct ScoreArgs {
     /// Writes the per-item scores (docs/data.md § Scores) here, as JSON Lines in items.jsonl order.
     #[arg(long, value_name = "OUT.jsonl")]
     pub per_item: Option<PathBuf>,
-    /// Prints the leaderboard row as JSON instead of a table.
+    /// Prints the leaderboard row as JSON instead of a table; with `--by` or `--lengths`, an
+    /// object of the row, the groups and the lengths.
     #[arg(long)]
     pub json: bool,
+    /// Breaks the figures down by group (docs/metrics.md § Breakdowns): source, template,
+    /// domain, horizon, or grounding (its 2D and 3D targets apart).
+    #[arg(long, value_name = "FACET")]
+    pub by: Option<crate::metrics::breakdown::Facet>,
+    /// Reports the length of the completions, in characters and words.
+    #[arg(long)]
+    pub lengths: bool,
 }
 
 /// Why a command failed, and with which exit status.
@@ -1066,8 +1074,44 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
         std::fs::write(path, out)
             .map_err(|e| Failure::Failed(format!("cannot write {}: {e}", path.display())))?;
     }
+    let groups = args.by.map(|facet| {
+        let sources: HashMap<&str, &str> = bundle
+            .samples
+            .iter()
+            .map(|s| (s.id.as_str(), s.source.as_str()))
+            .collect();
+        let in_split: Vec<&metrics::ScoringItem> =
+            set.items.iter().filter(|i| i.split == args.split).collect();
+        let scored = in_split.iter().zip(&scores.items).zip(&scores.missing);
+        metrics::breakdown::rows(scored.map(|((item, score), &missing)| {
+            let source = sources.get(item.sample.as_str()).copied().unwrap_or("");
+            let scored = metrics::aggregate::Scored {
+                cell: item.cell,
+                score,
+                missing,
+            };
+            (facet.group(item, source), scored)
+        }))
+    });
+    let lengths = args
+        .lengths
+        .then(|| metrics::breakdown::output_lengths(predictions.values().copied()));
     let mut stdout = std::io::stdout().lock();
-    let printed = if args.json {
+    let printed = if args.json && (args.by.is_some() || args.lengths) {
+        let mut out = serde_json::json!({ "row": scores.row });
+        if let (Some(facet), Some(groups)) = (args.by, &groups) {
+            out["by"] = serde_json::json!(facet);
+            out["groups"] = serde_json::json!(groups);
+        }
+        if let Some(l) = &lengths {
+            out["output"] = serde_json::json!(l);
+        }
+        writeln!(
+            stdout,
+            "{}",
+            serde_json::to_string_pretty(&out).expect("rows serialize")
+        )
+    } else if args.json {
         writeln!(
             stdout,
             "{}",
@@ -1093,6 +1137,16 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
             )
         })
         .and_then(|()| write!(stdout, "{}", report::details(&scores.row)))
+        .and_then(|()| match (args.by, &groups) {
+            (Some(facet), Some(groups)) => {
+                write!(stdout, "\nby {facet}\n{}", report::breakdown(facet, groups))
+            }
+            _ => Ok(()),
+        })
+        .and_then(|()| match &lengths {
+            Some(l) => write!(stdout, "{}", report::output_lengths(l)),
+            None => Ok(()),
+        })
     };
     match printed {
         // A reader that stopped early (`| head`) is not a failure.

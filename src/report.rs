@@ -5,6 +5,7 @@
 use crate::domain::{Category, Cell, Figure, Row, Setting};
 use crate::metrics::aggregate::display;
 use crate::service::Leaderboard;
+use std::collections::BTreeMap;
 
 /// One column of Table 1.
 struct Column {
@@ -194,6 +195,60 @@ pub fn details(row: &Row) -> String {
             if let Some(v) = g.components.get(name) {
                 out.push_str(&format!("  {name:<12} {:>6}\n", display(*v)));
             }
+        }
+    }
+    out
+}
+
+/// A breakdown (`score --by`, docs/metrics.md § Breakdowns): one line per group with its items,
+/// overall, track averages and graph mean.
+pub fn breakdown(
+    facet: crate::metrics::breakdown::Facet,
+    groups: &BTreeMap<String, Row>,
+) -> String {
+    let width = groups
+        .keys()
+        .map(|g| g.chars().count())
+        .chain([facet.as_str().len()])
+        .max()
+        .unwrap_or(0);
+    let mut out = format!(
+        "{:width$}  {:>6}  {:>7}  {:>13}  {:>7}  {:>6}  {:>6}\n",
+        facet.as_str(),
+        "items",
+        "overall",
+        "understanding",
+        "history",
+        "static",
+        "graph"
+    );
+    for (group, row) in groups {
+        let items: u64 = row.counts.values().map(|c| c.items).sum();
+        let track = |s: Setting| figure(row.tracks.get(&s));
+        out.push_str(&format!(
+            "{group:width$}  {items:>6}  {:>7}  {:>13}  {:>7}  {:>6}  {:>6}\n",
+            figure(row.overall.as_ref()),
+            track(Setting::Understanding),
+            track(Setting::History),
+            track(Setting::Static),
+            figure(row.graph.graph.as_ref()),
+        ));
+    }
+    out
+}
+
+/// The lengths of a submission's completions, in one line each for characters and words.
+pub fn output_lengths(l: &crate::metrics::breakdown::OutputLengths) -> String {
+    let mut out = format!(
+        "\noutput length ({} completions, {} structured predictions)\n",
+        l.completions, l.structured
+    );
+    for (what, stats) in [("characters", &l.characters), ("words", &l.words)] {
+        if let Some(s) = stats {
+            out.push_str(&format!(
+                "  {what:<10}  mean {:>8.1}  median {:>8.1}  p90 {:>7}  max {:>7}\n",
+                s.mean, s.median, s.p90, s.max
+            ));
         }
     }
     out

@@ -762,6 +762,14 @@ async fn the_leaderboard_page_in_a_real_browser() {
         "return document.querySelectorAll('#trace-drawing circle.node').length > 0",
     )
     .await;
+    // The frames load in their own time (slower when the machine is busy): wait for them (a
+    // frame that never loads times out here).
+    wait_until(
+        &c,
+        "const f = [...document.querySelectorAll('#item-frames img')]; \
+         return f.length > 0 && f.every(i => i.complete && i.naturalWidth > 0)",
+    )
+    .await;
     let drawn = js(
         &c,
         "const fill = s => { const e = document.querySelector(s); return e && getComputedStyle(e).fill; };

@@ -258,6 +258,14 @@ def test_lmms_evals_task_loader_reads_the_tasks_and_they_score_with_chronograph(
         assert aggregate[cell]([r[cell] for r in results]) == 100.0
     assert 0 < aggregate["overall"]([r["overall"] for r in results]) <= 100
 
+    # A blind run: the blind prompt, and no images at all.
+    monkeypatch.setenv("CHRONOGRAPH_STYLE", "blind")
+    blind = manager.load_task_or_group(["chronograph_rl"])["chronograph_rl"]
+    assert blind.doc_to_text(doc) == doc["prompt_blind"]
+    assert "not shown: answer from the question alone" in doc["prompt_blind"]
+    assert blind.doc_to_visual(doc) == []
+    monkeypatch.setenv("CHRONOGRAPH_STYLE", "direct")
+
     # eval: the completions go to the server once, whatever the number of metrics.
     server = Server(tmp_path / "server")
     server.cli("import", work / "demo")

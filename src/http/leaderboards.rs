@@ -1,4 +1,5 @@
-//! Leaderboards over HTTP, in JSON and the text formats (`report`), and comparisons.
+//! Leaderboards over HTTP, in JSON and the text formats (`report`), comparisons, and
+//! breakdowns by source, template, domain, horizon or grounding target.
 
 use super::error::ApiResult;
 use super::extract::{Params, Path};
@@ -97,4 +98,30 @@ pub(super) async fn compare(
     };
     let comparison = s.compare(&benchmark(&b, &params)?, a, other).await?;
     Ok(Json(comparison))
+}
+
+#[utoipa::path(get, path = "/api/v1/benchmarks/{b}/breakdown", tag = "leaderboard",
+    params(("b" = String, Path),
+        ("by" = crate::metrics::breakdown::Facet, Query, description = "source, template, domain, horizon or grounding (2D and 3D targets apart)"),
+        ("split" = Option<Split>, Query, description = "default eval"),
+        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    responses((status = 200, description = "The leaderboard's rows with their figures per group (withheld for teams on eval) and the length of their completions", body = crate::service::Breakdown),
+        (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
+pub(super) async fn breakdown(
+    State(s): State<Service>,
+    Path(b): Path<String>,
+    params: Params,
+) -> ApiResult<Json<std::sync::Arc<crate::service::Breakdown>>> {
+    params.only(&["by", "split", "version"])?;
+    let Some(by) = params.parse("by")? else {
+        return Err(Error::BadRequest(
+            "query parameter `by` is required: source, template, domain, horizon or grounding"
+                .into(),
+        )
+        .into());
+    };
+    let split = params.parse("split")?.unwrap_or(Split::Eval);
+    Ok(Json(
+        s.breakdown(&benchmark(&b, &params)?, split, by).await?,
+    ))
 }

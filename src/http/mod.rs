@@ -40,6 +40,7 @@ pub fn router(service: Service) -> Router {
             get(leaderboards::leaderboard),
         )
         .route("/benchmarks/{b}/compare", get(leaderboards::compare))
+        .route("/benchmarks/{b}/breakdown", get(leaderboards::breakdown))
         .route(
             "/benchmarks/{b}/score",
             axum::routing::post(submissions::score),

@@ -151,7 +151,7 @@ fn status_meaning(status: &str) -> &'static str {
         super::submissions::patch_submission, super::submissions::list_submissions,
         super::submissions::team_me, super::submissions::submission_item,
         super::leaderboards::leaderboard,
-        super::leaderboards::compare, super::submissions::score, super::admin::admin_teams,
+        super::leaderboards::compare, super::leaderboards::breakdown, super::submissions::score, super::admin::admin_teams,
         super::admin::admin_create_team, super::admin::admin_rotate_token, super::admin::admin_flags,
         super::admin::admin_create_token, super::admin::admin_promote, super::readyz,
         super::metrics_text, super::openrlhf::get_reward,
@@ -160,7 +160,7 @@ fn status_meaning(status: &str) -> &'static str {
         NewTokenBody, PromoteBody,
         crate::protocol::Prompt, crate::protocol::MediaInput, crate::protocol::Style,
         crate::domain::Split, crate::domain::Setting, crate::domain::Category, crate::domain::Domain,
-        crate::domain::Horizon, crate::domain::CoordMode)),
+        crate::domain::Horizon, crate::domain::CoordMode, crate::metrics::breakdown::Facet)),
     modifiers(&Security, &Descriptions)
 )]
 struct ApiDoc;

@@ -71,7 +71,10 @@ impl Service {
         let listed = self.inner.store.listed_media(version.pk).await?;
         let root = PathBuf::from(&self.inner.config.media.root);
         let mut names = MediaNames {
-            frame_rates: self.inner.store.frame_rates(version.pk).await?,
+            frame_rates: (self.inner.store.sample_facts(version.pk).await?)
+                .into_iter()
+                .filter_map(|(id, facts)| Some((id, facts.fps?)))
+                .collect(),
             ..MediaNames::default()
         };
         for file in listed {

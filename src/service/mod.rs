@@ -16,6 +16,7 @@ use tokio::sync::Mutex;
 
 mod admin;
 mod auth;
+mod breakdowns;
 mod digests;
 mod items;
 mod leaderboards;
@@ -33,6 +34,7 @@ pub use auth::bearer_token;
 // Who calls, as the store keeps teams: the transports name them through the service.
 pub use crate::domain::ModelInfo;
 pub use crate::store::{BenchmarkVersion, Scope, Team};
+pub use breakdowns::{Breakdown, BreakdownRow};
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard, RunFilter};
@@ -70,6 +72,10 @@ struct Inner {
     boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
     /// One lock per leaderboard, so that concurrent requests for a stale one compute it once.
     board_locks: Mutex<HashMap<BoardKey, Arc<Mutex<()>>>>,
+    /// Breakdowns (`breakdown`), with the board generation they were computed at.
+    breakdowns: Mutex<HashMap<breakdowns::BreakdownKey, (i64, Arc<Breakdown>)>>,
+    /// Held while a breakdown is computed: one at a time.
+    breakdown_computing: Mutex<()>,
     telemetry: crate::telemetry::Telemetry,
     /// Set while the demo benchmark is being loaded: not ready yet.
     loading: std::sync::atomic::AtomicBool,
@@ -103,6 +109,8 @@ impl Service {
                 media_names_building: Mutex::new(()),
                 boards: Mutex::new(HashMap::new()),
                 board_locks: Mutex::new(HashMap::new()),
+                breakdowns: Mutex::new(HashMap::new()),
+                breakdown_computing: Mutex::new(()),
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),
                 sealed: tokio::sync::OnceCell::new(),

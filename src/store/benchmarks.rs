@@ -23,6 +23,13 @@ pub struct BenchmarkVersion {
     pub current: bool,
 }
 
+/// What the server uses of a stored sample besides its items: `Store::sample_facts`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SampleFacts {
+    pub source: String,
+    pub fps: Option<f64>,
+}
+
 /// A media file that an item lists: its path, where it is kept, and its content's SHA-256
 /// when it is known (files imported before digests were kept have none until first served).
 #[derive(Clone, Debug, PartialEq)]
@@ -591,22 +598,26 @@ impl Store {
         item_row(&r)
     }
 
-    /// The frame rate (`media.fps`) of each sample of a version that gives one, by sample id.
-    /// Read from the samples' public JSON here, alike on both stores (PostgreSQL's JSON
-    /// operators refuse a document holding `\u0000`).
-    pub async fn frame_rates(&self, version_pk: i64) -> Result<HashMap<String, f64>> {
+    /// What prompts and breakdowns need of each sample of a version, by sample id: its
+    /// `source` and its frame rate (`media.fps`). Read from the samples' public JSON here,
+    /// alike on both stores (PostgreSQL's JSON operators refuse a document holding `\u0000`).
+    pub async fn sample_facts(&self, version_pk: i64) -> Result<HashMap<String, SampleFacts>> {
         let rows: Vec<(String, String)> =
             sqlx::query_as("SELECT id, public FROM samples WHERE version_pk = $1")
                 .bind(version_pk)
                 .fetch_all(&self.pool)
                 .await?;
-        Ok(rows
-            .into_iter()
-            .filter_map(|(id, public)| {
-                let v: serde_json::Value = serde_json::from_str(&public).ok()?;
-                Some((id, v.get("media")?.get("fps")?.as_f64()?))
+        rows.into_iter()
+            .map(|(id, public)| {
+                let v: serde_json::Value = serde_json::from_str(&public)
+                    .map_err(|e| Error::internal(format!("stored sample `{id}`: {e}")))?;
+                let facts = SampleFacts {
+                    source: v["source"].as_str().unwrap_or_default().to_owned(),
+                    fps: v["media"]["fps"].as_f64(),
+                };
+                Ok((id, facts))
             })
-            .collect())
+            .collect()
     }
 
     /// The media files of a version that an item lists (its frames or its image): the only

@@ -11,7 +11,7 @@ pub mod packed;
 mod submissions;
 mod teams;
 
-pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, StoredItem, split_item};
+pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, SampleFacts, StoredItem, split_item};
 pub use packed::Packed;
 pub use submissions::{
     ChangedCheck, NewSubmission, QuotaCheck, Rules, Stored, StoredScore, SubmissionRecord, WriteTx,

@@ -1,9 +1,11 @@
-//! `LeaderboardService`: a version's leaderboard of a split, with its filters.
+//! `LeaderboardService`: a version's leaderboard of a split, with its filters, and its
+//! breakdowns.
 
 use super::convert::{benchmark_ref, model_message, optional, row_message};
 use super::status::status;
 use crate::domain::Split;
 use crate::grpc::pb;
+use crate::metrics::breakdown::{LengthStats, OutputLengths};
 use crate::service::{BoardFilter, Service};
 use tonic::{Request, Response, Status};
 
@@ -82,5 +84,100 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
                 })
                 .collect(),
         }))
+    }
+
+    async fn get_breakdown(
+        &self,
+        request: Request<pb::GetBreakdownRequest>,
+    ) -> Result<Response<pb::Breakdown>, Status> {
+        let pb::GetBreakdownRequest {
+            benchmark,
+            by,
+            split,
+            version,
+        } = request.into_inner();
+        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
+        let by =
+            optional("by", Some(by))?.ok_or_else(|| Status::invalid_argument("by is required"))?;
+        let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
+        let breakdown = self
+            .0
+            .breakdown(&benchmark, split, by)
+            .await
+            .map_err(status)?;
+        let crate::service::Breakdown {
+            benchmark,
+            version,
+            split,
+            by,
+            fingerprint,
+            groups,
+            rows,
+        } = &*breakdown;
+        Ok(Response::new(pb::Breakdown {
+            benchmark: benchmark.clone(),
+            version: version.clone(),
+            split: split.to_string(),
+            by: by.to_string(),
+            fingerprint: fingerprint.clone(),
+            groups: groups.clone().into_iter().collect(),
+            rows: rows
+                .iter()
+                .map(|r| {
+                    let crate::service::BreakdownRow {
+                        rank,
+                        submission,
+                        team,
+                        model,
+                        baseline,
+                        groups,
+                        output,
+                    } = r;
+                    pb::BreakdownRow {
+                        rank: rank.unwrap_or(0),
+                        submission: submission.clone(),
+                        team: team.clone(),
+                        model: Some(model_message(model)),
+                        baseline: *baseline,
+                        groups: groups.as_ref().map(|g| pb::BreakdownGroups {
+                            groups: g
+                                .iter()
+                                .map(|(k, row)| (k.clone(), row_message(row)))
+                                .collect(),
+                        }),
+                        output: Some(lengths_message(output)),
+                    }
+                })
+                .collect(),
+        }))
+    }
+}
+
+fn lengths_message(l: &OutputLengths) -> pb::OutputLengths {
+    let OutputLengths {
+        completions,
+        structured,
+        characters,
+        words,
+    } = l;
+    let stats = |s: &LengthStats| {
+        let LengthStats {
+            mean,
+            median,
+            p90,
+            max,
+        } = s;
+        pb::LengthStats {
+            mean: *mean,
+            median: *median,
+            p90: *p90,
+            max: *max,
+        }
+    };
+    pb::OutputLengths {
+        completions: *completions,
+        structured: *structured,
+        characters: characters.as_ref().map(stats),
+        words: words.as_ref().map(stats),
     }
 }

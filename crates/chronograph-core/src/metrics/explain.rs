@@ -358,6 +358,7 @@ mod tests {
     fn item(key: AnswerKey) -> ScoringItem {
         ScoringItem {
             id: "x".into(),
+            sample: "s".into(),
             split: Split::Eval,
             template: "t".into(),
             cell: Cell {

@@ -6,6 +6,7 @@
 pub mod aggregate;
 pub mod answer;
 pub mod bootstrap;
+pub mod breakdown;
 pub mod completion;
 pub mod explain;
 pub mod fingerprint;
@@ -47,6 +48,8 @@ pub enum AnswerKey {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScoringItem {
     pub id: String,
+    /// The sample the item asks about (breakdowns by the sample's source).
+    pub sample: String,
     pub split: Split,
     /// The template that made the item (per-item records, breakdowns).
     pub template: String,
@@ -190,6 +193,7 @@ impl ScoringSetBuilder {
         });
         self.items.push(ScoringItem {
             id: item.id.clone(),
+            sample: item.sample.clone(),
             split: b.split,
             template: item.template.clone(),
             cell: Cell {

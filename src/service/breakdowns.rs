@@ -1,0 +1,160 @@
+//! Breakdowns of a split's board (docs/server.md § Breakdowns): every ranked row's figures per
+//! group of items (source, template, domain, horizon, or grounding by 2D and 3D target) and the
+//! length of its completions, cached by the board generation like the leaderboards. On the
+//! eval split a team's figures per group are withheld, as on a filtered board: only the
+//! baselines' are shown (docs/security.md, "Scores as an oracle"). Output lengths are shown for
+//! every row: they are the submission's own text, and say nothing of the truth.
+
+use super::{BenchmarkRef, BoardFilter, ModelInfo, Service};
+use crate::domain::{Row, Split};
+use crate::error::{Error, Result};
+use crate::metrics::aggregate::Scored;
+use crate::metrics::breakdown::{self, Facet, OutputLengths};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+
+/// One row of a breakdown: a leaderboard row's submission, its figures per group, and the
+/// length of its completions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct BreakdownRow {
+    /// The rank on the split's leaderboard; none for a baseline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rank: Option<u32>,
+    pub submission: String,
+    pub team: String,
+    pub model: ModelInfo,
+    pub baseline: bool,
+    /// The row of each group the submission has items in; absent for a team's row on the eval
+    /// split (withheld: docs/security.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<BTreeMap<String, Row>>,
+    pub output: OutputLengths,
+}
+
+/// A split's board, broken down by one facet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Breakdown {
+    pub benchmark: String,
+    pub version: String,
+    pub split: Split,
+    pub by: Facet,
+    pub fingerprint: String,
+    /// Every group of the split's items, with how many items it has.
+    pub groups: BTreeMap<String, u64>,
+    /// In leaderboard order.
+    pub rows: Vec<BreakdownRow>,
+}
+
+/// What a breakdown is of.
+pub(super) type BreakdownKey = (i64, Split, Facet);
+
+impl Service {
+    /// The breakdown of a split's leaderboard by `by`.
+    pub async fn breakdown(
+        &self,
+        benchmark: &BenchmarkRef,
+        split: Split,
+        by: Facet,
+    ) -> Result<Arc<Breakdown>> {
+        let version = self.resolve(benchmark).await?;
+        let key: BreakdownKey = (version.pk, split, by);
+        let cached = |generation: i64| async move {
+            self.inner
+                .breakdowns
+                .lock()
+                .await
+                .get(&key)
+                .filter(|(g, _)| *g == generation)
+                .map(|(_, b)| b.clone())
+        };
+        let generation = self.inner.store.board_generation(version.pk, split).await?;
+        if let Some(b) = cached(generation).await {
+            return Ok(b);
+        }
+        // One computation at a time: a breakdown reads every row's predictions, and concurrent
+        // requests for a stale one wait for it and take its result.
+        let _computing = self.inner.breakdown_computing.lock().await;
+        let generation = self.inner.store.board_generation(version.pk, split).await?;
+        if let Some(b) = cached(generation).await {
+            return Ok(b);
+        }
+        let board = self
+            .leaderboard(benchmark, split, BoardFilter::default())
+            .await?;
+        let set = self.scoring_set(&version).await?;
+        let facts = self.inner.store.sample_facts(version.pk).await?;
+        let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
+        let mut groups: BTreeMap<String, u64> = BTreeMap::new();
+        for item in set.items.iter().filter(|i| i.split == split) {
+            if let Some(g) = by.group(item, source_of(&item.sample)) {
+                *groups.entry(g).or_default() += 1;
+            }
+        }
+        let records: HashMap<String, crate::store::SubmissionRecord> = self
+            .inner
+            .store
+            .board(version.pk, split)
+            .await?
+            .into_iter()
+            .map(|r| (r.id.clone(), r))
+            .collect();
+        let mut rows = Vec::with_capacity(board.rows.len());
+        for row in &board.rows {
+            let record = records.get(&row.submission).ok_or_else(|| {
+                Error::internal(format!("board row {} has no record", row.submission))
+            })?;
+            let shown = split != Split::Eval || record.baseline;
+            let groups = if shown {
+                let items = self
+                    .board_items(&set, record, BoardFilter::default())
+                    .await?;
+                Some(breakdown::rows(items.iter().filter_map(|(cell, s)| {
+                    let item = set.items.get(usize::try_from(s.pos).ok()?)?;
+                    let scored = Scored {
+                        cell: *cell,
+                        score: &s.score,
+                        missing: s.missing,
+                    };
+                    Some((by.group(item, source_of(&item.sample)), scored))
+                })))
+            } else {
+                None
+            };
+            let text = self.inner.store.submission_records(record.pk).await?;
+            let output = tokio::task::spawn_blocking(move || {
+                let records = crate::submission::read_predictions("predictions", &text)
+                    .map_err(|e| Error::internal(format!("stored predictions: {e:?}")))?;
+                Ok::<_, Error>(breakdown::output_lengths(
+                    records.iter().map(|r| &r.prediction.body),
+                ))
+            })
+            .await
+            .map_err(Error::internal)??;
+            rows.push(BreakdownRow {
+                rank: row.rank,
+                submission: row.submission.clone(),
+                team: row.team.clone(),
+                model: row.model.clone(),
+                baseline: row.baseline,
+                groups,
+                output,
+            });
+        }
+        let breakdown = Arc::new(Breakdown {
+            benchmark: board.benchmark.clone(),
+            version: board.version.clone(),
+            split,
+            by,
+            fingerprint: board.fingerprint.clone(),
+            groups,
+            rows,
+        });
+        self.inner
+            .breakdowns
+            .lock()
+            .await
+            .insert(key, (generation, breakdown.clone()));
+        Ok(breakdown)
+    }
+}

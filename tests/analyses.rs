@@ -1,0 +1,191 @@
+//! The paper's analyses over HTTP and offline (docs/metrics.md § Breakdowns and output length):
+//! `GET /benchmarks/{b}/breakdown` gives every board row's figures per source, template,
+//! domain, horizon or grounding target, and the length of its completions, the same numbers as
+//! `chronograph score --by … --lengths`; on eval a team's figures per group are withheld.
+
+use chronograph_testkit as common;
+
+use chronograph::grpc::pb;
+use common::{TestServer, conformance, submission_body};
+use serde_json::Value;
+
+const B: &str = "/api/v1/benchmarks/cgtest";
+
+/// `chronograph score --by FACET --lengths --json` on case-101's predictions of `split`.
+fn offline(split: &str, by: &str) -> Value {
+    let case = conformance("case-101");
+    let file = if split == "eval" {
+        "predictions.jsonl".to_string()
+    } else {
+        format!("predictions-{split}.jsonl")
+    };
+    let coord_mode = std::fs::read_to_string(case.join("coord_mode")).unwrap();
+    let out = std::process::Command::new(common::binary())
+        .args(["score", "--bundle"])
+        .arg(case.join("bundle"))
+        .arg("--predictions")
+        .arg(case.join(file))
+        .args(["--split", split, "--coord-mode", coord_mode.trim()])
+        .args(["--by", by, "--lengths", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 2, |_| {}).await;
+    let path = format!("{B}/submissions");
+    for split in ["rl", "eval"] {
+        let (status, _, _) = s
+            .post(
+                &path,
+                Some(&s.tokens[0]),
+                &submission_body("case-101", split, true, "m"),
+            )
+            .await;
+        assert_eq!(status, 201);
+    }
+
+    for by in ["source", "template", "domain", "horizon", "grounding"] {
+        let (status, b) = s.get(&format!("{B}/breakdown?split=rl&by={by}")).await;
+        assert_eq!(status, 200, "{b}");
+        assert_eq!(b["by"], by);
+        let rows = b["rows"].as_array().unwrap();
+        assert_eq!(rows.len(), 1);
+        let expected = offline("rl", by);
+        // The same figures as the offline scorer, to the last digit, and the same lengths.
+        assert_eq!(rows[0]["groups"], expected["groups"], "{by}");
+        assert_eq!(rows[0]["output"], expected["output"], "{by}");
+        // Every group of the split is listed with its items.
+        let counted: u64 = b["groups"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        let in_groups: u64 = expected["groups"]
+            .as_object()
+            .unwrap()
+            .values()
+            .flat_map(|row| row["counts"].as_object().unwrap().values())
+            .map(|c| c["items"].as_u64().unwrap())
+            .sum();
+        assert_eq!(counted, in_groups, "{by}");
+    }
+
+    // gRPC gives the same rows.
+    let mut grpc =
+        pb::leaderboard_service_client::LeaderboardServiceClient::connect(s.grpc.clone())
+            .await
+            .unwrap();
+    let (_, http) = s.get(&format!("{B}/breakdown?split=rl&by=source")).await;
+    let reply = grpc
+        .get_breakdown(pb::GetBreakdownRequest {
+            benchmark: "cgtest".into(),
+            by: "source".into(),
+            split: Some("rl".into()),
+            version: None,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(reply.by, "source");
+    let row = &reply.rows[0];
+    let groups = &row.groups.as_ref().unwrap().groups;
+    assert_eq!(
+        groups.len(),
+        http["rows"][0]["groups"].as_object().unwrap().len()
+    );
+    for (name, g) in groups {
+        let expected = &http["rows"][0]["groups"][name];
+        assert_eq!(g.overall, expected["overall"].as_f64(), "{name}");
+        assert_eq!(g.cells.len(), expected["cells"].as_object().unwrap().len());
+    }
+    let output = row.output.as_ref().unwrap();
+    assert_eq!(
+        output.completions,
+        http["rows"][0]["output"]["completions"].as_u64().unwrap()
+    );
+    assert_eq!(
+        output.characters.as_ref().map(|c| c.mean),
+        http["rows"][0]["output"]["characters"]["mean"].as_f64()
+    );
+    let bad = grpc
+        .get_breakdown(pb::GetBreakdownRequest {
+            benchmark: "cgtest".into(),
+            by: "scene".into(),
+            split: None,
+            version: None,
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(bad.code(), tonic::Code::InvalidArgument);
+    assert!(bad.message().contains("by"), "{}", bad.message());
+
+    // Grounding split in two: the combined Table 1 cell is the items' mean of the two.
+    let (_, g) = s
+        .get(&format!("{B}/breakdown?split=eval&by=grounding"))
+        .await;
+    assert!(
+        g["groups"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .all(|k| k == "2d" || k == "3d"),
+        "{g}"
+    );
+    let (_, board) = s.get(&format!("{B}/leaderboard?split=eval")).await;
+    let combined = board["rows"][0]["row"]["cells"]["static.grounding"]
+        .as_f64()
+        .unwrap();
+    let parts = &offline("eval", "grounding")["groups"];
+    let (mut sum, mut n) = (0.0, 0.0);
+    for part in parts.as_object().unwrap().values() {
+        let items = part["counts"]["static.grounding"]["items"]
+            .as_f64()
+            .unwrap();
+        sum += part["cells"]["static.grounding"].as_f64().unwrap() * items;
+        n += items;
+    }
+    assert!(
+        (sum / n - combined).abs() < 1e-9,
+        "{sum} / {n} against {combined}"
+    );
+
+    // On eval a team's figures per group are withheld; its output lengths are not.
+    let row = &g["rows"][0];
+    assert!(row.get("groups").is_none(), "{row}");
+    assert_eq!(row["output"], offline("eval", "grounding")["output"]);
+    assert!(row["output"]["characters"]["mean"].as_f64().unwrap() > 0.0);
+    // A baseline's are shown, and the cached breakdown follows the change.
+    let id = row["submission"].as_str().unwrap();
+    s.service.set_flags(id, Some(true), None).await.unwrap();
+    let (_, g) = s
+        .get(&format!("{B}/breakdown?split=eval&by=grounding"))
+        .await;
+    assert_eq!(g["rows"][0]["groups"], parts.clone(), "{g}");
+
+    // Bad requests name the parameter.
+    for (query, needle) in [
+        ("split=rl", "`by` is required"),
+        (
+            "by=scene",
+            "query parameter `by`: unknown breakdown `scene`",
+        ),
+        ("by=source&split=test", "query parameter `split`"),
+        ("by=source&domain=human", "domain"),
+    ] {
+        let (status, body) = s.get(&format!("{B}/breakdown?{query}")).await;
+        assert_eq!(status, 400, "{query}: {body}");
+        assert!(body.to_string().contains(needle), "{query}: {body}");
+    }
+    let (status, _) = s.get("/api/v1/benchmarks/nope/breakdown?by=source").await;
+    assert_eq!(status, 404);
+    s.stop().await;
+}
