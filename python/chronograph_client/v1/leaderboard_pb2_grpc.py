@@ -39,6 +39,11 @@ class LeaderboardServiceStub:
                 request_serializer=chronograph_dot_v1_dot_leaderboard__pb2.GetLeaderboardRequest.SerializeToString,
                 response_deserializer=chronograph_dot_v1_dot_leaderboard__pb2.Leaderboard.FromString,
                 _registered_method=True)
+        self.GetBreakdown = channel.unary_unary(
+                '/chronograph.v1.LeaderboardService/GetBreakdown',
+                request_serializer=chronograph_dot_v1_dot_leaderboard__pb2.GetBreakdownRequest.SerializeToString,
+                response_deserializer=chronograph_dot_v1_dot_leaderboard__pb2.Breakdown.FromString,
+                _registered_method=True)
 
 
 class LeaderboardServiceServicer:
@@ -50,6 +55,14 @@ class LeaderboardServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def GetBreakdown(self, request, context):
+        """The board's rows per group of items, and the length of their completions (docs/server.md
+        § Breakdowns): `GET /benchmarks/{b}/breakdown`.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_LeaderboardServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -57,6 +70,11 @@ def add_LeaderboardServiceServicer_to_server(servicer, server):
                     servicer.GetLeaderboard,
                     request_deserializer=chronograph_dot_v1_dot_leaderboard__pb2.GetLeaderboardRequest.FromString,
                     response_serializer=chronograph_dot_v1_dot_leaderboard__pb2.Leaderboard.SerializeToString,
+            ),
+            'GetBreakdown': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetBreakdown,
+                    request_deserializer=chronograph_dot_v1_dot_leaderboard__pb2.GetBreakdownRequest.FromString,
+                    response_serializer=chronograph_dot_v1_dot_leaderboard__pb2.Breakdown.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -86,6 +104,33 @@ class LeaderboardService:
             '/chronograph.v1.LeaderboardService/GetLeaderboard',
             chronograph_dot_v1_dot_leaderboard__pb2.GetLeaderboardRequest.SerializeToString,
             chronograph_dot_v1_dot_leaderboard__pb2.Leaderboard.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetBreakdown(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/chronograph.v1.LeaderboardService/GetBreakdown',
+            chronograph_dot_v1_dot_leaderboard__pb2.GetBreakdownRequest.SerializeToString,
+            chronograph_dot_v1_dot_leaderboard__pb2.Breakdown.FromString,
             options,
             channel_credentials,
             insecure,
