@@ -862,7 +862,12 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
     // The split rule is checked before the database is opened, so a refused bundle leaves no
     // database file behind.
     let loaded = load_bundle(path).and_then(|b| {
-        let shared = bundle::shared_scenes(&b.samples);
+        let file = if chronograph_export::hf::is_hf(path) {
+            "data/samples/"
+        } else {
+            "samples.jsonl"
+        };
+        let shared = bundle::shared_scenes(&b.samples, file);
         if shared.is_empty() || allow_shared_scenes {
             Ok((b, shared.len()))
         } else {

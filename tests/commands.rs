@@ -86,6 +86,31 @@ fn import_refuses_a_bundle_whose_splits_share_a_household() {
         "a refused import made a database"
     );
 
+    // The same bundle as a Hugging Face dataset: the error names where its samples are.
+    let hf = dir.path().join("hf");
+    let out = chronograph(
+        dir.path(),
+        &[
+            "export",
+            "--bundle",
+            case.to_str().unwrap(),
+            "--format",
+            "hf",
+            "--eval-truth",
+            "--out",
+            hf.to_str().unwrap(),
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = chronograph(dir.path(), &["import", hf.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("data/samples/: scene: scene `scene-1` has samples in sft"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!dir.path().join("cg.db").exists());
+
     // With the flag it imports, and says how many scenes are shared.
     let out = chronograph(
         dir.path(),

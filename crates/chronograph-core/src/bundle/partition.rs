@@ -12,9 +12,10 @@ use std::collections::BTreeMap;
 const NAMED: usize = 3;
 
 /// One error per scene whose samples are in two splits or three, naming the samples of each
-/// split, in the order of the scenes' first samples. Samples without a scene are not checked:
-/// nothing says which household they come from.
-pub fn shared_scenes(samples: &[Sample]) -> Vec<FieldError> {
+/// split, in the order of the scenes' first samples; `file` is where the samples were read
+/// (`samples.jsonl`, or an `hf` folder's `data/samples/`). Samples without a scene are not
+/// checked: nothing says which household they come from.
+pub fn shared_scenes(samples: &[Sample], file: &str) -> Vec<FieldError> {
     let mut scenes: Vec<(&str, BTreeMap<Split, Vec<&str>>)> = Vec::new();
     let mut index: BTreeMap<&str, usize> = BTreeMap::new();
     for s in samples.iter().filter(|s| !s.scene.is_empty()) {
@@ -40,7 +41,7 @@ pub fn shared_scenes(samples: &[Sample]) -> Vec<FieldError> {
                 })
                 .collect();
             FieldError::new(
-                "samples.jsonl",
+                file,
                 0,
                 "scene",
                 format!(
@@ -83,7 +84,7 @@ mod tests {
             sample("x", Split::Rl, ""),
             sample("y", Split::Eval, ""),
         ];
-        let errors = shared_scenes(&samples);
+        let errors = shared_scenes(&samples, "samples.jsonl");
         assert_eq!(errors.len(), 1, "{errors:?}");
         let text = errors[0].to_string();
         assert!(
@@ -97,13 +98,13 @@ mod tests {
         let samples: Vec<Sample> = (0..6)
             .map(|i| sample(&format!("s{i}"), Split::ALL[i % 2], "h"))
             .collect();
-        let text = shared_scenes(&samples)[0].to_string();
+        let text = shared_scenes(&samples, "samples.jsonl")[0].to_string();
         assert!(text.contains("(`s0`, `s2`, `s4`)"), "{text}");
         let many: Vec<Sample> = (0..5)
             .map(|i| sample(&format!("t{i}"), Split::Rl, "h"))
             .chain([sample("u", Split::Eval, "h")])
             .collect();
-        let text = shared_scenes(&many)[0].to_string();
+        let text = shared_scenes(&many, "samples.jsonl")[0].to_string();
         assert!(text.contains("rl (`t0`, `t1`, `t2`, 2 more)"), "{text}");
     }
 
@@ -114,6 +115,6 @@ mod tests {
             sample("b", Split::Sft, "h1"),
             sample("c", Split::Eval, "h2"),
         ];
-        assert!(shared_scenes(&samples).is_empty());
+        assert!(shared_scenes(&samples, "samples.jsonl").is_empty());
     }
 }
