@@ -18,12 +18,24 @@ pub struct Record {
 }
 
 /// The 1-based line of every byte offset's line start, for array files.
-fn line_of(text: &str, offset: usize) -> usize {
-    text.as_bytes()[..offset]
+fn newlines(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&b| b == b'\n').count()
+}
+
+/// The line of each of `offsets` (increasing), counted in one pass over `text`: counting from
+/// the start for each made reading a one-line array of n records take n passes over it.
+fn lines_of(text: &str, offsets: &[usize]) -> Vec<usize> {
+    let bytes = text.as_bytes();
+    let (mut at, mut line) = (0, 1);
+    offsets
         .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
+        .map(|&o| {
+            let o = o.clamp(at, bytes.len());
+            line += newlines(&bytes[at..o]);
+            at = o;
+            line
+        })
+        .collect()
 }
 
 /// Byte offsets where each element of a top-level JSON array starts (the text must already be
@@ -202,9 +214,9 @@ pub fn read_predictions(file: &str, text: &str) -> Result<Vec<Record>, Vec<Field
         match parse_json(text) {
             Err(e) => return Err(vec![e.on_line(file, 1)]),
             Ok(Value::Array(values)) => {
-                let offsets = array_element_offsets(text);
+                let lines = lines_of(text, &array_element_offsets(text));
                 for (i, v) in values.into_iter().enumerate() {
-                    let line = offsets.get(i).map_or(1, |&o| line_of(text, o));
+                    let line = lines.get(i).copied().unwrap_or(1);
                     take(v, line, &mut errors);
                 }
             }
@@ -272,6 +284,18 @@ pub fn match_records(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn array_records_are_given_their_lines_in_one_pass() {
+        let text = "[\n{\"item\": \"a\"},\n\n  {\"item\": \"b\"}, {\"item\": \"c\"}\n]";
+        let lines: Vec<usize> = read_predictions("p.json", text)
+            .unwrap()
+            .iter()
+            .map(|r| r.line)
+            .collect();
+        assert_eq!(lines, [2, 4, 4]);
+        assert_eq!(super::lines_of("a\nb\nc", &[0, 2, 4, 99]), [1, 2, 3, 3]);
+    }
+
     use super::*;
 
     #[test]
