@@ -254,6 +254,108 @@ pub fn output_lengths(l: &crate::metrics::breakdown::OutputLengths) -> String {
     out
 }
 
+/// A breakdown as CSV: one line per row and group, with the group's items and every figure
+/// unrounded (×100), then the row's output lengths. A row whose groups are withheld (a team's,
+/// on eval) is one line with no group and no figures.
+pub fn breakdown_csv(b: &crate::service::Breakdown) -> String {
+    let keys: Vec<(Figure, String)> = Figure::all().map(|f| (f, f.key())).collect();
+    let mut header: Vec<String> = [
+        "rank",
+        "submission",
+        "team",
+        "model",
+        "baseline",
+        "group",
+        "items",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect();
+    header.extend(keys.iter().map(|(_, k)| k.clone()));
+    header.extend(
+        [
+            "graph",
+            "completions",
+            "structured",
+            "characters.mean",
+            "characters.median",
+            "words.mean",
+            "words.median",
+        ]
+        .map(String::from),
+    );
+    let mut out = header.join(",");
+    out.push('\n');
+    for r in &b.rows {
+        let head = [
+            r.rank.map(|k| k.to_string()).unwrap_or_default(),
+            csv_field(&r.submission),
+            csv_field(&r.team),
+            csv_field(&r.model.name),
+            r.baseline.to_string(),
+        ];
+        let o = &r.output;
+        let tail = [
+            o.completions.to_string(),
+            o.structured.to_string(),
+            o.characters
+                .as_ref()
+                .map(|s| s.mean.to_string())
+                .unwrap_or_default(),
+            o.characters
+                .as_ref()
+                .map(|s| s.median.to_string())
+                .unwrap_or_default(),
+            o.words
+                .as_ref()
+                .map(|s| s.mean.to_string())
+                .unwrap_or_default(),
+            o.words
+                .as_ref()
+                .map(|s| s.median.to_string())
+                .unwrap_or_default(),
+        ];
+        let mut line = |group: &str, row: Option<&Row>| {
+            let mut fields: Vec<String> = head.to_vec();
+            fields.push(csv_field(group));
+            fields.push(
+                row.map(|row| {
+                    row.counts
+                        .values()
+                        .map(|c| c.items)
+                        .sum::<u64>()
+                        .to_string()
+                })
+                .unwrap_or_default(),
+            );
+            for (figure, _) in &keys {
+                fields.push(
+                    row.and_then(|row| row.figure(*figure))
+                        .map(|v| v.to_string())
+                        .unwrap_or_default(),
+                );
+            }
+            fields.push(
+                row.and_then(|row| row.graph.graph)
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
+            );
+            fields.extend(tail.iter().cloned());
+            out.push_str(&fields.join(","));
+            out.push('\n');
+        };
+        match &r.groups {
+            Some(groups) => {
+                for (group, row) in groups {
+                    line(group, Some(row));
+                }
+            }
+            None => line("", None),
+        }
+    }
+    out
+}
+
 /// How a column of Table 1 renders a row.
 type Render = fn(&Row) -> String;
 

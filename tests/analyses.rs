@@ -163,6 +163,20 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
     assert!(row.get("groups").is_none(), "{row}");
     assert_eq!(row["output"], offline("eval", "grounding")["output"]);
     assert!(row["output"]["characters"]["mean"].as_f64().unwrap() > 0.0);
+    let csv = |query: String| {
+        let url = s.url(&format!("{B}/breakdown?{query}&format=csv"));
+        let client = s.client.clone();
+        async move { client.get(url).send().await.unwrap().text().await.unwrap() }
+    };
+    let withheld = csv("split=eval&by=grounding".into()).await;
+    let lines: Vec<&str> = withheld.lines().collect();
+    assert_eq!(lines.len(), 2, "{withheld}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let fields: Vec<&str> = lines[1].split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    assert_eq!(fields[at("group")], "");
+    assert_eq!(fields[at("static.grounding")], "");
+    assert_ne!(fields[at("characters.mean")], "");
     // A baseline's are shown, and the cached breakdown follows the change.
     let id = row["submission"].as_str().unwrap();
     s.service.set_flags(id, Some(true), None).await.unwrap();
@@ -170,6 +184,15 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
         .get(&format!("{B}/breakdown?split=eval&by=grounding"))
         .await;
     assert_eq!(g["rows"][0]["groups"], parts.clone(), "{g}");
+    // The CSV has a line per group, the 2D and 3D figures in the grounding column.
+    let shown = csv("split=eval&by=grounding".into()).await;
+    for line in shown.lines().skip(1) {
+        let fields: Vec<&str> = line.split(',').collect();
+        let group = fields[at("group")];
+        let value: f64 = fields[at("static.grounding")].parse().unwrap();
+        assert_eq!(Some(value), parts[group]["cells"]["static.grounding"].as_f64(), "{line}");
+    }
+    assert_eq!(shown.lines().count(), 1 + parts.as_object().unwrap().len());
 
     // Bad requests name the parameter.
     for (query, needle) in [
@@ -180,6 +203,7 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
         ),
         ("by=source&split=test", "query parameter `split`"),
         ("by=source&domain=human", "domain"),
+        ("by=source&format=xml", "query parameter `format`"),
     ] {
         let (status, body) = s.get(&format!("{B}/breakdown?{query}")).await;
         assert_eq!(status, 400, "{query}: {body}");

@@ -104,15 +104,17 @@ pub(super) async fn compare(
     params(("b" = String, Path),
         ("by" = crate::metrics::breakdown::Facet, Query, description = "source, template, domain, horizon or grounding (2D and 3D targets apart)"),
         ("split" = Option<Split>, Query, description = "default eval"),
+        ("format" = Option<String>, Query, description = "json (default) or csv (a line per row and group)"),
         ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
-    responses((status = 200, description = "The leaderboard's rows with their figures per group (withheld for teams on eval) and the length of their completions", body = crate::service::Breakdown),
+    responses((status = 200, description = "The leaderboard's rows with their figures per group (withheld for teams on eval) and the length of their completions",
+            content((crate::service::Breakdown = "application/json"), (String = "text/csv"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn breakdown(
     State(s): State<Service>,
     Path(b): Path<String>,
     params: Params,
-) -> ApiResult<Json<std::sync::Arc<crate::service::Breakdown>>> {
-    params.only(&["by", "split", "version"])?;
+) -> ApiResult<Response> {
+    params.only(&["by", "split", "format", "version"])?;
     let Some(by) = params.parse("by")? else {
         return Err(Error::BadRequest(
             "query parameter `by` is required: source, template, domain, horizon or grounding"
@@ -121,7 +123,18 @@ pub(super) async fn breakdown(
         .into());
     };
     let split = params.parse("split")?.unwrap_or(Split::Eval);
-    Ok(Json(
-        s.breakdown(&benchmark(&b, &params)?, split, by).await?,
-    ))
+    let format = params.get("format").unwrap_or("json");
+    if !matches!(format, "json" | "csv") {
+        return Err(Error::BadRequest(format!(
+            "query parameter `format`: `{}` is not one of `json`, `csv`",
+            format.chars().take(40).collect::<String>()
+        ))
+        .into());
+    }
+    let breakdown = s.breakdown(&benchmark(&b, &params)?, split, by).await?;
+    if format == "csv" {
+        let text = crate::report::breakdown_csv(&breakdown);
+        return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], text).into_response());
+    }
+    Ok(Json(&*breakdown).into_response())
 }
