@@ -763,14 +763,16 @@ fn prompt(
             media_url: &url,
         },
     );
-    if json {
-        let text =
-            serde_json::to_string_pretty(&prompt).map_err(|e| Failure::Failed(e.to_string()))?;
-        println!("{text}");
+    let text = if json {
+        serde_json::to_string_pretty(&prompt).map_err(|e| Failure::Failed(e.to_string()))?
     } else {
-        println!("{}", prompt.text);
+        prompt.text
+    };
+    match writeln!(std::io::stdout().lock(), "{text}") {
+        // A reader that stopped early (`| head`) is not a failure.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.map_err(|e| Failure::Failed(format!("cannot write the output: {e}"))),
     }
-    Ok(())
 }
 
 async fn serve(config: Config) -> Result<(), Failure> {
@@ -884,8 +886,13 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
     let service = open_service(config).await?;
     spinner.finish_and_clear();
     if shared > 0 {
+        let (n, have) = if shared == 1 {
+            ("scene", "has")
+        } else {
+            ("scenes", "have")
+        };
         eprintln!(
-            "note: {shared} scenes have samples in more than one split (--allow-shared-scenes)"
+            "note: {shared} {n} {have} samples in more than one split (--allow-shared-scenes)"
         );
     }
     let bar = indicatif::ProgressBar::new(bundle.media.len() as u64).with_style(

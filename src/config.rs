@@ -145,6 +145,10 @@ pub struct QuotaConfig {
     /// (0: no check). Fewer is a 422 before scoring, at no quota: a pair of submissions that
     /// differ in one answer is the cheapest way to read one item's score (docs/security.md).
     pub eval_min_changed: u32,
+    /// On the eval split, the fewest items a breakdown figure is shown over (baselines alone
+    /// have eval breakdowns): a predictable baseline's figure over a few items tells their
+    /// answers (docs/security.md).
+    pub eval_min_breakdown_items: u64,
 }
 
 impl Default for QuotaConfig {
@@ -153,6 +157,7 @@ impl Default for QuotaConfig {
             eval_per_day: 5,
             eval_total: 100,
             eval_min_changed: 20,
+            eval_min_breakdown_items: 20,
         }
     }
 }

@@ -7,7 +7,7 @@ use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{TestServer, conformance, submission_body};
-use serde_json::Value;
+use serde_json::{Value, json};
 
 const B: &str = "/api/v1/benchmarks/cgtest";
 
@@ -177,20 +177,66 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
     assert_eq!(fields[at("group")], "");
     assert_eq!(fields[at("static.grounding")], "");
     assert_ne!(fields[at("characters.mean")], "");
-    // A baseline's are shown, and the cached breakdown follows the change.
+    // A baseline's are shown, and the cached breakdown follows the change; but on eval never a
+    // figure over fewer than `quotas.eval_min_breakdown_items` (20) items: case-101's 2D and
+    // 3D groups have 4 and 6, so nothing of them is shown.
     let id = row["submission"].as_str().unwrap();
     s.service.set_flags(id, Some(true), None).await.unwrap();
     let (_, g) = s
         .get(&format!("{B}/breakdown?split=eval&by=grounding"))
         .await;
+    assert_eq!(g["rows"][0]["groups"], json!({}), "{g}");
+    for by in ["source", "template", "domain", "horizon"] {
+        let (_, b) = s.get(&format!("{B}/breakdown?split=eval&by={by}")).await;
+        for (name, group) in b["rows"][0]["groups"].as_object().unwrap() {
+            for (cell, counts) in group["counts"].as_object().unwrap() {
+                let items = counts["items"].as_u64().unwrap();
+                assert!(items >= 20, "{by} {name} {cell}: {items} items shown");
+            }
+            assert!(
+                group["cells"].as_object().unwrap().len()
+                    == group["counts"].as_object().unwrap().len()
+            );
+        }
+    }
+    s.stop().await;
+
+    // With the minimum at 1, the baseline's groups are the offline scorer's exactly.
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.quotas.eval_min_breakdown_items = 1
+    })
+    .await;
+    let (_, _, reply) = s
+        .post(
+            &path,
+            Some(&s.tokens[0]),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    s.service
+        .set_flags(reply["id"].as_str().unwrap(), Some(true), None)
+        .await
+        .unwrap();
+    let (_, g) = s
+        .get(&format!("{B}/breakdown?split=eval&by=grounding"))
+        .await;
     assert_eq!(g["rows"][0]["groups"], parts.clone(), "{g}");
     // The CSV has a line per group, the 2D and 3D figures in the grounding column.
+    let csv = |query: String| {
+        let url = s.url(&format!("{B}/breakdown?{query}&format=csv"));
+        let client = s.client.clone();
+        async move { client.get(url).send().await.unwrap().text().await.unwrap() }
+    };
     let shown = csv("split=eval&by=grounding".into()).await;
     for line in shown.lines().skip(1) {
         let fields: Vec<&str> = line.split(',').collect();
         let group = fields[at("group")];
         let value: f64 = fields[at("static.grounding")].parse().unwrap();
-        assert_eq!(Some(value), parts[group]["cells"]["static.grounding"].as_f64(), "{line}");
+        assert_eq!(
+            Some(value),
+            parts[group]["cells"]["static.grounding"].as_f64(),
+            "{line}"
+        );
     }
     assert_eq!(shown.lines().count(), 1 + parts.as_object().unwrap().len());
 

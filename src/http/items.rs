@@ -75,7 +75,7 @@ pub(super) async fn item(
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
     params(("b" = String, Path), ("id" = String, Path),
-        ("style" = Option<crate::protocol::Style>, Query, description = "direct (default), think or graph"),
+        ("style" = Option<crate::protocol::Style>, Query, description = "direct (default), think, graph or blind (no media)"),
         ("coord_mode" = Option<CoordMode>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for"),
         ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
     responses((status = 200, description = "The item's prompt and its media, in order", body = crate::protocol::Prompt),

@@ -2,11 +2,13 @@
 //! group of items (source, template, domain, horizon, or grounding by 2D and 3D target) and the
 //! length of its completions, cached by the board generation like the leaderboards. On the
 //! eval split a team's figures per group are withheld, as on a filtered board: only the
-//! baselines' are shown (docs/security.md, "Scores as an oracle"). Output lengths are shown for
-//! every row: they are the submission's own text, and say nothing of the truth.
+//! baselines' are shown, and of theirs only figures over `quotas.eval_min_breakdown_items`
+//! items or more
+//! (docs/security.md, "Scores as an oracle"). Output lengths are shown for every row: they are
+//! the submission's own text, and say nothing of the truth.
 
 use super::{BenchmarkRef, BoardFilter, ModelInfo, Service};
-use crate::domain::{Row, Split};
+use crate::domain::{GraphMeans, Row, Setting, Split};
 use crate::error::{Error, Result};
 use crate::metrics::aggregate::Scored;
 use crate::metrics::breakdown::{self, Facet, OutputLengths};
@@ -49,6 +51,50 @@ pub struct Breakdown {
 /// What a breakdown is of.
 pub(super) type BreakdownKey = (i64, Split, Facet);
 
+/// A group's row as eval shows it: without the figures over fewer than `min` items
+/// (`quotas.eval_min_breakdown_items`): a predictable baseline's exact figure over a few items
+/// tells their answers (an "always A" baseline's figure over 7 items that is 0 says none of
+/// them is A). None when nothing is left.
+fn withhold_small(mut row: Row, min: u64) -> Option<Row> {
+    let small: Vec<_> = row
+        .counts
+        .iter()
+        .filter(|(_, c)| c.items < min)
+        .map(|(cell, _)| *cell)
+        .collect();
+    let in_track = |s: Setting| -> u64 {
+        row.counts
+            .iter()
+            .filter(|(cell, _)| cell.setting == s)
+            .map(|(_, c)| c.items)
+            .sum()
+    };
+    // A track or overall mean over a withheld cell would give it back by difference.
+    let hidden_tracks: Vec<Setting> = Setting::ALL
+        .iter()
+        .copied()
+        .filter(|&s| in_track(s) < min || small.iter().any(|c| c.setting == s))
+        .collect();
+    let all: u64 = row.counts.values().map(|c| c.items).sum();
+    for cell in &small {
+        row.cells.remove(cell);
+        row.counts.remove(cell);
+    }
+    for s in hidden_tracks {
+        row.tracks.remove(&s);
+    }
+    if !small.is_empty() || all < min {
+        row.overall = None;
+        row.graph = GraphMeans {
+            items: 0,
+            format: None,
+            graph: None,
+            components: Default::default(),
+        };
+    }
+    (!row.cells.is_empty()).then_some(row)
+}
+
 impl Service {
     /// The breakdown of a split's leaderboard by `by`.
     pub async fn breakdown(
@@ -72,9 +118,16 @@ impl Service {
         if let Some(b) = cached(generation).await {
             return Ok(b);
         }
-        // One computation at a time: a breakdown reads every row's predictions, and concurrent
-        // requests for a stale one wait for it and take its result.
-        let _computing = self.inner.breakdown_computing.lock().await;
+        // One computation per stale breakdown: the others wait for it and take its result.
+        let lock = self
+            .inner
+            .breakdown_locks
+            .lock()
+            .await
+            .entry(key)
+            .or_default()
+            .clone();
+        let _computing = lock.lock().await;
         let generation = self.inner.store.board_generation(version.pk, split).await?;
         if let Some(b) = cached(generation).await {
             return Ok(b);
@@ -83,6 +136,7 @@ impl Service {
             .leaderboard(benchmark, split, BoardFilter::default())
             .await?;
         let set = self.scoring_set(&version).await?;
+        let min = self.inner.config.quotas.eval_min_breakdown_items;
         let facts = self.inner.store.sample_facts(version.pk).await?;
         let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
         let mut groups: BTreeMap<String, u64> = BTreeMap::new();
@@ -109,7 +163,7 @@ impl Service {
                 let items = self
                     .board_items(&set, record, BoardFilter::default())
                     .await?;
-                Some(breakdown::rows(items.iter().filter_map(|(cell, s)| {
+                let rows = breakdown::rows(items.iter().filter_map(|(cell, s)| {
                     let item = set.items.get(usize::try_from(s.pos).ok()?)?;
                     let scored = Scored {
                         cell: *cell,
@@ -117,20 +171,18 @@ impl Service {
                         missing: s.missing,
                     };
                     Some((by.group(item, source_of(&item.sample)), scored))
-                })))
+                }));
+                Some(if split == Split::Eval {
+                    rows.into_iter()
+                        .filter_map(|(g, row)| Some((g, withhold_small(row, min)?)))
+                        .collect()
+                } else {
+                    rows
+                })
             } else {
                 None
             };
-            let text = self.inner.store.submission_records(record.pk).await?;
-            let output = tokio::task::spawn_blocking(move || {
-                let records = crate::submission::read_predictions("predictions", &text)
-                    .map_err(|e| Error::internal(format!("stored predictions: {e:?}")))?;
-                Ok::<_, Error>(breakdown::output_lengths(
-                    records.iter().map(|r| &r.prediction.body),
-                ))
-            })
-            .await
-            .map_err(Error::internal)??;
+            let output = (*self.output_lengths(record.pk).await?).clone();
             rows.push(BreakdownRow {
                 rank: row.rank,
                 submission: row.submission.clone(),
@@ -156,5 +208,89 @@ impl Service {
             .await
             .insert(key, (generation, breakdown.clone()));
         Ok(breakdown)
+    }
+
+    /// The length of a submission's completions, read from its stored predictions once.
+    async fn output_lengths(&self, submission_pk: i64) -> Result<Arc<OutputLengths>> {
+        if let Some(l) = self.inner.output_lengths.lock().await.get(&submission_pk) {
+            return Ok(l.clone());
+        }
+        let text = self.inner.store.submission_records(submission_pk).await?;
+        let lengths = tokio::task::spawn_blocking(move || {
+            let records =
+                crate::submission::read_predictions("predictions", &text).map_err(|e| {
+                    Error::internal(format!("stored predictions of {submission_pk}: {e:?}"))
+                })?;
+            Ok::<_, Error>(breakdown::output_lengths(
+                records.iter().map(|r| &r.prediction.body),
+            ))
+        })
+        .await
+        .map_err(Error::internal)??;
+        let lengths = Arc::new(lengths);
+        self.inner
+            .output_lengths
+            .lock()
+            .await
+            .insert(submission_pk, lengths.clone());
+        Ok(lengths)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::{Category, Cell, CellCounts};
+
+    fn row(cells: &[(Setting, Category, u64)]) -> Row {
+        let mut r = Row {
+            cells: Default::default(),
+            tracks: Default::default(),
+            overall: Some(50.0),
+            counts: Default::default(),
+            graph: GraphMeans {
+                items: 100,
+                format: Some(1.0),
+                graph: Some(1.0),
+                components: Default::default(),
+            },
+        };
+        for &(setting, category, items) in cells {
+            let cell = Cell { setting, category };
+            r.cells.insert(cell, 50.0);
+            r.counts.insert(
+                cell,
+                CellCounts {
+                    items,
+                    missing: 0,
+                    unparsed: 0,
+                },
+            );
+            r.tracks.insert(setting, 50.0);
+        }
+        r
+    }
+
+    #[test]
+    fn eval_groups_lose_every_figure_that_covers_a_small_cell() {
+        let r = withhold_small(
+            row(&[
+                (Setting::Static, Category::Grounding, 7),
+                (Setting::Static, Category::Action, 40),
+                (Setting::History, Category::Action, 30),
+            ]),
+            20,
+        )
+        .unwrap();
+        assert_eq!(r.cells.len(), 2);
+        assert!(
+            !r.tracks.contains_key(&Setting::Static),
+            "static would give grounding back"
+        );
+        assert!(r.tracks.contains_key(&Setting::History));
+        assert_eq!((r.overall, r.graph.graph), (None, None));
+        let whole = withhold_small(row(&[(Setting::Static, Category::Action, 40)]), 20).unwrap();
+        assert_eq!(whole.overall, Some(50.0));
+        assert!(withhold_small(row(&[(Setting::Static, Category::Grounding, 19)]), 20).is_none());
     }
 }

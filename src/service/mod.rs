@@ -74,8 +74,11 @@ struct Inner {
     board_locks: Mutex<HashMap<BoardKey, Arc<Mutex<()>>>>,
     /// Breakdowns (`breakdown`), with the board generation they were computed at.
     breakdowns: Mutex<HashMap<breakdowns::BreakdownKey, (i64, Arc<Breakdown>)>>,
-    /// Held while a breakdown is computed: one at a time.
-    breakdown_computing: Mutex<()>,
+    /// One lock per breakdown, so that concurrent requests for a stale one compute it once.
+    breakdown_locks: Mutex<HashMap<breakdowns::BreakdownKey, Arc<Mutex<()>>>>,
+    /// The output lengths of each submission read so far, by its key: its predictions never
+    /// change, so they are read once.
+    output_lengths: Mutex<HashMap<i64, Arc<crate::metrics::breakdown::OutputLengths>>>,
     telemetry: crate::telemetry::Telemetry,
     /// Set while the demo benchmark is being loaded: not ready yet.
     loading: std::sync::atomic::AtomicBool,
@@ -110,7 +113,8 @@ impl Service {
                 boards: Mutex::new(HashMap::new()),
                 board_locks: Mutex::new(HashMap::new()),
                 breakdowns: Mutex::new(HashMap::new()),
-                breakdown_computing: Mutex::new(()),
+                breakdown_locks: Mutex::new(HashMap::new()),
+                output_lengths: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),
                 sealed: tokio::sync::OnceCell::new(),

@@ -97,8 +97,12 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
             version,
         } = request.into_inner();
         let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        let by =
-            optional("by", Some(by))?.ok_or_else(|| Status::invalid_argument("by is required"))?;
+        if by.is_empty() {
+            return Err(Status::invalid_argument(
+                "by is required: source, template, domain, horizon or grounding",
+            ));
+        }
+        let by = optional("by", Some(by))?.ok_or_else(|| Status::invalid_argument("by"))?;
         let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
         let breakdown = self
             .0

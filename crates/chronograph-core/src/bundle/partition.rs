@@ -14,13 +14,15 @@ const NAMED: usize = 3;
 /// One error per scene whose samples are in two splits or three, naming the samples of each
 /// split, in the order of the scenes' first samples; `file` is where the samples were read
 /// (`samples.jsonl`, or an `hf` folder's `data/samples/`). Samples without a scene are not
-/// checked: nothing says which household they come from.
+/// checked: nothing says which household they come from. Scenes are compared without their
+/// leading and trailing white space, and one that is only white space is no scene.
 pub fn shared_scenes(samples: &[Sample], file: &str) -> Vec<FieldError> {
     let mut scenes: Vec<(&str, BTreeMap<Split, Vec<&str>>)> = Vec::new();
     let mut index: BTreeMap<&str, usize> = BTreeMap::new();
-    for s in samples.iter().filter(|s| !s.scene.is_empty()) {
-        let at = *index.entry(&s.scene).or_insert_with(|| {
-            scenes.push((&s.scene, BTreeMap::new()));
+    for s in samples.iter().filter(|s| !s.scene.trim().is_empty()) {
+        let scene = s.scene.trim();
+        let at = *index.entry(scene).or_insert_with(|| {
+            scenes.push((scene, BTreeMap::new()));
             scenes.len() - 1
         });
         scenes[at].1.entry(s.split).or_default().push(&s.id);
@@ -83,12 +85,14 @@ mod tests {
             sample("a3", Split::Sft, "P01-kitchen"),
             sample("x", Split::Rl, ""),
             sample("y", Split::Eval, ""),
+            sample("z", Split::Eval, "  "),
+            sample("a4", Split::Rl, " P01-kitchen "),
         ];
         let errors = shared_scenes(&samples, "samples.jsonl");
         assert_eq!(errors.len(), 1, "{errors:?}");
         let text = errors[0].to_string();
         assert!(
-            text.starts_with("samples.jsonl: scene: scene `P01-kitchen` has samples in sft (`a1`, `a3`) and eval (`a2`)"),
+            text.starts_with("samples.jsonl: scene: scene `P01-kitchen` has samples in sft (`a1`, `a3`) and rl (`a4`) and eval (`a2`)"),
             "{text}"
         );
     }

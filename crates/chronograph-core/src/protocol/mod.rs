@@ -242,12 +242,16 @@ pub fn hide_media_paths(item: &mut serde_json::Value, name_of: &dyn Fn(&str) -> 
 /// The protocol's frame rate when a sample gives none (data.md: the video prefix at 4 FPS).
 pub const PROTOCOL_FPS: f64 = 4.0;
 
-/// A frame rate as the prompt writes it: `4`, `2.5`, `29.97` (at most three decimals, no
-/// trailing zeros); the protocol's 4 for none, or for one that is not a positive number.
+/// A frame rate as the prompt writes it: `4`, `2.5`, `29.97` (three significant digits past
+/// the point at most, no trailing zeros; `0.0004`, `1e300` as Rust's shortest forms in
+/// exponent notation); the protocol's 4 for none, or for one that is not a positive number.
 pub fn fps_text(fps: Option<f64>) -> String {
     let fps = fps
         .filter(|f| f.is_finite() && *f > 0.0)
         .unwrap_or(PROTOCOL_FPS);
+    if !(0.001..1e6).contains(&fps) {
+        return format!("{fps:e}");
+    }
     let text = format!("{fps:.3}");
     text.trim_end_matches('0').trim_end_matches('.').to_owned()
 }
@@ -450,6 +454,9 @@ mod tests {
         assert!(text(Some(29.97)).contains("at 29.97 frames per second"));
         assert!(text(Some(f64::NAN)).contains("at 4 frames per second"));
         assert_eq!(fps_text(Some(1.0 / 3.0)), "0.333");
+        assert_eq!(fps_text(Some(0.0004)), "4e-4");
+        assert_eq!(fps_text(Some(1e300)), "1e300");
+        assert!(text(Some(1.0)).contains("at 1 frame per second"));
     }
 
     #[test]
