@@ -318,15 +318,11 @@ pub fn breakdown_csv(b: &crate::service::Breakdown) -> String {
         let mut line = |group: &str, row: Option<&Row>| {
             let mut fields: Vec<String> = head.to_vec();
             fields.push(csv_field(group));
+            // The group's size, shown or not (which items a group holds is public).
             fields.push(
-                row.map(|row| {
-                    row.counts
-                        .values()
-                        .map(|c| c.items)
-                        .sum::<u64>()
-                        .to_string()
-                })
-                .unwrap_or_default(),
+                row.and(b.groups.get(group))
+                    .map(|n| n.to_string())
+                    .unwrap_or_default(),
             );
             for (figure, _) in &keys {
                 fields.push(

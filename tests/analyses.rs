@@ -198,6 +198,29 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
                     == group["counts"].as_object().unwrap().len()
             );
         }
+        // Cell by cell, what is withheld is two groups or more over 20 items or more: the
+        // board's whole cell minus the shown groups gives back no one group.
+        let full = offline("eval", by);
+        let shown = &b["rows"][0]["groups"];
+        // (groups withheld, their items, groups shown) per cell
+        let mut cells = std::collections::BTreeMap::<String, (u64, u64, u64)>::new();
+        for (name, group) in full["groups"].as_object().unwrap() {
+            for (cell, counts) in group["counts"].as_object().unwrap() {
+                let e = cells.entry(cell.clone()).or_default();
+                if shown[name]["cells"].get(cell).is_none() {
+                    e.0 += 1;
+                    e.1 += counts["items"].as_u64().unwrap();
+                } else {
+                    e.2 += 1;
+                }
+            }
+        }
+        for (cell, (withheld, items, open)) in cells {
+            assert!(
+                withheld == 0 || open == 0 || (withheld >= 2 && items >= 20),
+                "{by} {cell}: {withheld} groups, {items} items withheld beside {open} shown"
+            );
+        }
     }
     s.stop().await;
 

@@ -2,13 +2,13 @@
 //! group of items (source, template, domain, horizon, or grounding by 2D and 3D target) and the
 //! length of its completions, cached by the board generation like the leaderboards. On the
 //! eval split a team's figures per group are withheld, as on a filtered board: only the
-//! baselines' are shown, and of theirs only figures over `quotas.eval_min_breakdown_items`
-//! items or more
+//! baselines' are shown, and of theirs only what tells no less than
+//! `quotas.eval_min_breakdown_items` items' worth (`breakdown::withhold`)
 //! (docs/security.md, "Scores as an oracle"). Output lengths are shown for every row: they are
 //! the submission's own text, and say nothing of the truth.
 
 use super::{BenchmarkRef, BoardFilter, ModelInfo, Service};
-use crate::domain::{GraphMeans, Row, Setting, Split};
+use crate::domain::{Row, Split};
 use crate::error::{Error, Result};
 use crate::metrics::aggregate::Scored;
 use crate::metrics::breakdown::{self, Facet, OutputLengths};
@@ -50,50 +50,6 @@ pub struct Breakdown {
 
 /// What a breakdown is of.
 pub(super) type BreakdownKey = (i64, Split, Facet);
-
-/// A group's row as eval shows it: without the figures over fewer than `min` items
-/// (`quotas.eval_min_breakdown_items`): a predictable baseline's exact figure over a few items
-/// tells their answers (an "always A" baseline's figure over 7 items that is 0 says none of
-/// them is A). None when nothing is left.
-fn withhold_small(mut row: Row, min: u64) -> Option<Row> {
-    let small: Vec<_> = row
-        .counts
-        .iter()
-        .filter(|(_, c)| c.items < min)
-        .map(|(cell, _)| *cell)
-        .collect();
-    let in_track = |s: Setting| -> u64 {
-        row.counts
-            .iter()
-            .filter(|(cell, _)| cell.setting == s)
-            .map(|(_, c)| c.items)
-            .sum()
-    };
-    // A track or overall mean over a withheld cell would give it back by difference.
-    let hidden_tracks: Vec<Setting> = Setting::ALL
-        .iter()
-        .copied()
-        .filter(|&s| in_track(s) < min || small.iter().any(|c| c.setting == s))
-        .collect();
-    let all: u64 = row.counts.values().map(|c| c.items).sum();
-    for cell in &small {
-        row.cells.remove(cell);
-        row.counts.remove(cell);
-    }
-    for s in hidden_tracks {
-        row.tracks.remove(&s);
-    }
-    if !small.is_empty() || all < min {
-        row.overall = None;
-        row.graph = GraphMeans {
-            items: 0,
-            format: None,
-            graph: None,
-            components: Default::default(),
-        };
-    }
-    (!row.cells.is_empty()).then_some(row)
-}
 
 impl Service {
     /// The breakdown of a split's leaderboard by `by`.
@@ -173,9 +129,7 @@ impl Service {
                     Some((by.group(item, source_of(&item.sample)), scored))
                 }));
                 Some(if split == Split::Eval {
-                    rows.into_iter()
-                        .filter_map(|(g, row)| Some((g, withhold_small(row, min)?)))
-                        .collect()
+                    breakdown::withhold(rows, min)
                 } else {
                     rows
                 })
@@ -234,63 +188,5 @@ impl Service {
             .await
             .insert(submission_pk, lengths.clone());
         Ok(lengths)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::domain::{Category, Cell, CellCounts};
-
-    fn row(cells: &[(Setting, Category, u64)]) -> Row {
-        let mut r = Row {
-            cells: Default::default(),
-            tracks: Default::default(),
-            overall: Some(50.0),
-            counts: Default::default(),
-            graph: GraphMeans {
-                items: 100,
-                format: Some(1.0),
-                graph: Some(1.0),
-                components: Default::default(),
-            },
-        };
-        for &(setting, category, items) in cells {
-            let cell = Cell { setting, category };
-            r.cells.insert(cell, 50.0);
-            r.counts.insert(
-                cell,
-                CellCounts {
-                    items,
-                    missing: 0,
-                    unparsed: 0,
-                },
-            );
-            r.tracks.insert(setting, 50.0);
-        }
-        r
-    }
-
-    #[test]
-    fn eval_groups_lose_every_figure_that_covers_a_small_cell() {
-        let r = withhold_small(
-            row(&[
-                (Setting::Static, Category::Grounding, 7),
-                (Setting::Static, Category::Action, 40),
-                (Setting::History, Category::Action, 30),
-            ]),
-            20,
-        )
-        .unwrap();
-        assert_eq!(r.cells.len(), 2);
-        assert!(
-            !r.tracks.contains_key(&Setting::Static),
-            "static would give grounding back"
-        );
-        assert!(r.tracks.contains_key(&Setting::History));
-        assert_eq!((r.overall, r.graph.graph), (None, None));
-        let whole = withhold_small(row(&[(Setting::Static, Category::Action, 40)]), 20).unwrap();
-        assert_eq!(whole.overall, Some(50.0));
-        assert!(withhold_small(row(&[(Setting::Static, Category::Grounding, 19)]), 20).is_none());
     }
 }

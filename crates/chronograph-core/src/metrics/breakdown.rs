@@ -5,9 +5,9 @@
 
 use super::aggregate::{self, Scored};
 use super::{AnswerKey, ScoringItem};
-use crate::domain::{PredictionBody, Row, Target};
+use crate::domain::{Cell, GraphMeans, PredictionBody, Row, Setting, Target};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::str::FromStr;
 
@@ -116,6 +116,133 @@ pub fn rows<'a>(
         .collect()
 }
 
+/// One figure of a group's row, for `withhold`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Part {
+    Cell(Cell),
+    Track(Setting),
+    Overall,
+    Graph,
+}
+
+/// The groups' rows with every figure withheld that would tell less than `min` items' worth
+/// (docs/security.md): a figure over fewer than `min` items; then, figure by figure across
+/// the groups, as many more of the smallest as it takes that the withheld ones together cover
+/// `min` items or more and are two or more (the whole row, which the board shows, minus the
+/// shown groups gives back only their sum); and within a group, any track or overall mean over a
+/// withheld cell or track (which would give it back by difference). Repeated until nothing
+/// changes. A group left with no cell is dropped.
+pub fn withhold(groups: BTreeMap<String, Row>, min: u64) -> BTreeMap<String, Row> {
+    let items = |row: &Row, part: Part| -> u64 {
+        match part {
+            Part::Cell(c) => row.counts.get(&c).map_or(0, |c| c.items),
+            Part::Track(s) => row
+                .counts
+                .iter()
+                .filter(|(c, _)| c.setting == s)
+                .map(|(_, c)| c.items)
+                .sum(),
+            Part::Overall => row.counts.values().map(|c| c.items).sum(),
+            Part::Graph => row.graph.items,
+        }
+    };
+    let parts: Vec<Part> = Cell::all()
+        .map(Part::Cell)
+        .chain(Setting::ALL.iter().map(|&s| Part::Track(s)))
+        .chain([Part::Overall, Part::Graph])
+        .collect();
+    let names: Vec<&String> = groups.keys().collect();
+    let rows: Vec<&Row> = groups.values().collect();
+    let mut withheld: BTreeSet<(Part, usize)> = BTreeSet::new();
+    for &part in &parts {
+        for (g, row) in rows.iter().enumerate() {
+            let n = items(row, part);
+            if n > 0 && n < min {
+                withheld.insert((part, g));
+            }
+        }
+    }
+    loop {
+        let before = withheld.len();
+        for &part in &parts {
+            let present: Vec<(u64, usize)> = rows
+                .iter()
+                .enumerate()
+                .map(|(g, row)| (items(row, part), g))
+                .filter(|&(n, _)| n > 0)
+                .collect();
+            let held = |w: &BTreeSet<(Part, usize)>| -> (u64, usize) {
+                present
+                    .iter()
+                    .filter(|(_, g)| w.contains(&(part, *g)))
+                    .fold((0, 0), |(n, k), (m, _)| (n + m, k + 1))
+            };
+            let mut shown: Vec<(u64, usize)> = present
+                .iter()
+                .copied()
+                .filter(|(_, g)| !withheld.contains(&(part, *g)))
+                .collect();
+            shown.sort_unstable();
+            let mut shown = shown.into_iter();
+            loop {
+                let (n, k) = held(&withheld);
+                if k == 0 || (n >= min && k >= 2) {
+                    break;
+                }
+                match shown.next() {
+                    Some((_, g)) => withheld.insert((part, g)),
+                    None => break,
+                };
+            }
+        }
+        for g in 0..rows.len() {
+            for &s in Setting::ALL {
+                if Cell::all().any(|c| c.setting == s && withheld.contains(&(Part::Cell(c), g))) {
+                    withheld.insert((Part::Track(s), g));
+                }
+            }
+            if Setting::ALL
+                .iter()
+                .any(|&s| withheld.contains(&(Part::Track(s), g)))
+            {
+                withheld.insert((Part::Overall, g));
+            }
+        }
+        if withheld.len() == before {
+            break;
+        }
+    }
+    names
+        .into_iter()
+        .zip(rows)
+        .enumerate()
+        .filter_map(|(g, (name, row))| {
+            let mut row = row.clone();
+            for &(part, _) in withheld.iter().filter(|(_, h)| *h == g) {
+                match part {
+                    Part::Cell(c) => {
+                        row.cells.remove(&c);
+                        row.counts.remove(&c);
+                    }
+                    Part::Track(s) => {
+                        row.tracks.remove(&s);
+                    }
+                    Part::Overall => row.overall = None,
+                    Part::Graph => {
+                        row.graph = GraphMeans {
+                            items: 0,
+                            format: None,
+                            graph: None,
+                            components: BTreeMap::new(),
+                        }
+                    }
+                }
+            }
+            (!row.cells.is_empty()).then(|| (name.clone(), row))
+        })
+        .collect()
+}
+
 /// Mean, median, 90th percentile and maximum of a set of lengths.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct LengthStats {
@@ -218,6 +345,93 @@ mod tests {
         assert_eq!((s.p90, s.median), (7, 7.0));
         let s = LengthStats::of((1..=11).collect()).unwrap();
         assert_eq!((s.p90, s.median), (10, 6.0));
+    }
+
+    fn group(cells: &[(Setting, Category, u64)]) -> Row {
+        use crate::domain::CellCounts;
+        let mut r = Row {
+            cells: BTreeMap::new(),
+            tracks: BTreeMap::new(),
+            overall: Some(50.0),
+            counts: BTreeMap::new(),
+            graph: GraphMeans {
+                items: cells.iter().map(|c| c.2).sum(),
+                format: Some(1.0),
+                graph: Some(1.0),
+                components: BTreeMap::new(),
+            },
+        };
+        for &(setting, category, items) in cells {
+            let cell = Cell { setting, category };
+            r.cells.insert(cell, 50.0);
+            r.counts.insert(
+                cell,
+                CellCounts {
+                    items,
+                    missing: 0,
+                    unparsed: 0,
+                },
+            );
+            r.tracks.insert(setting, 50.0);
+        }
+        r
+    }
+
+    use crate::domain::Category;
+    const SG: (Setting, Category) = (Setting::Static, Category::Grounding);
+    const SA: (Setting, Category) = (Setting::Static, Category::Action);
+    const HA: (Setting, Category) = (Setting::History, Category::Action);
+
+    #[test]
+    fn a_withheld_figure_never_comes_back_by_difference() {
+        let groups: BTreeMap<String, Row> = [
+            (
+                "a",
+                group(&[(SG.0, SG.1, 7), (SA.0, SA.1, 40), (HA.0, HA.1, 30)]),
+            ),
+            (
+                "b",
+                group(&[(SG.0, SG.1, 30), (SA.0, SA.1, 40), (HA.0, HA.1, 30)]),
+            ),
+            (
+                "c",
+                group(&[(SG.0, SG.1, 40), (SA.0, SA.1, 40), (HA.0, HA.1, 30)]),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let shown = withhold(groups, 20);
+        let grounding = Cell {
+            setting: SG.0,
+            category: SG.1,
+        };
+        // a's 7 items and, so that the board's cell minus c's gives only their sum, b's 30.
+        assert!(!shown["a"].cells.contains_key(&grounding));
+        assert!(!shown["b"].cells.contains_key(&grounding));
+        assert!(shown["c"].cells.contains_key(&grounding));
+        // Static tracks of a and b, and then their overall, would give the cells back; and so
+        // a second group's static and overall go too.
+        for g in ["a", "b"] {
+            assert!(!shown[g].tracks.contains_key(&Setting::Static), "{g}");
+            assert_eq!(shown[g].overall, None, "{g}");
+            assert!(shown[g].tracks.contains_key(&Setting::History), "{g}");
+        }
+        assert!(shown["c"].tracks.contains_key(&Setting::Static));
+        assert!(shown["c"].overall.is_some());
+    }
+
+    #[test]
+    fn of_two_groups_a_small_one_takes_the_other_with_it() {
+        let groups: BTreeMap<String, Row> = [
+            ("human", group(&[(SA.0, SA.1, 25)])),
+            ("robot", group(&[(SA.0, SA.1, 16)])),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        assert!(withhold(groups.clone(), 20).is_empty());
+        assert_eq!(withhold(groups, 10).len(), 2);
     }
 
     #[test]
