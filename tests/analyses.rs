@@ -282,3 +282,36 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
     assert_eq!(status, 404);
     s.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_filtered_eval_board_shows_a_baselines_slice_as_the_breakdown_does() {
+    // case-101's eval cells per domain are under 20 items: with the default minimum a
+    // baseline's domain slice shows nothing; with 1, its figures are the breakdown's.
+    for (min, shown) in [(20, false), (1, true)] {
+        let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+            c.quotas.eval_min_breakdown_items = min
+        })
+        .await;
+        let (_, _, reply) = s
+            .post(
+                &format!("{B}/submissions"),
+                Some(&s.tokens[0]),
+                &submission_body("case-101", "eval", true, "m"),
+            )
+            .await;
+        s.service
+            .set_flags(reply["id"].as_str().unwrap(), Some(true), None)
+            .await
+            .unwrap();
+        let (_, board) = s.get(&format!("{B}/leaderboard?domain=human")).await;
+        let (_, b) = s.get(&format!("{B}/breakdown?by=domain")).await;
+        let rows = board["rows"].as_array().unwrap();
+        assert_eq!(!rows.is_empty(), shown, "{board}");
+        if shown {
+            assert_eq!(rows[0]["row"], b["rows"][0]["groups"]["human"], "{board}");
+        } else {
+            assert!(b["rows"][0]["groups"].get("human").is_none(), "{b}");
+        }
+        s.stop().await;
+    }
+}

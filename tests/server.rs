@@ -554,7 +554,12 @@ async fn eval_quotas_per_day_and_in_all() {
 
 #[tokio::test]
 async fn leaderboard_ranks_filters_exports_and_compares() {
-    let s = TestServer::start(&[conformance("case-101").join("bundle")], 2, |_| {}).await;
+    // case-101's eval cells are too small for the baselines' slices to show anything under the
+    // default minimum of 20 items (tests/analyses.rs checks that rule); here it is 1.
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 2, |c| {
+        c.quotas.eval_min_breakdown_items = 1
+    })
+    .await;
     let path = format!("{B}/submissions");
     let good = submission_body("case-101", "eval", true, "Good model");
     let mut worse = good.clone();

@@ -198,6 +198,13 @@ impl Service {
             let items = self.board_items(&set, &record, filter).await?;
             let row = if filter == BoardFilter::default() {
                 record.row.clone()
+            } else if breakdown {
+                // A baseline's slice of eval, without what tells less than the breakdowns'
+                // minimum of items, its sibling slices considered (`breakdown::withhold`).
+                match self.eval_slice(&set, &record, filter).await? {
+                    Some(row) => row,
+                    None => continue,
+                }
             } else {
                 aggregate::row(items.iter().map(|(cell, s)| Scored {
                     cell: *cell,
@@ -205,9 +212,10 @@ impl Service {
                     missing: s.missing,
                 }))
             };
+            let shown: Vec<Figure> = Figure::all().filter(|f| row.figure(*f).is_some()).collect();
             let ci = tokio::task::spawn_blocking(move || {
                 let mut ci = BTreeMap::new();
-                for figure in Figure::all() {
+                for figure in shown {
                     let values: Vec<f64> = items
                         .iter()
                         .filter(|(c, _)| figure.includes(*c))
@@ -245,6 +253,43 @@ impl Service {
             .await
             .insert(key, (generation, board.clone()));
         Ok(board)
+    }
+
+    /// A baseline's row over the eval slice `filter` selects, as the eval breakdowns show
+    /// groups: the slice and its siblings (every other domain, horizon, or pair of them) are the
+    /// groups, and what `breakdown::withhold` withholds is not shown. None when nothing is left.
+    async fn eval_slice(
+        &self,
+        set: &ScoringSet,
+        record: &SubmissionRecord,
+        filter: BoardFilter,
+    ) -> Result<Option<Row>> {
+        let key = |domain: Option<Domain>, horizon: Option<Horizon>| {
+            format!(
+                "{}/{}",
+                domain.map_or("", Domain::as_str),
+                horizon.map_or("", Horizon::as_str)
+            )
+        };
+        let items = self
+            .board_items(set, record, BoardFilter::default())
+            .await?;
+        let groups = crate::metrics::breakdown::rows(items.iter().filter_map(|(cell, s)| {
+            let item = set.items.get(usize::try_from(s.pos).ok()?)?;
+            let group = key(
+                filter.domain.map(|_| item.domain),
+                filter.horizon.map(|_| item.horizon),
+            );
+            let scored = Scored {
+                cell: *cell,
+                score: &s.score,
+                missing: s.missing,
+            };
+            Some((Some(group), scored))
+        }));
+        let min = self.inner.config.quotas.eval_min_breakdown_items;
+        Ok(crate::metrics::breakdown::withhold(groups, min)
+            .remove(&key(filter.domain, filter.horizon)))
     }
 
     /// Two public submissions of one benchmark and split, figure by figure.

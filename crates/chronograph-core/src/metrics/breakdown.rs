@@ -195,19 +195,32 @@ pub fn withhold(groups: BTreeMap<String, Row>, min: u64) -> BTreeMap<String, Row
                 };
             }
         }
+        // Within a group, a mean over withheld cells minus its shown cells gives back their
+        // sum: it stays only if that sum is over `min` items and two cells or more.
+        let too_little = |cells: &mut dyn Iterator<Item = Cell>, g: usize| {
+            let (n, k) = cells
+                .filter(|&c| withheld.contains(&(Part::Cell(c), g)))
+                .fold((0, 0), |(n, k), c| {
+                    (n + items(rows[g], Part::Cell(c)), k + 1)
+                });
+            k > 0 && (n < min || k < 2)
+        };
+        let mut within = Vec::new();
         for g in 0..rows.len() {
+            let mut tracks_held = false;
             for &s in Setting::ALL {
-                if Cell::all().any(|c| c.setting == s && withheld.contains(&(Part::Cell(c), g))) {
-                    withheld.insert((Part::Track(s), g));
+                if too_little(&mut Cell::all().filter(|c| c.setting == s), g)
+                    || withheld.contains(&(Part::Track(s), g))
+                {
+                    within.push((Part::Track(s), g));
+                    tracks_held |= items(rows[g], Part::Track(s)) > 0;
                 }
             }
-            if Setting::ALL
-                .iter()
-                .any(|&s| withheld.contains(&(Part::Track(s), g)))
-            {
-                withheld.insert((Part::Overall, g));
+            if tracks_held || too_little(&mut Cell::all(), g) {
+                within.push((Part::Overall, g));
             }
         }
+        withheld.extend(within);
         if withheld.len() == before {
             break;
         }
@@ -410,8 +423,8 @@ mod tests {
         assert!(!shown["a"].cells.contains_key(&grounding));
         assert!(!shown["b"].cells.contains_key(&grounding));
         assert!(shown["c"].cells.contains_key(&grounding));
-        // Static tracks of a and b, and then their overall, would give the cells back; and so
-        // a second group's static and overall go too.
+        // Static tracks of a and b, and then their overall, would give the cells back: one
+        // withheld cell each.
         for g in ["a", "b"] {
             assert!(!shown[g].tracks.contains_key(&Setting::Static), "{g}");
             assert_eq!(shown[g].overall, None, "{g}");
@@ -419,6 +432,24 @@ mod tests {
         }
         assert!(shown["c"].tracks.contains_key(&Setting::Static));
         assert!(shown["c"].overall.is_some());
+        // Two withheld cells of a group over 20 items keep its mean: it gives back their sum.
+        let two: BTreeMap<String, Row> = [
+            (
+                "a",
+                group(&[(SG.0, SG.1, 12), (SA.0, SA.1, 12), (HA.0, HA.1, 30)]),
+            ),
+            (
+                "b",
+                group(&[(SG.0, SG.1, 12), (SA.0, SA.1, 12), (HA.0, HA.1, 30)]),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let shown = withhold(two, 20);
+        assert!(shown["a"].tracks.contains_key(&Setting::Static));
+        assert!(shown["a"].overall.is_some());
+        assert_eq!(shown["a"].cells.len(), 1);
     }
 
     #[test]
