@@ -206,14 +206,14 @@ pub fn withhold(groups: BTreeMap<String, Row>, min: u64) -> BTreeMap<String, Row
             k > 0 && (n < min || k < 2)
         };
         let mut within = Vec::new();
-        for g in 0..rows.len() {
+        for (g, row) in rows.iter().enumerate() {
             let mut tracks_held = false;
             for &s in Setting::ALL {
                 if too_little(&mut Cell::all().filter(|c| c.setting == s), g)
                     || withheld.contains(&(Part::Track(s), g))
                 {
                     within.push((Part::Track(s), g));
-                    tracks_held |= items(rows[g], Part::Track(s)) > 0;
+                    tracks_held |= items(row, Part::Track(s)) > 0;
                 }
             }
             if tracks_held || too_little(&mut Cell::all(), g) {
