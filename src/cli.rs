@@ -757,9 +757,10 @@ fn prompt(
             domain: found.domain,
             dims: found.item.target.as_ref().map(crate::protocol::Dims::of),
             fps: bundle
-                .frame_rates()
-                .get(found.item.sample.as_str())
-                .copied(),
+                .samples
+                .iter()
+                .find(|s| s.id == found.item.sample)
+                .and_then(|s| s.media.as_ref()?.fps),
             media_url: &url,
         },
     );

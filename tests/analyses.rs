@@ -186,19 +186,41 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
         .get(&format!("{B}/breakdown?split=eval&by=grounding"))
         .await;
     assert_eq!(g["rows"][0]["groups"], json!({}), "{g}");
+    s.stop().await;
+
+    // Under a minimum that case-101's eval cells straddle (8), some figures are shown and some
+    // withheld: none shown is over fewer items, and none withheld comes back by difference.
+    const MIN: u64 = 8;
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.quotas.eval_min_breakdown_items = MIN
+    })
+    .await;
+    let (_, _, reply) = s
+        .post(
+            &path,
+            Some(&s.tokens[0]),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    s.service
+        .set_flags(reply["id"].as_str().unwrap(), Some(true), None)
+        .await
+        .unwrap();
+    let (mut shown_cells, mut mixed_cells) = (0, 0);
     for by in ["source", "template", "domain", "horizon"] {
         let (_, b) = s.get(&format!("{B}/breakdown?split=eval&by={by}")).await;
         for (name, group) in b["rows"][0]["groups"].as_object().unwrap() {
             for (cell, counts) in group["counts"].as_object().unwrap() {
                 let items = counts["items"].as_u64().unwrap();
-                assert!(items >= 20, "{by} {name} {cell}: {items} items shown");
+                assert!(items >= MIN, "{by} {name} {cell}: {items} items shown");
+                shown_cells += 1;
             }
             assert!(
                 group["cells"].as_object().unwrap().len()
                     == group["counts"].as_object().unwrap().len()
             );
         }
-        // Cell by cell, what is withheld is two groups or more over 20 items or more: the
+        // Cell by cell, what is withheld is two groups or more over MIN items or more: the
         // board's whole cell minus the shown groups gives back no one group.
         let full = offline("eval", by);
         let shown = &b["rows"][0]["groups"];
@@ -216,12 +238,17 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
             }
         }
         for (cell, (withheld, items, open)) in cells {
+            mixed_cells += u64::from(withheld > 0 && open > 0);
             assert!(
-                withheld == 0 || open == 0 || (withheld >= 2 && items >= 20),
+                withheld == 0 || open == 0 || (withheld >= 2 && items >= MIN),
                 "{by} {cell}: {withheld} groups, {items} items withheld beside {open} shown"
             );
         }
     }
+    assert!(
+        shown_cells > 0 && mixed_cells > 0,
+        "{shown_cells} shown, {mixed_cells} mixed: the checks above checked nothing"
+    );
     s.stop().await;
 
     // With the minimum at 1, the baseline's groups are the offline scorer's exactly.

@@ -61,37 +61,27 @@ impl Service {
     ) -> Result<Arc<Breakdown>> {
         let version = self.resolve(benchmark).await?;
         let key: BreakdownKey = (version.pk, split, by);
-        let cached = |generation: i64| async move {
-            self.inner
-                .breakdowns
-                .lock()
-                .await
-                .get(&key)
-                .filter(|(g, _)| *g == generation)
-                .map(|(_, b)| b.clone())
-        };
-        let generation = self.inner.store.board_generation(version.pk, split).await?;
-        if let Some(b) = cached(generation).await {
-            return Ok(b);
-        }
-        // One computation per stale breakdown: the others wait for it and take its result.
-        let lock = self
-            .inner
-            .breakdown_locks
-            .lock()
+        let generation = || self.inner.store.board_generation(version.pk, split);
+        self.inner
+            .breakdowns
+            .get_or_compute(key, generation, || {
+                self.compute_breakdown(benchmark, &version, split, by)
+            })
             .await
-            .entry(key)
-            .or_default()
-            .clone();
-        let _computing = lock.lock().await;
-        let generation = self.inner.store.board_generation(version.pk, split).await?;
-        if let Some(b) = cached(generation).await {
-            return Ok(b);
-        }
+    }
+
+    /// `breakdown`, computed.
+    async fn compute_breakdown(
+        &self,
+        benchmark: &BenchmarkRef,
+        version: &crate::store::BenchmarkVersion,
+        split: Split,
+        by: Facet,
+    ) -> Result<Breakdown> {
         let board = self
             .leaderboard(benchmark, split, BoardFilter::default())
             .await?;
-        let set = self.scoring_set(&version).await?;
+        let set = self.scoring_set(version).await?;
         let min = self.inner.config.quotas.eval_min_breakdown_items;
         let facts = self.inner.store.sample_facts(version.pk).await?;
         let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
@@ -147,7 +137,7 @@ impl Service {
                 output,
             });
         }
-        let breakdown = Arc::new(Breakdown {
+        Ok(Breakdown {
             benchmark: board.benchmark.clone(),
             version: board.version.clone(),
             split,
@@ -155,13 +145,7 @@ impl Service {
             fingerprint: board.fingerprint.clone(),
             groups,
             rows,
-        });
-        self.inner
-            .breakdowns
-            .lock()
-            .await
-            .insert(key, (generation, breakdown.clone()));
-        Ok(breakdown)
+        })
     }
 
     /// The length of a submission's completions, read from its stored predictions once.

@@ -6,7 +6,7 @@ use crate::domain::{Cell, Domain, Figure, Horizon, Row, Split};
 use crate::error::{Error, Result};
 use crate::metrics::ScoringSet;
 use crate::metrics::aggregate::{self, Scored};
-use crate::store::{StoredScore, SubmissionRecord};
+use crate::store::{BenchmarkVersion, StoredScore, SubmissionRecord};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -153,35 +153,23 @@ impl Service {
             split,
             filter,
         };
-        // The split's generation changes with every change to its submissions, from any process.
-        let cached = |generation: i64| async move {
-            self.inner
-                .boards
-                .lock()
-                .await
-                .get(&key)
-                .filter(|(g, _)| *g == generation)
-                .map(|(_, board)| board.clone())
-        };
-        let generation = self.inner.store.board_generation(version.pk, split).await?;
-        if let Some(board) = cached(generation).await {
-            return Ok(board);
-        }
-        // One computation per stale board: the others wait for it and take its result.
-        let lock = self
-            .inner
-            .board_locks
-            .lock()
+        let generation = || self.inner.store.board_generation(version.pk, split);
+        self.inner
+            .boards
+            .get_or_compute(key, generation, || {
+                self.compute_board(&version, split, filter)
+            })
             .await
-            .entry(key)
-            .or_default()
-            .clone();
-        let _computing = lock.lock().await;
-        let generation = self.inner.store.board_generation(version.pk, split).await?;
-        if let Some(board) = cached(generation).await {
-            return Ok(board);
-        }
-        let set = self.scoring_set(&version).await?;
+    }
+
+    /// `leaderboard`, computed.
+    async fn compute_board(
+        &self,
+        version: &BenchmarkVersion,
+        split: Split,
+        filter: BoardFilter,
+    ) -> Result<Leaderboard> {
+        let set = self.scoring_set(version).await?;
         let bootstrap = self.inner.config.leaderboard;
         let mut rows = Vec::new();
         let records = self.inner.store.board(version.pk, split).await?;
@@ -240,19 +228,13 @@ impl Service {
             });
         }
         rank_rows(&mut rows);
-        let board = Arc::new(Leaderboard {
-            benchmark: version.benchmark,
-            version: version.version,
+        Ok(Leaderboard {
+            benchmark: version.benchmark.clone(),
+            version: version.version.clone(),
             split,
             fingerprint: set.fingerprint.clone(),
             rows,
-        });
-        self.inner
-            .boards
-            .lock()
-            .await
-            .insert(key, (generation, board.clone()));
-        Ok(board)
+        })
     }
 
     /// A baseline's row over the eval slice `filter` selects, as the eval breakdowns show

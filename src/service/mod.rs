@@ -17,6 +17,7 @@ use tokio::sync::Mutex;
 mod admin;
 mod auth;
 mod breakdowns;
+mod cache;
 mod digests;
 mod items;
 mod leaderboards;
@@ -67,15 +68,10 @@ struct Inner {
     media_names: std::sync::RwLock<HashMap<i64, Arc<MediaNames>>>,
     /// Held while a version's media names are built, so that they are built once.
     media_names_building: Mutex<()>,
-    /// Leaderboards by what they rank, with the board generation (of their version and split)
-    /// they were computed at.
-    boards: Mutex<HashMap<BoardKey, (i64, Arc<Leaderboard>)>>,
-    /// One lock per leaderboard, so that concurrent requests for a stale one compute it once.
-    board_locks: Mutex<HashMap<BoardKey, Arc<Mutex<()>>>>,
-    /// Breakdowns (`breakdown`), with the board generation they were computed at.
-    breakdowns: Mutex<HashMap<breakdowns::BreakdownKey, (i64, Arc<Breakdown>)>>,
-    /// One lock per breakdown, so that concurrent requests for a stale one compute it once.
-    breakdown_locks: Mutex<HashMap<breakdowns::BreakdownKey, Arc<Mutex<()>>>>,
+    /// Leaderboards by what they rank, at the board generation of their version and split.
+    boards: cache::GenerationCache<BoardKey, Leaderboard>,
+    /// Breakdowns (`breakdown`), likewise.
+    breakdowns: cache::GenerationCache<breakdowns::BreakdownKey, Breakdown>,
     /// The output lengths of each submission read so far, by its key: its predictions never
     /// change, so they are read once.
     output_lengths: Mutex<HashMap<i64, Arc<crate::metrics::breakdown::OutputLengths>>>,
@@ -110,10 +106,8 @@ impl Service {
                 sets: Mutex::new(HashMap::new()),
                 media_names: std::sync::RwLock::new(HashMap::new()),
                 media_names_building: Mutex::new(()),
-                boards: Mutex::new(HashMap::new()),
-                board_locks: Mutex::new(HashMap::new()),
-                breakdowns: Mutex::new(HashMap::new()),
-                breakdown_locks: Mutex::new(HashMap::new()),
+                boards: cache::GenerationCache::new(),
+                breakdowns: cache::GenerationCache::new(),
                 output_lengths: Mutex::new(HashMap::new()),
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),

@@ -1,7 +1,7 @@
 //! `LeaderboardService`: a version's leaderboard of a split, with its filters, and its
 //! breakdowns.
 
-use super::convert::{benchmark_ref, model_message, optional, row_message};
+use super::convert::{benchmark_ref, model_message, optional, parse, row_message};
 use super::status::status;
 use crate::domain::Split;
 use crate::grpc::pb;
@@ -102,7 +102,7 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
                 "by is required: source, template, domain, horizon or grounding",
             ));
         }
-        let by = optional("by", Some(by))?.ok_or_else(|| Status::invalid_argument("by"))?;
+        let by = parse("by", &by)?;
         let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
         let breakdown = self
             .0
