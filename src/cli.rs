@@ -245,7 +245,7 @@ pub enum Failure {
 impl From<BundleError> for Failure {
     fn from(e: BundleError) -> Self {
         match e {
-            BundleError::Read { .. } => Failure::Failed(e.to_string()),
+            BundleError::Read { .. } | BundleError::Write { .. } => Failure::Failed(e.to_string()),
             BundleError::Invalid(errors) => {
                 Failure::Refused("the bundle is invalid".into(), errors)
             }
@@ -327,6 +327,18 @@ impl From<Error> for Failure {
                     .map(|d| FieldError::new(d.record, 0, d.field, d.message))
                     .collect(),
             ),
+            // The operator at the terminal is the one who must act on an internal error (a
+            // full disk, a file that cannot be written): the whole chain of causes, which a
+            // client of the server is never shown.
+            Error::Internal(cause) => {
+                let mut text = cause.to_string();
+                let mut next = cause.source();
+                while let Some(e) = next {
+                    text.push_str(&format!(": {e}"));
+                    next = e.source();
+                }
+                Failure::Failed(text)
+            }
             other => Failure::Failed(other.to_string()),
         }
     }
@@ -1165,5 +1177,30 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
         // A reader that stopped early (`| head`) is not a failure.
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         other => other.map_err(|e| Failure::Failed(format!("cannot write the output: {e}"))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Error, Failure};
+
+    /// An internal error reaches the operator's terminal with every cause, down to the
+    /// operating system's words: `copying the media` alone said nothing of a full disk.
+    #[test]
+    fn an_internal_error_shows_its_whole_chain() {
+        let disk = std::io::Error::from(std::io::ErrorKind::StorageFull);
+        let bundle = crate::bundle::BundleError::Write {
+            path: "media/b/v/frames/0.png".into(),
+            error: disk,
+        };
+        let failure = Failure::from(Error::internal_while("copying the media", bundle));
+        let Failure::Failed(text) = failure else {
+            panic!("not a failure")
+        };
+        assert!(
+            text.starts_with("copying the media: cannot write media/b/v/frames/0.png: "),
+            "{text}"
+        );
+        assert!(text.ends_with("no storage space"), "{text}");
     }
 }

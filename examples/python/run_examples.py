@@ -19,6 +19,7 @@ import json
 import os
 import pathlib
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -59,6 +60,7 @@ def main():
     cli = [str(binary), "--config", str(work / "defaults.toml")]
     subprocess.run(cli + ["import", "--allow-shared-scenes", str(CASE / "bundle")], env=env, check=True, capture_output=True)
     token = subprocess.run(cli + ["team", "create", "examples"], env=env, check=True, capture_output=True, text=True).stdout.strip()
+    passed = False
     server = subprocess.Popen(cli + ["serve"], env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         http = server.stdout.readline().strip().removeprefix("listening on ")
@@ -150,11 +152,15 @@ def main():
               "no submission without --submit or with no answers; the run conditions recorded")
 
         if failures:
-            sys.exit("\n".join(failures))
+            sys.exit("\n".join(failures) + f"\n(the server's files are kept in {work})")
         print("examples: 5 passed, 0 failed")
+        passed = True
     finally:
         server.terminate()
         server.wait(timeout=30)
+    # A passing run leaves nothing behind; a failing one keeps its database for a look.
+    if passed:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":

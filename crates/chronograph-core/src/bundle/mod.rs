@@ -55,6 +55,12 @@ pub enum BundleError {
     Read { path: PathBuf, message: String },
     /// The bundle was read and some records are invalid: every error, in file order.
     Invalid(Vec<FieldError>),
+    /// A file could not be written where the bundle's media were being copied (a full disk,
+    /// no permission): the fault is the destination's, not the bundle's.
+    Write {
+        path: PathBuf,
+        error: std::io::Error,
+    },
 }
 
 impl fmt::Display for BundleError {
@@ -62,6 +68,9 @@ impl fmt::Display for BundleError {
         match self {
             BundleError::Read { path, message } => {
                 write!(f, "cannot read bundle {}: {message}", path.display())
+            }
+            BundleError::Write { path, error } => {
+                write!(f, "cannot write {}: {error}", path.display())
             }
             BundleError::Invalid(errors) => {
                 let n = errors.len();
@@ -283,14 +292,22 @@ pub fn copy_media(
     let mut copied = Vec::new();
     for_each_media(source, bundle, &bundle.media, |rel, reader| {
         let target = dest.join(rel);
+        let write_error = |error| BundleError::Write {
+            path: target.clone(),
+            error,
+        };
         if let Some(parent) = target.parent() {
-            fs::create_dir_all(parent).map_err(|e| read_error(&target, e))?;
+            fs::create_dir_all(parent).map_err(write_error)?;
         }
-        let out = fs::File::create(&target).map_err(|e| read_error(&target, e))?;
+        let out = fs::File::create(&target).map_err(write_error)?;
         let mut out = Hashing::new(out);
-        let bytes = std::io::copy(reader, &mut out).map_err(|e| read_error(&target, e))?;
+        // A full disk shows here, as the copy's write; anything else is the bundle's read.
+        let bytes = std::io::copy(reader, &mut out).map_err(|e| match e.kind() {
+            std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => write_error(e),
+            _ => read_error(&target, e),
+        })?;
         let (out, digest) = out.finish();
-        out.sync_all().map_err(|e| read_error(&target, e))?;
+        out.sync_all().map_err(write_error)?;
         copied.push(MediaFile {
             path: rel.to_string(),
             stored_as: format!("{prefix}/{rel}"),
