@@ -242,9 +242,12 @@ fn a_public_hf_export_holds_no_eval_truth_and_is_not_importable() {
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("is a public hf export") && stderr.contains("--eval-truth"),
+        stderr.contains("is a public hf export")
+            && stderr.contains("--eval-truth")
+            && stderr.contains(" row ")
+            && stderr.contains(": answer: "),
         "{stderr}"
     );
 }

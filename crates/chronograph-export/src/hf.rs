@@ -526,6 +526,8 @@ pub struct Origins {
     pub items: Vec<String>,
     /// Eval items with neither an answer nor a target: a public export's.
     pub eval_without_truth: usize,
+    /// The row of the first of them.
+    pub first_without_truth: Option<String>,
 }
 
 impl Origins {
@@ -548,16 +550,21 @@ impl Origins {
 /// (the public form) is refused at once, with what to import instead.
 pub fn read_mapped(root: &Path) -> Result<(RawBundle, Origins), BundleError> {
     let (raw, origins) = read_records(root)?;
-    if origins.eval_without_truth > 0 {
-        return Err(error(
-            root,
+    // Refused, not unreadable (exit status 2, as any invalid bundle): the folder is read, and
+    // what it lacks is a field of its eval rows.
+    if let Some(at) = &origins.first_without_truth {
+        return Err(BundleError::Invalid(vec![FieldError::new(
+            at.clone(),
+            0,
+            "answer",
             format!(
-                "is a public hf export: {} eval rows carry no truth (no answer or target), so it \
-                 is no benchmark to import or score; use the publisher's copy \
+                "{} is a public hf export: {} eval rows carry no truth (no answer or target), \
+                 so it is no benchmark to import or score; use the publisher's copy \
                  (`chronograph export --format hf --eval-truth`)",
+                root.display(),
                 origins.eval_without_truth
             ),
-        ));
+        )]));
     }
     Ok((raw, origins))
 }
@@ -582,6 +589,9 @@ pub fn read_records(root: &Path) -> Result<(RawBundle, Origins), BundleError> {
             && record.get("target").is_none()
         {
             origins.eval_without_truth += 1;
+            origins
+                .first_without_truth
+                .get_or_insert_with(|| at.clone());
         }
         items.push_str(&record.to_string());
         items.push('\n');
