@@ -312,6 +312,31 @@ async fn submissions_score_store_and_read_back() {
     let (status, view) = patch(&a, json!({"public": true, "name": "Model A v2"})).await;
     assert_eq!(status, 200, "{view}");
     assert_eq!(view["model"]["name"], "Model A v2");
+    // The same PATCH again changes nothing, so no board's generation moves: the leaderboards
+    // and breakdowns stay cached instead of computing again for nothing.
+    let pool = common::connect_pool(&s.database).await;
+    let generations = || {
+        sqlx::query_as::<_, (String, i64)>(
+            "SELECT split, value FROM board_generations ORDER BY version_pk, split",
+        )
+        .fetch_all(&pool)
+    };
+    let before = generations().await.unwrap();
+    for body in [
+        json!({"public": true, "name": "Model A v2"}),
+        json!({"public": true}),
+        json!({"name": "Model A v2"}),
+    ] {
+        assert_eq!(patch(&a, body).await.0, 200);
+    }
+    assert_eq!(generations().await.unwrap(), before, "a no-op PATCH bumped");
+    assert_eq!(patch(&a, json!({"name": "Model A v3"})).await.0, 200);
+    assert_ne!(
+        generations().await.unwrap(),
+        before,
+        "a rename did not bump"
+    );
+    pool.close().await;
     assert_eq!(s.get(&format!("/api/v1/submissions/{pid}")).await.0, 200);
     assert_eq!(s.get("/api/v1/submissions/sub_nope").await.0, 404);
     s.stop().await;

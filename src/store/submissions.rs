@@ -442,7 +442,10 @@ impl Store {
         rows.iter().map(record_of).collect()
     }
 
-    /// Sets the flags only an administrator may set.
+    /// Sets the flags only an administrator may set. Here and in `WriteTx`'s updates a column
+    /// already holding the value is not written: every written row bumps its board's
+    /// generation (migrations, `board_updated`), and a no-op would make the leaderboards and
+    /// breakdowns of its split compute again for nothing.
     pub async fn set_flags(
         &self,
         pk: i64,
@@ -450,14 +453,14 @@ impl Store {
         hidden: Option<bool>,
     ) -> Result<()> {
         if let Some(b) = baseline {
-            sqlx::query("UPDATE submissions SET baseline = $1 WHERE pk = $2")
+            sqlx::query("UPDATE submissions SET baseline = $1 WHERE pk = $2 AND baseline <> $1")
                 .bind(i64::from(b))
                 .bind(pk)
                 .execute(&self.pool)
                 .await?;
         }
         if let Some(h) = hidden {
-            sqlx::query("UPDATE submissions SET hidden = $1 WHERE pk = $2")
+            sqlx::query("UPDATE submissions SET hidden = $1 WHERE pk = $2 AND hidden <> $1")
                 .bind(i64::from(h))
                 .bind(pk)
                 .execute(&self.pool)
@@ -568,14 +571,14 @@ impl WriteTx {
         model: Option<&ModelInfo>,
     ) -> Result<()> {
         if let Some(p) = public {
-            sqlx::query("UPDATE submissions SET public = $1 WHERE pk = $2")
+            sqlx::query("UPDATE submissions SET public = $1 WHERE pk = $2 AND public <> $1")
                 .bind(i64::from(p))
                 .bind(pk)
                 .execute(&mut *self.tx)
                 .await?;
         }
         if let Some(m) = model {
-            sqlx::query("UPDATE submissions SET model = $1 WHERE pk = $2")
+            sqlx::query("UPDATE submissions SET model = $1 WHERE pk = $2 AND model <> $1")
                 .bind(serde_json::to_string(m).map_err(Error::internal)?)
                 .bind(pk)
                 .execute(&mut *self.tx)
@@ -611,7 +614,7 @@ impl WriteTx {
                 }
             }
         }
-        sqlx::query("UPDATE submissions SET entry = $1 WHERE pk = $2")
+        sqlx::query("UPDATE submissions SET entry = $1 WHERE pk = $2 AND entry <> $1")
             .bind(i64::from(entry))
             .bind(record.pk)
             .execute(&mut *self.tx)
