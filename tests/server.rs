@@ -321,11 +321,13 @@ async fn submissions_score_store_and_read_back() {
         )
         .fetch_all(&pool)
     };
+    assert_eq!(patch(&a, json!({"entry": true})).await.0, 200);
     let before = generations().await.unwrap();
     for body in [
         json!({"public": true, "name": "Model A v2"}),
         json!({"public": true}),
         json!({"name": "Model A v2"}),
+        json!({"entry": true}),
     ] {
         assert_eq!(patch(&a, body).await.0, 200);
     }

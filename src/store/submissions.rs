@@ -596,11 +596,12 @@ impl WriteTx {
             // document holding `\u0000` anywhere, and the marked entries are few.
             let marked: Vec<(i64, String)> = sqlx::query_as(
                 "SELECT pk, model FROM submissions WHERE team_pk = $1 AND version_pk = $2 \
-                 AND split = $3 AND entry = 1",
+                 AND split = $3 AND entry = 1 AND pk <> $4",
             )
             .bind(record.team_pk)
             .bind(record.version_pk)
             .bind(record.split.as_str())
+            .bind(record.pk)
             .fetch_all(&mut *self.tx)
             .await?;
             for (pk, model) in marked {
