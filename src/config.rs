@@ -201,9 +201,15 @@ impl Default for LogConfig {
 
 impl Config {
     /// Defaults, then `path` (absent is fine), then `CHRONOGRAPH__SECTION__KEY` variables.
+    /// `path` is read where it is, never looked for in parent folders (`Toml::file` would):
+    /// a parent's `config.toml` names its paths relative to itself, not to where the
+    /// command runs, and a command run in a subfolder would open another database.
     pub fn load(path: &Path) -> Result<Config, String> {
-        let config: Config = Figment::from(Serialized::defaults(Config::default()))
-            .merge(Toml::file(path))
+        let mut figment = Figment::from(Serialized::defaults(Config::default()));
+        if path.exists() {
+            figment = figment.merge(Toml::file_exact(path));
+        }
+        let config: Config = figment
             .merge(Env::prefixed("CHRONOGRAPH__").split("__"))
             .extract()
             .map_err(|e| format!("configuration ({}): {e}", path.display()))?;

@@ -388,6 +388,26 @@ fn a_config_file_named_but_not_there_is_an_error() {
 }
 
 #[test]
+fn a_config_toml_in_a_parent_folder_is_not_read() {
+    // figment's `Toml::file` looks in every parent folder: a parent's config.toml, whose paths
+    // are relative to itself, was read by a command run in a subfolder.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("config.toml"),
+        "[log]\nformat = \"from-the-parent\"\n",
+    )
+    .unwrap();
+    let below = dir.path().join("below");
+    std::fs::create_dir(&below).unwrap();
+    let out = chronograph(&below, &["team", "list"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // In its own folder it is read (and refused, naming the key).
+    let out = chronograph(dir.path(), &["team", "list"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("log.format"), "{}", text(&out.stderr));
+}
+
+#[test]
 fn serve_says_when_it_is_ready_where_to_go_and_what_to_do_next() {
     use std::io::BufRead;
     let dir = tempfile::tempdir().unwrap();
