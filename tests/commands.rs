@@ -388,6 +388,37 @@ fn a_config_file_named_but_not_there_is_an_error() {
 }
 
 #[test]
+fn a_file_that_is_no_database_is_said_in_sqlites_words() {
+    // It used to be retried by the pool until it gave up, 30 s later, with "pool timed out
+    // while waiting for an open connection", on every command and at `serve`.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("cg.db"), "not a database, only text\n").unwrap();
+    for args in [&["team", "list"][..], &["benchmark", "list"], &["serve"]] {
+        let out = chronograph(dir.path(), args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("file is not a database"), "{args:?}: {err}");
+        assert!(err.contains("cg.db"), "{args:?}: {err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("cg.db")).unwrap(),
+        "not a database, only text\n",
+        "the file was changed"
+    );
+    // SQLite's "unable to open database file" (14) is told where to look.
+    let out = command(dir.path())
+        .env(
+            "CHRONOGRAPH__DATABASE__PATH",
+            dir.path().join("nowhere/cg.db"),
+        )
+        .args(["team", "list"])
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert!(err.contains("nowhere does not exist"), "{err}");
+}
+
+#[test]
 fn a_config_toml_in_a_parent_folder_is_not_read() {
     // figment's `Toml::file` looks in every parent folder: a parent's config.toml, whose paths
     // are relative to itself, was read by a command run in a subfolder.
@@ -404,7 +435,11 @@ fn a_config_toml_in_a_parent_folder_is_not_read() {
     // In its own folder it is read (and refused, naming the key).
     let out = chronograph(dir.path(), &["team", "list"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(text(&out.stderr).contains("log.format"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("log.format"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]

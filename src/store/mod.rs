@@ -117,6 +117,38 @@ fn redact_userinfo(url: &str) -> String {
     }
 }
 
+/// How every SQLite connection is set up. FULL: a commit is on disk before the reply that
+/// acknowledges it. The busy timeout comes first, so that a connection opened beside a writer
+/// waits for it instead of failing. `schema_version` reads the file's header, so a file that is
+/// no database fails here rather than at the first query.
+const SQLITE_CONNECTION_SETUP: &str = "PRAGMA busy_timeout = 10000; PRAGMA journal_mode = WAL; \
+     PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA schema_version;";
+
+/// Why a SQLite database cannot be opened, in SQLite's words, with what an operator can check
+/// where SQLite says only "unable to open database file" (code 14).
+fn sqlite_cannot_open(location: &Location, path: &Path, e: sqlx::Error) -> Error {
+    let mut text = format!("cannot open the database {}: {e}", location.shown());
+    let code14 = matches!(&e, sqlx::Error::Database(d) if d.code().as_deref() == Some("14"));
+    if code14 {
+        let folder = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if !folder.is_dir() {
+            text.push_str(&format!(
+                " (the folder {} does not exist)",
+                folder.display()
+            ));
+        } else {
+            text.push_str(&format!(
+                " (check that {} and the database file can be written)",
+                folder.display()
+            ));
+        }
+    }
+    Error::internal(text)
+}
+
 /// The PostgreSQL advisory lock key that serializes imports across servers (team keys, taken
 /// by the submission writer, are team pks, all positive).
 const IMPORT_LOCK: i64 = -1;
@@ -151,18 +183,23 @@ impl Store {
                 let options =
                     AnyConnectOptions::from_str(&format!("sqlite://{}?mode=rwc", path.display()))
                         .map_err(cannot)?;
+                // One connection first, set up as the pool's are: a file that is no database,
+                // a damaged one or a read-only folder is said at once, with SQLite's words,
+                // instead of as a pool that timed out after 30 s of retries.
+                let cannot_sqlite = |e: sqlx::Error| sqlite_cannot_open(location, path, e);
+                let mut first = sqlx::AnyConnection::connect_with(&options)
+                    .await
+                    .map_err(cannot_sqlite)?;
+                first
+                    .execute(SQLITE_CONNECTION_SETUP)
+                    .await
+                    .map_err(cannot_sqlite)?;
+                first.close().await.map_err(cannot_sqlite)?;
                 let pool = AnyPoolOptions::new()
                     .max_connections(8)
                     .after_connect(|conn, _| {
                         Box::pin(async move {
-                            // FULL: a commit is on disk before the reply that acknowledges
-                            // it. The busy timeout comes first, so that a connection opened
-                            // beside a writer waits for it instead of failing.
-                            conn.execute(
-                                "PRAGMA busy_timeout = 10000; PRAGMA journal_mode = WAL; \
-                                 PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;",
-                            )
-                            .await?;
+                            conn.execute(SQLITE_CONNECTION_SETUP).await?;
                             Ok(())
                         })
                     })
