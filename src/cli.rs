@@ -339,6 +339,13 @@ impl From<Error> for Failure {
                 }
                 Failure::Failed(text)
             }
+            // The server's words for a client ("try again later") say nothing to the operator
+            // who ran the command; the database's disk is the one that is full.
+            Error::StorageFull(m) if m == crate::error::STORAGE_FULL => Failure::Failed(
+                "storage full: no space left on the database's disk; nothing was stored, make \
+                 room and run the command again"
+                    .into(),
+            ),
             other => Failure::Failed(other.to_string()),
         }
     }
@@ -409,9 +416,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
         Command::Backup { out } => {
             let service = open_service(&config).await?;
             service.store().backup(&out).await?;
-            let copy = Store::open(&out).await?;
-            let check = copy.integrity_check().await?;
-            copy.close().await;
+            let check = Store::integrity_check_file(&out).await?;
             if check != "ok" {
                 return Err(Failure::Failed(format!(
                     "the backup {} failed its integrity check: {check}",

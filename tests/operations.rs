@@ -103,6 +103,13 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("integrity ok"));
+    // The copy is checked alone and read-only: nothing is left beside it.
+    let beside: Vec<_> = std::fs::read_dir(s.dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("backup.db") && n != "backup.db")
+        .collect();
+    assert!(beside.is_empty(), "left beside the backup: {beside:?}");
     let acknowledged = submitting.await.unwrap();
     // A second backup to the same file is refused, and the first stays as it was.
     let size = std::fs::metadata(&copy).unwrap().len();

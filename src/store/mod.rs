@@ -299,12 +299,44 @@ impl Store {
                     .into(),
             ));
         }
-        sqlx::query("VACUUM INTO $1")
+        let written = sqlx::query("VACUUM INTO $1")
             .bind(target)
             .execute(&self.pool)
-            .await
-            .map_err(|e| Error::internal(format!("backup to {target} failed: {e}")))?;
+            .await;
+        if let Err(e) = written {
+            // What a failed VACUUM INTO wrote (on a full disk, an empty or partial file) is
+            // no backup, and it would make the same command, once there is room, refuse.
+            let _ = std::fs::remove_file(path);
+            let cause = e.to_string();
+            return Err(match Error::from(e) {
+                Error::StorageFull(_) => Error::StorageFull(format!(
+                    "storage full: no space left for the backup {target}; nothing was kept"
+                )),
+                _ => Error::internal(format!("backup to {target} failed: {cause}")),
+            });
+        }
         Ok(())
+    }
+
+    /// `PRAGMA integrity_check` of the SQLite file at `path`, opened read-only and alone: no
+    /// migration, no lock file or WAL beside it (what `backup` checks its copy with).
+    pub async fn integrity_check_file(path: &Path) -> Result<String> {
+        sqlx::any::install_default_drivers();
+        let options = AnyConnectOptions::from_str(&format!("sqlite://{}?mode=ro", path.display()))
+            .map_err(|e| Error::internal(format!("cannot open {}: {e}", path.display())))?;
+        let mut conn = sqlx::AnyConnection::connect_with(&options)
+            .await
+            .map_err(|e| Error::internal(format!("cannot open {}: {e}", path.display())))?;
+        let rows: Vec<(String,)> = sqlx::query_as("PRAGMA integrity_check")
+            .fetch_all(&mut conn)
+            .await
+            .map_err(|e| Error::internal(format!("cannot check {}: {e}", path.display())))?;
+        let _ = conn.close().await;
+        Ok(rows
+            .into_iter()
+            .map(|(r,)| r)
+            .collect::<Vec<_>>()
+            .join("; "))
     }
 
     /// The generation of a version's leaderboards for a split: it changes with every change to
