@@ -50,6 +50,25 @@ pub(crate) fn error(path: &Path, message: impl std::fmt::Display) -> BundleError
     }
 }
 
+/// A media file's copy that failed: a write where the destination is full or read-only, else
+/// the bundle's read.
+pub(crate) fn copy_failed(target: &Path, e: std::io::Error) -> BundleError {
+    use std::io::ErrorKind::{QuotaExceeded, ReadOnlyFilesystem, StorageFull};
+    match e.kind() {
+        StorageFull | QuotaExceeded | ReadOnlyFilesystem => write_failed(target, e),
+        _ => error(target, e),
+    }
+}
+
+/// A file or folder of the export that could not be written (a full disk, a read-only folder):
+/// the destination's fault, said as a write, not as the bundle's read.
+pub(crate) fn write_failed(path: &Path, error: std::io::Error) -> BundleError {
+    BundleError::Write {
+        path: path.to_path_buf(),
+        error,
+    }
+}
+
 /// A new folder being written: `.{name}.partial-{pid}` beside the destination, renamed to it
 /// by `finish` and removed if dropped before.
 pub(crate) struct Staged {
@@ -76,12 +95,12 @@ impl Staged {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        std::fs::create_dir_all(&parent).map_err(|e| error(&parent, e))?;
+        std::fs::create_dir_all(&parent).map_err(|e| write_failed(&parent, e))?;
         let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(|e| error(&tmp, e))?;
+            std::fs::remove_dir_all(&tmp).map_err(|e| write_failed(&tmp, e))?;
         }
-        std::fs::create_dir(&tmp).map_err(|e| error(&tmp, e))?;
+        std::fs::create_dir(&tmp).map_err(|e| write_failed(&tmp, e))?;
         Ok(Staged {
             tmp,
             out: out.to_path_buf(),
@@ -97,7 +116,7 @@ impl Staged {
         if self.out.exists() {
             return Err(error(&self.out, "appeared while the export was written"));
         }
-        std::fs::rename(&self.tmp, &self.out).map_err(|e| error(&self.out, e))?;
+        std::fs::rename(&self.tmp, &self.out).map_err(|e| write_failed(&self.out, e))?;
         self.done = true;
         Ok(())
     }
@@ -150,9 +169,9 @@ impl MediaPlan {
         for out in &eval_outs {
             let target = dir.join(out);
             if let Some(parent) = target.parent() {
-                std::fs::create_dir_all(parent).map_err(|e| error(parent, e))?;
+                std::fs::create_dir_all(parent).map_err(|e| write_failed(parent, e))?;
             }
-            std::fs::File::create(&target).map_err(|e| error(&target, e))?;
+            std::fs::File::create(&target).map_err(|e| write_failed(&target, e))?;
         }
         let wanted: BTreeSet<String> = self.targets.keys().cloned().collect();
         let mut written: BTreeSet<String> = BTreeSet::new();
@@ -168,17 +187,17 @@ impl MediaPlan {
                 }
                 let target = dir.join(out);
                 if let Some(parent) = target.parent() {
-                    std::fs::create_dir_all(parent).map_err(|e| error(parent, e))?;
+                    std::fs::create_dir_all(parent).map_err(|e| write_failed(parent, e))?;
                 }
                 match &first {
                     None => {
                         let mut file =
-                            std::fs::File::create(&target).map_err(|e| error(&target, e))?;
-                        std::io::copy(reader, &mut file).map_err(|e| error(&target, e))?;
+                            std::fs::File::create(&target).map_err(|e| write_failed(&target, e))?;
+                        std::io::copy(reader, &mut file).map_err(|e| copy_failed(&target, e))?;
                         first = Some(target);
                     }
                     Some(from) => {
-                        std::fs::copy(from, &target).map_err(|e| error(&target, e))?;
+                        std::fs::copy(from, &target).map_err(|e| write_failed(&target, e))?;
                     }
                 }
             }
@@ -190,8 +209,9 @@ impl MediaPlan {
             let file = std::fs::File::options()
                 .write(true)
                 .open(&target)
-                .map_err(|e| error(&target, e))?;
-            file.set_modified(fixed).map_err(|e| error(&target, e))?;
+                .map_err(|e| write_failed(&target, e))?;
+            file.set_modified(fixed)
+                .map_err(|e| write_failed(&target, e))?;
         }
         Ok(written.len())
     }

@@ -5,8 +5,8 @@
 //! prompt, and whose aggregations score the completions with chronograph (`score` for open
 //! splits, `submit` to the server for eval, once per run), one metric per Table 1 cell.
 
-use crate::error;
 use crate::hf::{self, Summary};
+use crate::{error, write_failed};
 use chronograph_core::bundle::{Bundle, BundleError};
 use chronograph_core::domain::Cell;
 use chronograph_core::protocol::Style;
@@ -80,18 +80,18 @@ pub fn write(
     let summary = hf::write_into(source, bundle, staged.path(), false)?;
     let dataset_path = absolute(out)?;
     let tasks = staged.path().join(TASKS);
-    std::fs::create_dir_all(&tasks).map_err(|e| error(&tasks, e))?;
+    std::fs::create_dir_all(&tasks).map_err(|e| write_failed(&tasks, e))?;
     for split in summary.items.keys() {
         let path = tasks.join(format!("chronograph_{split}.yaml"));
         std::fs::write(&path, task_yaml(split.as_str(), &dataset_path))
-            .map_err(|e| error(&path, e))?;
+            .map_err(|e| write_failed(&path, e))?;
     }
     let cells: Vec<String> = Cell::all().map(|c| format!("\"{c}\"")).collect();
     let utils = UTILS
         .replace("@STYLE@", style.as_str())
         .replace("@CELLS@", &cells.join(", "));
     let path = tasks.join("utils.py");
-    std::fs::write(&path, utils).map_err(|e| error(&path, e))?;
+    std::fs::write(&path, utils).map_err(|e| write_failed(&path, e))?;
     staged.finish()?;
     Ok(summary)
 }

@@ -303,7 +303,9 @@ pub fn copy_media(
         let mut out = Hashing::new(out);
         // A full disk shows here, as the copy's write; anything else is the bundle's read.
         let bytes = std::io::copy(reader, &mut out).map_err(|e| match e.kind() {
-            std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => write_error(e),
+            std::io::ErrorKind::StorageFull
+            | std::io::ErrorKind::QuotaExceeded
+            | std::io::ErrorKind::ReadOnlyFilesystem => write_error(e),
             _ => read_error(&target, e),
         })?;
         let (out, digest) = out.finish();
