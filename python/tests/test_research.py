@@ -100,6 +100,26 @@ def test_a_copy_rewritten_by_pyarrow_imports_and_a_bad_row_is_named(exports, tmp
     assert done.returncode != 0
     assert "data/items/rl.parquet row" in done.stderr and "position" in done.stderr, done.stderr
 
+    # An eval row's answer and an rl row's removed: a damaged copy, each row named, not "a
+    # public hf export" (which is a folder none of whose eval rows has its truth).
+    shutil.copytree(tmp_path / "truth", tmp_path / "damaged")
+    removed = {}
+    for split in ["eval", "rl"]:
+        path = tmp_path / f"damaged/data/items/{split}.parquet"
+        table = pq.read_table(path)
+        answers = table.column("answer").to_pylist()
+        removed[split] = next(i for i, a in enumerate(answers) if a is not None)
+        answers[removed[split]] = None
+        column = table.schema.get_field_index("answer")
+        kind = table.schema.field(column).type
+        pq.write_table(table.set_column(column, "answer", __import__("pyarrow").array(answers, type=kind)), path)
+    done = subprocess.run([str(binary()), "import", tmp_path / "damaged"], capture_output=True, text=True,
+                          env=dict(os.environ, CHRONOGRAPH__DATABASE__PATH=str(tmp_path / "damaged.db")))
+    assert done.returncode == 2, done.stderr
+    for split, row in removed.items():
+        assert f"data/items/{split}.parquet row {row}: answer: is missing" in done.stderr, done.stderr
+    assert "public hf export" not in done.stderr, done.stderr
+
 
 def test_datasets_loads_the_sft_targets_in_trls_vision_chat_layout(exports):
     work, bundle, samples = exports

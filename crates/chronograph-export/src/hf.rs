@@ -530,6 +530,8 @@ pub struct Origins {
     pub eval_without_truth: usize,
     /// The row of the first of them.
     pub first_without_truth: Option<String>,
+    /// Eval items in all.
+    pub eval_items: usize,
 }
 
 impl Origins {
@@ -553,18 +555,26 @@ impl Origins {
 pub fn read_mapped(root: &Path) -> Result<(RawBundle, Origins), BundleError> {
     let (raw, origins) = read_records(root)?;
     // Refused, not unreadable (exit status 2, as any invalid bundle): the folder is read, and
-    // what it lacks is a field of its eval rows.
-    if let Some(at) = &origins.first_without_truth {
+    // what it lacks is a field of its eval rows. Only a folder none of whose eval rows has
+    // its truth is the public form; one with some rows missing theirs (a damaged or edited
+    // copy) is validated as any bundle, which names every such row and every other error.
+    if let Some(at) = origins
+        .first_without_truth
+        .as_ref()
+        .filter(|_| origins.eval_without_truth == origins.eval_items)
+    {
         return Err(BundleError::Invalid(vec![FieldError::new(
             at.clone(),
             0,
             "answer",
             format!(
-                "{} is a public hf export: {} eval rows carry no truth (no answer or target), \
-                 so it is no benchmark to import or score; use the publisher's copy \
-                 (`chronograph export --format hf --eval-truth`)",
+                "{} is a public hf export: {}, so it is no benchmark to import or score; use \
+                 the publisher's copy (`chronograph export --format hf --eval-truth`)",
                 root.display(),
-                origins.eval_without_truth
+                match origins.eval_without_truth {
+                    1 => "its eval row carries no truth (no answer or target)".to_string(),
+                    n => format!("none of its {n} eval rows carries truth (no answer or target)"),
+                }
             ),
         )]));
     }
@@ -586,10 +596,9 @@ pub fn read_records(root: &Path) -> Result<(RawBundle, Origins), BundleError> {
     let mut items = String::new();
     for (at, row) in rows(root, "items")? {
         let record = item_record(&row, &at)?;
-        if row.get("split").and_then(Value::as_str) == Some("eval")
-            && record.get("answer").is_none()
-            && record.get("target").is_none()
-        {
+        let eval = row.get("split").and_then(Value::as_str) == Some("eval");
+        origins.eval_items += usize::from(eval);
+        if eval && record.get("answer").is_none() && record.get("target").is_none() {
             origins.eval_without_truth += 1;
             origins
                 .first_without_truth
