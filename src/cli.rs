@@ -837,6 +837,19 @@ async fn serve(config: Config) -> Result<(), Failure> {
         {
             tracing::error!(error = %e, "abandoned import media could not be swept");
         }
+        // A media root that is not the one the imports wrote to serves every frame as an
+        // error: said once at start, on the terminal and in the log.
+        if let Ok(missing) = loader.versions_missing_media().await
+            && !missing.is_empty()
+        {
+            let root = &loader.config().media.root;
+            tracing::error!(media_root = %root, versions = ?missing, "the media root lacks the media of imported benchmarks");
+            eprintln!(
+                "warning: the media root {root} lacks the media of {}: their frames and images \
+                 will fail; set media.root to the folder the imports copied them to",
+                missing.join(", ")
+            );
+        }
         // What a person starting the server sees on the terminal (standard error: scripts
         // read the two lines above): what it is doing, then where to go and what to do next.
         if loader.demo_pending().await.unwrap_or(false) {

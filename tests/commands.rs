@@ -443,6 +443,41 @@ fn a_config_toml_in_a_parent_folder_is_not_read() {
 }
 
 #[test]
+fn serve_warns_when_the_media_root_lacks_the_imported_media() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    for args in [
+        &["demo", "--out", demo.to_str().unwrap()][..],
+        &["import", demo.to_str().unwrap()],
+    ] {
+        let out = chronograph(dir.path(), args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+    }
+    std::fs::rename(dir.path().join("media"), dir.path().join("elsewhere")).unwrap();
+    let mut child = command(dir.path())
+        .arg("serve")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let lines: Vec<String> = err
+        .lines()
+        .map_while(Result::ok)
+        .take(50)
+        .take_while(|l| !l.starts_with("ready:"))
+        .collect();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let warning = lines
+        .iter()
+        .find(|l| l.starts_with("warning: the media root"))
+        .unwrap_or_else(|| panic!("no warning in {lines:?}"));
+    assert!(warning.contains("chronograph-demo@"), "{warning}");
+}
+
+#[test]
 fn serve_says_when_it_is_ready_where_to_go_and_what_to_do_next() {
     use std::io::BufRead;
     let dir = tempfile::tempdir().unwrap();

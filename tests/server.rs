@@ -813,6 +813,15 @@ async fn media_are_served_by_name_with_ranges_only_when_listed_and_never_outside
         let r = s.client.get(s.url(bad)).send().await.unwrap();
         assert_eq!(r.status(), 404, "{bad}");
     }
+    // A listed file gone from the media root (moved, lost, another media.root): the server's
+    // fault, a 500 in the one error shape that names nothing of the disk, not a silent 404.
+    let root = s.dir.path().join("media");
+    std::fs::rename(&root, s.dir.path().join("media-moved")).unwrap();
+    let r = s.client.get(s.url(&x)).send().await.unwrap();
+    assert_eq!(r.status(), 500);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "internal", "{body}");
+    assert!(!body.to_string().contains("media"), "{body}");
     s.stop().await;
 }
 

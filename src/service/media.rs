@@ -126,7 +126,33 @@ impl Service {
                 name.chars().take(100).collect::<String>()
             ))
         })?;
-        Ok(PathBuf::from(&self.inner.config.media.root).join(stored_as))
+        let file = PathBuf::from(&self.inner.config.media.root).join(stored_as);
+        // The database lists the file and the disk lacks it: the media root is not the one
+        // the import wrote to, or was moved or lost. The server's fault, logged for the
+        // operator (and counted as a 5xx), never a silent 404.
+        if !file.is_file() {
+            return Err(Error::internal(format!(
+                "media file {} of benchmark `{}` version `{}` is missing: media.root is {}",
+                file.display(),
+                version.benchmark,
+                version.version,
+                self.inner.config.media.root
+            )));
+        }
+        Ok(file)
+    }
+
+    /// The versions whose media the database lists but the media root lacks (checked by one
+    /// file each), for a warning at start.
+    pub async fn versions_missing_media(&self) -> Result<Vec<String>> {
+        let root = PathBuf::from(&self.inner.config.media.root);
+        let mut missing = Vec::new();
+        for (id, version, stored_as) in self.inner.store.one_media_file_per_version().await? {
+            if !root.join(&stored_as).is_file() {
+                missing.push(format!("{id}@{version}"));
+            }
+        }
+        Ok(missing)
     }
 }
 

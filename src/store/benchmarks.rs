@@ -429,6 +429,17 @@ impl Store {
         Ok(used > 0)
     }
 
+    /// For each version with media, its id, version and one media file's `stored_as`.
+    pub async fn one_media_file_per_version(&self) -> Result<Vec<(String, String, String)>> {
+        Ok(sqlx::query_as(
+            "SELECT v.benchmark, v.version, MIN(m.stored_as) FROM media m \
+             JOIN benchmark_versions v ON v.pk = m.version_pk \
+             GROUP BY v.benchmark, v.version ORDER BY v.benchmark, v.version",
+        )
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
     /// Makes a version the one served to requests that name none; returns it.
     pub async fn promote(&self, benchmark: &str, version: &str) -> Result<BenchmarkVersion> {
         let target = self.version(benchmark, Some(version)).await?;
