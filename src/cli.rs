@@ -1114,8 +1114,18 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
             out.push_str(&serde_json::to_string(r).expect("records serialize"));
             out.push('\n');
         }
-        std::fs::write(path, out)
-            .map_err(|e| Failure::Failed(format!("cannot write {}: {e}", path.display())))?;
+        let existed = path.exists();
+        std::fs::write(path, out).map_err(|e| {
+            // A partial file (a full disk) would be read later as the whole split's scores;
+            // only a regular file this wrote is removed (never /dev/stdout, say).
+            if !existed && std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
+                let _ = std::fs::remove_file(path);
+            }
+            Failure::Failed(format!(
+                "cannot write {}: {e}; nothing was kept",
+                path.display()
+            ))
+        })?;
     }
     let groups = args.by.map(|facet| {
         let sources: HashMap<&str, &str> = bundle
