@@ -334,7 +334,11 @@ impl From<Error> for Failure {
                 let mut text = cause.to_string();
                 let mut next = cause.source();
                 while let Some(e) = next {
-                    text.push_str(&format!(": {e}"));
+                    // sqlx's error shows its source's text in its own: said once.
+                    let said = e.to_string();
+                    if !text.contains(&said) {
+                        text.push_str(&format!(": {said}"));
+                    }
                     next = e.source();
                 }
                 Failure::Failed(text)
@@ -1067,6 +1071,35 @@ async fn rescore(config: &Config) -> Result<(), Failure> {
     );
     Ok(())
 }
+/// Writes `bytes` to `path` whole or not at all where `path` is a regular file or nothing yet:
+/// into a new file beside it, renamed over it once written, so that a full disk leaves neither
+/// a partial file (read later as the whole) nor a truncated old one. Anything else (a
+/// symbolic link, `/dev/stdout`, a pipe) is written as it is.
+fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
+    let failed = |e: std::io::Error, kept: &str| {
+        Failure::Failed(format!("cannot write {}: {e}{kept}", path.display()))
+    };
+    let plain = match std::fs::symlink_metadata(path) {
+        Ok(m) => m.is_file(),
+        Err(e) => e.kind() == std::io::ErrorKind::NotFound,
+    };
+    if !plain {
+        return std::fs::write(path, bytes).map_err(|e| failed(e, ""));
+    }
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".to_string(), |n| n.to_string_lossy().into_owned());
+    let partial = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    let written = std::fs::write(&partial, bytes).and_then(|()| std::fs::rename(&partial, path));
+    written.map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        failed(
+            e,
+            "; nothing was written, and a file that was there is as it was",
+        )
+    })
+}
+
 fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
     let bundle = load_bundle(&args.bundle)?;
     let file_name = args.predictions.file_name().map_or_else(
@@ -1114,18 +1147,7 @@ fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
             out.push_str(&serde_json::to_string(r).expect("records serialize"));
             out.push('\n');
         }
-        let existed = path.exists();
-        std::fs::write(path, out).map_err(|e| {
-            // A partial file (a full disk) would be read later as the whole split's scores;
-            // only a regular file this wrote is removed (never /dev/stdout, say).
-            if !existed && std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
-                let _ = std::fs::remove_file(path);
-            }
-            Failure::Failed(format!(
-                "cannot write {}: {e}; nothing was kept",
-                path.display()
-            ))
-        })?;
+        write_whole(path, out.as_bytes())?;
     }
     let groups = args.by.map(|facet| {
         let sources: HashMap<&str, &str> = bundle

@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use sqlx::AnyPool;
 use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
 use sqlx::{Any, Connection, Executor, Transaction};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 static SQLITE_MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
@@ -128,8 +128,15 @@ const SQLITE_CONNECTION_SETUP: &str = "PRAGMA busy_timeout = 10000; PRAGMA journ
 /// where SQLite says only "unable to open database file" (code 14).
 fn sqlite_cannot_open(location: &Location, path: &Path, e: sqlx::Error) -> Error {
     let mut text = format!("cannot open the database {}: {e}", location.shown());
-    let code14 = matches!(&e, sqlx::Error::Database(d) if d.code().as_deref() == Some("14"));
-    if code14 {
+    let code = match &e {
+        sqlx::Error::Database(d) => d.code().map(|c| c.into_owned()),
+        _ => None,
+    };
+    // SQLITE_FULL, and SQLITE_IOERR_SHMSIZE (4874): the -shm file cannot grow on a full disk.
+    if matches!(code.as_deref(), Some("13" | "4874")) {
+        text.push_str(" (the disk is full: make room and run it again)");
+    }
+    if code.as_deref() == Some("14") {
         let folder = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => Path::new("."),
@@ -283,7 +290,8 @@ impl Store {
     /// keeps serving: the copy is one read transaction's view, compacted, with no WAL beside it.
     /// `path` must not exist yet.
     pub async fn backup(&self, path: &Path) -> Result<()> {
-        if path.exists() {
+        // Any entry counts, a dangling symbolic link too: VACUUM INTO would write through it.
+        if std::fs::symlink_metadata(path).is_ok() {
             return Err(Error::Conflict(format!(
                 "the backup file {} already exists; choose a new path",
                 path.display()
@@ -299,14 +307,20 @@ impl Store {
                     .into(),
             ));
         }
+        let journal = PathBuf::from(format!("{target}-journal"));
+        let journal_existed = std::fs::symlink_metadata(&journal).is_ok();
         let written = sqlx::query("VACUUM INTO $1")
             .bind(target)
             .execute(&self.pool)
             .await;
         if let Err(e) = written {
-            // What a failed VACUUM INTO wrote (on a full disk, an empty or partial file) is
-            // no backup, and it would make the same command, once there is room, refuse.
+            // What a failed VACUUM INTO wrote (on a full disk, an empty or partial file, and
+            // its rollback journal) is no backup, and it would make the same command, once
+            // there is room, refuse. The path did not exist, so it is the copy's.
             let _ = std::fs::remove_file(path);
+            if !journal_existed {
+                let _ = std::fs::remove_file(&journal);
+            }
             let cause = e.to_string();
             return Err(match Error::from(e) {
                 Error::StorageFull(_) => Error::StorageFull(format!(

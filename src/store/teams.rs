@@ -103,8 +103,12 @@ impl Store {
         .bind(name)
         .bind(token_hash(&token))
         .bind(now())
-        .fetch_one(&self.pool)
+        // All of it, not `fetch_one`: on SQLite the statement's implicit commit runs when it
+        // finishes, after its row is returned, and `fetch_one` stops at the row; a commit
+        // that failed (a full disk) went unseen, and a team that was never stored got a token.
+        .fetch_all(&self.pool)
         .await
+        .and_then(|rows| rows.into_iter().next().ok_or(sqlx::Error::RowNotFound))
         .map_err(|e| match e {
             sqlx::Error::Database(d) if d.is_unique_violation() => {
                 Error::Conflict(format!("a team named `{name}` exists already"))

@@ -69,6 +69,11 @@ pub(crate) fn write_failed(path: &Path, error: std::io::Error) -> BundleError {
     }
 }
 
+/// An `--out` the export refuses: the destination's fault, said as one.
+pub(crate) fn bad_out(out: &Path, why: &str) -> BundleError {
+    write_failed(out, std::io::Error::other(why.to_string()))
+}
+
 /// A new folder being written: `.{name}.partial-{pid}` beside the destination, renamed to it
 /// by `finish` and removed if dropped before.
 pub(crate) struct Staged {
@@ -81,14 +86,14 @@ impl Staged {
     pub(crate) fn new(out: &Path) -> Result<Staged, BundleError> {
         // A dangling link is a name taken too: `symlink_metadata` does not follow it.
         if out.symlink_metadata().is_ok() {
-            return Err(error(
+            return Err(bad_out(
                 out,
                 "already exists: an export writes a new folder (remove it or name another)",
             ));
         }
         let name = out
             .file_name()
-            .ok_or_else(|| error(out, "names no folder"))?
+            .ok_or_else(|| bad_out(out, "names no folder"))?
             .to_string_lossy()
             .into_owned();
         let parent = match out.parent() {
@@ -238,7 +243,7 @@ pub(crate) fn check_out(source: &Path, out: &Path) -> Result<(), BundleError> {
     let mut probe = out.to_path_buf();
     if probe.is_relative() {
         probe = std::env::current_dir()
-            .map_err(|e| error(out, e))?
+            .map_err(|e| write_failed(out, e))?
             .join(probe);
     }
     // The nearest ancestor that exists, as the file system resolves it.
@@ -249,9 +254,11 @@ pub(crate) fn check_out(source: &Path, out: &Path) -> Result<(), BundleError> {
             None => return Ok(()),
         }
     }
-    let resolved = ancestor.canonicalize().map_err(|e| error(ancestor, e))?;
+    let resolved = ancestor
+        .canonicalize()
+        .map_err(|e| write_failed(ancestor, e))?;
     if resolved.starts_with(&bundle) {
-        return Err(error(
+        return Err(bad_out(
             out,
             "is inside the bundle: the next import of the bundle would copy the export with it",
         ));

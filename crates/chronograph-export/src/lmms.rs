@@ -6,7 +6,7 @@
 //! splits, `submit` to the server for eval, once per run), one metric per Table 1 cell.
 
 use crate::hf::{self, Summary};
-use crate::{error, write_failed};
+use crate::{bad_out, write_failed};
 use chronograph_core::bundle::{Bundle, BundleError};
 use chronograph_core::domain::Cell;
 use chronograph_core::protocol::Style;
@@ -24,16 +24,18 @@ fn absolute(out: &Path) -> Result<PathBuf, BundleError> {
         out.to_path_buf()
     } else {
         std::env::current_dir()
-            .map_err(|e| error(out, e))?
+            .map_err(|e| write_failed(out, e))?
             .join(out)
     };
-    let parent = out.parent().ok_or_else(|| error(&out, "names no folder"))?;
+    let parent = out
+        .parent()
+        .ok_or_else(|| bad_out(&out, "names no folder"))?;
     let name = out
         .file_name()
-        .ok_or_else(|| error(&out, "names no folder"))?;
+        .ok_or_else(|| bad_out(&out, "names no folder"))?;
     Ok(parent
         .canonicalize()
-        .map_err(|e| error(parent, e))?
+        .map_err(|e| write_failed(parent, e))?
         .join(name))
 }
 
