@@ -137,7 +137,11 @@ impl ModelInfo {
         if name.trim().is_empty() {
             return Some("must not be empty".to_string());
         }
-        text_problem(name, Self::NAME_LIMIT, false)
+        // `m-A ` would be a board row of its own beside `m-A`, reading the same, and a
+        // second entry of what a reader takes for one model.
+        text_problem(name, Self::NAME_LIMIT, false).or_else(|| {
+            (name.trim() != name).then(|| "must not begin or end with white space".to_string())
+        })
     }
 }
 
@@ -228,6 +232,10 @@ mod tests {
             assert!(p.starts_with("holds U+"), "{p}");
         }
         assert_eq!(ModelInfo::name_problem("Qwen2.5-VL «7B» ü 模型"), None);
+        for padded in [" m-A", "m-A ", "\u{3000}m-A"] {
+            let p = ModelInfo::name_problem(padded).expect(padded);
+            assert!(p.contains("white space"), "{p}");
+        }
         for invisible in [
             "gr\u{200B}aph",
             "a\u{2028}b",
