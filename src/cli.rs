@@ -849,8 +849,8 @@ async fn serve(config: Config) -> Result<(), Failure> {
             let root = &loader.config().media.root;
             tracing::error!(media_root = %root, versions = ?missing, "the media root lacks the media of imported benchmarks");
             eprintln!(
-                "warning: the media root {root} lacks the media of {}: their frames and images \
-                 will fail; set media.root to the folder the imports copied them to",
+                "warning: the media root `{root}` lacks the media of {}: their frames and \
+                 images will fail; set media.root to the folder the imports copied them to",
                 missing.join(", ")
             );
         }
