@@ -261,23 +261,23 @@ pub fn run() -> ExitCode {
         Err(Failure::Refused(what, errors)) => {
             let n = errors.len();
             if n == 0 {
-                eprintln!("error: {what}");
+                say!("error: {what}");
             } else if what.contains(" errors ") || what.contains(" error ") {
                 // The message counts them already ("300 errors in the predictions; ...").
-                eprintln!("error: {what}:");
+                say!("error: {what}:");
             } else {
-                eprintln!(
+                say!(
                     "error: {what} ({n} error{}):",
                     if n == 1 { "" } else { "s" }
                 );
             }
             for e in &errors {
-                eprintln!("  {e}");
+                say!("  {e}");
             }
             ExitCode::from(2)
         }
         Err(Failure::Failed(message)) => {
-            eprintln!("error: {message}");
+            say!("error: {message}");
             ExitCode::from(1)
         }
     }
@@ -428,7 +428,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
                 )));
             }
             let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
-            eprintln!(
+            say!(
                 "backup written to {} ({:.1} MB, integrity ok)",
                 out.display(),
                 bytes as f64 / 1e6
@@ -451,11 +451,9 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             let service = open_service(&config).await?;
             let (_, token) = service.create_team(&name).await?;
             println!("{token}");
-            eprintln!(
-                "team `{name}` created in {shown}; keep the token above, it is not shown again"
-            );
+            say!("team `{name}` created in {shown}; keep the token above, it is not shown again");
             if !existed {
-                eprintln!(
+                say!(
                     "note: {} did not exist and was made now: a server on another database \
                      will not know this team (set database.path, or run where the server runs)",
                     shown
@@ -476,7 +474,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             let service = open_service(&config).await?;
             let token = service.rotate_token(&name).await?;
             println!("{token}");
-            eprintln!("team `{name}` has a new token; the old one no longer works");
+            say!("team `{name}` has a new token; the old one no longer works");
             Ok(())
         }
         Command::Token(TokenCommand::Rotate {
@@ -487,7 +485,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             let scope = scope.parse().map_err(Failure::Failed)?;
             let (revoked, token) = service.rotate_scoped_tokens(&name, scope).await?;
             println!("{token}");
-            eprintln!(
+            say!(
                 "team `{name}` has a new {} token; {revoked} earlier one(s) no longer work",
                 scope.as_str()
             );
@@ -498,7 +496,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             let scope: crate::service::Scope = scope.parse().map_err(Failure::Failed)?;
             let token = service.create_scoped_token(&name, scope).await?;
             println!("{token}");
-            eprintln!(
+            say!(
                 "team `{name}` has a new {} token (for RewardService and /get_reward only); \
                  keep it, it is not shown again",
                 scope.as_str()
@@ -509,7 +507,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             let service = open_service(&config).await?;
             let v = service.promote(&id, &version).await?;
             println!("{} {}", v.benchmark, v.version);
-            eprintln!(
+            say!(
                 "`{id}` version `{version}` is current: requests that name no version are \
                  served it from now on"
             );
@@ -633,14 +631,14 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                     .join(", ")
             };
             if summary.shared_with_eval > 0 && !args.eval_truth {
-                eprintln!(
+                say!(
                     "warning: {} media files are named by both an eval row and an sft or rl row: \
                      the open row shows the file's bundle path, which tells its sample and time, \
                      beside the eval row's content name (the server shows the same)",
                     summary.shared_with_eval
                 );
             }
-            eprintln!(
+            say!(
                 "wrote {}: items ({}), samples ({}), {} media files{}",
                 args.out.display(),
                 counts(&summary.items),
@@ -670,13 +668,13 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                     )
                 })
                 .collect();
-            eprintln!(
+            say!(
                 "wrote {}: {}; chronograph_vlmeval.py",
                 args.out.display(),
                 rows.join(", ")
             );
             if summary.without_media > 0 {
-                eprintln!(
+                say!(
                     "note: {} items without media were left out (VLMEvalKit needs an image in every row of a split that has images)",
                     summary.without_media
                 );
@@ -690,7 +688,7 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                 .keys()
                 .map(|s| format!("chronograph_{s}"))
                 .collect();
-            eprintln!(
+            say!(
                 "wrote {}: the hf form (eval rows without their truth) and the tasks {} in {}/{}; \
                  run lmms_eval --include_path {}/{} --tasks {}",
                 args.out.display(),
@@ -704,14 +702,14 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
         }
         ExportFormat::Sft => {
             let summary = chronograph_export::sft::write(&args.bundle, &bundle, &args.out)?;
-            eprintln!(
+            say!(
                 "wrote {}: {} conversations, {} media files",
                 args.out.display(),
                 summary.conversations,
                 summary.media
             );
             if summary.without_trace > 0 {
-                eprintln!(
+                say!(
                     "note: {} sft items have no reference trace and were left out",
                     summary.without_trace
                 );
@@ -848,7 +846,7 @@ async fn serve(config: Config) -> Result<(), Failure> {
         {
             let root = &loader.config().media.root;
             tracing::error!(media_root = %root, versions = ?missing, "the media root lacks the media of imported benchmarks");
-            eprintln!(
+            say!(
                 "warning: the media root `{root}` lacks the media of {}: their frames and \
                  images will fail; set media.root to the folder the imports copied them to",
                 missing.join(", ")
@@ -857,7 +855,7 @@ async fn serve(config: Config) -> Result<(), Failure> {
         // What a person starting the server sees on the terminal (standard error: scripts
         // read the two lines above): what it is doing, then where to go and what to do next.
         if loader.demo_pending().await.unwrap_or(false) {
-            eprintln!(
+            say!(
                 "loading the built-in demo benchmark into {} (about 10 s the first time)...",
                 database.shown()
             );
@@ -865,13 +863,13 @@ async fn serve(config: Config) -> Result<(), Failure> {
         match loader.load_demo_if_empty().await {
             Ok(_) => {
                 if loader.ready().await {
-                    eprintln!(
+                    say!(
                         "ready: the leaderboard is at http://{addr}/ (API under /api/v1, gRPC on \
                          {grpc_addr}); next, `chronograph team create NAME` prints a token to \
                          submit with"
                     );
                 } else {
-                    eprintln!(
+                    say!(
                         "serving, but not ready: no benchmark is loaded; `chronograph import \
                          BUNDLE` loads one"
                     );
@@ -926,9 +924,7 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
         } else {
             ("scenes", "have")
         };
-        eprintln!(
-            "note: {shared} {n} {have} samples in more than one split (--allow-shared-scenes)"
-        );
+        say!("note: {shared} {n} {have} samples in more than one split (--allow-shared-scenes)");
     }
     let bar = indicatif::ProgressBar::new(bundle.media.len() as u64).with_style(
         indicatif::ProgressStyle::with_template("copying media {bar:30} {pos}/{len} files")
@@ -944,16 +940,16 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
         .map_err(Failure::from)?;
     bar.finish_and_clear();
     if missing > 0 {
-        eprintln!("note: {missing} media paths the records name are not in the bundle");
+        say!("note: {missing} media paths the records name are not in the bundle");
     }
-    eprintln!(
+    say!(
         "{} samples, {} items, {} media files",
         bundle.samples.len(),
         bundle.items.len(),
         bundle.media.len()
     );
     if !version.current {
-        eprintln!(
+        say!(
             "note: `{id}` version `{v}` is not current: requests that name no version are still \
              served the current one; `chronograph benchmark promote {id} {v}` makes it current",
             id = version.benchmark,
@@ -973,7 +969,7 @@ fn demo(out: &Path, seed: u64) -> Result<(), Failure> {
     let written = crate::demo::write(&bundle, out);
     spinner.finish_and_clear();
     written.map_err(|e| Failure::Failed(format!("cannot write {}: {e}", out.display())))?;
-    eprintln!(
+    say!(
         "{} samples, {} items, {} frames, {} baselines",
         bundle.samples.len(),
         bundle.items.len(),
@@ -1042,9 +1038,9 @@ async fn migrate_store(
     target.close().await;
     let copied = copied?;
     for (table, rows) in &copied {
-        eprintln!("{table:<20} {rows:>8} rows");
+        say!("{table:<20} {rows:>8} rows");
     }
-    eprintln!(
+    say!(
         "copied {} into {}; point database.url at it",
         from.shown(),
         to.shown()
@@ -1079,12 +1075,44 @@ fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
     let failed = |e: std::io::Error, kept: &str| {
         Failure::Failed(format!("cannot write {}: {e}{kept}", path.display()))
     };
+    // This process's standard output: written to it, after what it has printed, never
+    // reopened (with truncation, or at offset 0 beside the table printed next).
+    if ["-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"]
+        .iter()
+        .any(|s| path == Path::new(s))
+    {
+        let mut out = std::io::stdout().lock();
+        return out
+            .write_all(bytes)
+            .and_then(|()| out.flush())
+            .map_err(|e| failed(e, ""));
+    }
+    // A symbolic link is written through: the file it names is the one replaced whole.
+    let resolved;
+    let path = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(path) {
+            Ok(target) => {
+                resolved = target;
+                resolved.as_path()
+            }
+            Err(_) => path,
+        },
+        _ => path,
+    };
     let plain = match std::fs::symlink_metadata(path) {
         Ok(m) => m.is_file(),
         Err(e) => e.kind() == std::io::ErrorKind::NotFound,
     };
     if !plain {
-        return std::fs::write(path, bytes).map_err(|e| failed(e, ""));
+        // A pipe, /dev/null, a device, a dangling link: opened without truncating, written as
+        // it is.
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .and_then(|mut f| f.write_all(bytes));
+        return written.map_err(|e| failed(e, ""));
     }
     let name = path
         .file_name()

@@ -138,14 +138,14 @@ pub async fn submit(args: SubmitArgs) -> Result<(), Failure> {
     } else {
         "submitting"
     };
-    eprintln!(
+    say!(
         "{what} {} predictions for {} `{}` on {benchmark} to {server}",
         records.len(),
         args.split,
         args.model
     );
     if !args.dry_run {
-        eprintln!(
+        say!(
             "idempotency key: {key}  (a retry with --idempotency-key {key} returns this submission \
              instead of spending another slot)"
         );
@@ -172,7 +172,7 @@ pub async fn submit(args: SubmitArgs) -> Result<(), Failure> {
     let reply: SubmitReply = serde_json::from_str(&text)
         .map_err(|e| Failure::Failed(format!("the server's reply is not a submission's: {e}")))?;
     if status == StatusCode::OK {
-        eprintln!(
+        say!(
             "this key was used before: the reply is the first submission's, nothing new was stored"
         );
     }
@@ -376,7 +376,7 @@ async fn send(
             Ok((status, text)) => {
                 bar.finish_and_clear();
                 if matches!(status.as_u16(), 502..=504) && attempt < ATTEMPTS {
-                    eprintln!(
+                    say!(
                         "the server answered {status}; retrying with the same key ({attempt}/{ATTEMPTS})"
                     );
                     tokio::time::sleep(Duration::from_secs(u64::from(attempt) * 2)).await;
@@ -388,7 +388,7 @@ async fn send(
                 bar.finish_and_clear();
                 last = e;
                 if attempt < ATTEMPTS {
-                    eprintln!("{last}; retrying with the same key ({attempt}/{ATTEMPTS})");
+                    say!("{last}; retrying with the same key ({attempt}/{ATTEMPTS})");
                     tokio::time::sleep(Duration::from_secs(u64::from(attempt) * 2)).await;
                 }
             }

@@ -9,6 +9,15 @@
 pub use chronograph_core::{bundle, domain, json, metrics, protocol, submission};
 pub use chronograph_demo as demo;
 
+/// `eprintln!` that never panics: a command whose standard error is closed or full
+/// (`2>/dev/full`) still finishes and exits with its own status, not 101 after the work.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 /// The command line: clap arguments and every command (serving, importing, scoring, teams).
 pub mod cli;
 // The command line's HTTP client of a running server (`chronograph submit`).

@@ -508,3 +508,41 @@ fn serve_says_when_it_is_ready_where_to_go_and_what_to_do_next() {
     assert!(ready.contains(&format!("{http}/")), "{ready}");
     assert!(ready.contains("chronograph team create"), "{ready}");
 }
+
+#[test]
+fn per_item_scores_to_standard_output_keep_what_it_held() {
+    // `--per-item /dev/stdout >> log` once reopened the file with truncation, and `> log`
+    // wrote the records at offset 0 under the table printed after them.
+    let dir = tempfile::tempdir().unwrap();
+    let case = conformance("case-101");
+    let log = dir.path().join("log");
+    std::fs::write(&log, "PRIOR LINE\n").unwrap();
+    let out = std::fs::OpenOptions::new().append(true).open(&log).unwrap();
+    let status = command(dir.path())
+        .args(["score", "--bundle"])
+        .arg(case.join("bundle"))
+        .arg("--predictions")
+        .arg(case.join("predictions.jsonl"))
+        .args(["--split", "eval", "--per-item", "/dev/stdout"])
+        .stdout(out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.starts_with("PRIOR LINE\n{\"item\""),
+        "{}",
+        &text[..200]
+    );
+    let expected = common::read_jsonl(&case.join("expected.jsonl")).len();
+    let records = text.lines().filter(|l| l.starts_with("{\"item\"")).count();
+    assert_eq!(records, expected);
+    assert!(
+        text.lines()
+            .last()
+            .unwrap()
+            .trim_start()
+            .starts_with("evidence"),
+        "{text}"
+    );
+}

@@ -198,3 +198,49 @@ fn per_item_scores_on_a_full_disk_leave_the_old_file_as_it_was() {
         .collect();
     assert_eq!(left.len(), 2, "{left:?}");
 }
+
+#[test]
+fn a_reward_token_rotated_on_a_full_disk_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(fs) = mounted(
+        &dir.path().join("fs"),
+        4096,
+        "token rotation on a full disk",
+    ) else {
+        return;
+    };
+    let db = fs.0.join("cg.db");
+    assert!(on(&db, &["team", "create", "alpha"]).status.success());
+    let first = on(&db, &["token", "create", "alpha", "--scope", "reward"]);
+    assert!(first.status.success(), "{}", text(&first));
+    let tokens = || {
+        let out = std::process::Command::new("python3")
+            .args([
+                "-c",
+                "import sqlite3, sys; print(sqlite3.connect(sys.argv[1]).execute(\
+                 'SELECT group_concat(pk) FROM team_tokens').fetchone()[0])",
+            ])
+            .arg(&db)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).trim().to_string()
+    };
+    let before = tokens();
+    // The new token and the revocation of the old one are one transaction: once the new one
+    // was stored while the command said nothing was.
+    let mut refused = 0;
+    for kib in [16, 24, 32, 40, 48] {
+        fs.leave_free(kib);
+        let out = on(&db, &["token", "rotate", "alpha", "--scope", "reward"]);
+        fs.free_all();
+        if out.status.success() {
+            break;
+        }
+        refused += 1;
+        assert!(out.stdout.is_empty(), "a token was printed: {out:?}");
+        assert_eq!(tokens(), before, "kept after a refusal at {kib} KiB free");
+    }
+    assert!(refused > 0, "no rotation was refused");
+    let out = on(&db, &["token", "rotate", "alpha", "--scope", "reward"]);
+    assert!(out.status.success(), "{}", text(&out));
+}

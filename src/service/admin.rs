@@ -21,13 +21,12 @@ impl Service {
     /// the new token.
     pub async fn rotate_scoped_tokens(&self, name: &str, scope: Scope) -> Result<(u64, String)> {
         self.writable()?;
-        let token = self.inner.store.create_scoped_token(name, scope).await?;
-        let revoked = self
-            .inner
-            .store
-            .revoke_scoped_tokens_but(name, scope, &token)
-            .await?;
-        Ok((revoked, token))
+        if scope == Scope::Full {
+            return Err(Error::BadRequest(
+                "a team has one full token: `token rotate` replaces it".into(),
+            ));
+        }
+        self.inner.store.rotate_scoped_tokens(name, scope).await
     }
 
     /// A new scoped token for a team (`token create TEAM --scope reward`).

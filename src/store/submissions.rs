@@ -188,7 +188,7 @@ impl Store {
             return Ok(0);
         }
         // Said before it starts: a large database takes a while, and nothing listens meanwhile.
-        eprintln!(
+        say!(
             "converting {} stored submissions to the packed form (migration 0008) ...",
             pks.len()
         );
@@ -202,7 +202,7 @@ impl Store {
             tx.commit().await?;
             let converted = ((done + 1) * CONVERT_BATCH).min(pks.len());
             if converted.is_multiple_of(CONVERT_BATCH * 16) || converted == pks.len() {
-                eprintln!("  {converted} of {} converted", pks.len());
+                say!("  {converted} of {} converted", pks.len());
             }
         }
         Ok(pks.len())

@@ -92,6 +92,10 @@ pub fn check_team_name(name: &str) -> Result<()> {
     }
 }
 
+/// A new token of a scope (`$1`, its hash `$2`, made at `$3`) for the team named `$4`.
+const INSERT_SCOPED_TOKEN: &str = "INSERT INTO team_tokens (team_pk, scope, token_hash, created_at)
+     SELECT pk, $1, $2, $3 FROM teams WHERE name = $4";
+
 impl Store {
     /// Creates a team; returns it and its token (which is not stored).
     pub async fn create_team(&self, name: &str) -> Result<(Team, String)> {
@@ -148,40 +152,46 @@ impl Store {
             ));
         }
         let token = new_token()?;
-        let done = sqlx::query(
-            "INSERT INTO team_tokens (team_pk, scope, token_hash, created_at)
-             SELECT pk, $1, $2, $3 FROM teams WHERE name = $4",
-        )
-        .bind(scope.as_str())
-        .bind(token_hash(&token))
-        .bind(now())
-        .bind(name)
-        .execute(&self.pool)
-        .await?;
+        let done = sqlx::query(INSERT_SCOPED_TOKEN)
+            .bind(scope.as_str())
+            .bind(token_hash(&token))
+            .bind(now())
+            .bind(name)
+            .execute(&self.pool)
+            .await?;
         if done.rows_affected() == 0 {
             return Err(Error::NotFound(format!("no team `{name}`")));
         }
         Ok(token)
     }
 
-    /// Revokes every token of a scope of a team but `keep` (a new one, made first so that the
-    /// team is never left without); returns how many were revoked.
-    pub async fn revoke_scoped_tokens_but(
-        &self,
-        name: &str,
-        scope: Scope,
-        keep: &str,
-    ) -> Result<u64> {
-        let done = sqlx::query(
+    /// Gives a team a new scoped token and revokes its others of that scope, in one
+    /// transaction: all of it is stored or none (a full disk once stored the new token after
+    /// the command said nothing was). Returns how many were revoked, and the new token.
+    pub async fn rotate_scoped_tokens(&self, name: &str, scope: Scope) -> Result<(u64, String)> {
+        let token = new_token()?;
+        let mut tx = self.begin_immediate().await?;
+        let made = sqlx::query(INSERT_SCOPED_TOKEN)
+            .bind(scope.as_str())
+            .bind(token_hash(&token))
+            .bind(now())
+            .bind(name)
+            .execute(&mut *tx)
+            .await?;
+        if made.rows_affected() == 0 {
+            return Err(Error::NotFound(format!("no team `{name}`")));
+        }
+        let revoked = sqlx::query(
             "DELETE FROM team_tokens WHERE scope = $1 AND token_hash != $2
              AND team_pk = (SELECT pk FROM teams WHERE name = $3)",
         )
         .bind(scope.as_str())
-        .bind(token_hash(keep))
+        .bind(token_hash(&token))
         .bind(name)
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?;
-        Ok(done.rows_affected())
+        tx.commit().await?;
+        Ok((revoked.rows_affected(), token))
     }
 
     /// The team a token belongs to, if any, with the token's scope.
