@@ -1267,10 +1267,8 @@ mod tests {
     #[test]
     fn an_internal_error_shows_its_whole_chain() {
         let disk = std::io::Error::from(std::io::ErrorKind::StorageFull);
-        let bundle = crate::bundle::BundleError::Write {
-            path: "media/b/v/frames/0.png".into(),
-            error: disk,
-        };
+        let bundle =
+            crate::bundle::BundleError::write(std::path::Path::new("media/b/v/frames/0.png"), disk);
         let failure = Failure::from(Error::internal_while("copying the media", bundle));
         let Failure::Failed(text) = failure else {
             panic!("not a failure")

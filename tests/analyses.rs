@@ -12,6 +12,27 @@ use serde_json::{Value, json};
 const B: &str = "/api/v1/benchmarks/cgtest";
 
 /// `chronograph score --by FACET --lengths --json` on case-101's predictions of `split`.
+/// A server on case-101 whose eval breakdowns withhold under `min` items, with one eval
+/// submission of case-101's predictions marked a baseline (whose groups are shown).
+async fn with_a_baseline_eval_submission(min: u64) -> TestServer {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.quotas.eval_min_breakdown_items = min
+    })
+    .await;
+    let (_, _, reply) = s
+        .post(
+            &format!("{B}/submissions"),
+            Some(&s.tokens[0]),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    s.service
+        .set_flags(reply["id"].as_str().unwrap(), Some(true), None)
+        .await
+        .unwrap();
+    s
+}
+
 fn offline(split: &str, by: &str) -> Value {
     let case = conformance("case-101");
     let file = if split == "eval" {
@@ -191,21 +212,7 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
     // Under a minimum that case-101's eval cells straddle (8), some figures are shown and some
     // withheld: none shown is over fewer items, and none withheld comes back by difference.
     const MIN: u64 = 8;
-    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
-        c.quotas.eval_min_breakdown_items = MIN
-    })
-    .await;
-    let (_, _, reply) = s
-        .post(
-            &path,
-            Some(&s.tokens[0]),
-            &submission_body("case-101", "eval", true, "m"),
-        )
-        .await;
-    s.service
-        .set_flags(reply["id"].as_str().unwrap(), Some(true), None)
-        .await
-        .unwrap();
+    let s = with_a_baseline_eval_submission(MIN).await;
     let (mut shown_cells, mut mixed_cells) = (0, 0);
     for by in ["source", "template", "domain", "horizon"] {
         let (_, b) = s.get(&format!("{B}/breakdown?split=eval&by={by}")).await;
@@ -252,21 +259,7 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
     s.stop().await;
 
     // With the minimum at 1, the baseline's groups are the offline scorer's exactly.
-    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
-        c.quotas.eval_min_breakdown_items = 1
-    })
-    .await;
-    let (_, _, reply) = s
-        .post(
-            &path,
-            Some(&s.tokens[0]),
-            &submission_body("case-101", "eval", true, "m"),
-        )
-        .await;
-    s.service
-        .set_flags(reply["id"].as_str().unwrap(), Some(true), None)
-        .await
-        .unwrap();
+    let s = with_a_baseline_eval_submission(1).await;
     let (_, g) = s
         .get(&format!("{B}/breakdown?split=eval&by=grounding"))
         .await;

@@ -56,6 +56,14 @@ fn mounted(dir: &Path, kib: u64, test: &str) -> Option<Tmpfs> {
     fs
 }
 
+/// The names of the entries of `dir`.
+fn names_in(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
 fn text(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
@@ -114,9 +122,8 @@ fn a_backup_to_a_full_disk_leaves_nothing_and_the_retry_works() {
     let out = on(&db, &["backup", "--out", copy.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     assert!(text(&out).contains("storage full"), "{}", text(&out));
-    let left: Vec<_> = std::fs::read_dir(&fs.0)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+    let left: Vec<_> = names_in(&fs.0)
+        .into_iter()
         .filter(|n| n != "filler")
         .collect();
     assert!(left.is_empty(), "left on the full disk: {left:?}");
@@ -192,10 +199,7 @@ fn per_item_scores_on_a_full_disk_leave_the_old_file_as_it_was() {
         assert!(text(&done).contains("cannot write"), "{}", text(&done));
         assert_eq!(std::fs::read_to_string(out).ok().as_deref(), before);
     }
-    let left: Vec<_> = std::fs::read_dir(&fs.0)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
+    let left = names_in(&fs.0);
     assert_eq!(left.len(), 2, "{left:?}");
 }
 

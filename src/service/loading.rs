@@ -45,23 +45,19 @@ impl Service {
             &bundle.info.version,
         )?;
         let copied = bundle::copy_media(source, bundle, &claim.dir, &claim.prefix, progress)
-            .map_err(|e| match &e {
-                bundle::BundleError::Write { path, error }
-                    if matches!(
-                        error.kind(),
-                        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
-                    ) =>
-                {
+            .map_err(|e| {
+                if e.is_out_of_space() {
                     // Only an operator imports (the command, or the demo at start), so the
                     // message names the folder to make room in.
-                    tracing::error!(file = %path.display(), cause = %error, "the media root's disk is full");
+                    tracing::error!(cause = %e, "the media root's disk is full");
                     Error::StorageFull(format!(
                         "storage full: no space left under the media root {} to copy the \
                          bundle's media; nothing was imported",
                         self.inner.config.media.root
                     ))
+                } else {
+                    Error::internal_while("copying the media", e)
                 }
-                _ => Error::internal_while("copying the media", e),
             });
         let imported = match copied {
             Ok(media) => store.import(bundle, &media).await,

@@ -18,7 +18,7 @@
 //! bundle in this form imports exactly as one in the plain form.
 
 use crate::table::{self, Column, Kind, col};
-use crate::{error, media_plan, write_failed};
+use crate::{error, media_plan};
 use chronograph_core::bundle::{Bundle, BundleError, FieldError, RawBundle, list_media};
 use chronograph_core::domain::{BenchItem, Cell, Item, ItemInput, Sample, SampleMedia, Split};
 use chronograph_core::protocol::{Dims, Style};
@@ -354,11 +354,11 @@ pub(crate) fn write_into(
         ),
     ] {
         let folder = dir.join("data").join(config);
-        std::fs::create_dir_all(&folder).map_err(|e| write_failed(&folder, e))?;
+        std::fs::create_dir_all(&folder).map_err(|e| BundleError::write(&folder, e))?;
         for (split, rows) in rows {
             let path = folder.join(format!("{split}.parquet"));
             table::write(&path, columns, rows)
-                .map_err(|e| write_failed(&path, std::io::Error::other(e)))?;
+                .map_err(|e| BundleError::write(&path, std::io::Error::other(e)))?;
             counts.insert(*split, rows.len());
         }
     }
@@ -367,10 +367,10 @@ pub(crate) fn write_into(
     let header = dir.join("benchmark.json");
     let mut text = serde_json::to_string_pretty(&bundle.info).expect("the header serializes");
     text.push('\n');
-    std::fs::write(&header, text).map_err(|e| write_failed(&header, e))?;
+    std::fs::write(&header, text).map_err(|e| BundleError::write(&header, e))?;
     let readme = dir.join("README.md");
     std::fs::write(&readme, card(bundle, &summary, eval_truth))
-        .map_err(|e| write_failed(&readme, e))?;
+        .map_err(|e| BundleError::write(&readme, e))?;
     Ok(summary)
 }
 

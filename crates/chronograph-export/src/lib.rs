@@ -50,28 +50,9 @@ pub(crate) fn error(path: &Path, message: impl std::fmt::Display) -> BundleError
     }
 }
 
-/// A media file's copy that failed: a write where the destination is full or read-only, else
-/// the bundle's read.
-pub(crate) fn copy_failed(target: &Path, e: std::io::Error) -> BundleError {
-    use std::io::ErrorKind::{QuotaExceeded, ReadOnlyFilesystem, StorageFull};
-    match e.kind() {
-        StorageFull | QuotaExceeded | ReadOnlyFilesystem => write_failed(target, e),
-        _ => error(target, e),
-    }
-}
-
-/// A file or folder of the export that could not be written (a full disk, a read-only folder):
-/// the destination's fault, said as a write, not as the bundle's read.
-pub(crate) fn write_failed(path: &Path, error: std::io::Error) -> BundleError {
-    BundleError::Write {
-        path: path.to_path_buf(),
-        error,
-    }
-}
-
 /// An `--out` the export refuses: the destination's fault, said as one.
 pub(crate) fn bad_out(out: &Path, why: &str) -> BundleError {
-    write_failed(out, std::io::Error::other(why.to_string()))
+    BundleError::write(out, std::io::Error::other(why.to_string()))
 }
 
 /// A new folder being written: `.{name}.partial-{pid}` beside the destination, renamed to it
@@ -100,12 +81,12 @@ impl Staged {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        std::fs::create_dir_all(&parent).map_err(|e| write_failed(&parent, e))?;
+        std::fs::create_dir_all(&parent).map_err(|e| BundleError::write(&parent, e))?;
         let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(|e| write_failed(&tmp, e))?;
+            std::fs::remove_dir_all(&tmp).map_err(|e| BundleError::write(&tmp, e))?;
         }
-        std::fs::create_dir(&tmp).map_err(|e| write_failed(&tmp, e))?;
+        std::fs::create_dir(&tmp).map_err(|e| BundleError::write(&tmp, e))?;
         Ok(Staged {
             tmp,
             out: out.to_path_buf(),
@@ -121,7 +102,7 @@ impl Staged {
         if self.out.exists() {
             return Err(error(&self.out, "appeared while the export was written"));
         }
-        std::fs::rename(&self.tmp, &self.out).map_err(|e| write_failed(&self.out, e))?;
+        std::fs::rename(&self.tmp, &self.out).map_err(|e| BundleError::write(&self.out, e))?;
         self.done = true;
         Ok(())
     }
@@ -174,9 +155,9 @@ impl MediaPlan {
         for out in &eval_outs {
             let target = dir.join(out);
             if let Some(parent) = target.parent() {
-                std::fs::create_dir_all(parent).map_err(|e| write_failed(parent, e))?;
+                std::fs::create_dir_all(parent).map_err(|e| BundleError::write(parent, e))?;
             }
-            std::fs::File::create(&target).map_err(|e| write_failed(&target, e))?;
+            std::fs::File::create(&target).map_err(|e| BundleError::write(&target, e))?;
         }
         let wanted: BTreeSet<String> = self.targets.keys().cloned().collect();
         let mut written: BTreeSet<String> = BTreeSet::new();
@@ -192,17 +173,18 @@ impl MediaPlan {
                 }
                 let target = dir.join(out);
                 if let Some(parent) = target.parent() {
-                    std::fs::create_dir_all(parent).map_err(|e| write_failed(parent, e))?;
+                    std::fs::create_dir_all(parent).map_err(|e| BundleError::write(parent, e))?;
                 }
                 match &first {
                     None => {
-                        let mut file =
-                            std::fs::File::create(&target).map_err(|e| write_failed(&target, e))?;
-                        std::io::copy(reader, &mut file).map_err(|e| copy_failed(&target, e))?;
+                        let mut file = std::fs::File::create(&target)
+                            .map_err(|e| BundleError::write(&target, e))?;
+                        std::io::copy(reader, &mut file)
+                            .map_err(|e| BundleError::copy(&target, e))?;
                         first = Some(target);
                     }
                     Some(from) => {
-                        std::fs::copy(from, &target).map_err(|e| write_failed(&target, e))?;
+                        std::fs::copy(from, &target).map_err(|e| BundleError::write(&target, e))?;
                     }
                 }
             }
@@ -214,9 +196,9 @@ impl MediaPlan {
             let file = std::fs::File::options()
                 .write(true)
                 .open(&target)
-                .map_err(|e| write_failed(&target, e))?;
+                .map_err(|e| BundleError::write(&target, e))?;
             file.set_modified(fixed)
-                .map_err(|e| write_failed(&target, e))?;
+                .map_err(|e| BundleError::write(&target, e))?;
         }
         Ok(written.len())
     }
@@ -243,7 +225,7 @@ pub(crate) fn check_out(source: &Path, out: &Path) -> Result<(), BundleError> {
     let mut probe = out.to_path_buf();
     if probe.is_relative() {
         probe = std::env::current_dir()
-            .map_err(|e| write_failed(out, e))?
+            .map_err(|e| BundleError::write(out, e))?
             .join(probe);
     }
     // The nearest ancestor that exists, as the file system resolves it.
@@ -256,7 +238,7 @@ pub(crate) fn check_out(source: &Path, out: &Path) -> Result<(), BundleError> {
     }
     let resolved = ancestor
         .canonicalize()
-        .map_err(|e| write_failed(ancestor, e))?;
+        .map_err(|e| BundleError::write(ancestor, e))?;
     if resolved.starts_with(&bundle) {
         return Err(bad_out(
             out,

@@ -5,8 +5,8 @@
 //! prompt, and whose aggregations score the completions with chronograph (`score` for open
 //! splits, `submit` to the server for eval, once per run), one metric per Table 1 cell.
 
+use crate::bad_out;
 use crate::hf::{self, Summary};
-use crate::{bad_out, write_failed};
 use chronograph_core::bundle::{Bundle, BundleError};
 use chronograph_core::domain::Cell;
 use chronograph_core::protocol::Style;
@@ -24,7 +24,7 @@ fn absolute(out: &Path) -> Result<PathBuf, BundleError> {
         out.to_path_buf()
     } else {
         std::env::current_dir()
-            .map_err(|e| write_failed(out, e))?
+            .map_err(|e| BundleError::write(out, e))?
             .join(out)
     };
     let parent = out
@@ -35,7 +35,7 @@ fn absolute(out: &Path) -> Result<PathBuf, BundleError> {
         .ok_or_else(|| bad_out(&out, "names no folder"))?;
     Ok(parent
         .canonicalize()
-        .map_err(|e| write_failed(parent, e))?
+        .map_err(|e| BundleError::write(parent, e))?
         .join(name))
 }
 
@@ -82,18 +82,18 @@ pub fn write(
     let summary = hf::write_into(source, bundle, staged.path(), false)?;
     let dataset_path = absolute(out)?;
     let tasks = staged.path().join(TASKS);
-    std::fs::create_dir_all(&tasks).map_err(|e| write_failed(&tasks, e))?;
+    std::fs::create_dir_all(&tasks).map_err(|e| BundleError::write(&tasks, e))?;
     for split in summary.items.keys() {
         let path = tasks.join(format!("chronograph_{split}.yaml"));
         std::fs::write(&path, task_yaml(split.as_str(), &dataset_path))
-            .map_err(|e| write_failed(&path, e))?;
+            .map_err(|e| BundleError::write(&path, e))?;
     }
     let cells: Vec<String> = Cell::all().map(|c| format!("\"{c}\"")).collect();
     let utils = UTILS
         .replace("@STYLE@", style.as_str())
         .replace("@CELLS@", &cells.join(", "));
     let path = tasks.join("utils.py");
-    std::fs::write(&path, utils).map_err(|e| write_failed(&path, e))?;
+    std::fs::write(&path, utils).map_err(|e| BundleError::write(&path, e))?;
     staged.finish()?;
     Ok(summary)
 }

@@ -15,7 +15,6 @@
 //! prediction, every target gets 1 for its answer and for its format. Items without a
 //! reference trace have no graph to teach and are left out (and counted).
 
-use crate::{copy_failed, write_failed};
 use chronograph_core::bundle::{self, Bundle, BundleError};
 use chronograph_core::domain::{BenchItem, Split, Target};
 use chronograph_core::protocol::{self, Style};
@@ -67,7 +66,7 @@ pub fn write(source: &Path, bundle: &Bundle, out: &Path) -> Result<Summary, Bund
     let dir = staged.path();
     let mut summary = Summary::default();
     let path = dir.join("sft.jsonl");
-    let file = std::fs::File::create(&path).map_err(|e| write_failed(&path, e))?;
+    let file = std::fs::File::create(&path).map_err(|e| BundleError::write(&path, e))?;
     let mut lines = std::io::BufWriter::new(file);
     let mut wanted = BTreeSet::new();
     let fps = bundle.frame_rates();
@@ -90,18 +89,19 @@ pub fn write(source: &Path, bundle: &Bundle, out: &Path) -> Result<Summary, Bund
                 {"role": "assistant", "content": [{"type": "text", "text": target}]},
             ],
         });
-        writeln!(lines, "{line}").map_err(|e| write_failed(&path, e))?;
+        writeln!(lines, "{line}").map_err(|e| BundleError::write(&path, e))?;
         summary.conversations += 1;
     }
-    lines.flush().map_err(|e| write_failed(&path, e))?;
+    lines.flush().map_err(|e| BundleError::write(&path, e))?;
     wanted.retain(|p| bundle.media.contains(p));
     bundle::for_each_media(source, bundle, &wanted, |rel, reader| {
         let target = dir.join(rel);
         if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent).map_err(|e| write_failed(parent, e))?;
+            std::fs::create_dir_all(parent).map_err(|e| BundleError::write(parent, e))?;
         }
-        let mut file = std::fs::File::create(&target).map_err(|e| write_failed(&target, e))?;
-        std::io::copy(reader, &mut file).map_err(|e| copy_failed(&target, e))?;
+        let mut file =
+            std::fs::File::create(&target).map_err(|e| BundleError::write(&target, e))?;
+        std::io::copy(reader, &mut file).map_err(|e| BundleError::copy(&target, e))?;
         summary.media += 1;
         Ok(())
     })?;
@@ -123,7 +123,7 @@ pub fn write(source: &Path, bundle: &Bundle, out: &Path) -> Result<Summary, Bund
         prompts = *protocol::PROMPTS_VERSION,
     );
     let readme = dir.join("README.md");
-    std::fs::write(&readme, card).map_err(|e| write_failed(&readme, e))?;
+    std::fs::write(&readme, card).map_err(|e| BundleError::write(&readme, e))?;
     staged.finish()?;
     Ok(summary)
 }

@@ -10,7 +10,7 @@
 //! without any (VLMEvalKit reads a short `image` as a reference to another row); a split without
 //! media has no `image` column.
 
-use crate::{error, write_failed};
+use crate::error;
 use base64::Engine;
 use chronograph_core::bundle::{self, Bundle, BundleError};
 use chronograph_core::domain::Split;
@@ -172,7 +172,7 @@ pub fn write(
             rows += 1;
         }
         let path = dir.join(format!("{}.tsv", dataset_name(*split)));
-        std::fs::write(&path, tsv).map_err(|e| write_failed(&path, e))?;
+        std::fs::write(&path, tsv).map_err(|e| BundleError::write(&path, e))?;
         summary.rows.insert(*split, rows);
     }
     let datasets: Vec<String> = summary
@@ -184,7 +184,7 @@ pub fn write(
         .replace("@STYLE@", style.as_str())
         .replace("@DATASETS@", &datasets.join(", "));
     let path = dir.join("chronograph_vlmeval.py");
-    std::fs::write(&path, hook).map_err(|e| write_failed(&path, e))?;
+    std::fs::write(&path, hook).map_err(|e| BundleError::write(&path, e))?;
     staged.finish()?;
     Ok(summary)
 }

@@ -90,6 +90,33 @@ impl fmt::Display for BundleError {
 
 impl std::error::Error for BundleError {}
 
+impl BundleError {
+    /// A file or folder that could not be written (a full disk, a read-only folder): the
+    /// destination's fault, said as a write, not as the bundle's read.
+    pub fn write(path: &Path, error: std::io::Error) -> BundleError {
+        BundleError::Write {
+            path: path.to_path_buf(),
+            error,
+        }
+    }
+
+    /// A media file's copy into `target` that failed: a full disk, a used-up quota or a
+    /// read-only file system is the write's; anything else the bundle's read.
+    pub fn copy(target: &Path, error: std::io::Error) -> BundleError {
+        use std::io::ErrorKind::{QuotaExceeded, ReadOnlyFilesystem, StorageFull};
+        match error.kind() {
+            StorageFull | QuotaExceeded | ReadOnlyFilesystem => BundleError::write(target, error),
+            _ => read_error(target, error),
+        }
+    }
+
+    /// Whether this is a write that failed for want of room (a full disk, a used-up quota).
+    pub fn is_out_of_space(&self) -> bool {
+        matches!(self, BundleError::Write { error, .. }
+            if matches!(error.kind(), std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded))
+    }
+}
+
 const FILES: [&str; 3] = ["benchmark.json", "samples.jsonl", "items.jsonl"];
 
 fn read_error(path: &Path, message: impl fmt::Display) -> BundleError {
@@ -292,22 +319,13 @@ pub fn copy_media(
     let mut copied = Vec::new();
     for_each_media(source, bundle, &bundle.media, |rel, reader| {
         let target = dest.join(rel);
-        let write_error = |error| BundleError::Write {
-            path: target.clone(),
-            error,
-        };
+        let write_error = |error| BundleError::write(&target, error);
         if let Some(parent) = target.parent() {
             fs::create_dir_all(parent).map_err(write_error)?;
         }
         let out = fs::File::create(&target).map_err(write_error)?;
         let mut out = Hashing::new(out);
-        // A full disk shows here, as the copy's write; anything else is the bundle's read.
-        let bytes = std::io::copy(reader, &mut out).map_err(|e| match e.kind() {
-            std::io::ErrorKind::StorageFull
-            | std::io::ErrorKind::QuotaExceeded
-            | std::io::ErrorKind::ReadOnlyFilesystem => write_error(e),
-            _ => read_error(&target, e),
-        })?;
+        let bytes = std::io::copy(reader, &mut out).map_err(|e| BundleError::copy(&target, e))?;
         let (out, digest) = out.finish();
         out.sync_all().map_err(write_error)?;
         copied.push(MediaFile {
