@@ -681,6 +681,55 @@ async fn leaderboard_ranks_filters_exports_and_compares() {
         "{latex}"
     );
     assert_eq!(s.get(&format!("{B}/leaderboard?format=pdf")).await.0, 400);
+    // The text formats' own routes (what a generated client calls): the same bytes, each with
+    // its one content type, and no `format` parameter of their own.
+    for (route, format, content_type) in [
+        ("leaderboard.csv", "csv", "text/csv"),
+        ("leaderboard.md", "md", "text/markdown"),
+        ("leaderboard.tex", "latex", "text/x-tex"),
+    ] {
+        for query in ["", "&domain=human", "&prompt_style=graph"] {
+            let twin = s
+                .client
+                .get(s.url(&format!("{B}/leaderboard?format={format}{query}")))
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(twin.status(), 200);
+            let twin = twin.bytes().await.unwrap();
+            let own = s
+                .client
+                .get(s.url(&format!("{B}/{route}?split=eval{query}")))
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(own.status(), 200, "{route}{query}");
+            let header = own.headers()[reqwest::header::CONTENT_TYPE].clone();
+            assert!(
+                header.to_str().unwrap().starts_with(content_type),
+                "{route}: {header:?}"
+            );
+            assert_eq!(own.bytes().await.unwrap(), twin, "{route}{query}");
+        }
+        let (status, body) = s.get(&format!("{B}/{route}?format=json")).await;
+        assert_eq!(status, 400, "{route}: {body}");
+        assert!(body.to_string().contains("format"), "{body}");
+    }
+    let csv = |path: String| {
+        let client = s.client.clone();
+        let url = s.url(&path);
+        async move {
+            let r = client.get(url).send().await.unwrap();
+            (r.status(), r.bytes().await.unwrap())
+        }
+    };
+    let (status, twin) = csv(format!("{B}/breakdown?by=source&format=csv")).await;
+    assert_eq!(status, 200);
+    assert_eq!(
+        csv(format!("{B}/breakdown.csv?by=source")).await,
+        (status, twin)
+    );
+    assert_eq!(csv(format!("{B}/breakdown.csv")).await.0, 400);
 
     let (status, cmp) = s
         .get(&format!(

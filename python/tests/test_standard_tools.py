@@ -43,6 +43,10 @@ def test_openapi_declares_what_the_server_answers(document):
     submit = document["paths"]["/api/v1/benchmarks/{b}/submissions"]["post"]
     assert set(submit["requestBody"]["content"]) == {"application/json", "application/x-ndjson"}
     assert any(p["name"] == "Content-Encoding" for p in submit["parameters"])
+    for path, content_type in [("leaderboard.csv", "text/csv"), ("leaderboard.md", "text/markdown"),
+                               ("leaderboard.tex", "text/x-tex"), ("breakdown.csv", "text/csv")]:
+        text = document["paths"][f"/api/v1/benchmarks/{{b}}/{path}"]["get"]["responses"]["200"]["content"]
+        assert set(text) == {content_type}, (path, text)
     metrics = document["paths"]["/metrics"]["get"]["responses"]["200"]["content"]
     assert set(metrics) == {"application/openmetrics-text", "text/plain"}
 
@@ -114,6 +118,29 @@ def test_generated_client_lists_pages_submits_and_reads(server, generated):
     board = leaderboard.sync("cgtest", client=anonymous, split=Split.RL)
     assert board.benchmark == "cgtest"
 
+
+
+def test_generated_client_reads_every_text_format(server, generated):
+    """Every text form of the leaderboard and the breakdown, through the generated client: the
+    operations of their own (one content type each), the same bytes as `?format=`."""
+    from chronograph_api import Client
+    from chronograph_api.api.leaderboard import breakdown_csv, leaderboard_csv, leaderboard_md, leaderboard_tex
+    from chronograph_api.models.facet import Facet
+    from chronograph_api.models.split import Split
+
+    anonymous = Client(base_url=server.http)
+    for operation, fmt, content_type in [(leaderboard_csv, "csv", "text/csv"),
+                                         (leaderboard_md, "md", "text/markdown"),
+                                         (leaderboard_tex, "latex", "text/x-tex")]:
+        text = operation.sync("cgtest", client=anonymous, split=Split.RL)
+        assert isinstance(text, str) and text, (fmt, text)
+        headers, body = fetch(server, f"/api/v1/benchmarks/cgtest/leaderboard?split=rl&format={fmt}")
+        assert text.encode() == body, (fmt, text[:200], body[:200])
+        detailed = operation.sync_detailed("cgtest", client=anonymous, split=Split.RL)
+        assert detailed.headers["content-type"].startswith(content_type), detailed.headers
+    text = breakdown_csv.sync("cgtest", client=anonymous, by=Facet.SOURCE, split=Split.RL)
+    headers, body = fetch(server, "/api/v1/benchmarks/cgtest/breakdown?by=source&split=rl&format=csv")
+    assert isinstance(text, str) and text.encode() == body, (text[:200], body[:200])
 
 def promtool():
     path = shutil.which("promtool")

@@ -42,6 +42,22 @@ pub fn router(service: Service) -> Router {
         .route("/benchmarks/{b}/compare", get(leaderboards::compare))
         .route("/benchmarks/{b}/breakdown", get(leaderboards::breakdown))
         .route(
+            "/benchmarks/{b}/leaderboard.csv",
+            get(leaderboards::leaderboard_csv),
+        )
+        .route(
+            "/benchmarks/{b}/leaderboard.md",
+            get(leaderboards::leaderboard_md),
+        )
+        .route(
+            "/benchmarks/{b}/leaderboard.tex",
+            get(leaderboards::leaderboard_tex),
+        )
+        .route(
+            "/benchmarks/{b}/breakdown.csv",
+            get(leaderboards::breakdown_csv),
+        )
+        .route(
             "/benchmarks/{b}/score",
             axum::routing::post(submissions::score),
         )

@@ -151,6 +151,8 @@ fn status_meaning(status: &str) -> &'static str {
         super::submissions::patch_submission, super::submissions::list_submissions,
         super::submissions::team_me, super::submissions::submission_item,
         super::leaderboards::leaderboard,
+        super::leaderboards::leaderboard_csv, super::leaderboards::leaderboard_md,
+        super::leaderboards::leaderboard_tex, super::leaderboards::breakdown_csv,
         super::leaderboards::compare, super::leaderboards::breakdown, super::submissions::score, super::admin::admin_teams,
         super::admin::admin_create_team, super::admin::admin_rotate_token, super::admin::admin_flags,
         super::admin::admin_create_token, super::admin::admin_promote, super::readyz,
