@@ -690,7 +690,8 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                 .collect();
             say!(
                 "wrote {}: the hf form (eval rows without their truth) and the tasks {} in {}/{}; \
-                 run lmms_eval --include_path {}/{} --tasks {}",
+                 run lmms-eval --model MODEL --include_path {}/{} --tasks {} \
+                 --output_path DIR --verbosity DEBUG (docs/research.md § lmms-eval)",
                 args.out.display(),
                 tasks.join(", "),
                 args.out.display(),

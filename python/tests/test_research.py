@@ -11,6 +11,7 @@ unchanged, and its `evaluate` calls the real binary and the real server."""
 
 import json
 import os
+import pathlib
 import subprocess
 import sys
 import types
@@ -35,7 +36,8 @@ def exports(tmp_path_factory):
     run("export", "--bundle", work / "demo", "--format", "hf", "--out", work / "hf")
     run("export", "--bundle", work / "demo", "--format", "sft", "--out", work / "sft")
     run("export", "--bundle", work / "demo", "--format", "vlmevalkit", "--out", work / "vlmevalkit")
-    run("export", "--bundle", work / "demo", "--format", "lmms-eval", "--out", work / "lmms")
+    said = run("export", "--bundle", work / "demo", "--format", "lmms-eval", "--out", work / "lmms")
+    (work / "lmms-export-said.txt").write_text(said.stderr)
     bundle = [json.loads(line) for line in (work / "demo" / "items.jsonl").open()]
     samples = {s["id"]: s for s in map(json.loads, (work / "demo" / "samples.jsonl").open())}
     return work, bundle, samples
@@ -310,5 +312,174 @@ def test_lmms_evals_task_loader_reads_the_tasks_and_they_score_with_chronograph(
         with urllib.request.urlopen(request, timeout=30) as reply:
             mine = json.load(reply)
         assert len(mine["submissions"]) == 1, mine
+    finally:
+        server.stop()
+
+
+# lmms-eval's own command line, started as docs/research.md and the export's message say, with a
+# scripted model in place of a real one: a plugin registered through the `lmms_eval.models`
+# entry-point group (lmms-eval 0.7.3's documented way, `ModelRegistryV2.load_entrypoint_manifests`)
+# that answers each doc from a file of completions. Everything else is lmms-eval's: its argument
+# parsing, task loading, request building, `doc_to_visual`, aggregation and results file.
+SCRIPTED = '''
+import json, os
+from lmms_eval.api.model import lmms
+from lmms_eval.models.registry_v2 import ModelManifest
+
+def manifest():
+    return ModelManifest(model_id="chronograph_scripted", simple_class_path="chronograph_scripted.Scripted")
+
+class Scripted(lmms):
+    """Answers each request with the completion a file gives for its item."""
+    def __init__(self, script, **kwargs):
+        super().__init__()
+        self.script = {r["item"]: r["output"] for r in map(json.loads, open(script))}
+        self.visuals = 0
+
+    def generate_until(self, requests):
+        out = []
+        for context, gen_kwargs, doc_to_visual, doc_id, task, split in [r.args for r in requests]:
+            doc = self.task_dict[task][split][doc_id]
+            self.visuals += len(doc_to_visual(doc))
+            out.append(self.script[doc["id"]])
+        with open(os.environ["SCRIPTED_LOG"], "a") as log:
+            log.write(json.dumps({"requests": len(requests), "visuals": self.visuals}) + "\\n")
+        return out
+
+    def generate_until_multi_round(self, requests):
+        return self.generate_until(requests)
+
+    def loglikelihood(self, requests):
+        raise NotImplementedError("chronograph's tasks only generate")
+'''
+
+
+def documented_lmms_eval():
+    """The lmms-eval block of docs/research.md: its exported environment and its two commands
+    (continuation lines joined), as argument lists."""
+    import re
+    import shlex
+
+    text = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "research.md").read_text()
+    section = text[text.index("\n## lmms-eval"):text.index("\n## VLMEvalKit")]
+    block = re.search(r"```sh\n(.*?)```", section, re.S).group(1).replace("\\\n", " ")
+    lines = [l for l in block.splitlines() if l.strip() and not l.lstrip().startswith("#")]
+    env = dict(kv.split("=", 1) for kv in shlex.split(lines[0].removeprefix("export ")))
+    rl, ev = (shlex.split(l) for l in lines[1:3])
+    prefix = {}
+    while ev and "=" in ev[0] and not ev[0].startswith("-"):
+        key, value = ev.pop(0).split("=", 1)
+        prefix[key] = value
+    return env, rl, (prefix, ev)
+
+
+def lmms_run(argv, env, cwd):
+    return subprocess.run(argv, env=env, cwd=cwd, capture_output=True, text=True, timeout=900)
+
+
+def test_lmms_eval_runs_as_documented_and_reports_chronographs_scores(exports, tmp_path):
+    """`lmms-eval` as docs/research.md prints it, with the scripted model: exit 0, a results file,
+    and every metric equal to `chronograph score` on the same completions; the eval line submits
+    once and reports the server's row; a failed run exits non-zero and keeps its completions."""
+    import pathlib
+    import shutil
+
+    work, bundle, samples = exports
+    env_doc, rl_argv, (eval_env, eval_argv) = documented_lmms_eval()
+    assert set(eval_env) == {"CHRONOGRAPH_SERVER", "CHRONOGRAPH_TOKEN", "CHRONOGRAPH_MODEL"}, eval_env
+    assert rl_argv[0] == "lmms-eval" and shutil.which("lmms-eval"), rl_argv
+    # The export's own message names the same command and flags.
+    said = (work / "lmms-export-said.txt").read_text()
+    assert "run lmms-eval " in said and "lmms_eval --" not in said, said
+    for flag in ["--model", "--include_path", "--tasks", "--output_path", "--verbosity DEBUG"]:
+        assert flag in said and flag.split()[0] in rl_argv, (flag, said)
+
+    plugin = tmp_path / "plugin"
+    (plugin / "chronograph_scripted-0.1.dist-info").mkdir(parents=True)
+    (plugin / "chronograph_scripted.py").write_text(SCRIPTED)
+    (plugin / "chronograph_scripted-0.1.dist-info" / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: chronograph-scripted\nVersion: 0.1\n")
+    (plugin / "chronograph_scripted-0.1.dist-info" / "entry_points.txt").write_text(
+        "[lmms_eval.models]\nchronograph_scripted = chronograph_scripted:manifest\n")
+
+    def substitute(argv, script, out):
+        argv = list(argv)
+        argv[argv.index("--model") + 1] = "chronograph_scripted"
+        argv[argv.index("--model_args") + 1] = f"script={script}"
+        argv[argv.index("--include_path") + 1] = str(work / "lmms" / "lmms_eval_tasks")
+        argv[argv.index("--output_path") + 1] = str(out)
+        return argv
+
+    assert env_doc == {"HF_DATASETS_OFFLINE": "1", "CHRONOGRAPH_BUNDLE": "/path/to/bundle"}, env_doc
+    env = {**os.environ, **env_doc, "CHRONOGRAPH_BUNDLE": str(work / "demo"),
+           "CHRONOGRAPH_BIN": str(binary()), "HF_HOME": str(tmp_path / "hf-home"),
+           "PYTHONPATH": os.pathsep.join([str(plugin), os.environ.get("PYTHONPATH", "")]),
+           "SCRIPTED_LOG": str(tmp_path / "scripted.log")}
+    by_split = {}
+    for item in bundle:
+        by_split.setdefault(samples[item["sample"]]["split"], []).append(item)
+
+    # rl: a third right, a third wrong, a third unreadable.
+    rl = []
+    for i, item in enumerate(by_split["rl"]):
+        answer = item.get("answer") or "A"
+        rl.append({"item": item["id"], "output": [f"<answer>{answer}</answer>", "<answer>B</answer>",
+                                                   "no answer here"][i % 3]})
+    script = tmp_path / "rl.jsonl"
+    script.write_text("".join(json.dumps(r) + "\n" for r in rl))
+    out = tmp_path / "results-rl"
+    done = lmms_run(substitute(rl_argv, script, out), env, tmp_path)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    files = list(out.glob("*_results.json"))
+    assert len(files) == 1, (list(out.rglob("*")), done.stdout[-2000:])
+    reported = {k.removesuffix(",none"): v for k, v in
+                json.loads(files[0].read_text())["results"]["chronograph_rl"].items() if k.endswith(",none")}
+    log = [json.loads(l) for l in (tmp_path / "scripted.log").open()]
+    assert sum(l["requests"] for l in log) == len(rl) and log[-1]["visuals"] > 0, log
+    row = json.loads(subprocess.run(
+        [str(binary()), "score", "--bundle", str(work / "demo"), "--predictions", str(script),
+         "--split", "rl", "--json"], capture_output=True, text=True, check=True).stdout)
+    want = {"overall": row["overall"], **{f"track.{t}": v for t, v in row["tracks"].items()},
+            **{c: v for c, v in row["cells"].items() if v is not None}}
+    assert len(want) == 17 and set(want) <= set(reported), (sorted(reported), sorted(want))
+    for name, value in want.items():
+        assert abs(reported[name] - value) <= 1e-9, (name, reported[name], value)
+    assert 0 < reported["overall"] < 100
+
+    # eval: the second line, against a live server: one submission, the server's row reported.
+    ev = [{"item": i["id"], "output": "<answer>B</answer>"} for i in by_split["eval"]]
+    script = tmp_path / "eval.jsonl"
+    script.write_text("".join(json.dumps(r) + "\n" for r in ev))
+    full = rl_argv[:rl_argv.index("--tasks")] + eval_argv[eval_argv.index("--tasks"):] \
+        + rl_argv[rl_argv.index("--tasks") + 2:]
+    assert eval_argv[:2] == ["lmms-eval", "..."], eval_argv
+    server = Server(tmp_path / "server")
+    server.cli("import", work / "demo")
+    token = server.cli("team", "create", "lmms-eval-cli")
+    server.start()
+    try:
+        # A wrong token: a non-zero exit, no results file, the completions kept to submit later.
+        wrong = {**env, **eval_env, "CHRONOGRAPH_SERVER": server.http, "CHRONOGRAPH_TOKEN": "cgt_wrong"}
+        failed = tmp_path / "failed"
+        failed.mkdir()
+        done = lmms_run(substitute(full, script, failed / "results"), wrong, failed)
+        assert done.returncode != 0, done.stdout[-2000:]
+        assert not list((failed / "results").rglob("*_results.json"))
+        kept = list(failed.glob("chronograph-eval-*.jsonl"))
+        assert len(kept) == 1 and len(kept[0].read_text().splitlines()) == len(ev), kept
+
+        right = dict(wrong, CHRONOGRAPH_TOKEN=token)
+        out = tmp_path / "results-eval"
+        done = lmms_run(substitute(full, script, out), right, tmp_path)
+        assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+        files = list(out.glob("*_results.json"))
+        assert len(files) == 1, list(out.rglob("*"))
+        reported = json.loads(files[0].read_text())["results"]["chronograph_eval"]
+        request = urllib.request.Request(server.http + "/api/v1/submissions?team=me",
+                                         headers={"Authorization": f"Bearer {token}"})
+        with urllib.request.urlopen(request, timeout=30) as reply:
+            mine = json.load(reply)["submissions"]
+        assert len(mine) == 1, mine
+        assert abs(reported["overall,none"] - mine[0]["row"]["overall"]) <= 1e-9, (reported, mine[0])
     finally:
         server.stop()
