@@ -1,8 +1,16 @@
 """verl entry points that ask chronograph's RewardService.
 
-    custom_reward_function.path=/abs/path/to/examples/python/verl_reward.py
-    custom_reward_function.name=compute_score            # naive reward loop / NaiveRewardManager
-    custom_reward_function.name=compute_score_batch      # reward_manager=batch (BatchRewardManager)
+verl 0.9.1 reads its reward function under `reward.` (a top-level `custom_reward_function.path`
+is dropped by `main_ppo` and the first reward step fails; docs/grpc.md § verl):
+
+    reward.custom_reward_function.path=$PWD/examples/python/verl_reward.py
+    reward.custom_reward_function.name=compute_score
+    +reward.custom_reward_function.reward_kwargs.benchmark=chronograph-demo@1.0
+
+`compute_score` is what verl's reward loop calls, once per rollout. `compute_score_batch` takes
+lists (one request per benchmark of the batch): chronograph's reward-loop manager
+(`chronograph_client.verl_manager.ChronographRewardManager`) calls it for every group of rollouts,
+and older verl's `BatchRewardManager` called it; verl 0.9.1 has no `batch` manager.
 
 Each dataset row's `reward_model.ground_truth` is the item id, `benchmark/item` or
 `benchmark@version/item`; a bare id belongs to `CHRONOGRAPH_BENCHMARK` (or the `benchmark` kwarg,
@@ -13,7 +21,7 @@ Both return, for every item, a dict with the same keys (FLAT_KEYS): `score`, `an
 reward loop builds one array per key from the first item's keys, and its naive manager one list
 per key, so keys that differ between items break them.
 
-Configuration, first found wins: keyword arguments (`custom_reward_function.reward_kwargs`, which
+Configuration, first found wins: keyword arguments (`reward.custom_reward_function.reward_kwargs`, which
 verl passes as keyword arguments, or a `reward_kwargs` dict), then the environment:
 
 | kwarg | environment | |
@@ -119,7 +127,7 @@ def compute_score(data_source, solution_str, ground_truth, extra_info=None, **kw
 
 
 def compute_score_batch(data_sources, solution_strs, ground_truths, extra_infos=None, **kwargs) -> list:
-    """The rewards of a whole batch for verl's BatchRewardManager: one RewardService request per
+    """The rewards of a whole batch (ChronographRewardManager's, or older verl's BatchRewardManager): one RewardService request per
     benchmark in the batch (one in all when every label is of one benchmark), a list of dicts as
     `compute_score` returns, in order."""
     data_sources, solution_strs, ground_truths = list(data_sources), list(solution_strs), list(ground_truths)
