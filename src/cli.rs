@@ -688,17 +688,19 @@ fn export(args: &ExportArgs) -> Result<(), Failure> {
                 .keys()
                 .map(|s| format!("chronograph_{s}"))
                 .collect();
+            let tasks_dir = format!("{}/{}", args.out.display(), chronograph_export::lmms::TASKS);
             say!(
-                "wrote {}: the hf form (eval rows without their truth) and the tasks {} in {}/{}; \
-                 run lmms-eval --model MODEL --include_path {}/{} --tasks {} \
-                 --output_path DIR --verbosity DEBUG (docs/research.md § lmms-eval)",
+                "wrote {}: the hf form (eval rows without their truth) and the tasks {} in {tasks_dir}\n\
+                 run one split per lmms-eval run (docs/research.md § lmms-eval), sft or rl scored \
+                 against the benchmark's bundle:\n  \
+                 CHRONOGRAPH_BUNDLE=BUNDLE lmms-eval --model MODEL --include_path {tasks_dir} \
+                 --tasks chronograph_rl --batch_size 1 --output_path DIR --verbosity DEBUG\n\
+                 eval, submitted to the server (one eval submission):\n  \
+                 CHRONOGRAPH_SERVER=URL CHRONOGRAPH_TOKEN=TOKEN CHRONOGRAPH_MODEL=NAME lmms-eval \
+                 --model MODEL --include_path {tasks_dir} --tasks chronograph_eval --batch_size 1 \
+                 --output_path DIR --verbosity DEBUG",
                 args.out.display(),
                 tasks.join(", "),
-                args.out.display(),
-                chronograph_export::lmms::TASKS,
-                args.out.display(),
-                chronograph_export::lmms::TASKS,
-                tasks.join(",")
             );
         }
         ExportFormat::Sft => {

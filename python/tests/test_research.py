@@ -388,11 +388,27 @@ def test_lmms_eval_runs_as_documented_and_reports_chronographs_scores(exports, t
     env_doc, rl_argv, (eval_env, eval_argv) = documented_lmms_eval()
     assert set(eval_env) == {"CHRONOGRAPH_SERVER", "CHRONOGRAPH_TOKEN", "CHRONOGRAPH_MODEL"}, eval_env
     assert rl_argv[0] == "lmms-eval" and shutil.which("lmms-eval"), rl_argv
-    # The export's own message names the same command and flags.
+    # The export's own message prints the same commands, one split per run, with their
+    # environment: the same flags and values as the docs', the placeholders aside.
+    import shlex
     said = (work / "lmms-export-said.txt").read_text()
-    assert "run lmms-eval " in said and "lmms_eval --" not in said, said
-    for flag in ["--model", "--include_path", "--tasks", "--output_path", "--verbosity DEBUG"]:
-        assert flag in said and flag.split()[0] in rl_argv, (flag, said)
+    assert "lmms_eval --" not in said, said
+    printed = [shlex.split(l) for l in said.splitlines() if " lmms-eval --model " in l]
+    assert len(printed) == 2, said
+    flags = lambda argv: {w: argv[i + 1] for i, w in enumerate(argv) if w.startswith("--")}
+    for words, (env_want, argv_want) in zip(printed, [(env_doc, rl_argv), (eval_env, eval_argv)]):
+        env_said = {}
+        while "=" in words[0]:
+            key, value = words.pop(0).split("=", 1)
+            env_said[key] = value
+        assert set(env_said) == set(env_want) - {"HF_DATASETS_OFFLINE"}, (env_said, env_want)
+        argv_want = rl_argv if argv_want[1] == "..." else argv_want  # the eval line's `...`
+        said_flags, doc_flags = flags(words), flags(argv_want)
+        assert words[0] == "lmms-eval" and set(said_flags) == set(doc_flags) - {"--model_args"}, (words, argv_want)
+        for flag in ["--batch_size", "--verbosity"]:
+            assert said_flags[flag] == doc_flags[flag], (flag, words)
+        assert said_flags["--include_path"] == str(work / "lmms" / "lmms_eval_tasks"), words
+    assert [flags(w)["--tasks"] for w in printed] == ["chronograph_rl", "chronograph_eval"], printed
 
     plugin = tmp_path / "plugin"
     (plugin / "chronograph_scripted-0.1.dist-info").mkdir(parents=True)

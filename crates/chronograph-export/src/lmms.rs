@@ -1,5 +1,5 @@
 //! The `lmms-eval` form (docs/research.md § lmms-eval): the public `hf` folder with a task
-//! folder inside it, `lmms_eval_tasks/`, that `lmms_eval --include_path` loads: one task per
+//! folder inside it, `lmms_eval_tasks/`, that `lmms-eval --include_path` loads: one task per
 //! split (`chronograph_sft`, `chronograph_rl`, `chronograph_eval`) over the folder's items, and
 //! `utils.py`, whose `doc_to_visual` gives the protocol's media, `doc_to_text` the server's
 //! prompt, and whose aggregations score the completions with chronograph (`score` for open

@@ -121,9 +121,15 @@ def _row(records):
             raise RuntimeError(f"{e}\nThe completions are kept in {predictions}.") from None
         row = reply["row"]
     else:
-        row = json.loads(_chronograph(
-            "score", "--bundle", os.environ.get("CHRONOGRAPH_BUNDLE", DATA),
-            "--predictions", predictions, "--split", split, "--json"))
+        try:
+            row = json.loads(_chronograph(
+                "score", "--bundle", os.environ.get("CHRONOGRAPH_BUNDLE", DATA),
+                "--predictions", predictions, "--split", split, "--json"))
+        except RuntimeError as e:
+            hint = ("" if os.environ.get("CHRONOGRAPH_BUNDLE") else
+                    "\nSet CHRONOGRAPH_BUNDLE to the benchmark's bundle (the folder `chronograph "
+                    "import` takes): this folder is the public export, which scores nothing.")
+            raise RuntimeError(f"{e}{hint}\nThe completions are kept in {predictions}.") from None
     _ROWS[key] = row
     return row
 
