@@ -847,6 +847,48 @@ async fn media_are_served_by_name_with_ranges_only_when_listed_and_never_outside
         .unwrap();
     assert_eq!(r.status(), 206);
     assert_eq!(r.bytes().await.unwrap().to_vec(), bytes[10..20].to_vec());
+    // The validator says nothing of the file but its content: the ETag is the name, there is
+    // no Last-Modified, and a date precondition (which ServeFile would compare with the
+    // file's mtime, the order of the import) changes nothing.
+    let r = s.client.get(s.url(&x)).send().await.unwrap();
+    let etag = format!("\"{}\"", name_of(&bytes, "jpg"));
+    assert_eq!(r.headers()["etag"], etag.as_str());
+    assert!(
+        r.headers().get("last-modified").is_none(),
+        "{:?}",
+        r.headers()
+    );
+    for (name, value, status) in [
+        ("if-none-match", etag.as_str(), 304),
+        ("if-none-match", "\"other\"", 200),
+        ("if-none-match", "*", 304),
+        ("if-match", "\"other\"", 412),
+        ("if-match", etag.as_str(), 200),
+        ("if-modified-since", "Thu, 01 Jan 2099 00:00:00 GMT", 200),
+        ("if-modified-since", "Thu, 01 Jan 1970 00:00:00 GMT", 200),
+        ("if-unmodified-since", "Thu, 01 Jan 1970 00:00:00 GMT", 200),
+    ] {
+        let r = s
+            .client
+            .get(s.url(&x))
+            .header(name, value)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), status, "{name}: {value}");
+        assert_eq!(r.headers()["etag"], etag.as_str(), "{name}: {value}");
+    }
+    for (condition, status) in [(etag.as_str(), 206), ("Thu, 01 Jan 2099 00:00:00 GMT", 200)] {
+        let r = s
+            .client
+            .get(s.url(&x))
+            .header("range", "bytes=0-9")
+            .header("if-range", condition)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), status, "if-range {condition}");
+    }
     let unlisted = format!("/api/v1/media/probes/{}", name_of(b"the outcome", "jpg"));
     for bad in [
         // By the bundle's path, not the served name.

@@ -10,7 +10,7 @@ use crate::service::Service;
 use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
-use axum::http::HeaderMap;
+use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde_json::{Value, json};
 
@@ -104,7 +104,8 @@ pub(super) async fn prompt(
             content(("image/*"), ("video/*"), ("application/octet-stream"))),
         (status = 206, description = "The requested range of the file",
             content(("image/*"), ("video/*"), ("application/octet-stream"), ("multipart/byteranges"))),
-        (status = 304, description = "Not modified since the client's copy"),
+        (status = 304, description = "Not modified: If-None-Match names the ETag, which is the media name (a digest of the content)"),
+        (status = 412, description = "If-Match names another ETag"),
         (status = 416, description = "A range outside the file", content(("text/plain"))),
         (status = 400, description = "A bad parameter", body = openapi::ErrorBody),
         (status = 404, description = "No file of that name that an item lists", body = openapi::ErrorBody)))]
@@ -116,17 +117,61 @@ pub(super) async fn media(
 ) -> ApiResult<Response> {
     params.only(&["version"])?;
     let file = s.media_file(&benchmark(&b, &params)?, &path).await?;
+    // The validator is the served name, a digest of the content: the file's size and mtime
+    // (what ServeFile would send as its ETag and Last-Modified, and compare If-Modified-Since
+    // against) would sort a split's media back into the order they were imported in.
+    let etag =
+        axum::http::HeaderValue::from_str(&format!("\"{path}\"")).map_err(Error::internal)?;
+    let tags = |name: axum::http::HeaderName| {
+        headers.get(name).map(|v| {
+            v.as_bytes()
+                .split(|&c| c == b',')
+                .map(|t| t.trim_ascii())
+                .map(|t| t.strip_prefix(b"W/").unwrap_or(t).to_vec())
+                .collect::<Vec<_>>()
+        })
+    };
+    let ours = |list: &Vec<Vec<u8>>| list.iter().any(|t| t == b"*" || t == etag.as_bytes());
+    if let Some(list) = tags(header::IF_MATCH)
+        && !ours(&list)
+    {
+        return Ok((StatusCode::PRECONDITION_FAILED, [(header::ETAG, etag)]).into_response());
+    }
+    if let Some(list) = tags(header::IF_NONE_MATCH)
+        && ours(&list)
+    {
+        return Ok((StatusCode::NOT_MODIFIED, [(header::ETAG, etag)]).into_response());
+    }
+    let mut forwarded = headers.clone();
+    for dated in [
+        header::IF_MATCH,
+        header::IF_NONE_MATCH,
+        header::IF_MODIFIED_SINCE,
+        header::IF_UNMODIFIED_SINCE,
+        header::IF_RANGE,
+    ] {
+        forwarded.remove(dated);
+    }
+    // If-Range: the range of this content, or the whole file (RFC 9110 13.1.5).
+    if let Some(condition) = headers.get(header::IF_RANGE)
+        && condition.as_bytes() != etag.as_bytes()
+    {
+        forwarded.remove(header::RANGE);
+    }
     let request = axum::http::Request::builder()
         .uri("/")
         .body(Body::empty())
         .map_err(Error::internal)?;
     let (mut parts, body) = request.into_parts();
-    parts.headers = headers;
-    let served = tower::ServiceExt::oneshot(
+    parts.headers = forwarded;
+    let mut served = tower::ServiceExt::oneshot(
         tower_http::services::ServeFile::new(file),
         axum::http::Request::from_parts(parts, body),
     )
     .await
     .map_err(Error::internal)?;
+    let sent = served.headers_mut();
+    sent.remove(header::LAST_MODIFIED);
+    sent.insert(header::ETAG, etag);
     Ok(served.into_response())
 }
