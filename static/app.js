@@ -47,6 +47,13 @@ function figure(row, key) {
 }
 
 // One decimal, half away from zero (metrics.md §6).
+// A comparison's p-value, or on eval (where the server publishes only the mark) which side of
+// 0.05 it is on.
+function pText(f) {
+  if (typeof f.p_value === "number") return `p = ${f.p_value.toFixed(3)}`;
+  return f.significant ? "p < 0.05" : "p ≥ 0.05";
+}
+
 function fmt(x) {
   if (x === null || x === undefined || Number.isNaN(x)) return "–";
   const r = Math.sign(x) * Math.round(Math.abs(x) * 10 + 1e-9) / 10;
@@ -733,7 +740,7 @@ async function showAblation(team, model) {
       const f = cmp && cmp.figures[c.key];
       if (f) {
         td.append(el("span", { class: `delta ${f.delta > 0 ? "up" : f.delta < 0 ? "down" : ""}`, text: ` ${f.delta > 0 ? "+" : ""}${fmt(f.delta)}${f.significant ? "★" : ""}` }));
-        td.title = `Δ against ${base.model.prompt_style || "the first"}: p = ${f.p_value.toFixed(3)}`;
+        td.title = `Δ against ${base.model.prompt_style || "the first"}: ${pText(f)}`;
       }
       tr.append(td);
     }
@@ -824,7 +831,7 @@ async function showCompare(a, b) {
     if (f.significant) delta.append(el("span", { class: "sr", text: " (significant, p < 0.05)" }));
     tbody.append(el("tr", { "data-key": key, "data-significant": String(f.significant) },
       el("th", { scope: "row", text: LABELS[key] || key }), el("td", { class: "num", text: fmt(f.a) }),
-      el("td", { class: "num", text: fmt(f.b) }), delta, el("td", { class: "num", text: f.p_value.toFixed(3) })));
+      el("td", { class: "num", text: fmt(f.b) }), delta, el("td", { class: "num", text: pText(f).replace(/^p = /, "").replace(/^p /, "") })));
   }
 }
 

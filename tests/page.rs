@@ -506,6 +506,13 @@ async fn the_leaderboard_page_in_a_real_browser() {
     )
     .await;
     assert!(star.as_str().unwrap().contains('★'), "{star}");
+    // On eval the server gives the mark, not the p-value: the p column says which side of 0.05.
+    let p = js(
+        &c,
+        "return document.querySelector('#compare tr[data-key=overall] td:last-child').textContent",
+    )
+    .await;
+    assert_eq!(p, json!("< 0.05"));
 
     // A submission's page: bars for every cell, the graph components, counts, the fingerprint.
     c.goto(&format!("{base}/#/submission/{}", ids[0]))

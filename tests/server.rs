@@ -741,7 +741,9 @@ async fn leaderboard_ranks_filters_exports_and_compares() {
     assert_eq!(status, 200, "{cmp}");
     let overall = &cmp["figures"]["overall"];
     assert!(overall["delta"].as_f64().unwrap() > 0.0);
-    assert!(overall["p_value"].as_f64().unwrap() < 0.05);
+    // On eval only the mark: the p-value's digits, like an interval's, would let a team solve
+    // for the items behind it (docs/security.md).
+    assert!(overall.get("p_value").is_none(), "{cmp}");
     assert_eq!(overall["significant"], true);
     assert_eq!(
         s.get(&format!("{B}/compare?a={}", g["id"].as_str().unwrap()))
@@ -1195,4 +1197,62 @@ async fn a_team_entry_stands_alone_for_its_model_name() {
         .unwrap();
     assert_eq!(r.status(), 422);
     s.stop().await;
+}
+
+#[tokio::test]
+async fn eval_intervals_come_from_resamples_no_client_can_replicate() {
+    // Two deployments of one benchmark, with the same public eval and rl submissions. The
+    // open split's intervals are the configured bootstrap's (reproducible anywhere); the eval
+    // intervals are keyed by each deployment's own secret, so they differ, and are shown at
+    // the page's precision.
+    let mut seen = Vec::new();
+    for _ in 0..2 {
+        let s = case101().await;
+        for (split, model) in [("eval", "m-eval"), ("rl", "m-rl")] {
+            let (status, _, body) = s
+                .post(
+                    &format!("{B}/submissions"),
+                    Some(&s.tokens[0]),
+                    &submission_body("case-101", split, true, model),
+                )
+                .await;
+            assert_eq!(status, 201, "{body}");
+        }
+        let (_, eval) = s.get(&format!("{B}/leaderboard")).await;
+        let (_, rl) = s.get(&format!("{B}/leaderboard?split=rl")).await;
+        let (_, again) = s.get(&format!("{B}/leaderboard")).await;
+        assert_eq!(eval, again, "the same resamples for every read");
+        seen.push((eval["rows"][0]["ci"].clone(), rl["rows"][0]["ci"].clone()));
+        s.stop().await;
+    }
+    let bounds = |ci: &Value| -> Vec<f64> {
+        ci.as_object()
+            .unwrap()
+            .values()
+            .flat_map(|b| b.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+            .collect()
+    };
+    let (eval_a, rl_a) = &seen[0];
+    let (eval_b, rl_b) = &seen[1];
+    assert!(bounds(eval_a).len() >= 26, "{eval_a}");
+    for bound in bounds(eval_a).into_iter().chain(bounds(eval_b)) {
+        assert!(
+            ((bound * 10.0).round() / 10.0 - bound).abs() < 1e-9,
+            "{bound}"
+        );
+    }
+    assert_ne!(
+        eval_a, eval_b,
+        "two deployments' eval resamples should differ"
+    );
+    assert_eq!(
+        rl_a, rl_b,
+        "open splits keep the configured, public bootstrap"
+    );
+    assert!(
+        bounds(rl_a)
+            .iter()
+            .any(|b| ((b * 10.0).round() / 10.0 - b).abs() > 1e-9),
+        "{rl_a}"
+    );
 }

@@ -6,6 +6,7 @@ use crate::domain::{Cell, Domain, Figure, Horizon, Row, Split};
 use crate::error::{Error, Result};
 use crate::metrics::ScoringSet;
 use crate::metrics::aggregate::{self, Scored};
+use crate::metrics::bootstrap::Bootstrap;
 use crate::store::{BenchmarkVersion, StoredScore, SubmissionRecord};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -103,8 +104,11 @@ pub struct FigureDelta {
     pub b: f64,
     /// `a - b`, ×100.
     pub delta: f64,
-    /// Paired-bootstrap two-sided p-value.
-    pub p_value: f64,
+    /// Paired-bootstrap two-sided p-value; absent on eval, where only `significant` is
+    /// published (docs/security.md, "Intervals and p-values on eval").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_value: Option<f64>,
+    /// p < 0.05.
     pub significant: bool,
 }
 
@@ -171,6 +175,10 @@ impl Service {
     ) -> Result<Leaderboard> {
         let set = self.scoring_set(version).await?;
         let bootstrap = self.inner.config.leaderboard;
+        let secret = match split {
+            Split::Eval => Some(self.eval_secret().await?),
+            Split::Sft | Split::Rl => None,
+        };
         let mut rows = Vec::new();
         let records = self.inner.store.board(version.pk, split).await?;
         let entries = entries(&records);
@@ -201,6 +209,7 @@ impl Service {
                 }))
             };
             let shown: Vec<Figure> = Figure::all().filter(|f| row.figure(*f).is_some()).collect();
+            let (secret, version_key, id) = (secret.clone(), version.pk, record.id.clone());
             let ci = tokio::task::spawn_blocking(move || {
                 let mut ci = BTreeMap::new();
                 for figure in shown {
@@ -209,7 +218,15 @@ impl Service {
                         .filter(|(c, _)| figure.includes(*c))
                         .map(|(_, s)| s.score.answer)
                         .collect();
-                    if let Some(interval) = bootstrap.interval(&values) {
+                    let interval = match &secret {
+                        None => bootstrap.interval(&values),
+                        Some(secret) => {
+                            let keyed =
+                                eval_bootstrap(bootstrap, secret, version_key, &[&id], figure);
+                            keyed.interval(&values).map(|b| b.map(at_display_precision))
+                        }
+                    };
+                    if let Some(interval) = interval {
                         ci.insert(figure.key(), interval);
                     }
                 }
@@ -312,6 +329,12 @@ impl Service {
             .board_items(&set, &sides[1], BoardFilter::default())
             .await?;
         let bootstrap = self.inner.config.leaderboard;
+        let secret = match split {
+            Split::Eval => Some(self.eval_secret().await?),
+            Split::Sft | Split::Rl => None,
+        };
+        let (version_key, mut pair) = (version.pk, [sides[0].id.clone(), sides[1].id.clone()]);
+        pair.sort();
         let figures = tokio::task::spawn_blocking(move || {
             let mut out = BTreeMap::new();
             for figure in Figure::all() {
@@ -326,14 +349,26 @@ impl Service {
                     continue;
                 }
                 let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * 100.0;
-                let p_value = bootstrap.paired_p_value(&va, &vb).unwrap_or(1.0);
+                // On eval the resamples are keyed by the deployment's secret and the pair (the
+                // same for a, b as for b, a), and only the mark is published.
+                let (p_value, published) = match &secret {
+                    None => {
+                        let p = bootstrap.paired_p_value(&va, &vb).unwrap_or(1.0);
+                        (p, Some(p))
+                    }
+                    Some(secret) => {
+                        let ids = [pair[0].as_str(), pair[1].as_str()];
+                        let keyed = eval_bootstrap(bootstrap, secret, version_key, &ids, figure);
+                        (keyed.paired_p_value(&va, &vb).unwrap_or(1.0), None)
+                    }
+                };
                 out.insert(
                     figure.key(),
                     FigureDelta {
                         a: mean(&va),
                         b: mean(&vb),
                         delta: mean(&va) - mean(&vb),
-                        p_value,
+                        p_value: published,
                         significant: p_value < 0.05,
                     },
                 );
@@ -349,6 +384,55 @@ impl Service {
             figures,
         })
     }
+}
+
+impl Service {
+    /// The deployment's key of eval resamples, made at the first need and kept in the database.
+    async fn eval_secret(&self) -> Result<String> {
+        self.inner
+            .eval_secret
+            .get_or_try_init(|| self.inner.store.deployment_secret("eval_bootstrap"))
+            .await
+            .cloned()
+    }
+}
+
+/// The bootstrap of an eval figure: `leaderboard.resamples` resamples whose seed is derived from
+/// the deployment's secret, the version, the submissions (one for an interval, the pair for a
+/// comparison) and the figure, so that no client can replicate them (the configured seed, which
+/// is public, would let a team solve an interval or a p-value for the items behind it) and no
+/// two figures share them.
+fn eval_bootstrap(
+    bootstrap: Bootstrap,
+    secret: &str,
+    version: i64,
+    submissions: &[&str],
+    figure: Figure,
+) -> Bootstrap {
+    use sha2::Digest as _;
+    let mut hash = sha2::Sha256::new();
+    hash.update(b"chronograph eval bootstrap\0");
+    hash.update(secret.as_bytes());
+    hash.update(version.to_le_bytes());
+    for id in submissions {
+        hash.update(b"\0");
+        hash.update(id.as_bytes());
+    }
+    hash.update(b"\0");
+    hash.update(figure.key().as_bytes());
+    let digest = hash.finalize();
+    let mut seed = [0u8; 8];
+    seed.copy_from_slice(&digest[..8]);
+    Bootstrap {
+        resamples: bootstrap.resamples,
+        seed: u64::from_le_bytes(seed),
+    }
+}
+
+/// An eval interval's bound as the page shows it (one decimal): finer digits would be a
+/// figure of their own.
+fn at_display_precision(bound: f64) -> f64 {
+    (bound * 10.0).round() / 10.0
 }
 
 /// The team and model names for which a team marked an entry: that one stands alone for it.

@@ -80,6 +80,8 @@ struct Inner {
     loading: std::sync::atomic::AtomicBool,
     /// Benchmarks served their current version only (`versions::sealed`).
     sealed: tokio::sync::OnceCell<std::collections::HashSet<String>>,
+    /// The key of the eval split's bootstrap resamples (`leaderboards::eval_bootstrap`).
+    eval_secret: tokio::sync::OnceCell<String>,
 }
 
 /// A benchmark version and its item counts.
@@ -112,6 +114,7 @@ impl Service {
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),
                 sealed: tokio::sync::OnceCell::new(),
+                eval_secret: tokio::sync::OnceCell::new(),
             }),
         }
     }

@@ -714,3 +714,26 @@ impl Store {
         Ok(())
     }
 }
+
+impl Store {
+    /// The deployment secret `name`: made from the operating system's randomness by the first
+    /// caller (whichever process or server of the database that is) and the same for all after.
+    pub async fn deployment_secret(&self, name: &str) -> Result<String> {
+        let mut bytes = [0u8; 32];
+        getrandom::fill(&mut bytes)
+            .map_err(|e| Error::internal(format!("no randomness for a secret: {e}")))?;
+        sqlx::query(
+            "INSERT INTO deployment_secrets (name, value) VALUES ($1, $2) ON CONFLICT (name) DO NOTHING",
+        )
+        .bind(name)
+        .bind(hex::encode(bytes))
+        .execute(&self.pool)
+        .await?;
+        let (value,): (String,) =
+            sqlx::query_as("SELECT value FROM deployment_secrets WHERE name = $1")
+                .bind(name)
+                .fetch_one(&self.pool)
+                .await?;
+        Ok(value)
+    }
+}
