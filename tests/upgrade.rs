@@ -41,17 +41,83 @@ async fn answers(http: &str, expected: &Value) -> Vec<String> {
         let reply = request.send().await.unwrap();
         let status = reply.status().as_u16();
         let body = reply.text().await.unwrap();
-        if status != r["status"].as_u64().unwrap() as u16 || body != r["body"].as_str().unwrap() {
+        let (body, want) = (
+            without_eval_resamples(path, &body),
+            without_eval_resamples(path, r["body"].as_str().unwrap()),
+        );
+        if status != r["status"].as_u64().unwrap() as u16 || body != want {
             differences.push(format!(
                 "{path} (team {}): {status} {}\n  expected {} {}",
                 r["team"],
                 &body[..body.len().min(300)],
                 r["status"],
-                &r["body"].as_str().unwrap()[..r["body"].as_str().unwrap().len().min(300)]
+                &want[..want.len().min(300)]
             ));
         }
     }
     differences
+}
+
+/// An answer without what depends on eval's bootstrap resamples, which are keyed by each
+/// deployment's secret since the fixture was made (docs/security.md): the intervals of eval
+/// boards (JSON `ci`, CSV `*.ci_low`/`*.ci_high` columns, Markdown `[low, high]`) and eval
+/// `compare` p-values. Everything else must be the same bytes.
+fn without_eval_resamples(path: &str, body: &str) -> String {
+    let eval_board =
+        path.contains("/leaderboard") && !path.contains("split=sft") && !path.contains("split=rl");
+    let compare = path.contains("/compare?");
+    if !eval_board && !compare {
+        return body.to_string();
+    }
+    if let Ok(mut json) = serde_json::from_str::<Value>(body) {
+        for row in json["rows"].as_array_mut().into_iter().flatten() {
+            row.as_object_mut().unwrap().remove("ci");
+        }
+        for (_, figure) in json["figures"].as_object_mut().into_iter().flatten() {
+            let figure = figure.as_object_mut().unwrap();
+            figure.remove("p_value");
+        }
+        return json.to_string();
+    }
+    if path.contains("format=csv") {
+        let mut lines = body.lines();
+        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+        let keep: Vec<bool> = header.iter().map(|c| !c.contains(".ci_")).collect();
+        return std::iter::once(header.join(","))
+            .chain(lines.map(|l| {
+                l.split(',')
+                    .zip(&keep)
+                    .map(|(v, k)| if *k { v } else { "" })
+                    .collect::<Vec<_>>()
+                    .join(",")
+            }))
+            .collect::<Vec<_>>()
+            .join("\n");
+    }
+    // Markdown: every `[low, high]` of numbers.
+    let mut out = String::new();
+    let mut rest = body;
+    while let Some(open) = rest.find('[') {
+        out.push_str(&rest[..open]);
+        let after = &rest[open..];
+        match after.find(']') {
+            Some(close)
+                if after[1..close]
+                    .split(", ")
+                    .all(|n| n.parse::<f64>().is_ok())
+                    && after[1..close].contains(", ") =>
+            {
+                out.push_str("[ci]");
+                rest = &after[close + 1..];
+            }
+            _ => {
+                out.push('[');
+                rest = &after[1..];
+            }
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 #[tokio::test]

@@ -97,6 +97,12 @@ const TABLES: &[Table] = &[
         identity: false,
     },
     Table {
+        name: "deployment_secrets",
+        columns: &[("name", Text), ("value", Text)],
+        order: "name",
+        identity: false,
+    },
+    Table {
         name: "teams",
         columns: &[
             ("pk", Int),
@@ -157,7 +163,13 @@ const TABLES: &[Table] = &[
 ];
 
 /// The tables a store must have no rows in to be a copy's target.
-const MUST_BE_EMPTY: &[&str] = &["benchmark_versions", "teams", "submissions"];
+/// (A store that has made its own deployment secret would keep eval resamples of its own.)
+const MUST_BE_EMPTY: &[&str] = &[
+    "benchmark_versions",
+    "teams",
+    "submissions",
+    "deployment_secrets",
+];
 
 impl Store {
     /// Copies every row of this store into `target`, which must hold nothing yet; returns the
