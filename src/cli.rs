@@ -808,6 +808,7 @@ async fn serve(config: Config) -> Result<(), Failure> {
         Location::Sqlite(_) | Location::Postgres(_) => None,
     };
     let service = open_service(&config).await?;
+    service.prepare().await?;
     let listener = tokio::net::TcpListener::bind(&config.server.http_addr)
         .await
         .map_err(|e| {

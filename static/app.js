@@ -46,7 +46,6 @@ function figure(row, key) {
   return typeof v === "number" ? v : null;
 }
 
-// One decimal, half away from zero (metrics.md §6).
 // A comparison's p-value, or on eval (where the server publishes only the mark) which side of
 // 0.05 it is on.
 function pText(f) {
@@ -54,6 +53,7 @@ function pText(f) {
   return f.significant ? "p < 0.05" : "p ≥ 0.05";
 }
 
+// One decimal, half away from zero (metrics.md §6).
 function fmt(x) {
   if (x === null || x === undefined || Number.isNaN(x)) return "–";
   const r = Math.sign(x) * Math.round(Math.abs(x) * 10 + 1e-9) / 10;

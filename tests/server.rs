@@ -865,6 +865,8 @@ async fn media_are_served_by_name_with_ranges_only_when_listed_and_never_outside
         ("if-none-match", "\"other\"", 200),
         ("if-none-match", "*", 304),
         ("if-match", "\"other\"", 412),
+        ("if-none-match", "W/\"other\"", 200),
+        ("if-match", "W/\"x\"", 412),
         ("if-match", etag.as_str(), 200),
         ("if-modified-since", "Thu, 01 Jan 2099 00:00:00 GMT", 200),
         ("if-modified-since", "Thu, 01 Jan 1970 00:00:00 GMT", 200),
@@ -1255,4 +1257,68 @@ async fn eval_intervals_come_from_resamples_no_client_can_replicate() {
             .any(|b| ((b * 10.0).round() / 10.0 - b).abs() > 1e-9),
         "{rl_a}"
     );
+}
+
+#[tokio::test]
+async fn a_read_only_replica_never_makes_the_eval_key_and_serves_the_writers() {
+    let s = case101().await;
+    let (status, _, body) = s
+        .post(
+            &format!("{B}/submissions"),
+            Some(&s.tokens[0]),
+            &submission_body("case-101", "eval", true, "m"),
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    let id = body["id"].as_str().unwrap().to_string();
+
+    // A replica over the same database, before the writer has made its key.
+    let mut config = s.service.config().clone();
+    config.server.read_only = true;
+    let store = chronograph::store::Store::connect(&s.database)
+        .await
+        .unwrap();
+    let replica = chronograph::service::Service::new(store, config);
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let grpc = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let base = format!("http://{}", listener.local_addr().unwrap());
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(chronograph::server::run(listener, grpc, replica, async {
+        let _ = stopped.await;
+    }));
+    let get = |path: String| {
+        let client = s.client.clone();
+        let url = format!("{base}{path}");
+        async move {
+            let r = client.get(url).send().await.unwrap();
+            (r.status().as_u16(), r.json::<Value>().await.unwrap())
+        }
+    };
+    let keys = || async {
+        let (n,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM deployment_secrets")
+            .fetch_one(&s.pool().await)
+            .await
+            .unwrap();
+        n
+    };
+    let (status, board) = get(format!("{B}/leaderboard")).await;
+    assert_eq!(status, 200, "{board}");
+    assert_eq!(
+        board["rows"][0]["ci"],
+        json!({}),
+        "no intervals without the key"
+    );
+    let (status, refused) = get(format!("{B}/compare?a={id}&b={id}")).await;
+    assert_eq!(status, 403, "{refused}");
+    assert_eq!(keys().await, 0, "a replica wrote a key");
+
+    // The writer makes it; the replica then serves the same intervals.
+    let (_, writer) = s.get(&format!("{B}/leaderboard")).await;
+    assert_ne!(writer["rows"][0]["ci"], json!({}));
+    assert_eq!(keys().await, 1);
+    let (_, board) = get(format!("{B}/leaderboard")).await;
+    assert_eq!(board["rows"][0]["ci"], writer["rows"][0]["ci"]);
+    let _ = stop.send(());
+    let _ = task.await;
+    s.stop().await;
 }

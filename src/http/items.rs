@@ -122,22 +122,30 @@ pub(super) async fn media(
     // against) would sort a split's media back into the order they were imported in.
     let etag =
         axum::http::HeaderValue::from_str(&format!("\"{path}\"")).map_err(Error::internal)?;
-    let tags = |name: axum::http::HeaderName| {
+    // If-None-Match compares weakly (a `W/` tag matches), If-Match strongly (RFC 9110 13.1).
+    let tags = |name: axum::http::HeaderName, weak: bool| {
         headers.get(name).map(|v| {
             v.as_bytes()
                 .split(|&c| c == b',')
                 .map(|t| t.trim_ascii())
-                .map(|t| t.strip_prefix(b"W/").unwrap_or(t).to_vec())
+                .map(|t| {
+                    if weak {
+                        t.strip_prefix(b"W/").unwrap_or(t)
+                    } else {
+                        t
+                    }
+                    .to_vec()
+                })
                 .collect::<Vec<_>>()
         })
     };
     let ours = |list: &Vec<Vec<u8>>| list.iter().any(|t| t == b"*" || t == etag.as_bytes());
-    if let Some(list) = tags(header::IF_MATCH)
+    if let Some(list) = tags(header::IF_MATCH, false)
         && !ours(&list)
     {
         return Ok((StatusCode::PRECONDITION_FAILED, [(header::ETAG, etag)]).into_response());
     }
-    if let Some(list) = tags(header::IF_NONE_MATCH)
+    if let Some(list) = tags(header::IF_NONE_MATCH, true)
         && ours(&list)
     {
         return Ok((StatusCode::NOT_MODIFIED, [(header::ETAG, etag)]).into_response());

@@ -186,7 +186,7 @@ pub(super) async fn leaderboard_tex(
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/compare", tag = "leaderboard",
     params(("b" = String, Path), ("a" = String, Query), ("b" = String, Query),
         ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
-    responses((status = 200, description = "Per-figure deltas and paired-bootstrap p-values", body = crate::service::Comparison),
+    responses((status = 200, description = "Per-figure deltas and paired-bootstrap p-values (on eval, the significance mark alone)", body = crate::service::Comparison),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn compare(
     State(s): State<Service>,

@@ -69,6 +69,9 @@ pub(super) struct BoardKey {
     version_pk: i64,
     split: Split,
     filter: BoardFilter,
+    /// Whether eval intervals could be drawn (a replica without the writer's key has none,
+    /// until a copy brings it): a board without them is not served once the key is there.
+    keyed: bool,
 }
 
 /// One ranked row.
@@ -152,10 +155,15 @@ impl Service {
         filter: BoardFilter,
     ) -> Result<Arc<Leaderboard>> {
         let version = self.resolve(benchmark).await?;
+        let keyed = match split {
+            Split::Eval => self.eval_secret().await?.is_some(),
+            Split::Sft | Split::Rl => true,
+        };
         let key = BoardKey {
             version_pk: version.pk,
             split,
             filter,
+            keyed,
         };
         let generation = || self.inner.store.board_generation(version.pk, split);
         self.inner
@@ -179,6 +187,9 @@ impl Service {
             Split::Eval => Some(self.eval_secret().await?),
             Split::Sft | Split::Rl => None,
         };
+        // Each slice of a board its own resamples (two slices of one figure may hold as many
+        // items).
+        let slice = format!("{filter:?}");
         let mut rows = Vec::new();
         let records = self.inner.store.board(version.pk, split).await?;
         let entries = entries(&records);
@@ -210,6 +221,7 @@ impl Service {
             };
             let shown: Vec<Figure> = Figure::all().filter(|f| row.figure(*f).is_some()).collect();
             let (secret, version_key, id) = (secret.clone(), version.pk, record.id.clone());
+            let slice = slice.clone();
             let ci = tokio::task::spawn_blocking(move || {
                 let mut ci = BTreeMap::new();
                 for figure in shown {
@@ -220,9 +232,12 @@ impl Service {
                         .collect();
                     let interval = match &secret {
                         None => bootstrap.interval(&values),
-                        Some(secret) => {
+                        // A replica whose copy has no key: no eval intervals.
+                        Some(None) => None,
+                        Some(Some(secret)) => {
+                            let keys = [id.as_str(), slice.as_str()];
                             let keyed =
-                                eval_bootstrap(bootstrap, secret, version_key, &[&id], figure);
+                                eval_bootstrap(bootstrap, secret, version_key, &keys, figure);
                             keyed.interval(&values).map(|b| b.map(at_display_precision))
                         }
                     };
@@ -330,7 +345,14 @@ impl Service {
             .await?;
         let bootstrap = self.inner.config.leaderboard;
         let secret = match split {
-            Split::Eval => Some(self.eval_secret().await?),
+            Split::Eval => Some(self.eval_secret().await?.ok_or_else(|| {
+                Error::Forbidden(
+                    "this read-only replica's copy of the database has no key for eval \
+                     comparisons (it was taken before the writer made one): ask the writer, \
+                     or refresh the replica from a newer backup"
+                        .into(),
+                )
+            })?),
             Split::Sft | Split::Rl => None,
         };
         let (version_key, mut pair) = (version.pk, [sides[0].id.clone(), sides[1].id.clone()]);
@@ -386,27 +408,50 @@ impl Service {
     }
 }
 
+/// The name of the eval resamples' key in `deployment_secrets`.
+const EVAL_SECRET: &str = "eval_bootstrap";
+
 impl Service {
-    /// The deployment's key of eval resamples, made at the first need and kept in the database.
-    async fn eval_secret(&self) -> Result<String> {
-        self.inner
-            .eval_secret
-            .get_or_try_init(|| self.inner.store.deployment_secret("eval_bootstrap"))
-            .await
-            .cloned()
+    /// The deployment's key of eval resamples, kept in the database: made by a writing server
+    /// at its start (`prepare`) or first need, read by a replica from its copy. `None` on a
+    /// replica whose copy was taken before the writer made one: it never writes, and serves no
+    /// eval intervals rather than resamples of its own.
+    pub(super) async fn eval_secret(&self) -> Result<Option<String>> {
+        if let Some(secret) = self.inner.eval_secret.get() {
+            return Ok(Some(secret.clone()));
+        }
+        let store = &self.inner.store;
+        let secret = if self.inner.config.server.read_only {
+            store.deployment_secret(EVAL_SECRET).await?
+        } else {
+            Some(store.make_deployment_secret(EVAL_SECRET).await?)
+        };
+        if let Some(secret) = &secret {
+            let _ = self.inner.eval_secret.set(secret.clone());
+        }
+        Ok(secret)
+    }
+
+    /// What a writing server makes before it serves: the eval resamples' key, so that a backup
+    /// taken from then on carries it to the replicas.
+    pub async fn prepare(&self) -> Result<()> {
+        if !self.inner.config.server.read_only {
+            self.eval_secret().await?;
+        }
+        Ok(())
     }
 }
 
 /// The bootstrap of an eval figure: `leaderboard.resamples` resamples whose seed is derived from
-/// the deployment's secret, the version, the submissions (one for an interval, the pair for a
-/// comparison) and the figure, so that no client can replicate them (the configured seed, which
+/// the deployment's secret, the version, `keys` (an interval's submission and board slice, or
+/// a comparison's pair) and the figure, so that no client can replicate them (the configured seed, which
 /// is public, would let a team solve an interval or a p-value for the items behind it) and no
 /// two figures share them.
 fn eval_bootstrap(
     bootstrap: Bootstrap,
     secret: &str,
     version: i64,
-    submissions: &[&str],
+    keys: &[&str],
     figure: Figure,
 ) -> Bootstrap {
     use sha2::Digest as _;
@@ -414,9 +459,9 @@ fn eval_bootstrap(
     hash.update(b"chronograph eval bootstrap\0");
     hash.update(secret.as_bytes());
     hash.update(version.to_le_bytes());
-    for id in submissions {
+    for key in keys {
         hash.update(b"\0");
-        hash.update(id.as_bytes());
+        hash.update(key.as_bytes());
     }
     hash.update(b"\0");
     hash.update(figure.key().as_bytes());

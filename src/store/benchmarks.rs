@@ -716,9 +716,22 @@ impl Store {
 }
 
 impl Store {
-    /// The deployment secret `name`: made from the operating system's randomness by the first
+    /// The deployment secret `name`, if one was made.
+    pub async fn deployment_secret(&self, name: &str) -> Result<Option<String>> {
+        let found: Option<(String,)> =
+            sqlx::query_as("SELECT value FROM deployment_secrets WHERE name = $1")
+                .bind(name)
+                .fetch_optional(&self.pool)
+                .await?;
+        Ok(found.map(|(value,)| value))
+    }
+
+    /// The deployment secret `name`, made from the operating system's randomness by the first
     /// caller (whichever process or server of the database that is) and the same for all after.
-    pub async fn deployment_secret(&self, name: &str) -> Result<String> {
+    pub async fn make_deployment_secret(&self, name: &str) -> Result<String> {
+        if let Some(value) = self.deployment_secret(name).await? {
+            return Ok(value);
+        }
         let mut bytes = [0u8; 32];
         getrandom::fill(&mut bytes)
             .map_err(|e| Error::internal(format!("no randomness for a secret: {e}")))?;
@@ -729,11 +742,8 @@ impl Store {
         .bind(hex::encode(bytes))
         .execute(&self.pool)
         .await?;
-        let (value,): (String,) =
-            sqlx::query_as("SELECT value FROM deployment_secrets WHERE name = $1")
-                .bind(name)
-                .fetch_one(&self.pool)
-                .await?;
-        Ok(value)
+        self.deployment_secret(name).await?.ok_or_else(|| {
+            Error::internal(format!("the deployment secret `{name}` was not stored"))
+        })
     }
 }
