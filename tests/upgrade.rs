@@ -61,7 +61,7 @@ async fn answers(http: &str, expected: &Value) -> Vec<String> {
 /// An answer without what depends on eval's bootstrap resamples, which are keyed by each
 /// deployment's secret since the fixture was made (docs/security.md): the intervals of eval
 /// boards (JSON `ci`, CSV `*.ci_low`/`*.ci_high` columns, Markdown `[low, high]`) and eval
-/// `compare` p-values. Everything else must be the same bytes.
+/// `compare` p-values and marks. Everything else must be the same bytes.
 fn without_eval_resamples(path: &str, body: &str) -> String {
     let eval_board =
         path.contains("/leaderboard") && !path.contains("split=sft") && !path.contains("split=rl");
@@ -75,7 +75,9 @@ fn without_eval_resamples(path: &str, body: &str) -> String {
         }
         for (_, figure) in json["figures"].as_object_mut().into_iter().flatten() {
             let figure = figure.as_object_mut().unwrap();
+            // The mark too: a figure near p = 0.05 may fall on either side with other resamples.
             figure.remove("p_value");
+            figure.remove("significant");
         }
         return json.to_string();
     }
