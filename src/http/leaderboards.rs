@@ -30,6 +30,17 @@ impl BoardText {
             BoardText::Latex => crate::report::board_latex(board),
         }
     }
+
+    /// The content type of the route of its own (LaTeX as `text/x-tex`, which generators read
+    /// as text) and of `?format=` (LaTeX as `application/x-latex`, as before).
+    fn content_type(self, own_route: bool) -> &'static str {
+        match self {
+            BoardText::Csv => "text/csv; charset=utf-8",
+            BoardText::Markdown => "text/markdown; charset=utf-8",
+            BoardText::Latex if own_route => "text/x-tex; charset=utf-8",
+            BoardText::Latex => "application/x-latex; charset=utf-8",
+        }
+    }
 }
 
 /// The query parameters of every leaderboard route, `format` aside.
@@ -107,25 +118,22 @@ pub(super) async fn leaderboard(
     let Some(text) = text else {
         return Ok(Json(&*board).into_response());
     };
-    let content_type = match text {
-        BoardText::Csv => "text/csv; charset=utf-8",
-        BoardText::Markdown => "text/markdown; charset=utf-8",
-        BoardText::Latex => "application/x-latex; charset=utf-8",
-    };
-    Ok(([(header::CONTENT_TYPE, content_type)], text.render(&board)).into_response())
+    Ok((
+        [(header::CONTENT_TYPE, text.content_type(false))],
+        text.render(&board),
+    )
+        .into_response())
 }
 
-/// One text form of the board, answered with `content_type`.
-async fn board_text(
-    s: Service,
-    b: String,
-    params: Params,
-    text: BoardText,
-    content_type: &'static str,
-) -> ApiResult<Response> {
+/// One text form of the board, on its own route.
+async fn board_text(s: Service, b: String, params: Params, text: BoardText) -> ApiResult<Response> {
     params.only(&BOARD_PARAMS)?;
     let board = board_of(&s, &b, &params).await?;
-    Ok(([(header::CONTENT_TYPE, content_type)], text.render(&board)).into_response())
+    Ok((
+        [(header::CONTENT_TYPE, text.content_type(true))],
+        text.render(&board),
+    )
+        .into_response())
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.csv", tag = "leaderboard",
@@ -141,7 +149,7 @@ pub(super) async fn leaderboard_csv(
     Path(b): Path<String>,
     params: Params,
 ) -> ApiResult<Response> {
-    board_text(s, b, params, BoardText::Csv, "text/csv; charset=utf-8").await
+    board_text(s, b, params, BoardText::Csv).await
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.md", tag = "leaderboard",
@@ -157,14 +165,7 @@ pub(super) async fn leaderboard_md(
     Path(b): Path<String>,
     params: Params,
 ) -> ApiResult<Response> {
-    board_text(
-        s,
-        b,
-        params,
-        BoardText::Markdown,
-        "text/markdown; charset=utf-8",
-    )
-    .await
+    board_text(s, b, params, BoardText::Markdown).await
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.tex", tag = "leaderboard",
@@ -180,7 +181,7 @@ pub(super) async fn leaderboard_tex(
     Path(b): Path<String>,
     params: Params,
 ) -> ApiResult<Response> {
-    board_text(s, b, params, BoardText::Latex, "text/x-tex; charset=utf-8").await
+    board_text(s, b, params, BoardText::Latex).await
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/compare", tag = "leaderboard",
