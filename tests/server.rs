@@ -1201,6 +1201,19 @@ async fn a_team_entry_stands_alone_for_its_model_name() {
     s.stop().await;
 }
 
+/// The case's predictions of `split`, submitted public by the first team: the reply.
+async fn submit_public(s: &TestServer, split: &str, model: &str) -> Value {
+    let (status, _, body) = s
+        .post(
+            &format!("{B}/submissions"),
+            Some(&s.tokens[0]),
+            &submission_body("case-101", split, true, model),
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    body
+}
+
 #[tokio::test]
 async fn eval_intervals_come_from_resamples_no_client_can_replicate() {
     // Two deployments of one benchmark, with the same public eval and rl submissions. The
@@ -1211,14 +1224,7 @@ async fn eval_intervals_come_from_resamples_no_client_can_replicate() {
     for _ in 0..2 {
         let s = case101().await;
         for (split, model) in [("eval", "m-eval"), ("rl", "m-rl")] {
-            let (status, _, body) = s
-                .post(
-                    &format!("{B}/submissions"),
-                    Some(&s.tokens[0]),
-                    &submission_body("case-101", split, true, model),
-                )
-                .await;
-            assert_eq!(status, 201, "{body}");
+            submit_public(&s, split, model).await;
         }
         let (_, eval) = s.get(&format!("{B}/leaderboard")).await;
         let (_, rl) = s.get(&format!("{B}/leaderboard?split=rl")).await;
@@ -1262,14 +1268,7 @@ async fn eval_intervals_come_from_resamples_no_client_can_replicate() {
 #[tokio::test]
 async fn a_read_only_replica_never_makes_the_eval_key_and_serves_the_writers() {
     let s = case101().await;
-    let (status, _, body) = s
-        .post(
-            &format!("{B}/submissions"),
-            Some(&s.tokens[0]),
-            &submission_body("case-101", "eval", true, "m"),
-        )
-        .await;
-    assert_eq!(status, 201, "{body}");
+    let body = submit_public(&s, "eval", "m").await;
     let id = body["id"].as_str().unwrap().to_string();
 
     // A replica over the same database, before the writer has made its key.
