@@ -112,6 +112,11 @@ pub enum Command {
     /// Manages benchmark versions.
     #[command(subcommand)]
     Benchmark(BenchmarkCommand),
+    /// Manages challenge phases: windows in which a version takes eval submissions, with their
+    /// quotas, and a private part of the eval split revealed at their close (docs/server.md §
+    /// Phases). A version without phases is a standing benchmark.
+    #[command(subcommand)]
+    Phase(PhaseCommand),
     /// Submits a predictions file to a running server, over HTTP (gzip, an Idempotency-Key,
     /// a progress bar); prints the Table 1 row with its rank, page and the quota left.
     /// `--dry-run` checks it without scoring or storing it.
@@ -162,6 +167,53 @@ pub enum BenchmarkCommand {
     Promote { id: String, version: String },
     /// Lists the imported versions, the current one of each marked.
     List,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum PhaseCommand {
+    /// Adds a phase to a version (`ID` or `ID@VERSION`; default its current version) and prints
+    /// it. Windows of one version may not overlap.
+    Add {
+        benchmark: String,
+        name: String,
+        /// RFC 3339 [default: now].
+        #[arg(long)]
+        opens: Option<String>,
+        /// RFC 3339 [default: never: a standing phase].
+        #[arg(long)]
+        closes: Option<String>,
+        /// Which part of the eval split its figures are over while it runs [default: public
+        /// for a phase that closes, all for one that never does].
+        #[arg(long, value_parser = ["all", "public"])]
+        part: Option<String>,
+        /// The private part's share of each Table 1 cell [default: 0.5].
+        #[arg(long)]
+        private_fraction: Option<f64>,
+        /// Shows only the baselines on its board while it runs (each team sees its own figures).
+        #[arg(long)]
+        hide_board: bool,
+        /// Eval submissions per team per UTC day [default: quotas.eval_per_day].
+        #[arg(long)]
+        per_day: Option<u32>,
+        /// Eval submissions per team in the phase [default: quotas.eval_total].
+        #[arg(long)]
+        total: Option<u32>,
+        /// Releases a team's score only when it beats its best by more than this many points,
+        /// rounded to it (the Ladder) [default: every score is released].
+        #[arg(long)]
+        ladder_step: Option<f64>,
+        /// How many final submissions a team may select [default: 2].
+        #[arg(long)]
+        finals: Option<u32>,
+    },
+    /// Lists a version's phases with their dates and state.
+    List { benchmark: String },
+    /// Closes a phase now: its private part's figures and final ranking are published.
+    Close { benchmark: String, name: String },
+    /// Removes a phase that holds no submission.
+    Remove { benchmark: String, name: String },
+    /// Prints a closed phase's final ranking (JSON).
+    Final { benchmark: String, name: String },
 }
 
 /// How `leaderboard` prints.
@@ -513,6 +565,7 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
             );
             Ok(())
         }
+        Command::Phase(command) => phase(&config, command).await,
         Command::Benchmark(BenchmarkCommand::List) => {
             let service = open_service(&config).await?;
             println!(
@@ -900,12 +953,17 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     // The split rule is checked before the database is opened, so a refused bundle leaves no
     // database file behind.
+    let file = if chronograph_export::hf::is_hf(path) {
+        "data/samples/"
+    } else {
+        "samples.jsonl"
+    };
+    let scenes = if allow_shared_scenes {
+        crate::service::SceneRule::Allowed
+    } else {
+        crate::service::SceneRule::Checked { file }
+    };
     let loaded = load_bundle(path).and_then(|b| {
-        let file = if chronograph_export::hf::is_hf(path) {
-            "data/samples/"
-        } else {
-            "samples.jsonl"
-        };
         let shared = bundle::shared_scenes(&b.samples, file);
         if shared.is_empty() || allow_shared_scenes {
             Ok((b, shared.len()))
@@ -939,7 +997,7 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
         .filter(|p| !bundle.media.contains(p))
         .count();
     let version = service
-        .import_bundle(path, &bundle, |_| bar.inc(1))
+        .import_bundle(path, &bundle, scenes, |_| bar.inc(1))
         .await
         .map_err(Failure::from)?;
     bar.finish_and_clear();
@@ -961,6 +1019,89 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
         );
     }
     println!("imported {} {}", version.benchmark, version.version);
+    Ok(())
+}
+
+async fn phase(config: &Config, command: PhaseCommand) -> Result<(), Failure> {
+    use crate::service::{BenchmarkRef, PhaseChange, PhaseSpec, PhaseView};
+    let service = open_service(config).await?;
+    let line = |p: &PhaseView| {
+        format!(
+            "{:<16} {:<9} {:<21} {:<21} {:<7} {}/day {} in all{}",
+            p.name,
+            format!("{:?}", p.state).to_lowercase(),
+            p.opens_at,
+            p.closes_at.as_deref().unwrap_or("never"),
+            p.part.as_str(),
+            p.eval_per_day,
+            p.eval_total,
+            p.ladder_step
+                .map(|s| format!(", Ladder step {s}"))
+                .unwrap_or_default()
+        )
+    };
+    let target = |b: &str| BenchmarkRef::parse(b, None).map_err(Failure::from);
+    match command {
+        PhaseCommand::Add {
+            benchmark,
+            name,
+            opens,
+            closes,
+            part,
+            private_fraction,
+            hide_board,
+            per_day,
+            total,
+            ladder_step,
+            finals,
+        } => {
+            let part = part
+                .map(|p| p.parse().map_err(Failure::Failed))
+                .transpose()?;
+            let spec = PhaseSpec {
+                name,
+                opens_at: opens,
+                closes_at: closes,
+                part,
+                private_fraction,
+                board_shown: Some(!hide_board),
+                eval_per_day: per_day,
+                eval_total: total,
+                ladder_step,
+                finals,
+            };
+            let p = service.add_phase(&target(&benchmark)?, spec).await?;
+            println!("{}", line(&p));
+        }
+        PhaseCommand::List { benchmark } => {
+            for p in service.phases(&target(&benchmark)?).await? {
+                println!("{}", line(&p));
+            }
+        }
+        PhaseCommand::Close { benchmark, name } => {
+            if let Some(p) = service
+                .change_phase(&target(&benchmark)?, &name, PhaseChange::CloseNow)
+                .await?
+            {
+                println!("{}", line(&p));
+            }
+        }
+        PhaseCommand::Remove { benchmark, name } => {
+            service
+                .change_phase(&target(&benchmark)?, &name, PhaseChange::Remove)
+                .await?;
+            say!("removed phase `{name}`");
+        }
+        PhaseCommand::Final { benchmark, name } => {
+            let ranking = service.final_ranking(&target(&benchmark)?, &name).await?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&ranking)
+                    .map_err(|e| Failure::Failed(e.to_string()))?
+            );
+        }
+    }
+    service.store().close().await;
     Ok(())
 }
 

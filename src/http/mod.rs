@@ -9,6 +9,7 @@ mod leaderboards;
 pub mod openapi;
 mod openrlhf;
 pub mod page;
+mod phases;
 mod submissions;
 
 use crate::error::Error;
@@ -61,6 +62,11 @@ pub fn router(service: Service) -> Router {
             "/benchmarks/{b}/score",
             axum::routing::post(submissions::score),
         )
+        .route("/benchmarks/{b}/phases", get(phases::phases))
+        .route(
+            "/benchmarks/{b}/phases/{name}/final",
+            get(phases::final_ranking),
+        )
         .route("/submissions", get(submissions::list_submissions))
         .route("/teams/me", get(submissions::team_me))
         .route(
@@ -91,6 +97,18 @@ pub fn router(service: Service) -> Router {
         .route(
             "/admin/benchmarks/{b}/promote",
             axum::routing::post(admin::admin_promote),
+        )
+        .route(
+            "/admin/benchmarks/{b}/phases",
+            axum::routing::post(phases::admin_add_phase),
+        )
+        .route(
+            "/admin/benchmarks/{b}/phases/{name}/close",
+            axum::routing::post(phases::admin_close_phase),
+        )
+        .route(
+            "/admin/benchmarks/{b}/phases/{name}",
+            axum::routing::delete(phases::admin_remove_phase),
         )
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed);

@@ -49,7 +49,7 @@ pub struct Breakdown {
 }
 
 /// What a breakdown is of.
-pub(super) type BreakdownKey = (i64, Split, Facet);
+pub(super) type BreakdownKey = (i64, Split, Facet, (Option<i64>, bool, bool));
 
 impl Service {
     /// The breakdown of a split's leaderboard by `by`.
@@ -60,12 +60,16 @@ impl Service {
         by: Facet,
     ) -> Result<Arc<Breakdown>> {
         let version = self.resolve(benchmark).await?;
-        let key: BreakdownKey = (version.pk, split, by);
+        let view = match split {
+            Split::Eval => self.eval_view(&version).await?,
+            Split::Sft | Split::Rl => Default::default(),
+        };
+        let key: BreakdownKey = (version.pk, split, by, view.key());
         let generation = || self.inner.store.board_generation(version.pk, split);
         self.inner
             .breakdowns
             .get_or_compute(key, generation, || {
-                self.compute_breakdown(benchmark, &version, split, by)
+                self.compute_breakdown(benchmark, &version, split, by, &view)
             })
             .await
     }
@@ -77,6 +81,7 @@ impl Service {
         version: &crate::store::BenchmarkVersion,
         split: Split,
         by: Facet,
+        view: &super::phases::EvalView,
     ) -> Result<Breakdown> {
         let board = self
             .leaderboard(benchmark, split, BoardFilter::default())
@@ -107,7 +112,7 @@ impl Service {
             let shown = split != Split::Eval || record.baseline;
             let groups = if shown {
                 let items = self
-                    .board_items(&set, record, BoardFilter::default())
+                    .board_items(&set, record, BoardFilter::default(), view)
                     .await?;
                 let rows = breakdown::rows(items.iter().filter_map(|(cell, s)| {
                     let item = set.items.get(usize::try_from(s.pos).ok()?)?;

@@ -4,50 +4,83 @@
 use crate::domain::{CoordMode, PredictionBody};
 use crate::metrics::{ScoringSet, explain};
 
-/// The answer digests of a submission's records: `(item position u32, hash u64)` little-endian,
-/// by position. A record's hash is of its answer as the answer score takes it
-/// (`metrics::explain::scored_answer`: the letter read, or the point scored to 1e-3), so that
-/// changing an answer's case or white space, or a box for its centre, changes no answer, and a
-/// trace or evidence alone is no answer either: what the rule counts is what moves Table 1's
-/// cells. Digests stored before this rule compare as all changed.
+/// The first bytes of a digest list in the form keyed by item id; lists without them were
+/// stored before (keyed by the item's position in its version) and compare as all changed.
+const KEYED_BY_ID: &[u8; 4] = b"cgd2";
+
+/// A stable 64-bit hash of `bytes` (the first 8 bytes of SHA-256): digests are stored, so the
+/// hash must not change with a crate's version.
+fn stable_hash(bytes: &[u8]) -> u64 {
+    use sha2::Digest as _;
+    let digest = sha2::Sha256::digest(bytes);
+    u64::from_le_bytes(digest[..8].try_into().unwrap_or_default())
+}
+
+/// The answer digests of a submission's records: `cgd2`, then `(item id hash u64, answer hash
+/// u64)` little-endian, by item id hash. A record's hash is of its answer as the answer score
+/// takes it (`metrics::explain::scored_answer`: the letter read, or the point scored to 1e-3),
+/// so that changing an answer's case or white space, or a box for its centre, changes no
+/// answer, and a trace or evidence alone is no answer either: what the rule counts is what
+/// moves Table 1's cells. Items are keyed by id, not by position, so that two submissions to
+/// two versions that share eval items compare on the items they share (docs/security.md,
+/// "Rules across versions"). Digests stored before this form compare as all changed.
 pub(super) fn answer_digests(
     set: &ScoringSet,
     bodies: &[(usize, PredictionBody)],
     coord_mode: CoordMode,
 ) -> Vec<u8> {
-    use std::hash::Hasher;
-    let mut pairs: Vec<(u32, u64)> = bodies
+    let mut pairs: Vec<(u64, u64)> = bodies
         .iter()
         .filter_map(|(pos, body)| {
             let item = set.items.get(*pos)?;
-            // A fast hash: a collision can only refuse the team's own submission.
-            let mut hasher = rustc_hash::FxHasher::default();
-            hasher.write(explain::scored_answer(item, body, coord_mode).as_bytes());
-            Some((*pos as u32, hasher.finish()))
+            let answer = explain::scored_answer(item, body, coord_mode);
+            Some((
+                stable_hash(item.id.as_bytes()),
+                stable_hash(answer.as_bytes()),
+            ))
         })
         .collect();
     pairs.sort_unstable();
-    pairs
+    KEYED_BY_ID
         .iter()
-        .flat_map(|(pos, hash)| pos.to_le_bytes().into_iter().chain(hash.to_le_bytes()))
+        .copied()
+        .chain(
+            pairs
+                .iter()
+                .flat_map(|(id, hash)| id.to_le_bytes().into_iter().chain(hash.to_le_bytes())),
+        )
         .collect()
 }
 
-/// How many items two digest lists answer differently: answered in one only, or with other
-/// answers (a digest list that cannot be read counts every item of the other as changed).
-pub(super) fn changed_answers(a: &[u8], b: &[u8]) -> usize {
-    let read = |d: &[u8]| -> Vec<(u32, u64)> {
-        d.chunks_exact(12)
+/// A digest list read: `(item id hash, answer hash)` pairs by item id hash; None for one in the
+/// older form (by position), which cannot be matched to items of another list.
+fn read(d: &[u8]) -> Option<Vec<(u64, u64)>> {
+    let body = d.strip_prefix(KEYED_BY_ID.as_slice())?;
+    if body.len() % 16 != 0 {
+        return None;
+    }
+    Some(
+        body.chunks_exact(16)
             .map(|c| {
-                let (pos, hash) = c.split_at(4);
+                let (id, hash) = c.split_at(8);
                 (
-                    u32::from_le_bytes(pos.try_into().unwrap_or_default()),
+                    u64::from_le_bytes(id.try_into().unwrap_or_default()),
                     u64::from_le_bytes(hash.try_into().unwrap_or_default()),
                 )
             })
-            .collect()
+            .collect(),
+    )
+}
+
+/// How many items two digest lists answer differently: answered in one only, or with other
+/// answers. A list in the older form counts every item of the other as changed.
+pub(super) fn changed_answers(a: &[u8], b: &[u8]) -> usize {
+    let (a, b) = match (read(a), read(b)) {
+        (Some(a), Some(b)) => (a, b),
+        (Some(a), None) => return a.len(),
+        (None, Some(b)) => return b.len(),
+        (None, None) => return usize::MAX,
     };
-    let (a, b) = (read(a), read(b));
     let (mut i, mut j, mut changed) = (0, 0, 0);
     while i < a.len() && j < b.len() {
         match a[i].0.cmp(&b[j].0) {
@@ -73,10 +106,15 @@ pub(super) fn changed_answers(a: &[u8], b: &[u8]) -> usize {
 mod tests {
     use super::changed_answers;
 
-    pub(super) fn digests(pairs: &[(u32, u64)]) -> Vec<u8> {
-        pairs
+    pub(super) fn digests(pairs: &[(u64, u64)]) -> Vec<u8> {
+        super::KEYED_BY_ID
             .iter()
-            .flat_map(|(p, h)| p.to_le_bytes().into_iter().chain(h.to_le_bytes()))
+            .copied()
+            .chain(
+                pairs
+                    .iter()
+                    .flat_map(|(p, h)| p.to_le_bytes().into_iter().chain(h.to_le_bytes())),
+            )
             .collect()
     }
 
@@ -89,6 +127,9 @@ mod tests {
             changed_answers(&a, &digests(&[(0, 1), (2, 2), (3, 4), (7, 0)])),
             3
         );
-        assert_eq!(changed_answers(&a, &[]), 3);
+        assert_eq!(changed_answers(&a, &digests(&[])), 3);
+        // A list stored by position, before digests were keyed by item id: all changed.
+        let legacy = [0u8; 12];
+        assert_eq!(changed_answers(&a, &legacy), 3);
     }
 }

@@ -1,6 +1,7 @@
 //! Leaderboards and comparisons: rows ranked per split (and filter), cached by the board
 //! generation they were computed at, with bootstrap intervals and paired tests.
 
+use super::phases::EvalView;
 use super::{BenchmarkRef, ModelInfo, Service};
 use crate::domain::{Cell, Domain, Figure, Horizon, Row, Split};
 use crate::error::{Error, Result};
@@ -72,6 +73,9 @@ pub(super) struct BoardKey {
     /// Whether eval intervals could be drawn (a replica without the writer's key has none,
     /// until a copy brings it): a board without them is not served once the key is there.
     keyed: bool,
+    /// What the eval figures are over (`EvalView::key`): a phase opening or closing makes
+    /// another board without a new submission.
+    view: (Option<i64>, bool, bool),
 }
 
 /// One ranked row.
@@ -125,13 +129,18 @@ pub struct Comparison {
 }
 
 impl Service {
-    /// The per-item answers and cells of a submission, restricted by a filter.
+    /// The per-item answers and cells of a submission, restricted by a filter and, on eval, to
+    /// the items `view` lets a published figure depend on (the public part while a phase over
+    /// it runs): every eval figure derived from these (intervals, comparisons, breakdowns,
+    /// filtered boards) is over them alone.
     pub(super) async fn board_items(
         &self,
         set: &ScoringSet,
         record: &SubmissionRecord,
         filter: BoardFilter,
+        view: &EvalView,
     ) -> Result<Vec<(Cell, StoredScore)>> {
+        let eval = record.split == Split::Eval;
         Ok(self
             .inner
             .store
@@ -139,9 +148,11 @@ impl Service {
             .await?
             .into_iter()
             .filter_map(|s| {
-                let item = set.items.get(usize::try_from(s.pos).ok()?)?;
+                let pos = usize::try_from(s.pos).ok()?;
+                let item = set.items.get(pos)?;
                 let keep = filter.domain.is_none_or(|d| d == item.domain)
-                    && filter.horizon.is_none_or(|h| h == item.horizon);
+                    && filter.horizon.is_none_or(|h| h == item.horizon)
+                    && (!eval || view.shows(pos));
                 keep.then_some((item.cell, s))
             })
             .collect())
@@ -155,21 +166,25 @@ impl Service {
         filter: BoardFilter,
     ) -> Result<Arc<Leaderboard>> {
         let version = self.resolve(benchmark).await?;
-        let keyed = match split {
-            Split::Eval => self.eval_secret().await?.is_some(),
-            Split::Sft | Split::Rl => true,
+        let (keyed, view) = match split {
+            Split::Eval => (
+                self.eval_secret().await?.is_some(),
+                self.eval_view(&version).await?,
+            ),
+            Split::Sft | Split::Rl => (true, EvalView::default()),
         };
         let key = BoardKey {
             version_pk: version.pk,
             split,
             filter,
             keyed,
+            view: view.key(),
         };
         let generation = || self.inner.store.board_generation(version.pk, split);
         self.inner
             .boards
             .get_or_compute(key, generation, || {
-                self.compute_board(&version, split, filter)
+                self.compute_board(&version, split, filter, &view)
             })
             .await
     }
@@ -180,6 +195,7 @@ impl Service {
         version: &BenchmarkVersion,
         split: Split,
         filter: BoardFilter,
+        view: &EvalView,
     ) -> Result<Leaderboard> {
         let set = self.scoring_set(version).await?;
         let bootstrap = self.inner.config.leaderboard;
@@ -198,17 +214,28 @@ impl Service {
         // controls, pins the one item they differ in there (docs/security.md, "Scores as an
         // oracle"). Baselines are flagged by the admins, never by a team.
         let breakdown = split == Split::Eval && filter != BoardFilter::default();
+        // A phase whose board is not shown while it runs: the baselines only.
+        let hidden = split == Split::Eval && view.board_hidden();
         for record in records {
-            if !on_board(&record, &entries, &set.fingerprint) || (breakdown && !record.baseline) {
+            if !on_board(&record, &entries, &set.fingerprint)
+                || ((breakdown || hidden) && !record.baseline)
+            {
                 continue;
             }
-            let items = self.board_items(&set, &record, filter).await?;
+            let items = self.board_items(&set, &record, filter, view).await?;
+            // A row released by the Ladder has no interval: it would tell what the rounding
+            // keeps back.
+            let laddered = split == Split::Eval
+                && !record.baseline
+                && view
+                    .ladder()
+                    .is_some_and(|(pk, _)| record.phase_pk == Some(pk));
             let row = if filter == BoardFilter::default() {
-                record.row.clone()
+                self.published_row(&set, view, &record).await?
             } else if breakdown {
                 // A baseline's slice of eval, without what tells less than the breakdowns'
                 // minimum of items, its sibling slices considered (`breakdown::withhold`).
-                match self.eval_slice(&set, &record, filter).await? {
+                match self.eval_slice(&set, &record, filter, view).await? {
                     Some(row) => row,
                     None => continue,
                 }
@@ -219,7 +246,11 @@ impl Service {
                     missing: s.missing,
                 }))
             };
-            let shown: Vec<Figure> = Figure::all().filter(|f| row.figure(*f).is_some()).collect();
+            let shown: Vec<Figure> = if laddered {
+                Vec::new()
+            } else {
+                Figure::all().filter(|f| row.figure(*f).is_some()).collect()
+            };
             let (secret, version_key, id) = (secret.clone(), version.pk, record.id.clone());
             let slice = slice.clone();
             let ci = tokio::task::spawn_blocking(move || {
@@ -277,6 +308,7 @@ impl Service {
         set: &ScoringSet,
         record: &SubmissionRecord,
         filter: BoardFilter,
+        view: &EvalView,
     ) -> Result<Option<Row>> {
         let key = |domain: Option<Domain>, horizon: Option<Horizon>| {
             format!(
@@ -286,7 +318,7 @@ impl Service {
             )
         };
         let items = self
-            .board_items(set, record, BoardFilter::default())
+            .board_items(set, record, BoardFilter::default(), view)
             .await?;
         let groups = crate::metrics::breakdown::rows(items.iter().filter_map(|(cell, s)| {
             let item = set.items.get(usize::try_from(s.pos).ok()?)?;
@@ -337,11 +369,34 @@ impl Service {
             )));
         }
         let split = sides[0].split;
+        let view = match split {
+            Split::Eval => self.eval_view(&version).await?,
+            Split::Sft | Split::Rl => EvalView::default(),
+        };
+        if let Some(phase) = &view.phase
+            && (view.board_hidden() || view.ladder().is_some())
+        {
+            return Err(Error::Forbidden(format!(
+                "eval comparisons are off while phase `{}` runs{}: its figures are released \
+                 {}",
+                phase.name,
+                phase
+                    .closes_at
+                    .as_deref()
+                    .map(|c| format!(" (it closes at {c})"))
+                    .unwrap_or_default(),
+                if view.board_hidden() {
+                    "to each team alone"
+                } else {
+                    "through the Ladder, which a comparison would get round"
+                }
+            )));
+        }
         let xa = self
-            .board_items(&set, &sides[0], BoardFilter::default())
+            .board_items(&set, &sides[0], BoardFilter::default(), &view)
             .await?;
         let xb = self
-            .board_items(&set, &sides[1], BoardFilter::default())
+            .board_items(&set, &sides[1], BoardFilter::default(), &view)
             .await?;
         let bootstrap = self.inner.config.leaderboard;
         let secret = match split {

@@ -11,6 +11,16 @@ use crate::store::BenchmarkVersion;
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
+/// Whether an import checks the split rule against the benchmark's stored versions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneRule {
+    /// Refuse a bundle whose scenes a stored version has in another split; `file` names where
+    /// the bundle's samples were read in the errors.
+    Checked { file: &'static str },
+    /// `import --allow-shared-scenes`: the conformance bundles break the rule on purpose.
+    Allowed,
+}
+
 /// The team that owns the demo's baseline submissions.
 pub const BASELINE_TEAM: &str = "baselines";
 
@@ -24,6 +34,7 @@ impl Service {
         &self,
         source: &Path,
         bundle: &Bundle,
+        scenes: SceneRule,
         progress: impl FnMut(u64),
     ) -> Result<BenchmarkVersion> {
         self.writable()?;
@@ -37,6 +48,31 @@ impl Service {
                 "benchmark `{}` version `{}` is imported already; give the bundle a new version",
                 bundle.info.id, bundle.info.version
             )));
+        }
+        if let SceneRule::Checked { file } = scenes {
+            let stored = store.stored_scenes(&bundle.info.id).await?;
+            let shared = bundle::shared_scenes_across(&bundle.samples, &stored, file);
+            if !shared.is_empty() {
+                let (n, are) = match shared.len() {
+                    1 => ("1 scene".to_string(), "is"),
+                    n => (format!("{n} scenes"), "are"),
+                };
+                return Err(Error::invalid(
+                    format!(
+                        "{n} of the bundle {are} in another split in a stored version of `{}`; \
+                         nothing was imported",
+                        bundle.info.id
+                    ),
+                    shared
+                        .into_iter()
+                        .map(|e| crate::error::Detail {
+                            record: e.file,
+                            field: e.field,
+                            message: e.message,
+                        })
+                        .collect(),
+                ));
+            }
         }
         self.sweep_abandoned_media().await?;
         let claim = MediaClaim::new(
@@ -136,7 +172,16 @@ impl Service {
         })
         .await
         .map_err(Error::internal)??;
-        let imported = self.import_bundle(&staging, &loaded, |_| {}).await;
+        let imported = self
+            .import_bundle(
+                &staging,
+                &loaded,
+                SceneRule::Checked {
+                    file: "samples.jsonl",
+                },
+                |_| {},
+            )
+            .await;
         let _ = std::fs::remove_dir_all(&staging);
         let version = match imported {
             Ok(version) => version,

@@ -24,6 +24,7 @@ mod leaderboards;
 mod loading;
 mod media;
 mod model;
+mod phases;
 mod prompts;
 mod rewards;
 mod score;
@@ -39,7 +40,11 @@ pub use breakdowns::{Breakdown, BreakdownRow};
 pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard, RunFilter};
+pub use loading::SceneRule;
 pub use media::MediaNames;
+pub use phases::{
+    FinalRanking, FinalRow, PhaseChange, PhaseSpec, PhaseState, PhaseView, TeamPhase,
+};
 pub use prompts::media_url;
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
@@ -82,6 +87,8 @@ struct Inner {
     sealed: tokio::sync::OnceCell<std::collections::HashSet<String>>,
     /// The key of the eval split's bootstrap resamples (`leaderboards::eval_bootstrap`).
     eval_secret: tokio::sync::OnceCell<String>,
+    /// The private part of each version's eval items, by version and fraction (`phases`).
+    private_parts: Mutex<HashMap<(i64, u64), phases::PrivateMask>>,
 }
 
 /// A benchmark version and its item counts.
@@ -115,6 +122,7 @@ impl Service {
                 loading: std::sync::atomic::AtomicBool::new(false),
                 sealed: tokio::sync::OnceCell::new(),
                 eval_secret: tokio::sync::OnceCell::new(),
+                private_parts: Mutex::new(HashMap::new()),
             }),
         }
     }

@@ -25,7 +25,16 @@ pub struct SubmissionView {
     pub created_at: String,
     pub metrics: String,
     pub fingerprint: String,
+    /// Its row as published now: on eval, over the public part while a phase over it runs
+    /// (through the phase's Ladder, if it has one).
     pub row: Row,
+    /// The challenge phase an eval submission was made in; absent on a standing benchmark.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<String>,
+    /// Whether its team selected it as one of its final submissions of the phase; absent when
+    /// not (so a standing benchmark's submissions read as before phases).
+    #[serde(rename = "final", default, skip_serializing_if = "std::ops::Not::not")]
+    pub selected_final: bool,
     /// Per-item records (docs/data.md § Per-item records): only for the owner, and never for
     /// the eval split.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -64,6 +73,10 @@ pub struct SubmissionPatch {
     /// shows it alone for the team and model name. `false` unmarks it.
     #[serde(default)]
     pub entry: Option<bool>,
+    /// Selects this eval submission as one of the team's final submissions of its phase (up
+    /// to the phase's `finals`, before it closes); `false` unselects it.
+    #[serde(rename = "final", default)]
+    pub selected_final: Option<bool>,
 }
 
 impl Service {
@@ -183,6 +196,26 @@ impl Service {
         items: Option<Vec<ItemRecord>>,
     ) -> Result<SubmissionView> {
         let version = self.inner.store.version_by_pk(r.version_pk).await?;
+        let (row, phase) = match r.split {
+            Split::Eval => {
+                let view = self.eval_view(&version).await?;
+                let set = self.scoring_set(&version).await?;
+                let row = self.published_row(&set, &view, &r).await?;
+                let phase = match r.phase_pk {
+                    Some(pk) => self
+                        .inner
+                        .store
+                        .phases(version.pk)
+                        .await?
+                        .into_iter()
+                        .find(|p| p.pk == pk)
+                        .map(|p| p.name),
+                    None => None,
+                };
+                (row, phase)
+            }
+            Split::Sft | Split::Rl => (r.row.clone(), None),
+        };
         Ok(SubmissionView {
             id: r.id,
             benchmark: version.benchmark,
@@ -196,7 +229,9 @@ impl Service {
             created_at: r.created_at,
             metrics: r.metrics,
             fingerprint: r.fingerprint,
-            row: r.row,
+            row,
+            phase,
+            selected_final: r.selected_final,
             items,
         })
     }
@@ -253,6 +288,9 @@ impl Service {
         }
         tx.update_submission(record.pk, patch.public, model.as_ref())
             .await?;
+        if let Some(selected) = patch.selected_final {
+            self.select_final(&mut tx, &record, selected).await?;
+        }
         if let Some(entry) = patch.entry {
             let updated = SubmissionRecord {
                 model: model.unwrap_or_else(|| record.model.clone()),

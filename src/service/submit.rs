@@ -78,6 +78,15 @@ fn changed_enough(digests: &[u8], id: &str, earlier: &[u8], min: usize) -> Resul
     Ok(())
 }
 
+/// The eval quotas a submission is counted against: a phase's, or the configured ones.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(super) struct EvalLimits {
+    pub per_day: u32,
+    pub total: u32,
+    /// The phase's name, for the refusal.
+    pub phase: Option<String>,
+}
+
 /// The most errors a refused submission lists (the message gives the total).
 pub const MAX_DETAILS: usize = 1000;
 
@@ -295,13 +304,25 @@ impl Service {
         // concurrent requests and across processes too.
         let counted = request.split == Split::Eval && !baseline;
         let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
+        // On a version with challenge phases, an eval submission is made in the open one, under
+        // its quotas; outside every window it is refused, naming the phases' dates.
+        let phase = if counted {
+            self.submission_phase(&version).await?
+        } else {
+            None
+        };
+        let limits = self.eval_limits(phase.as_ref());
         if counted {
             let (today, total) = self
                 .inner
                 .store
-                .eval_counts(team.pk, &crate::store::timestamp(day_start))
+                .eval_counts(
+                    team.pk,
+                    &crate::store::timestamp(day_start),
+                    phase.as_ref().map(|p| p.pk),
+                )
                 .await?;
-            self.quota_error(team, today, total)?;
+            self.quota_error(team, today, total, &limits)?;
         }
 
         let set = self.scoring_set(&version).await?;
@@ -332,9 +353,9 @@ impl Service {
         };
         let rules = Rules {
             quota: counted.then(|| {
-                let (service, team) = (self.clone(), team.clone());
+                let (service, team, limits) = (self.clone(), team.clone(), limits.clone());
                 let check: crate::store::QuotaCheck =
-                    Box::new(move |today, total| service.quota_error(&team, today, total));
+                    Box::new(move |today, total| service.quota_error(&team, today, total, &limits));
                 (crate::store::timestamp(day_start), check)
             }),
             changed: match (&digests, self.inner.config.quotas.eval_min_changed as usize) {
@@ -367,6 +388,7 @@ impl Service {
                     idempotency_key: idempotency_key.map(|k| scoped_key(&version, k)),
                     request_hash,
                     answer_digests: digests,
+                    phase_pk: phase.as_ref().map(|p| p.pk),
                 },
                 rules,
             )
@@ -399,21 +421,52 @@ impl Service {
         version: &BenchmarkVersion,
         record: crate::store::SubmissionRecord,
     ) -> Result<SubmitReply> {
-        let rank = if record.public && !record.hidden {
+        // An eval figure is as published now: over the public part while a phase over it
+        // runs, through its Ladder when it has one.
+        let view = match record.split {
+            Split::Eval => self.eval_view(version).await?,
+            Split::Sft | Split::Rl => Default::default(),
+        };
+        let set = self.scoring_set(version).await?;
+        let row = self.published_row(&set, &view, &record).await?;
+        let rank = if !record.public || record.hidden || view.board_hidden() {
+            None
+        } else if view.key() == super::phases::EvalView::default().key() {
             self.rank_of(version, &record.id, record.split).await?
         } else {
-            None
+            let board = self
+                .leaderboard(
+                    &BenchmarkRef {
+                        id: version.benchmark.clone(),
+                        version: Some(version.version.clone()),
+                    },
+                    record.split,
+                    super::BoardFilter::default(),
+                )
+                .await?;
+            board
+                .rows
+                .iter()
+                .find(|r| r.submission == record.id)
+                .and_then(|r| r.rank)
         };
-        let quota = self
-            .quotas(team)
-            .await?
-            .into_iter()
-            .find(|q| q.split == record.split)
-            .ok_or_else(|| Error::internal("no quota entry for the split"))?;
+        let phase = match (&view.phase, record.phase_pk) {
+            (Some(p), Some(pk)) if p.pk == pk => Some(p.clone()),
+            _ => None,
+        };
+        let quota = match &phase {
+            Some(p) => self.phase_quota(team, p).await?,
+            None => self
+                .quotas(team)
+                .await?
+                .into_iter()
+                .find(|q| q.split == record.split)
+                .ok_or_else(|| Error::internal("no quota entry for the split"))?,
+        };
         Ok(SubmitReply {
             page: format!("/#/submission/{}", record.id),
             id: record.id,
-            row: record.row,
+            row,
             fingerprint: record.fingerprint,
             rank,
             quota,
@@ -438,15 +491,26 @@ impl Service {
             .into_iter()
             .find(|q| q.split == request.split)
             .ok_or_else(|| Error::internal("no quota entry for the split"))?;
-        if request.split == Split::Eval {
+        let quota = if request.split == Split::Eval {
+            let phase = self.submission_phase(&version).await?;
             let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
             let (today, total) = self
                 .inner
                 .store
-                .eval_counts(team.pk, &crate::store::timestamp(day_start))
+                .eval_counts(
+                    team.pk,
+                    &crate::store::timestamp(day_start),
+                    phase.as_ref().map(|p| p.pk),
+                )
                 .await?;
-            self.quota_error(team, today, total)?;
-        }
+            self.quota_error(team, today, total, &self.eval_limits(phase.as_ref()))?;
+            match &phase {
+                Some(p) => self.phase_quota(team, p).await?,
+                None => quota,
+            }
+        } else {
+            quota
+        };
         let items = set
             .items
             .iter()
@@ -467,7 +531,8 @@ impl Service {
     }
 
     /// Refuses an eval submission that changes fewer than `quotas.eval_min_changed` answers of
-    /// one of the team's earlier eval submissions of the version: before scoring, at no quota.
+    /// one of the team's earlier eval submissions to any version of the benchmark (compared on
+    /// the items they share): before scoring, at no quota.
     pub(super) async fn check_changed(
         &self,
         team: &Team,
@@ -489,29 +554,53 @@ impl Service {
         Ok(())
     }
 
-    /// The refusal of a team's eval submission when it has made `today` of them today (UTC)
-    /// and `total` in all.
-    pub(super) fn quota_error(&self, team: &Team, today: u64, total: u64) -> Result<()> {
+    /// The eval quotas in force: a phase's own, or the configured ones.
+    pub(super) fn eval_limits(&self, phase: Option<&crate::store::Phase>) -> EvalLimits {
         let quotas = &self.inner.config.quotas;
+        EvalLimits {
+            per_day: phase
+                .and_then(|p| p.eval_per_day)
+                .unwrap_or(quotas.eval_per_day),
+            total: phase
+                .and_then(|p| p.eval_total)
+                .unwrap_or(quotas.eval_total),
+            phase: phase.map(|p| p.name.clone()),
+        }
+    }
+
+    /// The refusal of a team's eval submission when it has made `today` of them today (UTC)
+    /// and `total` in all (in the phase, when there is one).
+    pub(super) fn quota_error(
+        &self,
+        team: &Team,
+        today: u64,
+        total: u64,
+        limits: &EvalLimits,
+    ) -> Result<()> {
         let now = time::OffsetDateTime::now_utc();
         let day_start = now.replace_time(time::Time::MIDNIGHT);
-        if total >= u64::from(quotas.eval_total) {
+        let within = limits
+            .phase
+            .as_ref()
+            .map(|p| format!(" in phase `{p}`"))
+            .unwrap_or_default();
+        if total >= u64::from(limits.total) {
             return Err(Error::QuotaExceeded {
                 message: format!(
-                    "team `{}` has made all {} evaluation submissions it may make",
-                    team.name, quotas.eval_total
+                    "team `{}` has made all {} evaluation submissions it may make{within}",
+                    team.name, limits.total
                 ),
                 retry_after: None,
             });
         }
-        if today >= u64::from(quotas.eval_per_day) {
+        if today >= u64::from(limits.per_day) {
             let next_day = day_start + time::Duration::DAY;
             let wait = (next_day - now).whole_seconds().max(1) as u64;
             return Err(Error::QuotaExceeded {
                 message: format!(
-                    "team `{}` has made its {} evaluation submissions of today (UTC); the next one is allowed at {}",
+                    "team `{}` has made its {} evaluation submissions of today (UTC){within}; the next one is allowed at {}",
                     team.name,
-                    quotas.eval_per_day,
+                    limits.per_day,
                     crate::store::timestamp(next_day)
                 ),
                 retry_after: Some(wait),

@@ -35,8 +35,12 @@ pub struct SplitQuota {
 pub struct TeamView {
     pub team: String,
     pub created_at: String,
-    /// One entry per split, in the order sft, rl, eval.
+    /// One entry per split, in the order sft, rl, eval (eval: on a standing benchmark).
     pub quotas: Vec<SplitQuota>,
+    /// The challenge phases open or to come of every benchmark's current version, each with
+    /// the team's own eval quota in it and the final submissions it selected; absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<super::TeamPhase>,
 }
 
 /// `GET /submissions?team=me`: a page of the team's submissions, newest first, without
@@ -57,10 +61,12 @@ impl Service {
     /// The calling team and its quotas on every split.
     pub async fn team_view(&self, team: &Team) -> Result<TeamView> {
         let quotas = self.quotas(team).await?;
+        let phases = self.team_phases(team).await?;
         Ok(TeamView {
             team: team.name.clone(),
             created_at: team.created_at.clone(),
             quotas,
+            phases,
         })
     }
 

@@ -631,6 +631,36 @@ impl Store {
             .collect()
     }
 
+    /// The scene (household or set-up) and split of every sample of every stored version of
+    /// benchmark `benchmark`, as `(version, sample id, split, scene)`, for the split rule across
+    /// versions (`bundle::shared_scenes_across`). Samples without a scene are left out.
+    pub async fn stored_scenes(
+        &self,
+        benchmark: &str,
+    ) -> Result<Vec<(String, String, Split, String)>> {
+        let rows: Vec<(String, String, String, String)> = sqlx::query_as(
+            "SELECT v.version, s.id, s.split, s.public FROM samples s \
+             JOIN benchmark_versions v ON v.pk = s.version_pk WHERE v.benchmark = $1 \
+             ORDER BY v.pk, s.id",
+        )
+        .bind(benchmark)
+        .fetch_all(&self.pool)
+        .await?;
+        let mut out = Vec::with_capacity(rows.len());
+        for (version, id, split, public) in rows {
+            let v: serde_json::Value = serde_json::from_str(&public)
+                .map_err(|e| Error::internal(format!("stored sample `{id}`: {e}")))?;
+            let scene = v["scene"].as_str().unwrap_or_default().trim().to_owned();
+            let split: Split = split
+                .parse()
+                .map_err(|e| Error::internal(format!("stored sample `{id}`: {e}")))?;
+            if !scene.is_empty() {
+                out.push((version, id, split, scene));
+            }
+        }
+        Ok(out)
+    }
+
     /// The media files of a version that an item lists (its frames or its image): the only
     /// ones the server serves.
     pub async fn listed_media(&self, version_pk: i64) -> Result<Vec<ListedMedia>> {

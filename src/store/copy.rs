@@ -12,13 +12,16 @@ use tokio_stream::StreamExt;
 #[derive(Clone, Copy)]
 enum Kind {
     Int,
+    OptInt,
+    Real,
+    OptReal,
     Text,
     OptText,
     Blob,
     OptBlob,
 }
 
-use Kind::{Blob, Int, OptBlob, OptText, Text};
+use Kind::{Blob, Int, OptBlob, OptInt, OptReal, OptText, Real, Text};
 
 /// A table to copy: its name, its columns, and the order rows are read in.
 struct Table {
@@ -126,6 +129,25 @@ const TABLES: &[Table] = &[
         identity: true,
     },
     Table {
+        name: "phases",
+        columns: &[
+            ("pk", Int),
+            ("version_pk", Int),
+            ("name", Text),
+            ("opens_at", Text),
+            ("closes_at", OptText),
+            ("part", Text),
+            ("private_fraction", Real),
+            ("board_shown", Int),
+            ("eval_per_day", OptInt),
+            ("eval_total", OptInt),
+            ("ladder_step", OptReal),
+            ("finals", Int),
+        ],
+        order: "pk",
+        identity: true,
+    },
+    Table {
         name: "submissions",
         columns: &[
             ("pk", Int),
@@ -146,6 +168,8 @@ const TABLES: &[Table] = &[
             ("request_hash", OptText),
             ("entry", Int),
             ("answer_digests", OptBlob),
+            ("phase_pk", OptInt),
+            ("final", Int),
         ],
         order: "pk",
         identity: true,
@@ -169,6 +193,7 @@ const MUST_BE_EMPTY: &[&str] = &[
     "teams",
     "submissions",
     "deployment_secrets",
+    "phases",
 ];
 
 impl Store {
@@ -231,6 +256,9 @@ impl Store {
                         };
                         q = match kind {
                             Int => q.bind(row.try_get::<i64, _>(i).map_err(bad)?),
+                            OptInt => q.bind(row.try_get::<Option<i64>, _>(i).map_err(bad)?),
+                            Real => q.bind(row.try_get::<f64, _>(i).map_err(bad)?),
+                            OptReal => q.bind(row.try_get::<Option<f64>, _>(i).map_err(bad)?),
                             Text => q.bind(row.try_get::<String, _>(i).map_err(bad)?),
                             OptText => q.bind(row.try_get::<Option<String>, _>(i).map_err(bad)?),
                             Blob => q.bind(row.try_get::<Vec<u8>, _>(i).map_err(bad)?),

@@ -8,11 +8,13 @@
 mod benchmarks;
 mod copy;
 pub mod packed;
+mod phases;
 mod submissions;
 mod teams;
 
 pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, SampleFacts, StoredItem, split_item};
 pub use packed::Packed;
+pub use phases::{NewPhase, Part, Phase};
 pub use submissions::{
     ChangedCheck, NewSubmission, QuotaCheck, Rules, Stored, StoredScore, SubmissionRecord, WriteTx,
     key_reused,

@@ -36,9 +36,10 @@ pub struct NewSubmission {
     pub packed: Packed,
     pub idempotency_key: Option<String>,
     pub request_hash: Option<String>,
-    /// For an eval submission: `(item position u32, answer hash u64)` little-endian, by
-    /// position (`service::answer_digests`).
+    /// For an eval submission: its answers by item id, hashed (`service::answer_digests`).
     pub answer_digests: Option<Vec<u8>>,
+    /// The challenge phase an eval submission was made in; none on a standing benchmark.
+    pub phase_pk: Option<i64>,
 }
 
 /// A stored submission, without its predictions and scores.
@@ -62,6 +63,10 @@ pub struct SubmissionRecord {
     pub fingerprint: String,
     pub row: Row,
     pub request_hash: Option<String>,
+    /// The challenge phase it was made in (eval only; none on a standing benchmark).
+    pub phase_pk: Option<i64>,
+    /// Whether its team selected it as one of its final submissions of the phase.
+    pub selected_final: bool,
 }
 
 /// A query of submissions with their team's name: `select!("WHERE ...")`.
@@ -74,7 +79,7 @@ macro_rules! select {
     };
 }
 
-fn record_of(r: &sqlx::any::AnyRow) -> Result<SubmissionRecord> {
+pub(super) fn record_of(r: &sqlx::any::AnyRow) -> Result<SubmissionRecord> {
     let json = |col: &str| -> Result<Value> {
         serde_json::from_str(r.get::<&str, _>(col))
             .map_err(|e| Error::internal(format!("stored {col}: {e}")))
@@ -98,6 +103,8 @@ fn record_of(r: &sqlx::any::AnyRow) -> Result<SubmissionRecord> {
         fingerprint: r.get("fingerprint"),
         row: serde_json::from_value(json("row")?).map_err(Error::internal)?,
         request_hash: r.get("request_hash"),
+        phase_pk: r.get("phase_pk"),
+        selected_final: r.get::<i64, _>("final") != 0,
     })
 }
 
@@ -119,32 +126,51 @@ async fn by_key(
 
 /// A team's eval submissions (baselines excluded) since `day_start` and in all: what the quota
 /// counts, before scoring and inside the writer's transaction.
+/// With a phase, its submissions only: a challenge phase's quotas are its own.
 async fn eval_counts(
     db: impl sqlx::AnyExecutor<'_>,
     team_pk: i64,
     day_start: &str,
+    phase_pk: Option<i64>,
 ) -> Result<(u64, u64)> {
-    let (today, total): (i64, i64) = sqlx::query_as(
-        "SELECT COALESCE(SUM(CASE WHEN created_at >= $1 THEN 1 ELSE 0 END), 0), COUNT(*) FROM submissions \
-         WHERE team_pk = $2 AND split = 'eval' AND baseline = 0",
-    )
-    .bind(day_start)
-    .bind(team_pk)
-    .fetch_one(db)
-    .await?;
+    let (today, total): (i64, i64) =
+        match phase_pk {
+            None => sqlx::query_as(
+                "SELECT COALESCE(SUM(CASE WHEN created_at >= $1 THEN 1 ELSE 0 END), 0), COUNT(*) \
+                 FROM submissions WHERE team_pk = $2 AND split = 'eval' AND baseline = 0",
+            )
+            .bind(day_start)
+            .bind(team_pk)
+            .fetch_one(db)
+            .await?,
+            Some(phase) => sqlx::query_as(
+                "SELECT COALESCE(SUM(CASE WHEN created_at >= $1 THEN 1 ELSE 0 END), 0), COUNT(*) \
+                 FROM submissions WHERE team_pk = $2 AND split = 'eval' AND baseline = 0 \
+                 AND phase_pk = $3",
+            )
+            .bind(day_start)
+            .bind(team_pk)
+            .bind(phase)
+            .fetch_one(db)
+            .await?,
+        };
     Ok((today as u64, total as u64))
 }
 
-/// The answer digests of a team's eval submissions of a version (those that have them), by
-/// submission id: what the changed-answers rule compares with.
+/// The answer digests of a team's eval submissions (those that have them) to every version of
+/// the benchmark that `version_pk` is a version of, by submission id: what the changed-answers
+/// rule compares with. Digests are keyed by item id, so a submission to another version
+/// compares on the eval items the two share.
 async fn eval_answer_digests(
     db: impl sqlx::AnyExecutor<'_>,
     team_pk: i64,
     version_pk: i64,
 ) -> Result<Vec<(String, Vec<u8>)>> {
     Ok(sqlx::query_as(
-        "SELECT id, answer_digests FROM submissions WHERE team_pk = $1 AND version_pk = $2 \
-         AND split = 'eval' AND answer_digests IS NOT NULL ORDER BY pk",
+        "SELECT s.id, s.answer_digests FROM submissions s \
+         JOIN benchmark_versions v ON v.pk = s.version_pk \
+         WHERE s.team_pk = $1 AND s.split = 'eval' AND s.answer_digests IS NOT NULL \
+         AND v.benchmark = (SELECT benchmark FROM benchmark_versions WHERE pk = $2) ORDER BY s.pk",
     )
     .bind(team_pk)
     .bind(version_pk)
@@ -355,8 +381,13 @@ impl Store {
     }
 
     /// A team's evaluation submissions: since `day_start` (a stored timestamp), and in all.
-    pub async fn eval_counts(&self, team_pk: i64, day_start: &str) -> Result<(u64, u64)> {
-        eval_counts(&self.pool, team_pk, day_start).await
+    pub async fn eval_counts(
+        &self,
+        team_pk: i64,
+        day_start: &str,
+        phase_pk: Option<i64>,
+    ) -> Result<(u64, u64)> {
+        eval_counts(&self.pool, team_pk, day_start, phase_pk).await
     }
 
     /// A team's own submissions (baselines excluded) by split: since `day_start` (a stored
@@ -525,7 +556,7 @@ impl Store {
 /// changes by its owner (PATCH) are read, checked and written under one write lock, so that
 /// they land together or not at all and no other writer comes between the check and the write.
 pub struct WriteTx {
-    tx: sqlx::Transaction<'static, sqlx::Any>,
+    pub(super) tx: sqlx::Transaction<'static, sqlx::Any>,
     dialect: super::Dialect,
 }
 

@@ -119,11 +119,13 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             team,
             created_at,
             quotas,
+            phases,
         } = self.0.team_view(&team).await.map_err(status)?;
         Ok(Response::new(pb::Team {
             team,
             created_at,
             quotas: quotas.into_iter().map(quota_message).collect(),
+            phases: phases.into_iter().map(team_phase_message).collect(),
         }))
     }
 
@@ -185,6 +187,8 @@ fn submission_message(view: crate::service::SubmissionView) -> pb::Submission {
         metrics,
         fingerprint,
         row,
+        phase,
+        selected_final,
         items,
     } = view;
     let records = items.unwrap_or_default();
@@ -207,6 +211,62 @@ fn submission_message(view: crate::service::SubmissionView) -> pb::Submission {
             .map(|r| item_score_message(&r.score))
             .collect(),
         contexts: records.into_iter().map(item_context_message).collect(),
+        phase,
+        r#final: selected_final,
+    }
+}
+
+fn team_phase_message(p: crate::service::TeamPhase) -> pb::TeamPhase {
+    let crate::service::TeamPhase {
+        phase,
+        quota,
+        finals_selected,
+    } = p;
+    pb::TeamPhase {
+        phase: Some(phase_message(phase)),
+        quota: Some(quota_message(quota)),
+        finals_selected,
+    }
+}
+
+/// A phase as gRPC carries it.
+pub(crate) fn phase_message(p: crate::service::PhaseView) -> pb::Phase {
+    let crate::service::PhaseView {
+        benchmark,
+        version,
+        name,
+        opens_at,
+        closes_at,
+        state,
+        part,
+        private_fraction,
+        board_shown,
+        eval_per_day,
+        eval_total,
+        ladder_step,
+        finals,
+        revealed,
+    } = p;
+    let state = match state {
+        crate::service::PhaseState::Upcoming => "upcoming",
+        crate::service::PhaseState::Open => "open",
+        crate::service::PhaseState::Closed => "closed",
+    };
+    pb::Phase {
+        benchmark,
+        version,
+        name,
+        opens_at,
+        closes_at,
+        state: state.into(),
+        part: part.as_str().into(),
+        private_fraction,
+        board_shown,
+        eval_per_day,
+        eval_total,
+        ladder_step,
+        finals,
+        revealed,
     }
 }
 

@@ -27,7 +27,8 @@ pub type ChangedCheck = Box<dyn Fn(&str, &[u8]) -> Result<()> + Send + Sync>;
 /// What a submission is checked against inside the transaction that stores it.
 #[derive(Default)]
 pub struct Rules {
-    /// The start of the UTC day (a stored timestamp) and the check of the team's eval counts.
+    /// The start of the UTC day (a stored timestamp) and the check of the team's eval counts
+    /// (of the submission's phase, when it has one).
     pub quota: Option<(String, QuotaCheck)>,
     /// The check against each of the team's earlier eval submissions of the version.
     pub changed: Option<ChangedCheck>,
@@ -222,7 +223,7 @@ async fn write_one(
         };
     }
     if let Some((day_start, check)) = &rules.quota {
-        let (today, total) = super::eval_counts(&mut *tx, s.team_pk, day_start).await?;
+        let (today, total) = super::eval_counts(&mut *tx, s.team_pk, day_start, s.phase_pk).await?;
         check(today, total)?;
     }
     if let Some(check) = &rules.changed {
@@ -232,8 +233,9 @@ async fn write_one(
     }
     let pk: i64 = sqlx::query(
         "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
-             created_at, metrics, fingerprint, row, idempotency_key, request_hash, answer_digests)
-         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15) RETURNING pk",
+             created_at, metrics, fingerprint, row, idempotency_key, request_hash, answer_digests,
+             phase_pk)
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16) RETURNING pk",
     )
     .bind(&s.id)
     .bind(s.version_pk)
@@ -250,6 +252,7 @@ async fn write_one(
     .bind(&s.idempotency_key)
     .bind(&s.request_hash)
     .bind(&s.answer_digests)
+    .bind(s.phase_pk)
     .fetch_one(&mut *tx)
     .await?
     .get(0);

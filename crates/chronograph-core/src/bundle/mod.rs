@@ -12,7 +12,7 @@ use std::fs;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-pub use partition::shared_scenes;
+pub use partition::{StoredScene, shared_scenes, shared_scenes_across};
 pub use validate::{FieldError, validate};
 
 /// The files of a bundle as text, and the media paths it holds.

@@ -57,6 +57,57 @@ pub fn shared_scenes(samples: &[Sample], file: &str) -> Vec<FieldError> {
         .collect()
 }
 
+/// A sample of a stored version, for the split rule across versions: `(version, sample id,
+/// split, scene)`.
+pub type StoredScene = (String, String, Split, String);
+
+/// One error per scene of `samples` that a stored version of the same benchmark has in another
+/// split, naming the stored version and one of its samples there, and the bundle's samples:
+/// the split rule holds for the benchmark, not only for one bundle, so that a new version
+/// cannot put an old version's training household into eval (docs/data.md § The split rule).
+pub fn shared_scenes_across(
+    samples: &[Sample],
+    stored: &[StoredScene],
+    file: &str,
+) -> Vec<FieldError> {
+    let mut stored_by_scene: BTreeMap<&str, BTreeMap<Split, (&str, &str)>> = BTreeMap::new();
+    for (version, id, split, scene) in stored {
+        stored_by_scene
+            .entry(scene.trim())
+            .or_default()
+            .entry(*split)
+            .or_insert((version.as_str(), id.as_str()));
+    }
+    let mut errors = Vec::new();
+    let mut seen: BTreeMap<(&str, Split), ()> = BTreeMap::new();
+    for s in samples.iter().filter(|s| !s.scene.trim().is_empty()) {
+        let scene = s.scene.trim();
+        let Some(there) = stored_by_scene.get(scene) else {
+            continue;
+        };
+        let Some((split, (version, id))) = there.iter().find(|(split, _)| **split != s.split)
+        else {
+            continue;
+        };
+        if seen.insert((scene, s.split), ()).is_some() {
+            continue;
+        }
+        errors.push(FieldError::new(
+            file,
+            0,
+            "scene",
+            format!(
+                "scene `{scene}` of sample `{}` ({}) is in {split} in stored version `{version}` \
+                 (sample `{id}`): the split rule holds across the versions of a benchmark, so \
+                 one scene's samples belong to one split (`import --allow-shared-scenes` \
+                 imports such a bundle all the same)",
+                s.id, s.split
+            ),
+        ));
+    }
+    errors
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,5 +171,40 @@ mod tests {
             sample("c", Split::Eval, "h2"),
         ];
         assert!(shared_scenes(&samples, "samples.jsonl").is_empty());
+    }
+
+    #[test]
+    fn a_scene_in_another_split_of_a_stored_version_is_named() {
+        let stored = vec![
+            (
+                "v1".to_string(),
+                "a1".to_string(),
+                Split::Sft,
+                "kitchen".to_string(),
+            ),
+            (
+                "v1".to_string(),
+                "b1".to_string(),
+                Split::Eval,
+                "garage".to_string(),
+            ),
+        ];
+        let samples = vec![
+            sample("a2", Split::Eval, "kitchen"),
+            sample("a3", Split::Eval, " kitchen "),
+            sample("b2", Split::Eval, "garage"),
+            sample("c1", Split::Sft, "attic"),
+        ];
+        let errors = shared_scenes_across(&samples, &stored, "samples.jsonl");
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        let text = errors[0].to_string();
+        assert!(
+            text.contains("`kitchen`")
+                && text.contains("`a2`")
+                && text.contains("`v1`")
+                && text.contains("`a1`"),
+            "{text}"
+        );
+        assert!(shared_scenes_across(&samples, &[], "samples.jsonl").is_empty());
     }
 }

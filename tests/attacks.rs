@@ -1,0 +1,312 @@
+//! The attack suite (docs/security.md, "What a published figure may tell"): the attacks on the
+//! eval split's answers that were measured against earlier builds, played against a live
+//! server with nothing but the documented API and the default quotas. Each test prints what it
+//! learned per submission and fails when a channel tells more than its documented bound.
+//! Here: the rules that hold for a benchmark across its versions, the split rule (no scene in
+//! two splits, whichever versions its samples are in) and the changed-answers rule (no pair of
+//! eval submissions that differ in fewer than `quotas.eval_min_changed` answers, whichever
+//! versions they were made to).
+
+use chronograph_testkit as common;
+
+use common::{TestServer, command, conformance, read_jsonl, submission_body};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// case-101's bundle as benchmark `cgtest` version `version` in `dir/name`, each sample's
+/// scene made `{split}-{scene}` so that the bundle keeps the split rule, then `edit` applied to
+/// its samples.
+fn bundle(dir: &Path, name: &str, version: &str, edit: impl Fn(&mut Value)) -> PathBuf {
+    let source = conformance("case-101").join("bundle");
+    let copy = dir.join(name);
+    std::fs::create_dir_all(&copy).unwrap();
+    std::fs::copy(source.join("items.jsonl"), copy.join("items.jsonl")).unwrap();
+    let samples: Vec<String> = read_jsonl(&source.join("samples.jsonl"))
+        .into_iter()
+        .map(|mut s| {
+            let scene = format!(
+                "{}-{}",
+                s["split"].as_str().unwrap(),
+                s["scene"].as_str().unwrap()
+            );
+            s["scene"] = json!(scene);
+            edit(&mut s);
+            s.to_string()
+        })
+        .collect();
+    std::fs::write(copy.join("samples.jsonl"), samples.join("\n") + "\n").unwrap();
+    let mut info: Value =
+        serde_json::from_str(&std::fs::read_to_string(source.join("benchmark.json")).unwrap())
+            .unwrap();
+    info["version"] = json!(version);
+    std::fs::write(copy.join("benchmark.json"), info.to_string()).unwrap();
+    copy
+}
+
+#[test]
+fn a_new_version_cannot_put_a_stored_versions_training_household_into_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let v1 = bundle(dir.path(), "v1", "1.0", |_| {});
+    // Version 2.0 moves eval sample s0000 into the household that 1.0 trains on (sft), and
+    // gives 2.0's own sft samples of it another name: the bundle alone keeps the rule.
+    let v2 = bundle(dir.path(), "v2", "2.0", |s| {
+        if s["id"] == "s0000" {
+            s["scene"] = json!("sft-scene-1");
+        } else if s["scene"] == "sft-scene-1" {
+            s["scene"] = json!("sft-scene-1b");
+        }
+    });
+    let import = |path: &Path, allow: bool| {
+        let mut c = command(dir.path());
+        c.arg("import");
+        if allow {
+            c.arg("--allow-shared-scenes");
+        }
+        c.arg(path).output().unwrap()
+    };
+    let first = import(&v1, false);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let refused = import(&v2, false);
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{message}");
+    for named in ["`sft-scene-1`", "`s0000`", "`1.0`", "nothing was imported"] {
+        assert!(message.contains(named), "{named} in: {message}");
+    }
+    let list = command(dir.path())
+        .args(["benchmark", "list"])
+        .output()
+        .unwrap();
+    let listed = String::from_utf8_lossy(&list.stdout);
+    assert!(
+        !listed.contains("2.0"),
+        "the refused version is not stored: {listed}"
+    );
+    println!("cross-version household: refused, 0 eval samples from a training household");
+    // The conformance bundles break the rule on purpose: the flag still imports them.
+    let allowed = import(&v2, true);
+    assert!(
+        allowed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&allowed.stderr)
+    );
+}
+
+#[tokio::test]
+async fn two_versions_of_one_eval_do_not_make_a_differential_pair() {
+    let dir = tempfile::tempdir().unwrap();
+    let v1 = bundle(dir.path(), "v1", "1.0", |_| {});
+    let v2 = bundle(dir.path(), "v2", "2.0", |_| {});
+    let s = TestServer::start(&[v1, v2], 1, |c| c.quotas.eval_min_changed = 20).await;
+    let base = submission_body("case-101", "eval", false, "pair");
+    let (status, _, body) = s
+        .post(
+            "/api/v1/benchmarks/cgtest/submissions?version=1.0",
+            Some(&s.tokens[0]),
+            &base,
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    // The same answers but one (left out: an item answered in one only is a changed answer),
+    // to the other version: the pair would single out that item.
+    let mut one = base.clone();
+    one["predictions"].as_array_mut().unwrap().remove(0);
+    let (status, _, body) = s
+        .post(
+            "/api/v1/benchmarks/cgtest/submissions?version=2.0",
+            Some(&s.tokens[0]),
+            &one,
+        )
+        .await;
+    assert_eq!(status, 422, "{body}");
+    let message = body["error"]["message"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    assert!(
+        message.contains("changes 1 answers") && message.contains("eval_min_changed"),
+        "{body}"
+    );
+    println!("cross-version differential pair: refused, 0 items learned");
+    // Enough changed answers pass, to either version.
+    let mut many = base.clone();
+    many["predictions"].as_array_mut().unwrap().drain(0..25);
+    let (status, _, body) = s
+        .post(
+            "/api/v1/benchmarks/cgtest/submissions?version=2.0",
+            Some(&s.tokens[0]),
+            &many,
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    s.stop().await;
+}
+
+fn in_an_hour() -> String {
+    let t = time::OffsetDateTime::now_utc() + time::Duration::HOUR;
+    t.format(&time::format_description::well_known::Rfc3339)
+        .unwrap()
+}
+
+/// A row's figures without what is keyed by the submission (its intervals).
+fn figures(row: &Value) -> Value {
+    json!({"overall": row["overall"], "tracks": row["tracks"], "cells": row["cells"], "graph": row["graph"]})
+}
+
+/// While a phase over the public part runs, a pair of submissions that differ in every private
+/// item publishes the same figures everywhere a figure about an eval submission is published
+/// (the reply, the submission's view, the board and its filters, every breakdown, `compare`
+/// between the two; the text formats print the board's figures): whatever an attacker combines, the private part tells nothing until the
+/// reveal. The private part is learned here as the attacker cannot, from a first phase's
+/// reveal (the same fraction gives the same private part in every phase).
+#[tokio::test]
+async fn a_running_phase_publishes_nothing_that_depends_on_its_private_part() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 3, |c| {
+        c.admin.token = "admin-token".into();
+    })
+    .await;
+    const B: &str = "/api/v1/benchmarks/cgtest";
+    let admin = Some("admin-token");
+    let full = submission_body("case-101", "eval", true, "probe");
+    let add = |name: &str| json!({"name": name, "closes_at": in_an_hour(), "eval_per_day": 10});
+    let (status, _, body) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases",
+            admin,
+            &add("first"),
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    let (status, _, body) = s
+        .post(&format!("{B}/submissions"), Some(&s.tokens[0]), &full)
+        .await;
+    assert_eq!(status, 201, "{body}");
+    let (status, _, body) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases/first/close",
+            admin,
+            &json!({}),
+        )
+        .await;
+    assert_eq!(status, 200, "{body}");
+    let (_, ranking) = s.get(&format!("{B}/phases/first/final")).await;
+    let private: std::collections::HashSet<String> = ranking["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i.as_str().unwrap().to_string())
+        .collect();
+    assert!(!private.is_empty(), "{ranking}");
+
+    let (status, _, body) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases",
+            admin,
+            &add("second"),
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    let mut pair = full.clone();
+    pair["model"]["name"] = json!("probe-b");
+    pair["predictions"]
+        .as_array_mut()
+        .unwrap()
+        .retain(|p| !private.contains(p["item"].as_str().unwrap()));
+    let left_out = full["predictions"].as_array().unwrap().len()
+        - pair["predictions"].as_array().unwrap().len();
+    let (status, _, a) = s
+        .post(&format!("{B}/submissions"), Some(&s.tokens[1]), &full)
+        .await;
+    assert_eq!(status, 201, "{a}");
+    let (status, _, b) = s
+        .post(&format!("{B}/submissions"), Some(&s.tokens[2]), &pair)
+        .await;
+    assert_eq!(status, 201, "{b}");
+    let (ia, ib) = (
+        a["id"].as_str().unwrap().to_string(),
+        b["id"].as_str().unwrap().to_string(),
+    );
+    let mut compared = 0usize;
+    let mut same = |what: &str, x: &Value, y: &Value| {
+        assert_eq!(x, y, "{what} depends on the private part");
+        compared += 1;
+    };
+    same("the reply", &figures(&a["row"]), &figures(&b["row"]));
+    let (_, va) = s.get(&format!("/api/v1/submissions/{ia}")).await;
+    let (_, vb) = s.get(&format!("/api/v1/submissions/{ib}")).await;
+    same(
+        "the submission view",
+        &figures(&va["row"]),
+        &figures(&vb["row"]),
+    );
+    for filter in [
+        "",
+        "&domain=human",
+        "&domain=robot",
+        "&horizon=short",
+        "&horizon=long",
+        "&horizon=atomic",
+    ] {
+        let (_, board) = s.get(&format!("{B}/leaderboard?split=eval{filter}")).await;
+        let row = |id: &str| {
+            board["rows"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["submission"] == id)
+                .cloned()
+        };
+        match (row(&ia), row(&ib)) {
+            (Some(x), Some(y)) => {
+                same(
+                    &format!("the board{filter}"),
+                    &figures(&x["row"]),
+                    &figures(&y["row"]),
+                );
+                same(&format!("the board's rank{filter}"), &x["rank"], &y["rank"]);
+            }
+            (None, None) => {}
+            other => panic!("one of the pair is on the board{filter}, the other not: {other:?}"),
+        }
+    }
+    for by in ["source", "template", "domain", "horizon", "grounding"] {
+        let (_, breakdown) = s.get(&format!("{B}/breakdown?by={by}")).await;
+        let row = |id: &str| {
+            breakdown["rows"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["submission"] == id)
+                .map(|r| {
+                    let mut r = r.clone();
+                    for k in ["submission", "model", "team", "output"] {
+                        r.as_object_mut().unwrap().remove(k);
+                    }
+                    r
+                })
+        };
+        same(
+            &format!("the breakdown by {by}"),
+            &row(&ia).unwrap_or_default(),
+            &row(&ib).unwrap_or_default(),
+        );
+    }
+    let (status, cmp) = s.get(&format!("{B}/compare?a={ia}&b={ib}")).await;
+    assert_eq!(status, 200, "{cmp}");
+    for (figure, d) in cmp["figures"].as_object().unwrap() {
+        same(
+            &format!("compare's {figure}"),
+            &json!([d["delta"], d["significant"]]),
+            &json!([0.0, false]),
+        );
+    }
+    println!(
+        "running phase, private part: 0 items learned per submission \
+         (a pair differing in {left_out} private items published {compared} identical figures)"
+    );
+    assert!(left_out > 0 && compared >= 10);
+    s.stop().await;
+}
