@@ -1,5 +1,7 @@
 //! Compiles proto/chronograph/v1/*.proto with protox (no system protoc), generates the tonic
-//! services, and writes the encoded descriptor set for server reflection.
+//! services, and writes the encoded descriptor set for server reflection. It also reruns when a
+//! migration is added, so that `sqlx::migrate!` (src/store/mod.rs), which embeds migrations/ at
+//! compile time, sees it: without this an incremental build kept serving the old schema.
 
 use prost::Message;
 use std::path::PathBuf;
@@ -8,6 +10,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let files = ["benchmark", "leaderboard", "submission", "reward"]
         .map(|f| format!("proto/chronograph/v1/{f}.proto"));
     println!("cargo:rerun-if-changed=proto");
+    println!("cargo:rerun-if-changed=migrations");
     for f in &files {
         println!("cargo:rerun-if-changed={f}");
     }

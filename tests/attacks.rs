@@ -310,3 +310,49 @@ async fn a_running_phase_publishes_nothing_that_depends_on_its_private_part() {
     assert!(left_out > 0 && compared >= 10);
     s.stop().await;
 }
+
+/// The board's recomputation latency is no channel: a private eval submission leaves the eval
+/// board's generation (its cache key) where it was, so no public reader pays for, and times,
+/// a recomputation it caused; a public one moves it. Timing itself is not measured in a test
+/// (docs/benchmarks.md): what is asserted is that the cached board is kept.
+#[tokio::test]
+async fn a_private_eval_submission_does_not_make_the_public_board_compute_again() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let pool = common::connect_pool(&s.database).await;
+    let generation = || {
+        sqlx::query_as::<_, (i64,)>("SELECT value FROM board_generations WHERE split = 'eval'")
+            .fetch_optional(&pool)
+    };
+    let (status, board) = s.get("/api/v1/benchmarks/cgtest/leaderboard").await;
+    assert_eq!(status, 200, "{board}");
+    let before = generation().await.unwrap();
+    let private = submission_body("case-101", "eval", false, "private");
+    let (status, _, body) = s
+        .post(
+            "/api/v1/benchmarks/cgtest/submissions",
+            Some(&s.tokens[0]),
+            &private,
+        )
+        .await;
+    assert_eq!(status, 201, "{body}");
+    assert_eq!(
+        generation().await.unwrap(),
+        before,
+        "a private eval submission moved the public board's generation"
+    );
+    // Made public, it is on the board: the generation moves.
+    let id = body["id"].as_str().unwrap();
+    let (status, _) = s
+        .patch(
+            &format!("/api/v1/submissions/{id}"),
+            &s.tokens[0],
+            &json!({"public": true}),
+        )
+        .await;
+    assert_eq!(status, 200);
+    assert_ne!(generation().await.unwrap(), before);
+    println!(
+        "board latency after a private eval submission: the cached board is kept (no recomputation)"
+    );
+    s.stop().await;
+}
