@@ -321,9 +321,77 @@ function renderBoard() {
   }
 }
 
+// The eval split's challenge phase (docs/server.md § Phases): which part of the split the
+// board's figures are over and until when, and after a reveal, the final ranking over the
+// private part. A standing benchmark (no phases) shows nothing here.
+function dateText(t) {
+  const d = new Date(t);
+  return Number.isNaN(d.getTime()) ? t : d.toISOString().slice(0, 16).replace("T", " ") + " UTC";
+}
+
+function phaseWords(p) {
+  const window = p.closes_at ? `${dateText(p.opens_at)} to ${dateText(p.closes_at)}` : `from ${dateText(p.opens_at)}, never closes`;
+  const share = Math.round(p.private_fraction * 100);
+  const parts = [`Phase “${p.name}” (${p.state}, ${window}).`];
+  if (p.state === "open" && p.part === "public") {
+    parts.push(`Every eval figure on this board is over the public part of the split: ${100 - share}% of each Table 1 cell. The private part (${share}%) is scored when the phase closes, over each team's selected final submissions (up to ${p.finals}).`);
+    if (!p.board_shown) parts.push("While it runs the board lists the baselines only; each team sees its own figures under “Your team”.");
+    if (p.ladder_step) parts.push(`Scores are released by the Ladder: only when a team beats its best by more than ${p.ladder_step} points, rounded to that step.`);
+  } else if (p.state === "open") {
+    parts.push("Every eval figure is over the whole split.");
+  } else if (p.state === "upcoming") {
+    parts.push("It takes eval submissions from its opening.");
+  } else if (p.revealed) {
+    parts.push(`It has closed and its private part (${share}% of each cell) is revealed: the final ranking below is over the private part; the board above is over every eval item.`);
+  } else {
+    parts.push("It has closed.");
+  }
+  return parts.join(" ");
+}
+
+async function loadPhase(split) {
+  const section = document.getElementById("phase");
+  const wrap = document.getElementById("final-wrap");
+  section.hidden = true;
+  wrap.hidden = true;
+  if (split !== "eval") return;
+  let phases;
+  try {
+    phases = (await getJSON(`/benchmarks/${encodeURIComponent(state.benchmark)}/phases`)).phases || [];
+  } catch (_) {
+    return;
+  }
+  // The phase that is running; else the last one that has closed; else the next to open.
+  const phase = phases.find((p) => p.state === "open")
+    || [...phases].reverse().find((p) => p.state === "closed")
+    || phases.find((p) => p.state === "upcoming");
+  if (!phase) return;
+  document.getElementById("phase-title").textContent = `Challenge phase: ${phase.name}`;
+  document.getElementById("phase-text").textContent = phaseWords(phase);
+  section.hidden = false;
+  if (!phase.revealed) return;
+  let ranking;
+  try {
+    ranking = await getJSON(`/benchmarks/${encodeURIComponent(state.benchmark)}/phases/${encodeURIComponent(phase.name)}/final`);
+  } catch (_) {
+    return;
+  }
+  const rows = ranking.rows.map((r) => el("tr", { "data-submission": r.submission },
+    el("td", { class: "num", text: r.rank ? String(r.rank) : "†" }),
+    el("td", { class: "model" }, el("a", { href: `#/submission/${encodeURIComponent(r.submission)}`, text: (r.model && r.model.name) || r.submission }),
+      el("br"), el("span", { class: "team", text: r.team })),
+    ...["understanding", "history", "static", "overall"].map((k) => el("td", { class: "num", "data-key": k, text: fmt(figure(r.row, k)) })),
+    el("td", { text: r.baseline ? "baseline" : r.selected ? "selected" : "by default" })));
+  document.getElementById("final-rows").replaceChildren(...rows);
+  document.getElementById("final-caption").textContent =
+    `Final ranking of phase ${phase.name}: each team's best final submission over the private part (${ranking.items.length} eval items)`;
+  wrap.hidden = false;
+}
+
 async function loadBoard() {
   if (!state.benchmark) return;
   status("Loading…");
+  const split = document.getElementById("f-split").value;
   try {
     state.board = await getJSON(`/benchmarks/${encodeURIComponent(state.benchmark)}/leaderboard?${boardQuery()}`);
     renderBoard();
@@ -331,6 +399,7 @@ async function loadBoard() {
     state.board = null;
     status(`The leaderboard could not be loaded: ${e.message}`);
   }
+  await loadPhase(split);
 }
 
 function bar(label, value, ci) {

@@ -877,6 +877,130 @@ async fn the_leaderboard_page_in_a_real_browser() {
     .await;
     assert_eq!(fits, json!(true));
 
+    // A challenge phase (docs/server.md § Phases): while it runs, the eval board says which part
+    // its figures are over and until when; after the close, the final ranking over the private
+    // part, as the API publishes it.
+    c.set_window_size(1400, 900).await.unwrap();
+    let closes = (time::OffsetDateTime::now_utc() + time::Duration::hours(1))
+        .format(&time::format_description::well_known::Rfc3339)
+        .unwrap();
+    let added = common::command(dir.path())
+        .args([
+            "phase",
+            "add",
+            "chronograph-demo",
+            "winter",
+            "--closes",
+            &closes,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        added.status.success(),
+        "{}",
+        String::from_utf8_lossy(&added.stderr)
+    );
+    let out = common::command(dir.path())
+        .args(["team", "create", "lab2"])
+        .output()
+        .unwrap();
+    let token2 = String::from_utf8(out.stdout).unwrap().trim().to_string();
+    let body = json!({
+        "split": "eval", "model": {"name": "Model W", "prompt_style": "graph"}, "coord_mode": "norm01",
+        "public": true, "predictions": demo::baseline_predictions(&bundle, Baseline::Noisy),
+    });
+    let r = http
+        .post(format!(
+            "{base}/api/v1/benchmarks/chronograph-demo/submissions"
+        ))
+        .bearer_auth(&token2)
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    let w_id = r.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    c.goto(&format!("{base}/")).await.unwrap();
+    let banner = wait_until(
+        &c,
+        "const s = document.getElementById('phase'); return s && !s.hidden && getComputedStyle(s).display !== 'none' \
+         && document.querySelectorAll('#models tr').length === 5 \
+         && [document.getElementById('phase-title').textContent, document.getElementById('phase-text').textContent]",
+    )
+    .await;
+    assert_eq!(banner[0], "Challenge phase: winter", "{banner}");
+    let text = banner[1].as_str().unwrap();
+    assert!(
+        text.contains("(open, ")
+            && text.contains(&closes[..10])
+            && text.contains("public part")
+            && text.contains("50%"),
+        "{text}"
+    );
+    let hidden = js(
+        &c,
+        "return getComputedStyle(document.getElementById('final-wrap')).display",
+    )
+    .await;
+    assert_eq!(
+        hidden,
+        json!("none"),
+        "no final ranking while the phase runs"
+    );
+    // The sft board has no phase.
+    js(&c, "const s = document.getElementById('f-split'); s.value = 'sft'; s.dispatchEvent(new Event('change')); return true").await;
+    wait_until(&c, "return document.getElementById('board-caption').textContent.includes('split sft') && document.getElementById('phase').hidden").await;
+
+    let closed = common::command(dir.path())
+        .args(["phase", "close", "chronograph-demo", "winter"])
+        .output()
+        .unwrap();
+    assert!(
+        closed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&closed.stderr)
+    );
+    let ranking: Value = http
+        .get(format!(
+            "{base}/api/v1/benchmarks/chronograph-demo/phases/winter/final"
+        ))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    c.goto(&format!("{base}/")).await.unwrap();
+    let shown = wait_until(
+        &c,
+        "const w = document.getElementById('final-wrap'); if (!w || getComputedStyle(w).display === 'none') return false; \
+         return [...document.querySelectorAll('#final-rows tr')].map(t => [t.dataset.submission, \
+           t.querySelector('td[data-key=overall]').textContent, t.cells[0].textContent])",
+    )
+    .await;
+    let rows = ranking["rows"].as_array().unwrap();
+    assert_eq!(shown.as_array().unwrap().len(), rows.len(), "{shown}");
+    let first = &shown[0];
+    assert_eq!(
+        first[0],
+        json!(w_id),
+        "the team's final heads the ranking: {shown}"
+    );
+    assert_eq!(first[2], "1");
+    let overall = rows[0]["row"]["overall"].as_f64().unwrap();
+    // The page's rounding: half away from zero at one decimal.
+    let shown_overall = (overall * 10.0 + 1e-9).round() / 10.0;
+    assert_eq!(first[1], json!(format!("{shown_overall:.1}")), "{shown}");
+    let text = js(
+        &c,
+        "return document.getElementById('phase-text').textContent",
+    )
+    .await;
+    assert!(text.as_str().unwrap().contains("revealed"), "{text}");
+
     // Nothing the page did was refused or failed: no console error in any view.
     let errors = console_errors(&c).await;
     assert!(errors.is_empty(), "console errors: {errors:#?}");
