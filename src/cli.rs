@@ -1004,6 +1004,34 @@ async fn import(config: &Config, path: &Path, allow_shared_scenes: bool) -> Resu
     if missing > 0 {
         say!("note: {missing} media paths the records name are not in the bundle");
     }
+    let leaks = bundle::outcome_leaks(&bundle);
+    if !leaks.is_empty() {
+        let named: Vec<String> = leaks
+            .iter()
+            .take(3)
+            .map(|l| {
+                format!(
+                    "{} (its next frame {}, listed by {})",
+                    l.item, l.frame, l.shown_by
+                )
+            })
+            .collect();
+        let more = match leaks.len() {
+            n if n > 3 => format!(", and {} more", n - 3),
+            _ => String::new(),
+        };
+        say!(
+            "warning: {} eval planning item{} outcome frame listed by another eval item, \
+             which the server serves: {}{more}; see docs/data.md § Outcome frames",
+            leaks.len(),
+            if leaks.len() == 1 {
+                " has its"
+            } else {
+                "s have their"
+            },
+            named.join(", ")
+        );
+    }
     say!(
         "{} samples, {} items, {} media files",
         bundle.samples.len(),

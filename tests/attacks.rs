@@ -356,3 +356,63 @@ async fn a_private_eval_submission_does_not_make_the_public_board_compute_again(
     );
     s.stop().await;
 }
+
+/// The demo's data channel (docs/data.md § Outcome frames): an eval planning item's next frame
+/// listed by another eval item is served to anyone, so `import` warns, naming both.
+#[test]
+fn import_warns_when_an_eval_item_lists_another_eval_items_outcome_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = ["media/e/0.png", "media/e/1.png", "media/e/2.png"];
+    let samples = read_jsonl(&conformance("case-101").join("bundle/samples.jsonl"));
+    let eval: Vec<String> = samples
+        .iter()
+        .filter(|s| s["split"] == "eval")
+        .map(|s| s["id"].as_str().unwrap().to_string())
+        .collect();
+    let items = read_jsonl(&conformance("case-101").join("bundle/items.jsonl"));
+    // A sample with an eval planning item and another eval item.
+    let (sample, planning, other) = eval
+        .iter()
+        .find_map(|s| {
+            let of: Vec<&Value> = items.iter().filter(|i| i["sample"] == s.as_str()).collect();
+            let planning = of.iter().find(|i| i["setting"] == "history")?;
+            let other = of.iter().find(|i| i["id"] != planning["id"])?;
+            Some((s.clone(), planning["id"].clone(), other["id"].clone()))
+        })
+        .expect("case-101 has an eval sample with a history item and another item");
+    let path = bundle(dir.path(), "leaky", "1.0", |s| {
+        if s["id"] == sample.as_str() {
+            s["media"] = json!({"fps": 4, "frames": frames});
+        }
+    });
+    let edited: Vec<String> = items
+        .into_iter()
+        .map(|mut i| {
+            if i["id"] == planning {
+                i["input"]["frames"] = json!(&frames[..2]);
+            } else if i["id"] == other {
+                i["input"]["frames"] = json!(&frames[..]);
+                i["input"]["image"] = json!("");
+            }
+            i.to_string()
+        })
+        .collect();
+    std::fs::write(path.join("items.jsonl"), edited.join("\n") + "\n").unwrap();
+    let out = command(dir.path())
+        .arg("import")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let expected = format!(
+        "warning: 1 eval planning item has its outcome frame listed by another eval item, which the \
+         server serves: {} (its next frame media/e/2.png, listed by {})",
+        planning.as_str().unwrap(),
+        other.as_str().unwrap()
+    );
+    assert!(stderr.contains(&expected), "{stderr}");
+    println!(
+        "outcome frames: import names the 1 eval planning item whose next frame another eval item lists"
+    );
+}

@@ -2,6 +2,7 @@
 //! and `items.jsonl` from a folder, a `.tar` or a `.tar.gz`, and validating every record
 //! (`validate`). Every error names its file, line and field, and all of them are reported at once.
 
+pub mod leaks;
 pub mod partition;
 pub mod validate;
 
@@ -12,6 +13,7 @@ use std::fs;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+pub use leaks::{OutcomeLeak, outcome_leaks};
 pub use partition::{StoredScene, shared_scenes, shared_scenes_across};
 pub use validate::{FieldError, validate};
 
