@@ -416,3 +416,294 @@ fn import_warns_when_an_eval_item_lists_another_eval_items_outcome_frame() {
         "outcome frames: import names the 1 eval planning item whose next frame another eval item lists"
     );
 }
+
+/// The interval and p-value attack of issue 27, replayed. The attacker answers 5 chosen
+/// multiple-choice items of every cell (guessing `A`) and leaves the rest out, and an all-zero
+/// submission beside it; the exact cell figure says how many of the 5 are right, and each
+/// subset of that many is checked against the published interval of the cell and the
+/// `compare` reply between the two, under the resamples the attacker can compute (the public
+/// seed, over the cell's items in bundle order). Items that every consistent subset agrees on,
+/// beyond what the count alone pins (0 or 5 right), are learned.
+///
+/// On an open split, whose figures use the configured seed on purpose (its answers are
+/// public), the attack works: that shows the solver is the real one. On eval, whose
+/// resamples are keyed by the deployment's secret and published at one decimal, with the
+/// mark and no p-value, it must learn no more than the documented bound: one item per cell
+/// per submission.
+#[tokio::test]
+async fn the_interval_and_p_value_attack_learns_nothing_beyond_the_cells_on_eval() {
+    use chronograph::metrics::bootstrap::Bootstrap;
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let splits: std::collections::HashMap<String, String> =
+        read_jsonl(&conformance("case-101").join("bundle/samples.jsonl"))
+            .into_iter()
+            .map(|s| {
+                (
+                    s["id"].as_str().unwrap().to_string(),
+                    s["split"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect();
+    let items = read_jsonl(&conformance("case-101").join("bundle/items.jsonl"));
+    let model = Bootstrap::default();
+    let mut report = Vec::new();
+    for split in ["sft", "eval"] {
+        // Each multiple-choice cell's items in bundle order (the server's item order).
+        let mut cells: std::collections::BTreeMap<String, Vec<(String, String)>> =
+            Default::default();
+        for i in items
+            .iter()
+            .filter(|i| splits[i["sample"].as_str().unwrap()] == split)
+        {
+            if i["category"] == "grounding" {
+                continue;
+            }
+            let key = format!(
+                "{}.{}",
+                i["setting"].as_str().unwrap(),
+                i["category"].as_str().unwrap()
+            );
+            cells.entry(key).or_default().push((
+                i["id"].as_str().unwrap().to_string(),
+                i["answer"].as_str().unwrap_or("").to_string(),
+            ));
+        }
+        let probes: Vec<Value> = cells
+            .values()
+            .flat_map(|c| c.iter().take(5))
+            .map(|(id, _)| json!({"item": id, "answer": "A"}))
+            .collect();
+        let zero_item = cells.values().next().unwrap()[0].0.clone();
+        let body = |name: &str, predictions: Vec<Value>| json!({"split": split, "model": {"name": name}, "coord_mode": "norm01", "public": true, "predictions": predictions});
+        let (status, _, p) = s
+            .post(
+                "/api/v1/benchmarks/cgtest/submissions",
+                Some(&s.tokens[0]),
+                &body("probe", probes),
+            )
+            .await;
+        assert_eq!(status, 201, "{p}");
+        let zero = vec![json!({"item": zero_item, "output": "I cannot tell."})];
+        let (status, _, z) = s
+            .post(
+                "/api/v1/benchmarks/cgtest/submissions",
+                Some(&s.tokens[0]),
+                &body("zero", zero),
+            )
+            .await;
+        assert_eq!(status, 201, "{z}");
+        let (pid, zid) = (p["id"].as_str().unwrap(), z["id"].as_str().unwrap());
+        let (_, board) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/leaderboard?split={split}"
+            ))
+            .await;
+        let row = board["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["submission"] == pid)
+            .unwrap()
+            .clone();
+        let (status, cmp) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/compare?a={pid}&b={zid}"
+            ))
+            .await;
+        assert_eq!(status, 200, "{cmp}");
+        let (mut learned, mut wrong, mut cells_probed) = (0usize, 0usize, 0usize);
+        for (key, cell) in &cells {
+            let n = cell.len();
+            let chosen = n.min(5);
+            let Some(figure) = row["row"]["cells"][key].as_f64() else {
+                continue;
+            };
+            cells_probed += 1;
+            let k = (figure * n as f64 / 100.0).round() as usize;
+            let truth: Vec<bool> = cell.iter().take(chosen).map(|(_, a)| a == "A").collect();
+            assert_eq!(
+                truth.iter().filter(|t| **t).count(),
+                k,
+                "{key}: the cell's figure counts the right guesses"
+            );
+            let published_ci = row["ci"][key]
+                .as_array()
+                .map(|b| [b[0].as_f64().unwrap(), b[1].as_f64().unwrap()]);
+            let delta = &cmp["figures"][key];
+            let mut consistent: Vec<Vec<bool>> = Vec::new();
+            for mask in 0u32..(1 << chosen) {
+                if mask.count_ones() as usize != k {
+                    continue;
+                }
+                let right: Vec<bool> = (0..chosen).map(|b| mask & (1 << b) != 0).collect();
+                let mut values = vec![0.0; n];
+                for (b, r) in right.iter().enumerate() {
+                    if *r {
+                        values[b] = 1.0;
+                    }
+                }
+                let ci = model.interval(&values).unwrap();
+                let ci_ok = match (split, published_ci) {
+                    ("eval", Some([lo, hi])) => {
+                        ((ci[0] * 10.0).round() / 10.0 - lo).abs() < 1e-9
+                            && ((ci[1] * 10.0).round() / 10.0 - hi).abs() < 1e-9
+                    }
+                    (_, Some([lo, hi])) => (ci[0] - lo).abs() < 1e-9 && (ci[1] - hi).abs() < 1e-9,
+                    (_, None) => true,
+                };
+                let p = model.paired_p_value(&values, &vec![0.0; n]).unwrap();
+                let p_ok = match delta["p_value"].as_f64() {
+                    Some(published) => (p - published).abs() < 1e-12,
+                    None => delta["significant"]
+                        .as_bool()
+                        .is_none_or(|m| m == (p < 0.05)),
+                };
+                if ci_ok && p_ok {
+                    consistent.push(right);
+                }
+            }
+            if consistent.is_empty() || k == 0 || k == chosen {
+                continue; // the model failed, or the count alone pins every item
+            }
+            for b in 0..chosen {
+                if consistent.iter().all(|c| c[b] == consistent[0][b]) {
+                    if consistent[0][b] == truth[b] {
+                        learned += 1;
+                    } else {
+                        wrong += 1;
+                    }
+                }
+            }
+        }
+        println!(
+            "interval and p-value attack on {split}: {learned} items learned beyond the cells ({wrong} wrong) \
+             over {cells_probed} probed cells, by one submission"
+        );
+        report.push((split, learned, wrong, cells_probed));
+    }
+    let (_, sft_learned, _, _) = report[0];
+    let (_, eval_learned, _, eval_cells) = report[1];
+    assert!(
+        sft_learned > 0,
+        "the solver pins items where the resamples are public: {report:?}"
+    );
+    assert!(
+        eval_learned <= eval_cells,
+        "eval: {eval_learned} items beyond the cells, above the bound of one per cell ({eval_cells}): {report:?}"
+    );
+    s.stop().await;
+}
+
+/// The ETag ordering attack: the media validators of tower-http's file server (size and the
+/// file's mtime in nanoseconds) sorted an eval split's frames back into the order the import
+/// copied them, which is bundle order. Six eval items list one frame each, written in a known
+/// order; the attacker fetches every frame as a client may and tries each reply header as a
+/// sort key. None may give the order back.
+#[tokio::test]
+async fn media_headers_do_not_sort_eval_frames_into_bundle_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = bundle(dir.path(), "frames", "1.0", |_| {});
+    let splits: std::collections::HashMap<String, String> = read_jsonl(&path.join("samples.jsonl"))
+        .into_iter()
+        .map(|s| {
+            (
+                s["id"].as_str().unwrap().to_string(),
+                s["split"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    let mut chosen = Vec::new();
+    let edited: Vec<String> = read_jsonl(&path.join("items.jsonl"))
+        .into_iter()
+        .map(|mut i| {
+            if chosen.len() < 6 && splits[i["sample"].as_str().unwrap()] == "eval" {
+                let frame = format!("media/f{}.png", chosen.len());
+                if i["setting"] == "static" {
+                    i["input"]["image"] = json!(frame);
+                } else {
+                    i["input"]["frames"] = json!([frame]);
+                }
+                chosen.push(i["id"].as_str().unwrap().to_string());
+            }
+            i.to_string()
+        })
+        .collect();
+    std::fs::write(path.join("items.jsonl"), edited.join("\n") + "\n").unwrap();
+    std::fs::create_dir_all(path.join("media")).unwrap();
+    for k in 0..6u64 {
+        // Same size, different bytes, written in order.
+        let mut x = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let bytes: Vec<u8> = (0..4096)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x as u8
+            })
+            .collect();
+        std::fs::write(path.join(format!("media/f{k}.png")), bytes).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let s = TestServer::start(&[path], 0, |_| {}).await;
+    let mut replies: Vec<reqwest::header::HeaderMap> = Vec::new();
+    for id in &chosen {
+        let (status, item) = s
+            .get(&format!("/api/v1/benchmarks/cgtest/items/{id}"))
+            .await;
+        assert_eq!(status, 200, "{item}");
+        let name = item["input"]["image"]
+            .as_str()
+            .filter(|n| !n.is_empty())
+            .or_else(|| item["input"]["frames"][0].as_str())
+            .unwrap()
+            .to_string();
+        assert!(
+            !name.contains("media/") && name.len() == 36,
+            "an eval item lists its frame by a content name: {name}"
+        );
+        let r = s
+            .client
+            .get(s.url(&format!("/api/v1/media/cgtest/{name}")))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        replies.push(r.headers().clone());
+    }
+    let mut keys: Vec<String> = replies
+        .iter()
+        .flat_map(|h| h.keys().map(|k| k.to_string()))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    let mut sorting = Vec::new();
+    for key in &keys {
+        let values: Vec<String> = replies
+            .iter()
+            .map(|h| {
+                h.get(key.as_str())
+                    .and_then(|v| v.to_str().ok())
+                    .unwrap_or("")
+                    .to_string()
+            })
+            .collect();
+        if values.iter().all(|v| *v == values[0]) {
+            continue;
+        }
+        let mut order: Vec<usize> = (0..values.len()).collect();
+        order.sort_by(|a, b| values[*a].cmp(&values[*b]));
+        let forward: Vec<usize> = (0..values.len()).collect();
+        let backward: Vec<usize> = forward.iter().rev().copied().collect();
+        if order == forward || order == backward {
+            sorting.push(key.clone());
+        }
+    }
+    println!(
+        "ETag ordering: headers that sort 6 eval frames into bundle order: {} of {} ({:?})",
+        sorting.len(),
+        keys.len(),
+        sorting
+    );
+    assert!(sorting.is_empty(), "{sorting:?} give the bundle order back");
+    s.stop().await;
+}
