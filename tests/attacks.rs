@@ -100,7 +100,11 @@ async fn two_versions_of_one_eval_do_not_make_a_differential_pair() {
     let dir = tempfile::tempdir().unwrap();
     let v1 = bundle(dir.path(), "v1", "1.0", |_| {});
     let v2 = bundle(dir.path(), "v2", "2.0", |_| {});
-    let s = TestServer::start(&[v1, v2], 1, |c| c.quotas.eval_min_changed = 20).await;
+    let s = TestServer::start(&[v1, v2], 1, |c| {
+        c.quotas.eval_min_changed = 20;
+        c.admin.token = "admin-token".into();
+    })
+    .await;
     let base = submission_body("case-101", "eval", false, "pair");
     let (status, _, body) = s
         .post(
@@ -131,6 +135,41 @@ async fn two_versions_of_one_eval_do_not_make_a_differential_pair() {
         "{body}"
     );
     println!("cross-version differential pair: refused, 0 items learned");
+    // While a phase over the public part of 1.0 runs, 2.0 (which would score its private part
+    // exactly) takes no eval submission.
+    let spec = json!({"name": "live", "closes_at": in_an_hour()});
+    let (status, _, phase) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases?version=1.0",
+            Some("admin-token"),
+            &spec,
+        )
+        .await;
+    assert_eq!(status, 201, "{phase}");
+    let mut other = base.clone();
+    other["predictions"].as_array_mut().unwrap().drain(0..30);
+    let (status, _, refused) = s
+        .post(
+            "/api/v1/benchmarks/cgtest/submissions?version=2.0",
+            Some(&s.tokens[0]),
+            &other,
+        )
+        .await;
+    assert_eq!(status, 403, "{refused}");
+    let message = refused["error"]["message"].as_str().unwrap_or_default();
+    assert!(
+        message.contains("phase `live`") && message.contains("version `1.0`"),
+        "{message}"
+    );
+    let (status, _, closed) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases/live/close?version=1.0",
+            Some("admin-token"),
+            &json!({}),
+        )
+        .await;
+    assert_eq!(status, 200, "{closed}");
+    println!("another version during a running phase: refused, 0 private items learned");
     // Enough changed answers pass, to either version.
     let mut many = base.clone();
     many["predictions"].as_array_mut().unwrap().drain(0..25);
@@ -149,6 +188,74 @@ fn in_an_hour() -> String {
     let t = time::OffsetDateTime::now_utc() + time::Duration::HOUR;
     t.format(&time::format_description::well_known::Rfc3339)
         .unwrap()
+}
+
+/// The private part of phase `phase` of cgtest version `version`, computed as the server does
+/// from the deployment's secret in the database (docs/server.md § Phases): within each Table 1
+/// cell of the eval split, the items ordered by SHA-256 of the secret, the benchmark, the
+/// version and phase, and the item id; the first round(f × n) private (at least one in each
+/// part of a cell of two or more).
+async fn private_part_of(
+    s: &TestServer,
+    version: &str,
+    phase: &str,
+    fraction: f64,
+) -> std::collections::HashSet<String> {
+    use sha2::Digest as _;
+    let pool = common::connect_pool(&s.database).await;
+    let (secret,): (String,) =
+        sqlx::query_as("SELECT value FROM deployment_secrets WHERE name = 'eval_bootstrap'")
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+    let splits: std::collections::HashMap<String, String> =
+        read_jsonl(&conformance("case-101").join("bundle/samples.jsonl"))
+            .into_iter()
+            .map(|s| {
+                (
+                    s["id"].as_str().unwrap().to_string(),
+                    s["split"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect();
+    let mut cells: std::collections::BTreeMap<String, Vec<(Vec<u8>, String)>> = Default::default();
+    for i in read_jsonl(&conformance("case-101").join("bundle/items.jsonl")) {
+        if splits[i["sample"].as_str().unwrap()] != "eval" {
+            continue;
+        }
+        let id = i["id"].as_str().unwrap().to_string();
+        let mut h = sha2::Sha256::new();
+        for part in [
+            b"chronograph private part".as_slice(),
+            secret.as_bytes(),
+            b"cgtest",
+            version.as_bytes(),
+            phase.as_bytes(),
+        ] {
+            h.update(part);
+            h.update(b"\0");
+        }
+        h.update(id.as_bytes());
+        let cell = format!(
+            "{}.{}",
+            i["setting"].as_str().unwrap(),
+            i["category"].as_str().unwrap()
+        );
+        cells
+            .entry(cell)
+            .or_default()
+            .push((h.finalize().to_vec(), id));
+    }
+    let mut private = std::collections::HashSet::new();
+    for items in cells.values_mut() {
+        items.sort();
+        let n = match items.len() {
+            0 | 1 => (fraction * items.len() as f64).round() as usize,
+            len => ((fraction * len as f64).round() as usize).clamp(1, len - 1),
+        };
+        private.extend(items.iter().take(n).map(|(_, id)| id.clone()));
+    }
+    private
 }
 
 /// A row's figures without what is keyed by the submission (its intervals).
@@ -176,39 +283,18 @@ async fn a_running_phase_publishes_nothing_that_depends_on_its_private_part() {
         .post(
             "/api/v1/admin/benchmarks/cgtest/phases",
             admin,
-            &add("first"),
-        )
-        .await;
-    assert_eq!(status, 201, "{body}");
-    let (status, _, body) = s
-        .post(&format!("{B}/submissions"), Some(&s.tokens[0]), &full)
-        .await;
-    assert_eq!(status, 201, "{body}");
-    let (status, _, body) = s
-        .post(
-            "/api/v1/admin/benchmarks/cgtest/phases/first/close",
-            admin,
-            &json!({}),
-        )
-        .await;
-    assert_eq!(status, 200, "{body}");
-    let (_, ranking) = s.get(&format!("{B}/phases/first/final")).await;
-    let private: std::collections::HashSet<String> = ranking["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|i| i.as_str().unwrap().to_string())
-        .collect();
-    assert!(!private.is_empty(), "{ranking}");
-
-    let (status, _, body) = s
-        .post(
-            "/api/v1/admin/benchmarks/cgtest/phases",
-            admin,
             &add("second"),
         )
         .await;
     assert_eq!(status, 201, "{body}");
+    // The pair needs the private part, which no team can compute: the test reads the
+    // deployment's secret from the database and computes it as docs/server.md § Phases says,
+    // and the reveal below checks that it was the part.
+    let (status, _, body) = s
+        .post(&format!("{B}/submissions"), Some(&s.tokens[0]), &full)
+        .await;
+    assert_eq!(status, 201, "{body}");
+    let private = private_part_of(&s, "1.0", "second", 0.5).await;
     let mut pair = full.clone();
     pair["model"]["name"] = json!("probe-b");
     pair["predictions"]
@@ -303,6 +389,26 @@ async fn a_running_phase_publishes_nothing_that_depends_on_its_private_part() {
             &json!([0.0, false]),
         );
     }
+    // The reveal: the part the pair was built on was the private part.
+    let (status, _, body) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases/second/close",
+            admin,
+            &json!({}),
+        )
+        .await;
+    assert_eq!(status, 200, "{body}");
+    let (_, ranking) = s.get(&format!("{B}/phases/second/final")).await;
+    let revealed: std::collections::HashSet<String> = ranking["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        revealed, private,
+        "the test computed the phase's private part"
+    );
     println!(
         "running phase, private part: 0 items learned per submission \
          (a pair differing in {left_out} private items published {compared} identical figures)"

@@ -452,6 +452,14 @@ async fn a_hidden_board_lists_no_team_and_a_phase_to_come_takes_nothing_yet() {
             .all(|r| r["baseline"] == true),
         "{board}"
     );
+    // Nor by its id, to anyone but the team (as a private submission answers).
+    let mine_id = mine["id"].as_str().unwrap();
+    let (status, other) = s.get(&format!("/api/v1/submissions/{mine_id}")).await;
+    assert_eq!(status, 404, "{other}");
+    let (status, own) = s
+        .get_as(&format!("/api/v1/submissions/{mine_id}"), &s.tokens[0])
+        .await;
+    assert_eq!(status, 200, "{own}");
     // Overlapping windows are refused; a phase to come refuses submissions until it opens.
     let (status, _, overlap) = s
         .post(
@@ -498,5 +506,49 @@ async fn a_hidden_board_lists_no_team_and_a_phase_to_come_takes_nothing_yet() {
         .await;
     assert_eq!(status, 422, "{bad}");
     assert!(bad.to_string().contains("closes_at"), "{bad}");
+    // A phase to come cannot be closed (its reveal would publish its private part at once):
+    // it is removed instead; windows in the past, phases that take nothing, degenerate parts
+    // and names that are no path segment are refused, each naming its field.
+    let (status, _, early) = s
+        .post(
+            "/api/v1/admin/benchmarks/cgtest/phases/final/close",
+            Some("admin-token"),
+            &json!({}),
+        )
+        .await;
+    assert_eq!(status, 409, "{early}");
+    let past = "2020-01-02T00:00:00Z";
+    for (spec, field) in [
+        (
+            json!({"name": "old", "opens_at": "2020-01-01T00:00:00Z", "closes_at": past}),
+            "closes_at",
+        ),
+        (
+            json!({"name": "none", "opens_at": end, "closes_at": "2099-01-01T00:00:00Z", "eval_per_day": 0}),
+            "eval_per_day",
+        ),
+        (
+            json!({"name": "thin", "opens_at": end, "closes_at": "2099-01-01T00:00:00Z", "private_fraction": 1e-300}),
+            "private_fraction",
+        ),
+        (
+            json!({"name": "a/b", "opens_at": end, "closes_at": "2099-01-01T00:00:00Z"}),
+            "name",
+        ),
+        (
+            json!({"name": "..", "opens_at": end, "closes_at": "2099-01-01T00:00:00Z"}),
+            "name",
+        ),
+    ] {
+        let (status, _, refused) = s
+            .post(
+                "/api/v1/admin/benchmarks/cgtest/phases",
+                Some("admin-token"),
+                &spec,
+            )
+            .await;
+        assert_eq!(status, 422, "{spec}: {refused}");
+        assert_eq!(refused["error"]["details"][0]["field"], field, "{refused}");
+    }
     s.stop().await;
 }

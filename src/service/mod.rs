@@ -87,8 +87,8 @@ struct Inner {
     sealed: tokio::sync::OnceCell<std::collections::HashSet<String>>,
     /// The key of the eval split's bootstrap resamples (`leaderboards::eval_bootstrap`).
     eval_secret: tokio::sync::OnceCell<String>,
-    /// The private part of each version's eval items, by version and fraction (`phases`).
-    private_parts: Mutex<HashMap<(i64, u64), phases::PrivateMask>>,
+    /// The private part of each phase's eval items, by version and phase (`phases`).
+    private_parts: Mutex<HashMap<(i64, i64), phases::PrivateMask>>,
 }
 
 /// A benchmark version and its item counts.

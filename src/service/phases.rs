@@ -204,14 +204,16 @@ fn state_at(p: &Phase, now: &str) -> PhaseState {
     }
 }
 
-/// The private part of a version's eval items, by position: within each Table 1 cell, the
-/// items ordered by a keyed hash of the benchmark id and the item id, the first
-/// `round(fraction × n)` private. The same item id falls the same way in every version whose
-/// cell holds the same items, and no team can compute it without the deployment's key.
+/// The private part of a phase's eval items, by position: within each Table 1 cell, the items
+/// ordered by a keyed hash of the benchmark id, the phase (its version and name) and the item
+/// id, the first `round(fraction × n)` private, and at least one item in each part of a cell
+/// of two or more. No team can compute it without the deployment's key, and each phase has its
+/// own: a closed phase's published list says nothing of another phase's part.
 pub(super) fn private_part(
     set: &ScoringSet,
     secret: &str,
     benchmark: &str,
+    phase: &str,
     fraction: f64,
 ) -> Vec<bool> {
     use sha2::Digest as _;
@@ -226,6 +228,8 @@ pub(super) fn private_part(
         h.update(b"\0");
         h.update(benchmark.as_bytes());
         h.update(b"\0");
+        h.update(phase.as_bytes());
+        h.update(b"\0");
         h.update(item.id.as_bytes());
         by_cell
             .entry(item.cell)
@@ -235,7 +239,10 @@ pub(super) fn private_part(
     let mut private = vec![false; set.items.len()];
     for items in by_cell.values_mut() {
         items.sort_unstable();
-        let n = (fraction * items.len() as f64).round() as usize;
+        let n = match items.len() {
+            0 | 1 => (fraction * items.len() as f64).round() as usize,
+            len => ((fraction * len as f64).round() as usize).clamp(1, len - 1),
+        };
         for (_, pos) in items.iter().take(n) {
             private[*pos] = true;
         }
@@ -316,8 +323,19 @@ impl Service {
     pub async fn add_phase(&self, benchmark: &BenchmarkRef, spec: PhaseSpec) -> Result<PhaseView> {
         self.writable()?;
         let version = self.resolve(benchmark).await?;
-        if let Some(problem) = ModelInfo::name_problem(&spec.name) {
-            return Err(bad("name", problem));
+        // A phase's name is a path segment of its routes (`…/phases/{name}/final`).
+        let name_ok = (1..=64).contains(&spec.name.len())
+            && spec
+                .name
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
+            && spec.name != "."
+            && spec.name != "..";
+        if !name_ok {
+            return Err(bad(
+                "name",
+                "must be 1 to 64 of A-Z, a-z, 0-9, `.`, `_` and `-` (it is part of URLs), not `.` or `..`",
+            ));
         }
         let opens = match &spec.opens_at {
             Some(t) => parse_time("opens_at", t)?,
@@ -333,7 +351,32 @@ impl Service {
             closes.map(crate::store::timestamp),
         );
         if closes_at.as_deref().is_some_and(|c| c <= opens_at.as_str()) {
-            return Err(bad("closes_at", "must be after opens_at"));
+            return Err(bad(
+                "closes_at",
+                "must be at least a second after opens_at (phase times are kept to the second)",
+            ));
+        }
+        // A window that has closed already would take no submission, and its reveal would
+        // publish its private part at once.
+        if closes_at
+            .as_deref()
+            .is_some_and(|c| c <= crate::store::now().as_str())
+        {
+            return Err(bad(
+                "closes_at",
+                "is in the past: a phase that has closed takes no submission",
+            ));
+        }
+        for (field, value) in [
+            ("eval_per_day", spec.eval_per_day),
+            ("eval_total", spec.eval_total),
+        ] {
+            if value == Some(0) {
+                return Err(bad(
+                    field,
+                    "must be at least 1 (a phase that takes no submission is none)",
+                ));
+            }
         }
         let part = spec.part.unwrap_or(if closes.is_some() {
             Part::Public
@@ -347,8 +390,11 @@ impl Service {
             ));
         }
         let private_fraction = spec.private_fraction.unwrap_or(DEFAULT_PRIVATE_FRACTION);
-        if !(private_fraction > 0.0 && private_fraction < 1.0) {
-            return Err(bad("private_fraction", "must be above 0 and below 1"));
+        if !(0.05..=0.95).contains(&private_fraction) {
+            return Err(bad(
+                "private_fraction",
+                "must be from 0.05 to 0.95 (each part of a cell holds at least one item)",
+            ));
         }
         if let Some(step) = spec.ladder_step
             && !(step.is_finite() && step > 0.0 && step <= 100.0)
@@ -431,12 +477,15 @@ impl Service {
                         phase.closes_at.as_deref().unwrap_or_default()
                     )));
                 }
-                // An upcoming phase closed now never opens: it closes as it opens.
-                let closes = if now < phase.opens_at {
-                    phase.opens_at.clone()
-                } else {
-                    now.clone()
-                };
+                if now < phase.opens_at {
+                    return Err(Error::Conflict(format!(
+                        "phase `{name}` has not opened (it opens at {}): remove it instead \
+                         (`chronograph phase remove`), since closing it would publish its \
+                         private part",
+                        phase.opens_at
+                    )));
+                }
+                let closes = now.clone();
                 tx.set_phase_closes(phase.pk, Some(&closes)).await?;
                 let closed = Phase {
                     closes_at: Some(closes),
@@ -468,7 +517,7 @@ impl Service {
         };
         let private = match phase.part {
             Part::All => None,
-            Part::Public => Some(self.private_mask(version, phase.private_fraction).await?),
+            Part::Public => Some(self.private_mask(version, &phase).await?),
         };
         Ok(EvalView {
             phase: Some(phase),
@@ -477,12 +526,10 @@ impl Service {
     }
 
     /// `private_part` of a version, kept once built.
-    async fn private_mask(
-        &self,
-        version: &BenchmarkVersion,
-        fraction: f64,
-    ) -> Result<Arc<Vec<bool>>> {
-        let key = (version.pk, fraction.to_bits());
+    async fn private_mask(&self, version: &BenchmarkVersion, phase: &Phase) -> Result<PrivateMask> {
+        let key = (version.pk, phase.pk);
+        let fraction = phase.private_fraction;
+        let phase_key = format!("{}\0{}", version.version, phase.name);
         if let Some(mask) = self.inner.private_parts.lock().await.get(&key) {
             return Ok(mask.clone());
         }
@@ -497,7 +544,9 @@ impl Service {
         let set = self.scoring_set(version).await?;
         let benchmark = version.benchmark.clone();
         let mask = tokio::task::spawn_blocking(move || {
-            Arc::new(private_part(&set, &secret, &benchmark, fraction))
+            Arc::new(private_part(
+                &set, &secret, &benchmark, &phase_key, fraction,
+            ))
         })
         .await
         .map_err(Error::internal)?;
@@ -516,11 +565,37 @@ impl Service {
         &self,
         version: &BenchmarkVersion,
     ) -> Result<Option<Phase>> {
+        let now = crate::store::now();
+        // While a phase over the public part of one version runs, no other version of the
+        // benchmark takes eval submissions: it would score the phase's private part exactly.
+        for other in self.inner.store.versions().await? {
+            if other.benchmark != version.benchmark || other.pk == version.pk {
+                continue;
+            }
+            if let Some(p) = self
+                .inner
+                .store
+                .phases(other.pk)
+                .await?
+                .into_iter()
+                .find(|p| p.part == Part::Public && state_at(p, &now) == PhaseState::Open)
+            {
+                return Err(Error::Forbidden(format!(
+                    "phase `{}` of `{}` version `{}` runs until {}: until it closes, `{}` takes \
+                     eval submissions in that version only, since another version would score \
+                     its private part",
+                    p.name,
+                    other.benchmark,
+                    other.version,
+                    p.closes_at.as_deref().unwrap_or("never"),
+                    version.benchmark
+                )));
+            }
+        }
         let phases = self.inner.store.phases(version.pk).await?;
         if phases.is_empty() {
             return Ok(None);
         }
-        let now = crate::store::now();
         if let Some(open) = phases
             .iter()
             .find(|p| state_at(p, &now) == PhaseState::Open)
@@ -650,7 +725,7 @@ impl Service {
         }
         let set = self.scoring_set(&version).await?;
         let private = match phase.part {
-            Part::Public => Some(self.private_mask(&version, phase.private_fraction).await?),
+            Part::Public => Some(self.private_mask(&version, phase).await?),
             Part::All => None,
         };
         let in_final = |pos: usize| match &private {
@@ -780,7 +855,7 @@ impl Service {
             .ok_or_else(|| Error::internal("a submission's phase is not stored"))?;
         let now = crate::store::now();
         if state_at(&phase, &now) != PhaseState::Open {
-            return Err(refuse(format!(
+            return Err(Error::Forbidden(format!(
                 "phase `{}` closed at {}: final submissions are chosen before the deadline",
                 phase.name,
                 phase.closes_at.as_deref().unwrap_or_default()

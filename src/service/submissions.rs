@@ -88,6 +88,15 @@ impl Service {
             return Err(Error::NotFound(format!("no submission `{id}`")));
         }
         let owner = owns(&record, caller);
+        // While a phase whose board is hidden runs, a team's eval submission is its own: to
+        // anyone else it is as a private one (found by a probe: the id alone showed the row).
+        if !owner && !record.baseline && record.split == Split::Eval && record.phase_pk.is_some() {
+            let version = self.inner.store.version_by_pk(record.version_pk).await?;
+            let view = self.eval_view(&version).await?;
+            if view.board_hidden() && view.phase.as_ref().map(|p| p.pk) == record.phase_pk {
+                return Err(Error::NotFound(format!("no submission `{id}`")));
+            }
+        }
         let items = if owner && record.split != Split::Eval {
             Some(self.item_records(&record).await?.0)
         } else {
