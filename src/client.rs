@@ -420,16 +420,19 @@ async fn only_benchmark(client: &HttpClient, server: &str) -> Result<String, Fai
     }
     let listed: Listed = serde_json::from_str(&text)
         .map_err(|e| Failure::Failed(format!("{url} did not answer a benchmark list: {e}")))?;
-    match listed.benchmarks.as_slice() {
-        [one] => Ok(one.id.clone()),
+    // The list has a line per version: one benchmark id of several versions is one benchmark,
+    // served its current version when no version is named (a probe was told "2 benchmarks
+    // (chronograph-demo, chronograph-demo)").
+    let mut ids: Vec<&str> = listed.benchmarks.iter().map(|b| b.id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    match ids.as_slice() {
+        [one] => Ok((*one).to_string()),
         [] => Err(Failure::Failed(format!("{server} serves no benchmark yet"))),
         many => Err(Failure::Failed(format!(
             "{server} serves {} benchmarks ({}): name one with --benchmark",
             many.len(),
-            many.iter()
-                .map(|b| b.id.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
+            many.join(", ")
         ))),
     }
 }

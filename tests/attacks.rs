@@ -95,7 +95,8 @@ fn a_new_version_cannot_put_a_stored_versions_training_household_into_eval() {
     );
 }
 
-#[tokio::test]
+// Multi-threaded: the command line below blocks its thread while the server answers it.
+#[tokio::test(flavor = "multi_thread")]
 async fn two_versions_of_one_eval_do_not_make_a_differential_pair() {
     let dir = tempfile::tempdir().unwrap();
     let v1 = bundle(dir.path(), "v1", "1.0", |_| {});
@@ -170,6 +171,30 @@ async fn two_versions_of_one_eval_do_not_make_a_differential_pair() {
         .await;
     assert_eq!(status, 200, "{closed}");
     println!("another version during a running phase: refused, 0 private items learned");
+    // `chronograph submit` with no --benchmark takes one benchmark of two versions for one.
+    let sft = common::conformance("case-101").join("predictions-sft.jsonl");
+    let out = std::process::Command::new(common::binary())
+        .current_dir(dir.path())
+        .args([
+            "submit",
+            "--server",
+            &s.base,
+            "--split",
+            "sft",
+            "--model",
+            "m",
+            "--dry-run",
+        ])
+        .arg(&sft)
+        .env("CHRONOGRAPH_TOKEN", &s.tokens[0])
+        .env_remove("CHRONOGRAPH_SERVER")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // Enough changed answers pass, to either version.
     let mut many = base.clone();
     many["predictions"].as_array_mut().unwrap().drain(0..25);
