@@ -210,51 +210,55 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
     s.stop().await;
 
     // Under a minimum that case-101's eval cells straddle (8), some figures are shown and some
-    // withheld: none shown is over fewer items, and none withheld comes back by difference.
+    // withheld, by one plan for every facet (`breakdown::plan`): a facet's cell is shown for
+    // every group or for none, never over fewer items unless it is the whole cell, and what is
+    // withheld never comes back by difference (the core's tests check the joint refinement).
     const MIN: u64 = 8;
     let s = with_a_baseline_eval_submission(MIN).await;
-    let (mut shown_cells, mut mixed_cells) = (0, 0);
+    let (_, board) = s.get(&format!("{B}/leaderboard?split=eval")).await;
+    let whole = &board["rows"][0]["row"]["counts"];
+    let (mut shown_cells, mut withheld_cells) = (0, 0);
     for by in ["source", "template", "domain", "horizon"] {
         let (_, b) = s.get(&format!("{B}/breakdown?split=eval&by={by}")).await;
         for (name, group) in b["rows"][0]["groups"].as_object().unwrap() {
             for (cell, counts) in group["counts"].as_object().unwrap() {
                 let items = counts["items"].as_u64().unwrap();
-                assert!(items >= MIN, "{by} {name} {cell}: {items} items shown");
-                shown_cells += 1;
+                assert!(
+                    items >= MIN || Some(items) == whole[cell]["items"].as_u64(),
+                    "{by} {name} {cell}: {items} items shown"
+                );
             }
             assert!(
                 group["cells"].as_object().unwrap().len()
                     == group["counts"].as_object().unwrap().len()
             );
         }
-        // Cell by cell, what is withheld is two groups or more over MIN items or more: the
-        // board's whole cell minus the shown groups gives back no one group.
         let full = offline("eval", by);
         let shown = &b["rows"][0]["groups"];
-        // (groups withheld, their items, groups shown) per cell
-        let mut cells = std::collections::BTreeMap::<String, (u64, u64, u64)>::new();
+        // (groups withheld, groups shown) per cell
+        let mut cells = std::collections::BTreeMap::<String, (u64, u64)>::new();
         for (name, group) in full["groups"].as_object().unwrap() {
-            for (cell, counts) in group["counts"].as_object().unwrap() {
+            for cell in group["counts"].as_object().unwrap().keys() {
                 let e = cells.entry(cell.clone()).or_default();
                 if shown[name]["cells"].get(cell).is_none() {
                     e.0 += 1;
-                    e.1 += counts["items"].as_u64().unwrap();
                 } else {
-                    e.2 += 1;
+                    e.1 += 1;
                 }
             }
         }
-        for (cell, (withheld, items, open)) in cells {
-            mixed_cells += u64::from(withheld > 0 && open > 0);
+        for (cell, (withheld, open)) in cells {
             assert!(
-                withheld == 0 || open == 0 || (withheld >= 2 && items >= MIN),
-                "{by} {cell}: {withheld} groups, {items} items withheld beside {open} shown"
+                withheld == 0 || open == 0,
+                "{by} {cell}: {withheld} groups withheld beside {open} shown"
             );
+            shown_cells += u64::from(open > 0);
+            withheld_cells += u64::from(withheld > 0);
         }
     }
     assert!(
-        shown_cells > 0 && mixed_cells > 0,
-        "{shown_cells} shown, {mixed_cells} mixed: the checks above checked nothing"
+        shown_cells > 0 && withheld_cells > 0,
+        "{shown_cells} shown, {withheld_cells} withheld: the checks above checked nothing"
     );
     s.stop().await;
 
@@ -306,7 +310,7 @@ async fn breakdowns_match_the_offline_scorer_and_keep_eval_figures_to_baselines(
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_filtered_eval_board_shows_a_baselines_slice_as_the_breakdown_does() {
     // case-101's eval cells per domain are under 20 items: with the default minimum a
-    // baseline's domain slice shows nothing; with 1, its figures are the breakdown's.
+    // baseline's domain slice shows only the cells it holds whole; with 1, every figure of it.
     for (min, shown) in [(20, false), (1, true)] {
         let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
             c.quotas.eval_min_breakdown_items = min
@@ -325,12 +329,33 @@ async fn a_filtered_eval_board_shows_a_baselines_slice_as_the_breakdown_does() {
             .unwrap();
         let (_, board) = s.get(&format!("{B}/leaderboard?domain=human")).await;
         let (_, b) = s.get(&format!("{B}/breakdown?by=domain")).await;
+        let (_, whole) = s.get(&format!("{B}/leaderboard")).await;
         let rows = board["rows"].as_array().unwrap();
-        assert_eq!(!rows.is_empty(), shown, "{board}");
+        // The slice is the breakdown's group, from the one plan both follow.
+        match b["rows"][0]["groups"].get("human") {
+            Some(group) => assert_eq!(rows[0]["row"], *group, "{board}"),
+            None => assert!(rows.is_empty(), "{board}"),
+        }
         if shown {
-            assert_eq!(rows[0]["row"], b["rows"][0]["groups"]["human"], "{board}");
-        } else {
-            assert!(b["rows"][0]["groups"].get("human").is_none(), "{b}");
+            assert!(!rows.is_empty(), "{board}");
+        }
+        // Under 20, a figure of the slice is over 20 items or more, or it is a whole cell (all
+        // of whose items are human), which the board publishes anyway.
+        for row in rows {
+            for (cell, counts) in row["row"]["counts"].as_object().unwrap() {
+                let items = counts["items"].as_u64().unwrap();
+                let all = whole["rows"][0]["row"]["counts"][cell]["items"].as_u64();
+                assert!(
+                    items >= min || Some(items) == all,
+                    "{cell}: {items} of {all:?}"
+                );
+                if !shown {
+                    assert_eq!(
+                        row["row"]["cells"][cell],
+                        whole["rows"][0]["row"]["cells"][cell]
+                    );
+                }
+            }
         }
         s.stop().await;
     }

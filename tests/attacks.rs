@@ -838,3 +838,362 @@ async fn media_headers_do_not_sort_eval_frames_into_bundle_order() {
     assert!(sorting.is_empty(), "{sorting:?} give the bundle order back");
     s.stop().await;
 }
+
+/// An eval item as the attacker knows it from `GET /items`: id, cell, setting, domain, horizon,
+/// template, source (its sample's, the part before `/` in the demo) and grounding target (`2d`
+/// or `3d` from the template's name; none for multiple choice).
+struct Known {
+    cell: String,
+    setting: String,
+    labels: std::collections::BTreeMap<&'static str, Option<String>>,
+}
+
+/// Every eval item of the demo, as `GET /items` pages them.
+async fn known_items(client: &reqwest::Client, base: &str) -> Vec<Known> {
+    let mut out = Vec::new();
+    let mut cursor: Option<String> = None;
+    loop {
+        let mut url =
+            format!("{base}/api/v1/benchmarks/chronograph-demo/items?split=eval&limit=500");
+        if let Some(c) = &cursor {
+            url += &format!("&cursor={c}");
+        }
+        let page: Value = client.get(url).send().await.unwrap().json().await.unwrap();
+        for i in page["items"].as_array().unwrap() {
+            let f = |k: &str| i[k].as_str().unwrap().to_string();
+            let template = f("template");
+            let target = if f("category") == "grounding" {
+                Some(
+                    if template.ends_with("_3d") {
+                        "3d"
+                    } else {
+                        "2d"
+                    }
+                    .to_string(),
+                )
+            } else {
+                None
+            };
+            let labels = [
+                ("domain", Some(f("domain"))),
+                ("horizon", Some(f("horizon"))),
+                ("source", f("sample").split('/').next().map(str::to_string)),
+                ("template", Some(template)),
+                ("grounding", target),
+            ]
+            .into_iter()
+            .collect();
+            out.push(Known {
+                cell: format!("{}.{}", f("setting"), f("category")),
+                setting: f("setting"),
+                labels,
+            });
+        }
+        match page["next_cursor"].as_str() {
+            Some(c) => cursor = Some(c.to_string()),
+            None => break,
+        }
+    }
+    out
+}
+
+/// Every set of eval items a published figure of `model`'s row averages over: the board's
+/// cells, tracks and overall mean, the same under every domain, horizon and domain × horizon
+/// filter, and in every group of every breakdown. A cell figure's published item count is
+/// checked against the set, so that the attacker's idea of the sets is the server's.
+async fn published_sets(
+    client: &reqwest::Client,
+    base: &str,
+    items: &[Known],
+    model: &str,
+) -> Vec<Vec<usize>> {
+    let get = |path: String| {
+        let url = format!("{base}/api/v1/benchmarks/chronograph-demo/{path}");
+        let client = client.clone();
+        async move {
+            let r = client.get(url).send().await.unwrap();
+            assert_eq!(r.status(), 200);
+            r.json::<Value>().await.unwrap()
+        }
+    };
+    let mut sets = Vec::new();
+    let mut add = |row: &Value, within: &dyn Fn(&Known) -> bool| {
+        let pick = |f: &dyn Fn(&Known) -> bool| -> Vec<usize> {
+            (0..items.len())
+                .filter(|&i| within(&items[i]) && f(&items[i]))
+                .collect()
+        };
+        for (cell, counts) in row["counts"].as_object().unwrap() {
+            if row["cells"].get(cell).is_none() {
+                continue;
+            }
+            let set = pick(&|k| &k.cell == cell);
+            assert_eq!(Some(set.len() as u64), counts["items"].as_u64(), "{cell}");
+            sets.push(set);
+        }
+        for setting in row["tracks"].as_object().unwrap().keys() {
+            sets.push(pick(&|k| &k.setting == setting));
+        }
+        if !row["overall"].is_null() {
+            sets.push(pick(&|_| true));
+        }
+    };
+    let mut filters: Vec<(Option<&str>, Option<&str>)> = vec![(None, None)];
+    for d in ["human", "robot"] {
+        filters.push((Some(d), None));
+        for h in ["atomic", "short", "long"] {
+            filters.push((Some(d), Some(h)));
+        }
+    }
+    for h in ["atomic", "short", "long"] {
+        filters.push((None, Some(h)));
+    }
+    for (d, h) in filters {
+        let mut query = String::from("leaderboard?split=eval");
+        for (k, v) in [("domain", d), ("horizon", h)] {
+            if let Some(v) = v {
+                query += &format!("&{k}={v}");
+            }
+        }
+        let board = get(query).await;
+        if let Some(r) = board["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["model"]["name"] == model)
+        {
+            let within = |k: &Known| {
+                d.is_none_or(|d| k.labels["domain"].as_deref() == Some(d))
+                    && h.is_none_or(|h| k.labels["horizon"].as_deref() == Some(h))
+            };
+            add(&r["row"], &within);
+        }
+    }
+    for by in ["domain", "horizon", "source", "template", "grounding"] {
+        let b = get(format!("breakdown?split=eval&by={by}")).await;
+        // The attacker's groups are the server's: every group has the items it says.
+        for (g, n) in b["groups"].as_object().unwrap() {
+            let mine = items
+                .iter()
+                .filter(|k| k.labels[by].as_deref() == Some(g.as_str()))
+                .count();
+            assert_eq!(Some(mine as u64), n.as_u64(), "{by} {g}");
+        }
+        let row = b["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["model"]["name"] == model)
+            .unwrap();
+        for (g, group) in row["groups"].as_object().unwrap() {
+            let within = |k: &Known| k.labels[by].as_deref() == Some(g.as_str());
+            add(group, &within);
+        }
+    }
+    sets
+}
+
+/// Exact elimination over the sums the sets' figures give (a mean times its published item
+/// count). The sets are row-reduced as vectors over the classes of their common refinement
+/// (any set in their span is a union of classes), and a set lies in their span when it is
+/// orthogonal to the kernel. The candidates are what the nested-partition attack goes for:
+/// within each cell, every meet of up to three partitions (domain, horizon, source, template,
+/// grounding target), e.g. robot × long, which the robot board minus robot × short and robot ×
+/// atomic gives, and every class. Returns the candidates in the span that are over fewer than
+/// `min` items and not a whole cell (which the board publishes), and the items they cover.
+/// Decided exactly, modulo a 61-bit prime.
+fn eliminate(items: &[Known], sets: &[Vec<usize>], min: usize) -> (usize, usize) {
+    const P: u128 = (1 << 61) - 1;
+    let mut signature: Vec<Vec<usize>> = vec![Vec::new(); items.len()];
+    for (s, set) in sets.iter().enumerate() {
+        for &i in set {
+            signature[i].push(s);
+        }
+    }
+    let mut classes: std::collections::BTreeMap<(&str, &Vec<usize>), Vec<usize>> =
+        Default::default();
+    for (i, sig) in signature.iter().enumerate() {
+        classes.entry((&items[i].cell, sig)).or_default().push(i);
+    }
+    let class_of: Vec<usize> = {
+        let mut of = vec![0; items.len()];
+        for (c, members) in classes.values().enumerate() {
+            for &i in members {
+                of[i] = c;
+            }
+        }
+        of
+    };
+    let n = classes.len();
+    // Reduced row echelon form: each row's pivot is zero in every other row.
+    let mut basis: Vec<(usize, Vec<u128>)> = Vec::new();
+    let inverse = |a: u128| {
+        let (mut result, mut base, mut e) = (1u128, a, P - 2);
+        while e > 0 {
+            if e & 1 == 1 {
+                result = result * base % P;
+            }
+            base = base * base % P;
+            e >>= 1;
+        }
+        result
+    };
+    for set in sets {
+        let mut v = vec![0u128; n];
+        for &i in set {
+            v[class_of[i]] = 1;
+        }
+        for (pivot, row) in &basis {
+            let f = v[*pivot];
+            if f != 0 {
+                for (x, r) in v.iter_mut().zip(row) {
+                    *x = (*x + P - f * r % P) % P;
+                }
+            }
+        }
+        if let Some(pivot) = v.iter().position(|&x| x != 0) {
+            let inv = inverse(v[pivot]);
+            for x in v.iter_mut() {
+                *x = *x * inv % P;
+            }
+            for (_, row) in basis.iter_mut() {
+                let f = row[pivot];
+                if f != 0 {
+                    for (x, r) in row.iter_mut().zip(&v) {
+                        *x = (*x + P - f * r % P) % P;
+                    }
+                }
+            }
+            basis.push((pivot, v));
+        }
+    }
+    let row_of: std::collections::HashMap<usize, usize> = basis
+        .iter()
+        .enumerate()
+        .map(|(k, (p, _))| (*p, k))
+        .collect();
+    let free: Vec<usize> = (0..n).filter(|c| !row_of.contains_key(c)).collect();
+    // A union of classes is in the span iff, for every free column f, the kernel vector of f
+    // (1 at f, minus row p's entry at f at each pivot p) sums to 0 over it.
+    let in_span = |support: &std::collections::BTreeSet<usize>| {
+        free.iter().all(|&f| {
+            let mut sum = u128::from(support.contains(&f));
+            for c in support {
+                if let Some(&k) = row_of.get(c) {
+                    sum = (sum + P - basis[k].1[f]) % P;
+                }
+            }
+            sum == 0
+        })
+    };
+    let partitions = ["domain", "horizon", "source", "template", "grounding"];
+    let mut subsets: Vec<Vec<&str>> = Vec::new();
+    for mask in 1u32..(1 << partitions.len()) {
+        if mask.count_ones() <= 3 {
+            subsets.push(
+                (0..partitions.len())
+                    .filter(|b| mask >> b & 1 == 1)
+                    .map(|b| partitions[b])
+                    .collect(),
+            );
+        }
+    }
+    let mut candidates: std::collections::BTreeSet<Vec<usize>> =
+        classes.values().cloned().collect();
+    for q in &subsets {
+        let mut meets: std::collections::BTreeMap<(String, Vec<Option<String>>), Vec<usize>> =
+            Default::default();
+        for (i, k) in items.iter().enumerate() {
+            let key = q.iter().map(|p| k.labels[p].clone()).collect();
+            meets.entry((k.cell.clone(), key)).or_default().push(i);
+        }
+        candidates.extend(meets.into_values());
+    }
+    let mut learned = (0, std::collections::BTreeSet::new());
+    for set in candidates {
+        let cell = &items[set[0]].cell;
+        let whole = items.iter().filter(|k| &k.cell == cell).count();
+        if set.len() >= min || set.len() == whole {
+            continue;
+        }
+        let support: std::collections::BTreeSet<usize> = set.iter().map(|&i| class_of[i]).collect();
+        let size: usize = support
+            .iter()
+            .map(|&c| classes.values().nth(c).unwrap().len())
+            .sum();
+        if size == set.len() && in_span(&support) {
+            learned.0 += 1;
+            learned.1.extend(set);
+        }
+    }
+    (learned.0, learned.1.len())
+}
+
+/// The nested-partition elimination of issue 27, played on the demo: every figure the eval
+/// boards, their domain, horizon and joint filters and the five breakdowns publish for each
+/// baseline, solved together for the sums over the slices they span. Run first on a server
+/// that withholds nothing (`quotas.eval_min_breakdown_items = 1`), where the elimination
+/// recovers slices under 20 items (the solver is the real one), then on the same database
+/// with the default 20, whose one plan per baseline (`breakdown::plan`) leaves no slice under
+/// 20 items in the span of what is published: 0 learned.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn nested_partitions_give_no_baselines_slice_under_the_minimum_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let client = reqwest::Client::new();
+    let start = |min: Option<&str>| {
+        let mut c = command(dir.path());
+        c.env("CHRONOGRAPH__DEMO__LOAD", "true");
+        if let Some(min) = min {
+            c.env("CHRONOGRAPH__QUOTAS__EVAL_MIN_BREAKDOWN_ITEMS", min);
+        }
+        common::spawn_server(c)
+    };
+    let ready = |base: String| {
+        let client = client.clone();
+        async move {
+            for _ in 0..1200 {
+                if let Ok(r) = client.get(format!("{base}/readyz")).send().await
+                    && r.status() == 200
+                {
+                    return;
+                }
+                tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+            }
+            panic!("the server did not become ready");
+        }
+    };
+    const MIN: usize = 20;
+    let baselines = [
+        "Oracle (reference)",
+        "Noisy oracle (p=0.6)",
+        "Always A",
+        "Random choice",
+    ];
+    for (config, bound) in [(Some("1"), None), (None, Some(0))] {
+        let (mut child, base, _) = start(config);
+        ready(base.clone()).await;
+        let items = known_items(&client, &base).await;
+        assert_eq!(items.len(), 1811);
+        let mut total = 0;
+        for model in baselines {
+            let sets = published_sets(&client, &base, &items, model).await;
+            let (slices, covered) = eliminate(&items, &sets, MIN);
+            println!(
+                "nested-partition elimination, eval_min_breakdown_items = {}: {model}: {} \
+                 figures, {slices} slices under {MIN} items recovered ({covered} items)",
+                config.unwrap_or("20 (default)"),
+                sets.len()
+            );
+            total += slices;
+        }
+        match bound {
+            None => assert!(
+                total > 0,
+                "the solver recovered nothing with nothing withheld"
+            ),
+            Some(b) => assert_eq!(total, b, "slices under {MIN} items recovered"),
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+    }
+}

@@ -2,16 +2,18 @@
 //! group of items (source, template, domain, horizon, or grounding by 2D and 3D target) and the
 //! length of its completions, cached by the board generation like the leaderboards. On the
 //! eval split a team's figures per group are withheld, as on a filtered board: only the
-//! baselines' are shown, and of theirs only what tells no less than
-//! `quotas.eval_min_breakdown_items` items' worth (`breakdown::withhold`)
-//! (docs/security.md, "Scores as an oracle"). Output lengths are shown for every row: they are
+//! baselines' are shown, and of theirs only what one plan per baseline, shared by every
+//! breakdown and filtered board, lets out: nothing that, combined with anything else
+//! published, gives a figure over fewer than `quotas.eval_min_breakdown_items` items
+//! (`breakdown::plan`; docs/security.md, "Breakdowns: withheld jointly"). Output lengths are shown for every row: they are
 //! the submission's own text, and say nothing of the truth.
 
 use super::{BenchmarkRef, BoardFilter, ModelInfo, Service};
 use crate::domain::{Row, Split};
 use crate::error::{Error, Result};
+use crate::metrics::ScoringSet;
 use crate::metrics::aggregate::Scored;
-use crate::metrics::breakdown::{self, Facet, OutputLengths};
+use crate::metrics::breakdown::{self, Facet, OutputLengths, Partition, Plan};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -87,7 +89,6 @@ impl Service {
             .leaderboard(benchmark, split, BoardFilter::default())
             .await?;
         let set = self.scoring_set(version).await?;
-        let min = self.inner.config.quotas.eval_min_breakdown_items;
         let facts = self.inner.store.sample_facts(version.pk).await?;
         let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
         let mut groups: BTreeMap<String, u64> = BTreeMap::new();
@@ -114,6 +115,10 @@ impl Service {
                 let items = self
                     .board_items(&set, record, BoardFilter::default(), view)
                     .await?;
+                let plan = match split {
+                    Split::Eval => Some(self.eval_plan(&set, version.pk, &items).await?),
+                    Split::Sft | Split::Rl => None,
+                };
                 let rows = breakdown::rows(items.iter().filter_map(|(cell, s)| {
                     let item = set.items.get(usize::try_from(s.pos).ok()?)?;
                     let scored = Scored {
@@ -123,10 +128,9 @@ impl Service {
                     };
                     Some((by.group(item, source_of(&item.sample)), scored))
                 }));
-                Some(if split == Split::Eval {
-                    breakdown::withhold(rows, min)
-                } else {
-                    rows
+                Some(match plan {
+                    Some(plan) => plan.apply(Partition::By(by), rows),
+                    None => rows,
                 })
             } else {
                 None
@@ -151,6 +155,33 @@ impl Service {
             groups,
             rows,
         })
+    }
+
+    /// The plan of a baseline's eval figures finer than the board's (`breakdown::plan`), over
+    /// the items the board shows of it (`items`, from `board_items`): the same for every
+    /// breakdown and every filtered board, so that what they publish together is bounded,
+    /// whatever an attacker combines (docs/security.md, "Breakdowns: withheld jointly").
+    pub(super) async fn eval_plan(
+        &self,
+        set: &ScoringSet,
+        version_pk: i64,
+        items: &[(crate::domain::Cell, crate::store::StoredScore)],
+    ) -> Result<Plan> {
+        let min = self.inner.config.quotas.eval_min_breakdown_items;
+        let facts = self.inner.store.sample_facts(version_pk).await?;
+        let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
+        Ok(breakdown::plan(
+            items.iter().filter_map(|(cell, s)| {
+                let item = set.items.get(usize::try_from(s.pos).ok()?)?;
+                let scored = Scored {
+                    cell: *cell,
+                    score: &s.score,
+                    missing: s.missing,
+                };
+                Some((item, source_of(&item.sample), scored))
+            }),
+            min,
+        ))
     }
 
     /// The length of a submission's completions, read from its stored predictions once.

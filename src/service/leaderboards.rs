@@ -300,9 +300,9 @@ impl Service {
         })
     }
 
-    /// A baseline's row over the eval slice `filter` selects, as the eval breakdowns show
-    /// groups: the slice and its siblings (every other domain, horizon, or pair of them) are the
-    /// groups, and what `breakdown::withhold` withholds is not shown. None when nothing is left.
+    /// A baseline's row over the eval slice `filter` selects, as the domain or horizon
+    /// breakdown (or the joint slices by both) shows its group, without what the baseline's
+    /// one plan withholds (`Service::eval_plan`). None when nothing is left.
     async fn eval_slice(
         &self,
         set: &ScoringSet,
@@ -310,32 +310,30 @@ impl Service {
         filter: BoardFilter,
         view: &EvalView,
     ) -> Result<Option<Row>> {
-        let key = |domain: Option<Domain>, horizon: Option<Horizon>| {
-            format!(
-                "{}/{}",
-                domain.map_or("", Domain::as_str),
-                horizon.map_or("", Horizon::as_str)
-            )
+        use crate::metrics::breakdown::{self, Facet, Partition};
+        let (partition, wanted) = match (filter.domain, filter.horizon) {
+            (Some(d), None) => (Partition::By(Facet::Domain), d.as_str().to_owned()),
+            (None, Some(h)) => (Partition::By(Facet::Horizon), h.as_str().to_owned()),
+            (Some(d), Some(h)) => (
+                Partition::DomainHorizon,
+                format!("{}/{}", d.as_str(), h.as_str()),
+            ),
+            (None, None) => return Err(Error::internal("an eval slice with no filter")),
         };
         let items = self
             .board_items(set, record, BoardFilter::default(), view)
             .await?;
-        let groups = crate::metrics::breakdown::rows(items.iter().filter_map(|(cell, s)| {
+        let plan = self.eval_plan(set, record.version_pk, &items).await?;
+        let groups = breakdown::rows(items.iter().filter_map(|(cell, s)| {
             let item = set.items.get(usize::try_from(s.pos).ok()?)?;
-            let group = key(
-                filter.domain.map(|_| item.domain),
-                filter.horizon.map(|_| item.horizon),
-            );
             let scored = Scored {
                 cell: *cell,
                 score: &s.score,
                 missing: s.missing,
             };
-            Some((Some(group), scored))
+            Some((partition.group(item, ""), scored))
         }));
-        let min = self.inner.config.quotas.eval_min_breakdown_items;
-        Ok(crate::metrics::breakdown::withhold(groups, min)
-            .remove(&key(filter.domain, filter.horizon)))
+        Ok(plan.apply(partition, groups).remove(&wanted))
     }
 
     /// Two public submissions of one benchmark and split, figure by figure.

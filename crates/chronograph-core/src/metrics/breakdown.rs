@@ -7,12 +7,24 @@ use super::aggregate::{self, Scored};
 use super::{AnswerKey, ScoringItem};
 use crate::domain::{Cell, GraphMeans, PredictionBody, Row, Setting, Target};
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt;
 use std::str::FromStr;
 
 /// What items are grouped by.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    utoipa::ToSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Facet {
     /// The sample's `source` (`hd-epic`, `hoi`, `robocasa`, …).
@@ -116,8 +128,8 @@ pub fn rows<'a>(
         .collect()
 }
 
-/// One figure of a group's row, for `withhold`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+/// One figure of a group's row: what a `Plan` shows or withholds per partition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 enum Part {
     Cell(Cell),
     Track(Setting),
@@ -125,135 +137,257 @@ enum Part {
     Graph,
 }
 
-/// The groups' rows with every figure withheld that would tell less than `min` items' worth
-/// (docs/security.md): a figure over fewer than `min` items; then, figure by figure across
-/// the groups, as many more of the smallest as it takes that the withheld ones together cover
-/// `min` items or more and are two or more (the whole row, which the board shows, minus the
-/// shown groups gives back only their sum); and within a group, any track or overall mean over a
-/// withheld cell or track (which would give it back by difference). Repeated until nothing
-/// changes. A group left with no cell is dropped.
-pub fn withhold(groups: BTreeMap<String, Row>, min: u64) -> BTreeMap<String, Row> {
-    let items = |row: &Row, part: Part| -> u64 {
-        match part {
-            Part::Cell(c) => row.counts.get(&c).map_or(0, |c| c.items),
-            Part::Track(s) => row
-                .counts
-                .iter()
-                .filter(|(c, _)| c.setting == s)
-                .map(|(_, c)| c.items)
-                .sum(),
-            Part::Overall => row.counts.values().map(|c| c.items).sum(),
-            Part::Graph => row.graph.items,
+impl Part {
+    /// In the order a plan takes them: a figure over more items first.
+    fn all() -> impl Iterator<Item = Part> {
+        std::iter::once(Part::Overall)
+            .chain(Setting::ALL.iter().map(|&s| Part::Track(s)))
+            .chain(Cell::all().map(Part::Cell))
+            .chain([Part::Graph])
+    }
+
+    /// Whether an answer figure of this part is over an item of `cell` (the graph means are
+    /// over items of every cell: none of them is).
+    fn holds(self, cell: Cell) -> bool {
+        match self {
+            Part::Cell(c) => c == cell,
+            Part::Track(s) => cell.setting == s,
+            Part::Overall => true,
+            Part::Graph => false,
         }
-    };
-    let parts: Vec<Part> = Cell::all()
-        .map(Part::Cell)
-        .chain(Setting::ALL.iter().map(|&s| Part::Track(s)))
-        .chain([Part::Overall, Part::Graph])
-        .collect();
-    let names: Vec<&String> = groups.keys().collect();
-    let rows: Vec<&Row> = groups.values().collect();
-    let mut withheld: BTreeSet<(Part, usize)> = BTreeSet::new();
-    for &part in &parts {
-        for (g, row) in rows.iter().enumerate() {
-            let n = items(row, part);
-            if n > 0 && n < min {
-                withheld.insert((part, g));
+    }
+}
+
+/// A partition of the items that figures finer than the board's are published over: a
+/// breakdown's facet, or the filtered board's slices by domain and horizon together (by one of
+/// them alone, a slice is the facet's group).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Partition {
+    By(Facet),
+    DomainHorizon,
+}
+
+impl Partition {
+    /// Every partition, in the order a plan takes them: the filtered boards' first (the page
+    /// shows them), then grounding's two targets, source and template.
+    pub const ALL: [Partition; 6] = [
+        Partition::By(Facet::Domain),
+        Partition::By(Facet::Horizon),
+        Partition::DomainHorizon,
+        Partition::By(Facet::Grounding),
+        Partition::By(Facet::Source),
+        Partition::By(Facet::Template),
+    ];
+
+    /// The group an item is in; `domain/horizon` for the joint slices.
+    pub fn group(self, item: &ScoringItem, source: &str) -> Option<String> {
+        match self {
+            Partition::By(f) => f.group(item, source),
+            Partition::DomainHorizon => Some(format!(
+                "{}/{}",
+                item.domain.as_str(),
+                item.horizon.as_str()
+            )),
+        }
+    }
+}
+
+/// Which figures of one submission's groups may be published, over every partition at once
+/// (docs/security.md, "Breakdowns: withheld jointly"). Every published figure is a mean over
+/// a set of items whose size is published too, so it gives that set's sum; sums over several
+/// sets give, by difference, the sum over any set in their span, and the finest such sets are
+/// the classes of the sets' common refinement. A plan publishes a partition's figure (a cell,
+/// a track, the overall mean, the graph means) only while every class of the common refinement
+/// of everything published is of `min` items or more, or is a class the board itself publishes
+/// (a whole cell). Whatever an attacker combines, then, no figure over fewer than `min` items
+/// of one cell comes out: any 0/1 combination of the published sets is a union of classes.
+/// The partitions are taken in `Partition::ALL`'s order and, within one, the parts from the
+/// overall mean down; a part that would split a class below `min` is withheld for that
+/// partition and the next is tried.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Plan {
+    shown: BTreeSet<(Partition, Part)>,
+}
+
+/// What a plan needs of one scored item: its item, its sample's source and its score.
+pub type PlanItem<'a> = (&'a ScoringItem, &'a str, Scored<'a>);
+
+/// Which graph figures an item has: bit 0 the format and graph means, bit 1 + j component j.
+/// Each is a mean of its own quantity over its own items, so each has its own refinement.
+fn graph_bits(score: &crate::domain::ItemScore) -> u16 {
+    let mut bits = u16::from(score.format.is_some() && score.graph.is_some());
+    if let Some(c) = &score.components {
+        for (i, v) in c.values().iter().enumerate() {
+            if v.is_some() {
+                bits |= 2 << i;
             }
         }
     }
-    loop {
-        let before = withheld.len();
-        for &part in &parts {
-            let present: Vec<(u64, usize)> = rows
-                .iter()
-                .enumerate()
-                .map(|(g, row)| (items(row, part), g))
-                .filter(|&(n, _)| n > 0)
-                .collect();
-            let held = |w: &BTreeSet<(Part, usize)>| -> (u64, usize) {
-                present
-                    .iter()
-                    .filter(|(_, g)| w.contains(&(part, *g)))
-                    .fold((0, 0), |(n, k), (m, _)| (n + m, k + 1))
-            };
-            let mut shown: Vec<(u64, usize)> = present
-                .iter()
-                .copied()
-                .filter(|(_, g)| !withheld.contains(&(part, *g)))
-                .collect();
-            shown.sort_unstable();
-            let mut shown = shown.into_iter();
-            loop {
-                let (n, k) = held(&withheld);
-                if k == 0 || (n >= min && k >= 2) {
-                    break;
-                }
-                match shown.next() {
-                    Some((_, g)) => withheld.insert((part, g)),
-                    None => break,
-                };
-            }
+    bits
+}
+
+/// The classes of a common refinement: a class id per item (none for an item that is not in
+/// the refinement's set), and per class its size and the size of the class the board itself
+/// publishes it within.
+struct Refinement {
+    class: Vec<Option<u32>>,
+    whole: Vec<u64>,
+}
+
+impl Refinement {
+    /// The board's classes: items with equal `base` together; `None` is no class.
+    fn new(base: impl Iterator<Item = Option<u64>>) -> Refinement {
+        let mut ids: HashMap<u64, u32> = HashMap::new();
+        let class: Vec<Option<u32>> = base
+            .map(|b| {
+                b.map(|b| {
+                    let next = u32::try_from(ids.len()).unwrap_or(u32::MAX);
+                    *ids.entry(b).or_insert(next)
+                })
+            })
+            .collect();
+        let mut whole = vec![0u64; ids.len()];
+        for c in class.iter().flatten() {
+            whole[*c as usize] += 1;
         }
-        // Within a group, a mean over withheld cells minus its shown cells gives back their
-        // sum: it stays only if that sum is over `min` items and two cells or more.
-        let too_little = |cells: &mut dyn Iterator<Item = Cell>, g: usize| {
-            let (n, k) = cells
-                .filter(|&c| withheld.contains(&(Part::Cell(c), g)))
-                .fold((0, 0), |(n, k), c| {
-                    (n + items(rows[g], Part::Cell(c)), k + 1)
-                });
-            k > 0 && (n < min || k < 2)
-        };
-        let mut within = Vec::new();
-        for (g, row) in rows.iter().enumerate() {
-            let mut tracks_held = false;
-            for &s in Setting::ALL {
-                if too_little(&mut Cell::all().filter(|c| c.setting == s), g)
-                    || withheld.contains(&(Part::Track(s), g))
-                {
-                    within.push((Part::Track(s), g));
-                    tracks_held |= items(row, Part::Track(s)) > 0;
-                }
-            }
-            if tracks_held || too_little(&mut Cell::all(), g) {
-                within.push((Part::Overall, g));
-            }
-        }
-        withheld.extend(within);
-        if withheld.len() == before {
-            break;
-        }
+        Refinement { class, whole }
     }
-    names
+
+    /// The refinement with the sets `label` gives (items of one label together; `None`, in
+    /// no set of them), if every class it makes is of `min` items or more or is a whole board
+    /// class.
+    fn split(&self, label: impl Fn(usize) -> Option<u32>, min: u64) -> Option<Refinement> {
+        let mut ids: HashMap<(u32, Option<u32>), u32> = HashMap::new();
+        let mut of: Vec<u32> = Vec::new();
+        let class: Vec<Option<u32>> = self
+            .class
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                c.map(|c| {
+                    let next = u32::try_from(ids.len()).unwrap_or(u32::MAX);
+                    *ids.entry((c, label(i))).or_insert_with(|| {
+                        of.push(c);
+                        next
+                    })
+                })
+            })
+            .collect();
+        let mut size = vec![0u64; ids.len()];
+        for c in class.iter().flatten() {
+            size[*c as usize] += 1;
+        }
+        let whole: Vec<u64> = of.iter().map(|&c| self.whole[c as usize]).collect();
+        size.iter()
+            .zip(&whole)
+            .all(|(&n, &w)| n >= min || n == w)
+            .then_some(Refinement { class, whole })
+    }
+}
+
+/// The plan of one submission's scored items (those a board shows of it) under `min`.
+pub fn plan<'a>(items: impl IntoIterator<Item = PlanItem<'a>>, min: u64) -> Plan {
+    struct Entry {
+        cell: Cell,
+        graph: u16,
+        labels: [Option<u32>; Partition::ALL.len()],
+    }
+    let mut names: HashMap<String, u32> = HashMap::new();
+    let entries: Vec<Entry> = items
         .into_iter()
-        .zip(rows)
-        .enumerate()
-        .filter_map(|(g, (name, row))| {
-            let mut row = row.clone();
-            for &(part, _) in withheld.iter().filter(|(_, h)| *h == g) {
-                match part {
-                    Part::Cell(c) => {
-                        row.cells.remove(&c);
-                        row.counts.remove(&c);
-                    }
-                    Part::Track(s) => {
-                        row.tracks.remove(&s);
-                    }
-                    Part::Overall => row.overall = None,
-                    Part::Graph => {
-                        row.graph = GraphMeans {
-                            items: 0,
-                            format: None,
-                            graph: None,
-                            components: BTreeMap::new(),
-                        }
-                    }
-                }
+        .map(|(item, source, scored)| {
+            let mut labels = [None; Partition::ALL.len()];
+            for (label, p) in labels.iter_mut().zip(Partition::ALL) {
+                *label = p.group(item, source).map(|g| {
+                    let next = u32::try_from(names.len()).unwrap_or(u32::MAX);
+                    *names.entry(g).or_insert(next)
+                });
             }
-            (!row.cells.is_empty()).then(|| (name.clone(), row))
+            Entry {
+                cell: scored.cell,
+                graph: graph_bits(scored.score),
+                labels,
+            }
         })
-        .collect()
+        .collect();
+    // The answer's figures (cells, tracks, overall): the board publishes each cell whole.
+    let cells: Vec<Cell> = Cell::all().collect();
+    let mut answer = Refinement::new(
+        entries
+            .iter()
+            .map(|e| cells.iter().position(|c| *c == e.cell).map(|p| p as u64)),
+    );
+    // The graph means, one quantity per bit: the board publishes each over all its items.
+    let mut graph: Vec<Refinement> = (0..10)
+        .map(|bit| {
+            Refinement::new(
+                entries
+                    .iter()
+                    .map(|e| (e.graph >> bit & 1 == 1).then_some(0)),
+            )
+        })
+        .collect();
+    let mut shown = BTreeSet::new();
+    for (pi, partition) in Partition::ALL.into_iter().enumerate() {
+        for part in Part::all() {
+            if part == Part::Graph {
+                let split: Option<Vec<Refinement>> = graph
+                    .iter()
+                    .map(|r| r.split(|i| entries[i].labels[pi], min))
+                    .collect();
+                if let Some(split) = split {
+                    graph = split;
+                    shown.insert((partition, part));
+                }
+                continue;
+            }
+            let label = |i: usize| {
+                let e = &entries[i];
+                if part.holds(e.cell) {
+                    e.labels[pi]
+                } else {
+                    None
+                }
+            };
+            if let Some(split) = answer.split(label, min) {
+                answer = split;
+                shown.insert((partition, part));
+            }
+        }
+    }
+    Plan { shown }
+}
+
+impl Plan {
+    /// The groups' rows of `partition` without what the plan withholds; a group left with no
+    /// cell is dropped.
+    pub fn apply(
+        &self,
+        partition: Partition,
+        groups: BTreeMap<String, Row>,
+    ) -> BTreeMap<String, Row> {
+        let shows = |part: Part| self.shown.contains(&(partition, part));
+        groups
+            .into_iter()
+            .filter_map(|(name, mut row)| {
+                row.cells.retain(|c, _| shows(Part::Cell(*c)));
+                row.counts.retain(|c, _| shows(Part::Cell(*c)));
+                row.tracks.retain(|s, _| shows(Part::Track(*s)));
+                if !shows(Part::Overall) {
+                    row.overall = None;
+                }
+                if !shows(Part::Graph) {
+                    row.graph = GraphMeans {
+                        items: 0,
+                        format: None,
+                        graph: None,
+                        components: BTreeMap::new(),
+                    };
+                }
+                (!row.cells.is_empty()).then_some((name, row))
+            })
+            .collect()
+    }
 }
 
 /// Mean, median, 90th percentile and maximum of a set of lengths.
@@ -360,109 +494,195 @@ mod tests {
         assert_eq!((s.p90, s.median), (10, 6.0));
     }
 
-    fn group(cells: &[(Setting, Category, u64)]) -> Row {
-        use crate::domain::CellCounts;
-        let mut r = Row {
-            cells: BTreeMap::new(),
-            tracks: BTreeMap::new(),
-            overall: Some(50.0),
-            counts: BTreeMap::new(),
-            graph: GraphMeans {
-                items: cells.iter().map(|c| c.2).sum(),
-                format: Some(1.0),
-                graph: Some(1.0),
-                components: BTreeMap::new(),
-            },
-        };
-        for &(setting, category, items) in cells {
-            let cell = Cell { setting, category };
-            r.cells.insert(cell, 50.0);
-            r.counts.insert(
-                cell,
-                CellCounts {
-                    items,
-                    missing: 0,
-                    unparsed: 0,
+    use crate::domain::{Category, Domain, Horizon, ItemScore, Split};
+
+    const SA: Cell = Cell {
+        setting: Setting::Static,
+        category: Category::Action,
+    };
+    const HA: Cell = Cell {
+        setting: Setting::History,
+        category: Category::Action,
+    };
+
+    fn item(n: usize, cell: Cell, domain: Domain, horizon: Horizon, template: &str) -> ScoringItem {
+        ScoringItem {
+            id: format!("i{n}"),
+            sample: format!("s{n}"),
+            split: Split::Eval,
+            template: template.into(),
+            cell,
+            domain,
+            horizon,
+            key: AnswerKey::Grounding {
+                target: Target::Box2d {
+                    min: [0.0, 0.0],
+                    max: [1.0, 1.0],
                 },
-            );
-            r.tracks.insert(setting, 50.0);
+                image_size: None,
+            },
+            reference: None,
+            evidence: Vec::new(),
         }
-        r
     }
 
-    use crate::domain::Category;
-    const SG: (Setting, Category) = (Setting::Static, Category::Grounding);
-    const SA: (Setting, Category) = (Setting::Static, Category::Action);
-    const HA: (Setting, Category) = (Setting::History, Category::Action);
+    fn score() -> ItemScore {
+        ItemScore {
+            item: String::new(),
+            answer: 1.0,
+            parsed: true,
+            format: None,
+            graph: None,
+            components: None,
+            reward: 0.0,
+        }
+    }
+
+    fn planned<'a>(items: &'a [ScoringItem], score: &'a ItemScore) -> Vec<PlanItem<'a>> {
+        items
+            .iter()
+            .map(|i| {
+                let scored = Scored {
+                    cell: i.cell,
+                    score,
+                    missing: false,
+                };
+                (i, "src", scored)
+            })
+            .collect()
+    }
+
+    /// Every class of the common refinement of what `plan` publishes, checked by brute force:
+    /// `min` items or more, or a whole cell.
+    fn assert_bounded(plan: &Plan, items: &[ScoringItem], min: u64) {
+        let mut classes: HashMap<Vec<Option<String>>, (Cell, u64)> = HashMap::new();
+        for i in items {
+            let mut signature = vec![Some(format!("{:?}", i.cell))];
+            for &(p, part) in &plan.shown {
+                signature.push(part.holds(i.cell).then(|| p.group(i, "src")).flatten());
+            }
+            classes.entry(signature).or_insert((i.cell, 0)).1 += 1;
+        }
+        for (signature, (cell, n)) in classes {
+            let whole = items.iter().filter(|i| i.cell == cell).count() as u64;
+            assert!(n >= min || n == whole, "{signature:?}: {n} items");
+        }
+    }
+
+    fn rows_of(items: &[ScoringItem], partition: Partition) -> BTreeMap<String, Row> {
+        let s = score();
+        rows(
+            planned(items, &s)
+                .into_iter()
+                .map(|(i, src, scored)| (partition.group(i, src), scored)),
+        )
+    }
 
     #[test]
-    fn a_withheld_figure_never_comes_back_by_difference() {
-        let groups: BTreeMap<String, Row> = [
-            (
-                "a",
-                group(&[(SG.0, SG.1, 7), (SA.0, SA.1, 40), (HA.0, HA.1, 30)]),
-            ),
-            (
-                "b",
-                group(&[(SG.0, SG.1, 30), (SA.0, SA.1, 40), (HA.0, HA.1, 30)]),
-            ),
-            (
-                "c",
-                group(&[(SG.0, SG.1, 40), (SA.0, SA.1, 40), (HA.0, HA.1, 30)]),
-            ),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-        let shown = withhold(groups, 20);
-        let grounding = Cell {
-            setting: SG.0,
-            category: SG.1,
-        };
-        // a's 7 items and, so that the board's cell minus c's gives only their sum, b's 30.
-        assert!(!shown["a"].cells.contains_key(&grounding));
-        assert!(!shown["b"].cells.contains_key(&grounding));
-        assert!(shown["c"].cells.contains_key(&grounding));
-        // Static tracks of a and b, and then their overall, would give the cells back: one
-        // withheld cell each.
-        for g in ["a", "b"] {
-            assert!(!shown[g].tracks.contains_key(&Setting::Static), "{g}");
-            assert_eq!(shown[g].overall, None, "{g}");
-            assert!(shown[g].tracks.contains_key(&Setting::History), "{g}");
+    fn nested_partitions_give_no_small_slice_back() {
+        // 50 items of one cell: 25 human (3 short, 22 long) and 25 robot (13 short, 12 long),
+        // and 30 of another. By domain every group has 10 or more; by horizon too (16 and 34);
+        // but the two together split human into 3 and 22: the robot board minus robot × short
+        // (or, here, human minus human × long) would give 3 items' sum.
+        let mut items = Vec::new();
+        for (n, (domain, horizon)) in std::iter::repeat_n((Domain::Human, Horizon::Short), 3)
+            .chain(std::iter::repeat_n((Domain::Human, Horizon::Long), 22))
+            .chain(std::iter::repeat_n((Domain::Robot, Horizon::Short), 13))
+            .chain(std::iter::repeat_n((Domain::Robot, Horizon::Long), 12))
+            .enumerate()
+        {
+            items.push(item(n, SA, domain, horizon, "t"));
         }
-        assert!(shown["c"].tracks.contains_key(&Setting::Static));
-        assert!(shown["c"].overall.is_some());
-        // Two withheld cells of a group over 20 items keep its mean: it gives back their sum.
-        let two: BTreeMap<String, Row> = [
-            (
-                "a",
-                group(&[(SG.0, SG.1, 12), (SA.0, SA.1, 12), (HA.0, HA.1, 30)]),
-            ),
-            (
-                "b",
-                group(&[(SG.0, SG.1, 12), (SA.0, SA.1, 12), (HA.0, HA.1, 30)]),
-            ),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-        let shown = withhold(two, 20);
-        assert!(shown["a"].tracks.contains_key(&Setting::Static));
-        assert!(shown["a"].overall.is_some());
-        assert_eq!(shown["a"].cells.len(), 1);
+        for n in 0..30 {
+            let domain = if n % 2 == 0 {
+                Domain::Human
+            } else {
+                Domain::Robot
+            };
+            items.push(item(100 + n, HA, domain, Horizon::Atomic, "t"));
+        }
+        let s = score();
+        let plan = plan(planned(&items, &s), 10);
+        assert_bounded(&plan, &items, 10);
+        let domain = plan.apply(
+            Partition::By(Facet::Domain),
+            rows_of(&items, Partition::By(Facet::Domain)),
+        );
+        assert!(domain["human"].cells.contains_key(&SA));
+        assert!(domain["human"].cells.contains_key(&HA));
+        assert!(domain["human"].overall.is_some());
+        let horizon = plan.apply(
+            Partition::By(Facet::Horizon),
+            rows_of(&items, Partition::By(Facet::Horizon)),
+        );
+        // short and long have items of SA alone: with it withheld, nothing is left of them.
+        assert!(
+            !horizon.contains_key("short") && !horizon.contains_key("long"),
+            "{horizon:?}"
+        );
+        assert!(
+            horizon["atomic"].cells.contains_key(&HA),
+            "one horizon splits nothing"
+        );
+        assert_eq!(horizon["atomic"].overall, None);
+        let joint = plan.apply(
+            Partition::DomainHorizon,
+            rows_of(&items, Partition::DomainHorizon),
+        );
+        assert!(joint.keys().all(|k| k.ends_with("/atomic")), "{joint:?}");
+        // Under a minimum of 1 everything is shown.
+        let all = plan_of(&items, 1);
+        assert_eq!(all.shown.len(), Partition::ALL.len() * Part::all().count());
+    }
+
+    fn plan_of(items: &[ScoringItem], min: u64) -> Plan {
+        let s = score();
+        plan(planned(items, &s), min)
     }
 
     #[test]
     fn of_two_groups_a_small_one_takes_the_other_with_it() {
-        let groups: BTreeMap<String, Row> = [
-            ("human", group(&[(SA.0, SA.1, 25)])),
-            ("robot", group(&[(SA.0, SA.1, 16)])),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-        assert!(withhold(groups.clone(), 20).is_empty());
-        assert_eq!(withhold(groups, 10).len(), 2);
+        let items: Vec<ScoringItem> = (0..41)
+            .map(|n| {
+                let domain = if n < 25 { Domain::Human } else { Domain::Robot };
+                item(n, SA, domain, Horizon::Short, "t")
+            })
+            .collect();
+        let p = Partition::By(Facet::Domain);
+        assert!(plan_of(&items, 20).apply(p, rows_of(&items, p)).is_empty());
+        assert_eq!(plan_of(&items, 10).apply(p, rows_of(&items, p)).len(), 2);
+    }
+
+    #[test]
+    fn whatever_the_items_every_published_class_is_of_min_or_a_whole_cell() {
+        // A small linear congruential generator: the same cases on every run.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = |n: u64| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) % n
+        };
+        let domains = [Domain::Human, Domain::Robot];
+        let horizons = [Horizon::Atomic, Horizon::Short, Horizon::Long];
+        for _ in 0..200 {
+            let n = 1 + next(120) as usize;
+            let items: Vec<ScoringItem> = (0..n)
+                .map(|k| {
+                    let cell = if next(3) == 0 { HA } else { SA };
+                    let template = format!("t{}", next(4));
+                    item(
+                        k,
+                        cell,
+                        domains[next(2) as usize],
+                        horizons[next(3) as usize],
+                        &template,
+                    )
+                })
+                .collect();
+            let min = 1 + next(25);
+            assert_bounded(&plan_of(&items, min), &items, min);
+        }
     }
 
     #[test]
