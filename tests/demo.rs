@@ -102,6 +102,10 @@ fn the_bundle_passes_import_validation() {
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(stdout.lines().last(), Some("imported chronograph-demo 1.0"));
+    // No eval item lists a frame that is another eval item's outcome (docs/data.md § Outcome
+    // frames): import, which finds them, warns of none.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("outcome frame"), "{stderr}");
 }
 
 fn sample_splits(b: &DemoBundle) -> BTreeMap<&str, (Split, Domain, Horizon, &str)> {

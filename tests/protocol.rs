@@ -225,10 +225,10 @@ fn the_rendered_examples_in_the_docs_are_current() {
     };
     let mut examples: Vec<String> = Style::ALL
         .iter()
-        .map(|&style| render("cgd-00711", style, CoordMode::Norm01))
+        .map(|&style| render("cgd-00943", style, CoordMode::Norm01))
         .collect();
-    examples.push(render("cgd-00011", Style::Direct, CoordMode::Pixels));
-    examples.push(render("cgd-00012", Style::Direct, CoordMode::Norm01));
+    examples.push(render("cgd-00172", Style::Direct, CoordMode::Pixels));
+    examples.push(render("cgd-00171", Style::Direct, CoordMode::Norm01));
     for text in examples {
         assert!(
             docs.contains(&format!("```text\n{text}\n```")),

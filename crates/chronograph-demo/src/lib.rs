@@ -466,6 +466,26 @@ fn generate_split(
 fn draw_items(seed: u64, split: Split, samples: &[Generated], total: usize) -> Vec<Drawn> {
     let mut rng = sub_rng(seed, 20 + split as u64, 0);
     let mut used: Vec<Vec<(&'static str, usize, String)>> = vec![Vec::new(); samples.len()];
+    // On eval each sample has one moment (docs/data.md § Outcome frames): its planning items
+    // are at it and its understanding items over clips that end at it or before, so that no
+    // eval item lists a frame after it, which is the planning items' outcome.
+    let moments: Vec<Option<usize>> = samples
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            (split == Split::Eval).then(|| {
+                let n = g.episode.trace.states.len();
+                let mut rng = sub_rng(seed, 30, i as u64);
+                // Within the episode, so that it has items of both kinds; an atomic one (two
+                // states) is either for planning (at 0) or for understanding (at 1).
+                if n >= 3 {
+                    rng.random_range(1..=n - 2)
+                } else {
+                    rng.random_range(0..n.max(1))
+                }
+            })
+        })
+        .collect();
     let mut out = Vec::new();
     for (setting, category, quota) in quotas(total) {
         let cell_templates: Vec<&'static templates::Template> = TEMPLATES
@@ -475,10 +495,17 @@ fn draw_items(seed: u64, split: Split, samples: &[Generated], total: usize) -> V
         // Each sample's candidates: (template, t), shuffled, templates interleaved.
         let mut queues: Vec<Vec<(&'static templates::Template, usize)>> = samples
             .iter()
-            .map(|g| {
+            .zip(&moments)
+            .map(|(g, moment)| {
                 let mut q: Vec<(&'static templates::Template, usize)> = Vec::new();
                 let n = g.episode.trace.states.len();
-                for t in times(setting, n) {
+                let at = |t: usize| {
+                    moment.is_none_or(|m| match setting {
+                        Setting::Understanding => t <= m,
+                        Setting::History | Setting::Static => t == m,
+                    })
+                };
+                for t in times(setting, n).filter(|&t| at(t)) {
                     for &tpl in &cell_templates {
                         q.push((tpl, t));
                         // A template may ask about several subjects of one view.
