@@ -463,6 +463,7 @@ async function showSubmission(id) {
   for (const k of GRAPH) {
     if (typeof g[k] === "number") graph.append(...bar(k, g[k], null));
   }
+  document.getElementById("submission-graph-note").hidden = !(view.split === "eval" && !view.baseline);
   const tbody = document.querySelector("#submission-counts tbody");
   for (const [cell, c] of Object.entries(view.row.counts || {})) {
     tbody.append(el("tr", {}, el("th", { scope: "row", text: LABELS[cell] || cell }),

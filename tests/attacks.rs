@@ -776,8 +776,14 @@ async fn media_headers_do_not_sort_eval_frames_into_bundle_order() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     let s = TestServer::start(&[path], 0, |_| {}).await;
-    let mut replies: Vec<reqwest::header::HeaderMap> = Vec::new();
-    for id in &chosen {
+    // Fetched out of bundle order, each reply kept at its frame's place in it: a header that
+    // only follows the time of the fetch (`date`, crossing a second) then sorts them by fetch
+    // order, which for this order is neither bundle order nor its reverse, however the ties
+    // fall.
+    let mut replies: Vec<reqwest::header::HeaderMap> = vec![Default::default(); chosen.len()];
+    assert_eq!(chosen.len(), 6);
+    for at in [3, 0, 5, 1, 4, 2] {
+        let id = &chosen[at];
         let (status, item) = s
             .get(&format!("/api/v1/benchmarks/cgtest/items/{id}"))
             .await;
@@ -799,7 +805,7 @@ async fn media_headers_do_not_sort_eval_frames_into_bundle_order() {
             .await
             .unwrap();
         assert_eq!(r.status(), 200);
-        replies.push(r.headers().clone());
+        replies[at] = r.headers().clone();
     }
     let mut keys: Vec<String> = replies
         .iter()
@@ -1196,4 +1202,165 @@ async fn nested_partitions_give_no_baselines_slice_under_the_minimum_back() {
         child.kill().unwrap();
         child.wait().unwrap();
     }
+}
+
+/// A trace of `k` states (and `k - 1` actions) with nothing in them, and the answer `A`.
+fn trace_of(k: usize) -> String {
+    let states: Vec<Value> = (0..k)
+        .map(|i| json!({"index": i, "description": "", "nodes": [], "edges": []}))
+        .collect();
+    let actions: Vec<Value> = (0..k - 1)
+        .map(|i| json!({"index": i, "verb": "open", "target": "door"}))
+        .collect();
+    format!(
+        "<graph>{}</graph>\n<answer>A</answer>",
+        json!({"states": states, "actions": actions})
+    )
+}
+
+/// The reference state counts (1 to 12 each) that a published `state_count` mean gives back,
+/// when the items `k` lists were traced with that many states each (distinct primes above any
+/// reference count: item j adds r_j / k_j to the sum) and every other item with none (adding
+/// 0): the one combination within 1e-9 of the published mean times `n`, if there is one.
+fn decode_state_counts(mean: f64, n: f64, k: &[usize]) -> Option<Vec<usize>> {
+    let target = mean / 100.0 * n;
+    let mut found = Vec::new();
+    let mut r = vec![1usize; k.len()];
+    loop {
+        let sum: f64 = r.iter().zip(k).map(|(r, k)| *r as f64 / *k as f64).sum();
+        if (sum - target).abs() < 1e-9 {
+            found.push(r.clone());
+        }
+        let mut i = 0;
+        while i < r.len() && r[i] == 12 {
+            r[i] = 1;
+            i += 1;
+        }
+        if i == r.len() {
+            break;
+        }
+        r[i] += 1;
+    }
+    (found.len() == 1).then(|| found.remove(0))
+}
+
+/// The trace-encoding attack (a review's, after the phases were built): a team traces five
+/// items with 13, 17, 19, 23 and 29 states and leaves every other item out, and reads the
+/// `state_count` mean of its row, which then is a sum of r_j / k_j that only one set of
+/// reference state counts gives. On an open split the solver finds them (they are public
+/// there: the test checks it against the bundle); on eval a team's row publishes no
+/// component mean and the format and graph means at one decimal, so it learns 0.
+#[tokio::test]
+async fn a_teams_graph_means_on_eval_encode_no_reference_facts() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let token = s.tokens[0].clone();
+    let primes = [13, 17, 19, 23, 29];
+    let truth: std::collections::HashMap<String, usize> =
+        read_jsonl(&conformance("case-101").join("bundle/items.jsonl"))
+            .into_iter()
+            .filter_map(|i| {
+                let n = i["reference"]["trace"]["states"].as_array()?.len();
+                Some((i["id"].as_str()?.to_string(), n))
+            })
+            .collect();
+    let mut learned = std::collections::BTreeMap::new();
+    for split in ["sft", "eval"] {
+        let (_, page) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/items?split={split}&limit=200"
+            ))
+            .await;
+        let ids: Vec<String> = page["items"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| i["id"].as_str().unwrap().to_string())
+            .filter(|id| truth.get(id).is_some_and(|&n| n > 0))
+            .take(primes.len())
+            .collect();
+        let predictions: Vec<Value> = ids
+            .iter()
+            .zip(primes)
+            .map(|(id, k)| json!({"item": id, "output": trace_of(k)}))
+            .collect();
+        let body = json!({
+            "split": split,
+            "model": {"name": "trace-encoder", "params": "1B", "kind": "open"},
+            "coord_mode": "norm01",
+            "public": true,
+            "predictions": predictions,
+        });
+        let route = if split == "eval" {
+            "submissions"
+        } else {
+            "score"
+        };
+        let (status, _, reply) = s
+            .post(
+                &format!("/api/v1/benchmarks/cgtest/{route}"),
+                Some(&token),
+                &body,
+            )
+            .await;
+        assert!(status == 200 || status == 201, "{split}: {reply}");
+        // Every row of the submission that is published: the reply's, and on eval its view
+        // and its board row.
+        let mut rows = vec![reply["row"].clone()];
+        if split == "eval" {
+            let id = reply["id"].as_str().unwrap();
+            let (_, view) = s.get(&format!("/api/v1/submissions/{id}")).await;
+            rows.push(view["row"].clone());
+            let (_, board) = s
+                .get("/api/v1/benchmarks/cgtest/leaderboard?split=eval")
+                .await;
+            let row = board["rows"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["submission"] == id)
+                .unwrap();
+            rows.push(row["row"].clone());
+        }
+        let mut decoded = 0;
+        for row in &rows {
+            let graph = &row["graph"];
+            let n = graph["items"].as_f64().unwrap();
+            if let Some(mean) = graph["state_count"].as_f64()
+                && let Some(r) = decode_state_counts(mean, n, &primes)
+            {
+                let right = ids
+                    .iter()
+                    .zip(&r)
+                    .filter(|(id, r)| truth[*id] == **r)
+                    .count();
+                assert_eq!(right, ids.len(), "{split}: decoded {r:?}, wrong");
+                decoded = decoded.max(right);
+            }
+            if split == "eval" {
+                let keys: Vec<&String> = graph.as_object().unwrap().keys().collect();
+                assert!(
+                    keys.iter()
+                        .all(|k| ["items", "format", "graph"].contains(&k.as_str())),
+                    "an eval row publishes a component mean: {graph}"
+                );
+                for key in ["format", "graph"] {
+                    if let Some(x) = graph[key].as_f64() {
+                        assert_eq!(
+                            x,
+                            (x * 10.0).round() / 10.0,
+                            "{key} at more than one decimal"
+                        );
+                    }
+                }
+            }
+        }
+        println!(
+            "trace-encoding attack on {split}: {decoded} reference state counts learned by one \
+             submission through its graph means"
+        );
+        learned.insert(split, decoded);
+    }
+    assert_eq!(learned["sft"], primes.len(), "the solver is the real one");
+    assert_eq!(learned["eval"], 0);
+    s.stop().await;
 }

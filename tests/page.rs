@@ -377,14 +377,16 @@ async fn the_leaderboard_page_in_a_real_browser() {
 
     // A filter: robot episodes only. On eval, a breakdown shows the baselines only (a team's
     // exact figures over part of a cell are an oracle, docs/security.md), and says so; the
-    // baselines' figures become the API's robot figures.
+    // baselines' figures become the API's robot figures. (Of a baseline's robot slice only
+    // what the joint plan lets out is shown, docs/security.md: the understanding action cell
+    // is, with 98 robot items; the overall mean is not: some history cells have fewer than 20.)
     let noisy = |board: &Value| {
         board["rows"]
             .as_array()
             .unwrap()
             .iter()
             .find(|r| r["model"]["name"] == "Noisy oracle (p=0.6)")
-            .unwrap()["row"]["overall"]
+            .unwrap()["row"]["cells"]["understanding.action"]
             .as_f64()
             .unwrap()
     };
@@ -413,7 +415,7 @@ async fn the_leaderboard_page_in_a_real_browser() {
         "const s = document.getElementById('f-domain'); s.value = 'robot'; s.dispatchEvent(new Event('change'));",
     )
     .await;
-    let noisy_shown = "[...document.querySelectorAll('#baselines tr')].find(tr => tr.querySelector('td.model').textContent.startsWith('Noisy oracle')).querySelector('td[data-key=overall] .v').textContent";
+    let noisy_shown = "[...document.querySelectorAll('#baselines tr')].find(tr => tr.querySelector('td.model').textContent.startsWith('Noisy oracle')).querySelector('td[data-key=\\'understanding.action\\'] .v').textContent";
     wait_until(&c, &format!("return {noisy_shown} === '{robot_b:.1}'")).await;
     let shown = js(
         &c,
@@ -590,7 +592,22 @@ async fn the_leaderboard_page_in_a_real_browser() {
         "return document.querySelectorAll('#submission-graph .bar').length",
     )
     .await;
-    assert!(components.as_u64().unwrap() >= 10, "{components}");
+    // A team's eval submission: the format and graph means, at one decimal, and no component
+    // means (docs/security.md), which the note under them says.
+    assert_eq!(components, json!(2), "{components}");
+    let note = js(
+        &c,
+        "const n = document.getElementById('submission-graph-note'); return [n.innerText, getComputedStyle(n).display]",
+    )
+    .await;
+    assert!(
+        note[0]
+            .as_str()
+            .unwrap()
+            .contains("component means not at all"),
+        "{note}"
+    );
+    assert_ne!(note[1], "none", "{note}");
     // Run conditions are shown with the model's facts.
     let meta = js(
         &c,

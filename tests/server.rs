@@ -10,11 +10,23 @@ use std::io::Write;
 
 const B: &str = "/api/v1/benchmarks/cgtest";
 
+/// The conformance case's expected row of its eval predictions, as the server publishes a
+/// team's eval row: exact but for the graph means, `format` and `graph` at one decimal and
+/// no component means (docs/security.md; a baseline's row and `chronograph score` keep them
+/// exact, and the conformance suite checks them there).
 fn expected_row(case: &str) -> Value {
-    serde_json::from_str(
+    let mut row: Value = serde_json::from_str(
         &std::fs::read_to_string(conformance(case).join("expected-row.json")).unwrap(),
     )
-    .unwrap()
+    .unwrap();
+    let graph = row["graph"].as_object_mut().unwrap();
+    graph.retain(|k, _| ["items", "format", "graph"].contains(&k.as_str()));
+    for key in ["format", "graph"] {
+        if let Some(x) = graph.get(key).and_then(Value::as_f64) {
+            graph.insert(key.into(), json!((x * 10.0).round() / 10.0));
+        }
+    }
+    row
 }
 
 fn row_differences(expected: &Value, row: &Value) -> Vec<String> {

@@ -45,6 +45,10 @@ async fn answers(http: &str, expected: &Value) -> Vec<String> {
             without_eval_resamples(path, &body),
             without_eval_resamples(path, r["body"].as_str().unwrap()),
         );
+        let (body, want) = (
+            eval_graph_means_as_published(&body),
+            eval_graph_means_as_published(&want),
+        );
         if status != r["status"].as_u64().unwrap() as u16 || body != want {
             differences.push(format!(
                 "{path} (team {}): {status} {}\n  expected {} {}",
@@ -120,6 +124,49 @@ fn without_eval_resamples(path: &str, body: &str) -> String {
     }
     out.push_str(rest);
     out
+}
+
+/// A JSON answer with every team's eval row's graph means as the eval split publishes them
+/// since the fixture was made (docs/security.md: the format and graph means at one decimal,
+/// no component means; `team_graph_means`): applied to both sides, so that everything else
+/// must still be the same bytes. Other answers are returned as they are.
+fn eval_graph_means_as_published(body: &str) -> String {
+    fn walk(v: &mut Value, eval: bool) {
+        let eval = v
+            .get("split")
+            .and_then(Value::as_str)
+            .map_or(eval, |s| s == "eval");
+        if let Some(o) = v.as_object_mut() {
+            if eval
+                && o.get("baseline") == Some(&Value::Bool(false))
+                && let Some(graph) = o.get_mut("row").and_then(|r| r.get_mut("graph"))
+            {
+                for key in ["format", "graph"] {
+                    if let Some(x) = graph.get(key).and_then(Value::as_f64) {
+                        graph[key] = serde_json::json!((x * 10.0).round() / 10.0);
+                    }
+                }
+                // The components are flattened into the object, beside these three.
+                if let Some(g) = graph.as_object_mut() {
+                    g.retain(|k, _| ["items", "format", "graph"].contains(&k.as_str()));
+                }
+            }
+            for (_, child) in o.iter_mut() {
+                walk(child, eval);
+            }
+        } else if let Some(a) = v.as_array_mut() {
+            for child in a {
+                walk(child, eval);
+            }
+        }
+    }
+    match serde_json::from_str::<Value>(body) {
+        Ok(mut json) => {
+            walk(&mut json, false);
+            json.to_string()
+        }
+        Err(_) => body.to_string(),
+    }
 }
 
 #[tokio::test]

@@ -5,7 +5,8 @@ temporary database with a conformance case imported, then:
 - check_server.py: reflection lists every service, health is SERVING;
 - reward_client.py: the rewards of the case's rl completions equal expected-rl.jsonl;
 - verl_reward.py: compute_score gives the same rewards;
-- submit_http.py: the eval row equals expected-row.json;
+- submit_http.py: the eval row equals expected-row.json (its graph means as a team's eval row
+  publishes them);
 - eval_loop.py: fetching every eval item with its prompt and media and submitting the stub
   model's completions (--submit) gives the same row as submitting those completions directly,
   with the run conditions in the model info; without --submit it writes the predictions file
@@ -16,6 +17,7 @@ temporary database with a conformance case imported, then:
 """
 
 import json
+import math
 import os
 import pathlib
 import shlex
@@ -95,6 +97,11 @@ def main():
         coord_mode = (CASE / "coord_mode").read_text().strip()
         reply = json.loads(run(HERE / "submit_http.py", "cgtest", CASE / "predictions.jsonl", "examples model", "eval", coord_mode))
         expected_row = json.load(open(CASE / "expected-row.json"))
+        # A team's eval row publishes its graph means at one decimal and no component means
+        # (docs/security.md); the rest of the row is exact.
+        graph = expected_row["graph"]
+        expected_row["graph"] = {k: (math.floor(v * 10 + 0.5) / 10 if k in ("format", "graph") else v)
+                                 for k, v in graph.items() if k in ("items", "format", "graph")}
         if not all(close(expected_row[k], reply["row"][k]) for k in ["cells", "tracks", "overall", "graph", "counts"]):
             failures.append("submit_http: the row differs from expected-row.json")
         print("submit_http: the row equals expected-row.json")

@@ -268,6 +268,23 @@ pub(super) fn row_over(
 }
 
 /// A row with every figure rounded to a multiple of `step` (the Ladder's release).
+/// A team's eval row with its graph means as the eval split publishes them: the format and
+/// graph means at display precision (0.1), the nine component means withheld. Each is a mean
+/// over every eval item with a reference trace, of a quantity the team's trace sets per item:
+/// exact, one figure encodes a score per item (a trace of a distinct prime number of states
+/// per item made `state_count` give back 7 reference state counts, the answers of
+/// `understanding.action.count` items, from one submission). Rounded, each changes by a step
+/// over about 1,800 items' worth of the quantity, so it tells no more than a cell does
+/// (docs/security.md, "What a published figure may tell"). Baselines, which the admins
+/// flag, and the open splits keep them exact.
+pub(super) fn team_graph_means(mut row: Row) -> Row {
+    let display = |x: f64| (x * 10.0).round() / 10.0;
+    row.graph.format = row.graph.format.map(display);
+    row.graph.graph = row.graph.graph.map(display);
+    row.graph.components.clear();
+    row
+}
+
 fn rounded(row: &Row, step: f64) -> Row {
     let r = |x: f64| (x / step).round() * step;
     let mut out = row.clone();
@@ -646,17 +663,25 @@ impl Service {
         view: &EvalView,
         record: &SubmissionRecord,
     ) -> Result<Row> {
-        if record.split != Split::Eval || (view.private.is_none() && view.ladder().is_none()) {
+        if record.split != Split::Eval {
             return Ok(record.row.clone());
         }
-        if let Some((phase_pk, step)) = view.ladder()
+        let row = if view.private.is_none() && view.ladder().is_none() {
+            record.row.clone()
+        } else if let Some((phase_pk, step)) = view.ladder()
             && record.phase_pk == Some(phase_pk)
             && !record.baseline
         {
-            return self.ladder_row(set, view, record, phase_pk, step).await;
-        }
-        let scores = self.inner.store.item_scores(record.pk).await?;
-        Ok(row_over(set, &scores, |pos| view.shows(pos)))
+            self.ladder_row(set, view, record, phase_pk, step).await?
+        } else {
+            let scores = self.inner.store.item_scores(record.pk).await?;
+            row_over(set, &scores, |pos| view.shows(pos))
+        };
+        Ok(if record.baseline {
+            row
+        } else {
+            team_graph_means(row)
+        })
     }
 
     /// The Ladder (Blum & Hardt, ICML 2015) over a team's submissions of a phase, oldest first:
@@ -750,7 +775,7 @@ impl Service {
             }
             let scores = self.inner.store.item_scores(r.pk).await?;
             let public = row_over(&set, &scores, in_public);
-            let fin = row_over(&set, &scores, in_final);
+            let fin = team_graph_means(row_over(&set, &scores, in_final));
             by_team.entry(r.team_pk).or_default().push((r, public, fin));
         }
         let mut rows = Vec::new();
