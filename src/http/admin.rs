@@ -29,7 +29,8 @@ pub(super) struct Flags {
 }
 
 #[utoipa::path(get, path = "/api/v1/admin/teams", tag = "admin",
-    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody), (status = 403, body = openapi::ErrorBody)),
+    responses((status = 200, body = Object),
+        (status = 400, description = "A query parameter is malformed or given twice", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody), (status = 403, body = openapi::ErrorBody)),
     security(("admin" = [])))]
 pub(super) async fn admin_teams(
     State(s): State<Service>,
@@ -72,7 +73,8 @@ pub(super) async fn admin_create_team(
 }
 
 #[utoipa::path(post, path = "/api/v1/admin/teams/{name}/token", tag = "admin", params(("name" = String, Path)),
-    responses((status = 200, body = Object), (status = 401, body = openapi::ErrorBody),
+    responses((status = 200, body = Object),
+        (status = 400, description = "A query parameter is malformed or given twice", body = openapi::ErrorBody), (status = 401, body = openapi::ErrorBody),
         (status = 403, description = "Administration over HTTP is disabled, or a read-only replica", body = openapi::ErrorBody),
         (status = 404, body = openapi::ErrorBody)),
     security(("admin" = [])))]

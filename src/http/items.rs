@@ -15,7 +15,8 @@ use axum::response::{IntoResponse, Response};
 use serde_json::{Value, json};
 
 #[utoipa::path(get, path = "/api/v1/benchmarks", tag = "benchmarks",
-    responses((status = 200, description = "Benchmarks, versions, item counts by split", body = openapi::BenchmarkList)))]
+    responses((status = 200, description = "Benchmarks, versions, item counts by split", body = openapi::BenchmarkList),
+        (status = 400, description = "A query parameter is malformed or given twice", body = openapi::ErrorBody)))]
 pub(super) async fn benchmarks(State(s): State<Service>, params: Params) -> ApiResult<Json<Value>> {
     params.only(&[])?;
     Ok(Json(json!({ "benchmarks": s.benchmarks().await? })))

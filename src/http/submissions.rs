@@ -140,6 +140,7 @@ pub(super) async fn submit(
 #[utoipa::path(get, path = "/api/v1/submissions/{id}", tag = "submissions",
     params(("id" = String, Path)),
     responses((status = 200, description = "The row; per-item scores for the owner of a non-eval submission", body = crate::service::SubmissionView),
+        (status = 400, description = "A query parameter is malformed or given twice", body = openapi::ErrorBody),
         (status = 401, description = "A token no team has", body = openapi::ErrorBody),
         (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody),
         (status = 404, description = "No such submission, or another team's private one", body = openapi::ErrorBody)),
@@ -210,6 +211,7 @@ pub(super) async fn score(
 
 #[utoipa::path(get, path = "/api/v1/teams/me", tag = "submissions",
     responses((status = 200, description = "The calling team and, per split, the submissions it has made and has left today and in all, with the next reset", body = crate::service::TeamView),
+        (status = 400, description = "A query parameter is malformed or given twice", body = openapi::ErrorBody),
         (status = 401, body = openapi::ErrorBody), (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody)),
     security(("bearer" = [])))]
 pub(super) async fn team_me(
@@ -262,6 +264,7 @@ pub(super) async fn list_submissions(
 #[utoipa::path(get, path = "/api/v1/submissions/{id}/items/{item}", tag = "submissions",
     params(("id" = String, Path), ("item" = String, Path)),
     responses((status = 200, description = "The item's record, the prediction as submitted, and the predicted trace as the graph score read it with what it matched in the reference", body = crate::service::SubmissionItem),
+        (status = 400, description = "A query parameter is malformed or given twice", body = openapi::ErrorBody),
         (status = 401, body = openapi::ErrorBody), (status = 403, description = "A reward-scoped token", body = openapi::ErrorBody),
         (status = 404, description = "Not your submission, an eval submission (aggregate only), or no such item in its split", body = openapi::ErrorBody)),
     security(("bearer" = [])))]
