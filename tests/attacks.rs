@@ -1031,6 +1031,7 @@ fn eliminate(items: &[Known], sets: &[Vec<usize>], min: usize) -> (usize, usize)
         of
     };
     let n = classes.len();
+    let sizes: Vec<usize> = classes.values().map(Vec::len).collect();
     // Reduced row echelon form: each row's pivot is zero in every other row.
     let mut basis: Vec<(usize, Vec<u128>)> = Vec::new();
     let inverse = |a: u128| {
@@ -1123,10 +1124,7 @@ fn eliminate(items: &[Known], sets: &[Vec<usize>], min: usize) -> (usize, usize)
             continue;
         }
         let support: std::collections::BTreeSet<usize> = set.iter().map(|&i| class_of[i]).collect();
-        let size: usize = support
-            .iter()
-            .map(|&c| classes.values().nth(c).unwrap().len())
-            .sum();
+        let size: usize = support.iter().map(|&c| sizes[c]).sum();
         if size == set.len() && in_span(&support) {
             learned.0 += 1;
             learned.1.extend(set);

@@ -116,7 +116,7 @@ impl Service {
                     .board_items(&set, record, BoardFilter::default(), view)
                     .await?;
                 let plan = match split {
-                    Split::Eval => Some(self.eval_plan(&set, version.pk, &items).await?),
+                    Split::Eval => Some(self.eval_plan(&set, &facts, &items)),
                     Split::Sft | Split::Rl => None,
                 };
                 let rows = breakdown::rows(items.iter().filter_map(|(cell, s)| {
@@ -158,19 +158,19 @@ impl Service {
     }
 
     /// The plan of a baseline's eval figures finer than the board's (`breakdown::plan`), over
-    /// the items the board shows of it (`items`, from `board_items`): the same for every
+    /// the items the board shows of it (`items`, from `board_items`), with the samples' sources
+    /// (`facts`, read once by the caller): the same for every
     /// breakdown and every filtered board, so that what they publish together is bounded,
     /// whatever an attacker combines (docs/security.md, "Breakdowns: withheld jointly").
-    pub(super) async fn eval_plan(
+    pub(super) fn eval_plan(
         &self,
         set: &ScoringSet,
-        version_pk: i64,
+        facts: &HashMap<String, crate::store::SampleFacts>,
         items: &[(crate::domain::Cell, crate::store::StoredScore)],
-    ) -> Result<Plan> {
+    ) -> Plan {
         let min = self.inner.config.quotas.eval_min_breakdown_items;
-        let facts = self.inner.store.sample_facts(version_pk).await?;
         let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
-        Ok(breakdown::plan(
+        breakdown::plan(
             items.iter().filter_map(|(cell, s)| {
                 let item = set.items.get(usize::try_from(s.pos).ok()?)?;
                 let scored = Scored {
@@ -181,7 +181,7 @@ impl Service {
                 Some((item, source_of(&item.sample), scored))
             }),
             min,
-        ))
+        )
     }
 
     /// The length of a submission's completions, read from its stored predictions once.

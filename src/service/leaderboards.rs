@@ -10,7 +10,7 @@ use crate::metrics::aggregate::{self, Scored};
 use crate::metrics::bootstrap::Bootstrap;
 use crate::store::{BenchmarkVersion, StoredScore, SubmissionRecord};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
 /// Which part of a split a leaderboard ranks.
@@ -214,6 +214,12 @@ impl Service {
         // controls, pins the one item they differ in there (docs/security.md, "Scores as an
         // oracle"). Baselines are flagged by the admins, never by a team.
         let breakdown = split == Split::Eval && filter != BoardFilter::default();
+        // The samples' sources, for the baselines' plans (`eval_plan`): read once per board.
+        let facts = if breakdown {
+            self.inner.store.sample_facts(version.pk).await?
+        } else {
+            HashMap::new()
+        };
         // A phase whose board is not shown while it runs: the baselines only.
         let hidden = split == Split::Eval && view.board_hidden();
         for record in records {
@@ -235,7 +241,7 @@ impl Service {
             } else if breakdown {
                 // A baseline's slice of eval, without what tells less than the breakdowns'
                 // minimum of items, its sibling slices considered (`breakdown::withhold`).
-                match self.eval_slice(&set, &record, filter, view).await? {
+                match self.eval_slice(&set, &facts, &record, filter, view).await? {
                     Some(row) => row,
                     None => continue,
                 }
@@ -306,6 +312,7 @@ impl Service {
     async fn eval_slice(
         &self,
         set: &ScoringSet,
+        facts: &HashMap<String, crate::store::SampleFacts>,
         record: &SubmissionRecord,
         filter: BoardFilter,
         view: &EvalView,
@@ -323,7 +330,7 @@ impl Service {
         let items = self
             .board_items(set, record, BoardFilter::default(), view)
             .await?;
-        let plan = self.eval_plan(set, record.version_pk, &items).await?;
+        let plan = self.eval_plan(set, facts, &items);
         let groups = breakdown::rows(items.iter().filter_map(|(cell, s)| {
             let item = set.items.get(usize::try_from(s.pos).ok()?)?;
             let scored = Scored {
@@ -527,9 +534,9 @@ fn eval_bootstrap(
     }
 }
 
-/// An eval interval's bound as the page shows it (one decimal): finer digits would be a
-/// figure of their own.
-fn at_display_precision(bound: f64) -> f64 {
+/// An eval figure beyond the cells (an interval's bound, a team's graph mean) as the page
+/// shows it (one decimal): finer digits would be a figure of their own.
+pub(super) fn at_display_precision(bound: f64) -> f64 {
     (bound * 10.0).round() / 10.0
 }
 

@@ -278,9 +278,9 @@ pub(super) fn row_over(
 /// (docs/security.md, "What a published figure may tell"). Baselines, which the admins
 /// flag, and the open splits keep them exact.
 pub(super) fn team_graph_means(mut row: Row) -> Row {
-    let display = |x: f64| (x * 10.0).round() / 10.0;
-    row.graph.format = row.graph.format.map(display);
-    row.graph.graph = row.graph.graph.map(display);
+    use super::leaderboards::at_display_precision;
+    row.graph.format = row.graph.format.map(at_display_precision);
+    row.graph.graph = row.graph.graph.map(at_display_precision);
     row.graph.components.clear();
     row
 }

@@ -318,7 +318,7 @@ pub fn plan<'a>(items: impl IntoIterator<Item = PlanItem<'a>>, min: u64) -> Plan
             .map(|e| cells.iter().position(|c| *c == e.cell).map(|p| p as u64)),
     );
     // The graph means, one quantity per bit: the board publishes each over all its items.
-    let mut graph: Vec<Refinement> = (0..10)
+    let mut graph: Vec<Refinement> = (0..=crate::domain::COMPONENT_NAMES.len())
         .map(|bit| {
             Refinement::new(
                 entries
