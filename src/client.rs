@@ -181,9 +181,17 @@ pub async fn submit(args: SubmitArgs) -> Result<(), Failure> {
     println!("submission: {}", reply.id);
     match reply.rank {
         Some(rank) => println!("rank: {rank} on the {} leaderboard", args.split),
-        None => println!(
+        None if !args.public => println!(
             "rank: none (private: `--public`, or PATCH /api/v1/submissions/{} {{\"public\": true}}, shows it)",
             reply.id
+        ),
+        // Public but not ranked: the team marked another submission as its entry for this
+        // model name, or the board is hidden while a challenge phase runs.
+        None => println!(
+            "rank: none (public, but not ranked: your team's entry for `{}` is another submission \
+             (PATCH /api/v1/submissions/{} {{\"entry\": true}} moves the mark to this one), or \
+             the {} board is hidden while a challenge phase runs)",
+            args.model, reply.id, args.split
         ),
     }
     println!("page: {server}{}", reply.page);
@@ -437,8 +445,9 @@ async fn only_benchmark(client: &HttpClient, server: &str) -> Result<String, Fai
     }
 }
 
-/// A refused request as the command line reports it: a 422's details one a line (exit 2),
-/// anything else as the server's message (exit 1).
+/// A refused request as the command line reports it: a 4xx is the server refusing the request
+/// (a 422's details one a line, a quota's or a permission's message), exit 2 as any refused
+/// input; a 5xx or an answer that is not the error shape is a failure, exit 1.
 fn refusal(status: StatusCode, text: &str) -> Failure {
     #[derive(serde::Deserialize)]
     struct Body {
@@ -451,8 +460,12 @@ fn refusal(status: StatusCode, text: &str) -> Failure {
         details: Vec<Detail>,
     }
     match serde_json::from_str::<Body>(text) {
-        Ok(Body { error }) if status == StatusCode::UNPROCESSABLE_ENTITY => Failure::Refused(
-            format!("the server refused the submission: {}", error.message),
+        Ok(Body { error }) if status.is_client_error() => Failure::Refused(
+            format!(
+                "the server refused the request ({}): {}",
+                status.as_u16(),
+                error.message
+            ),
             error
                 .details
                 .into_iter()

@@ -62,6 +62,11 @@ pub struct ServerConfig {
     pub header_timeout_s: u64,
     /// Seconds a client has to send a whole request body, from its first byte (408 after).
     pub body_timeout_s: u64,
+    /// The least rate a body must keep, in bytes per second, once its first
+    /// `body_rate_grace_s` seconds are over (each `body_min_rate_bytes_s` bytes received earn
+    /// one more second, as Apache's mod_reqtimeout `MinRate`); slower is a 408. 0: no minimum.
+    pub body_min_rate_bytes_s: u64,
+    pub body_rate_grace_s: u64,
     /// Open connections per listener (HTTP and gRPC each); past it, new ones wait in the
     /// kernel's backlog until one closes.
     pub max_connections: usize,
@@ -78,6 +83,8 @@ impl Default for ServerConfig {
             read_only: false,
             header_timeout_s: 15,
             body_timeout_s: 300,
+            body_min_rate_bytes_s: 1024,
+            body_rate_grace_s: 10,
             max_connections: 512,
             shutdown_grace_s: 30,
         }

@@ -1,9 +1,13 @@
 //! Running the server: the listeners and the shutdown signal come in as arguments (so tests run
 //! it on port 0 and stop it when they like); on shutdown it stops accepting and drains the
 //! requests in flight, for at most `server.shutdown_grace_s`. Each listener holds at most
-//! `server.max_connections` connections, and an HTTP client has `server.header_timeout_s` to
-//! send each request's headers: slow, idle and half-open clients cost a bounded number of file
-//! descriptors and cannot keep the process from exiting.
+//! `server.max_connections` connections; an HTTP client has `server.header_timeout_s` to send
+//! each request's headers (the HTTP port speaks HTTP/1.1 only, so that timeout covers every
+//! connection on it), and a gRPC client as long to send the HTTP/2 preface, after which
+//! HTTP/2 pings every 30 s close a connection whose peer has gone. TCP keep-alive is on for
+//! both. Slow, idle and half-open clients cost a bounded number of file descriptors and
+//! cannot keep the process from exiting (docs/security.md § Slow, idle and hostile
+//! connections).
 
 use crate::config::LogConfig;
 use crate::service::Service;
@@ -40,7 +44,7 @@ pub async fn run(
         .await
         .map_err(std::io::Error::other)?;
     let grpc_signal = signal();
-    let incoming = limited_incoming(grpc, limits.max_connections, signal());
+    let incoming = limited_incoming(grpc, limits, signal());
     let mut grpc_task = tokio::spawn(async move {
         grpc_router
             .serve_with_incoming_shutdown(incoming, grpc_signal)
@@ -85,7 +89,11 @@ impl Limits {
 /// open), has `header_timeout` to send each request's headers (which closes idle kept-alive
 /// connections too), and on shutdown is asked to finish; what has not finished after
 /// `shutdown_grace` is dropped, so a client that never completes its request cannot hold the
-/// process. (The body deadline is the router's: `http::body_deadline`.)
+/// process. (The body deadline and minimum rate are the router's: `http::body_deadline`.)
+///
+/// HTTP/1.1 only: the header timeout is an HTTP/1 setting, and an HTTP/2 connection (prior
+/// knowledge, cleartext) that answers pings held its slot for as long as it liked. Browsers
+/// speak HTTP/2 only over TLS, which a proxy in front terminates; gRPC has its own port.
 async fn serve_http(
     listener: TcpListener,
     app: axum::Router,
@@ -95,21 +103,18 @@ async fn serve_http(
     use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
     let permits = Arc::new(Semaphore::new(limits.max_connections));
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();
-    let mut builder = hyper_util::server::conn::auto::Builder::new(TokioExecutor::new());
+    let mut builder =
+        hyper_util::server::conn::auto::Builder::new(TokioExecutor::new()).http1_only();
     builder
         .http1()
         .timer(TokioTimer::new())
         .header_read_timeout(limits.header_timeout);
-    builder
-        .http2()
-        .timer(TokioTimer::new())
-        .keep_alive_interval(Some(Duration::from_secs(30)))
-        .keep_alive_timeout(Duration::from_secs(10));
     tokio::pin!(shutdown);
     while let Some((tcp, permit)) = accept_within(&listener, &permits, &mut shutdown, "HTTP").await
     {
         // Small replies must not wait for Nagle's algorithm and the peer's delayed ACK.
         let _ = tcp.set_nodelay(true);
+        keep_alive(&tcp);
         let service = hyper_util::service::TowerToHyperService::new(app.clone());
         let connection = builder
             .serve_connection_with_upgrades(TokioIo::new(tcp), service)
@@ -132,32 +137,71 @@ async fn serve_http(
     }
 }
 
-/// gRPC connections, at most `max` open at once: each holds a permit until it closes, and
-/// the stream ends at shutdown. TCP_NODELAY is set on each (a 64-rollout reward reply must not
-/// wait ~40 ms for a delayed ACK).
+/// gRPC connections, at most `max_connections` open at once: each holds a permit until it
+/// closes, and the stream ends at shutdown. A connection is handed to tonic only once it has
+/// sent the HTTP/2 preface, within `header_timeout`: sockets that never send a byte held their
+/// permits for good, and a few of them locked every trainer out. TCP_NODELAY is set on each (a
+/// 64-rollout reward reply must not wait ~40 ms for a delayed ACK), and TCP keep-alive.
 fn limited_incoming(
     listener: TcpListener,
-    max: usize,
+    limits: Limits,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> tokio_stream::wrappers::ReceiverStream<std::io::Result<Limited>> {
-    let (tx, rx) = tokio::sync::mpsc::channel(1);
-    let permits = Arc::new(Semaphore::new(max));
+    let (tx, rx) = tokio::sync::mpsc::channel(16);
+    let permits = Arc::new(Semaphore::new(limits.max_connections));
     tokio::spawn(async move {
         tokio::pin!(shutdown);
-        while let Some((tcp, permit)) =
+        while let Some((mut tcp, permit)) =
             accept_within(&listener, &permits, &mut shutdown, "gRPC").await
         {
             let _ = tcp.set_nodelay(true);
-            let limited = Limited {
-                tcp,
-                _permit: permit,
-            };
-            if tx.send(Ok(limited)).await.is_err() {
-                break;
-            }
+            keep_alive(&tcp);
+            let tx = tx.clone();
+            tokio::spawn(async move {
+                use tokio::io::AsyncReadExt;
+                let mut preface = [0u8; HTTP2_PREFACE.len()];
+                let read = tokio::time::timeout(limits.header_timeout, tcp.read_exact(&mut preface));
+                match read.await {
+                    Ok(Ok(_)) if preface == *HTTP2_PREFACE => {}
+                    Ok(Ok(_)) => {
+                        tracing::debug!("gRPC: a connection that is not HTTP/2 is closed");
+                        return;
+                    }
+                    Ok(Err(_)) => return,
+                    Err(_) => {
+                        tracing::debug!(
+                            seconds = limits.header_timeout.as_secs(),
+                            "gRPC: a connection that sent no HTTP/2 preface in time is closed"
+                        );
+                        return;
+                    }
+                }
+                let limited = Limited {
+                    tcp,
+                    pending: bytes::Bytes::copy_from_slice(&preface),
+                    _permit: permit,
+                };
+                let _ = tx.send(Ok(limited)).await;
+            });
         }
     });
     tokio_stream::wrappers::ReceiverStream::new(rx)
+}
+
+/// What every HTTP/2 connection opens with (RFC 9113 § 3.4).
+const HTTP2_PREFACE: &[u8; 24] = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+
+/// TCP keep-alive on an accepted connection: a peer that vanished without a FIN (a trainer
+/// node that lost power, a NAT that dropped the mapping) is found within about two minutes
+/// (60 s idle, then 4 probes 15 s apart) instead of the kernel's two hours.
+fn keep_alive(tcp: &TcpStream) {
+    let probe = socket2::TcpKeepalive::new()
+        .with_time(Duration::from_secs(60))
+        .with_interval(Duration::from_secs(15))
+        .with_retries(4);
+    if let Err(e) = socket2::SockRef::from(tcp).set_tcp_keepalive(&probe) {
+        tracing::debug!(error = %e, "TCP keep-alive could not be set");
+    }
 }
 
 /// The next connection on `listener` once a permit is free, with its permit; `None` at
@@ -187,9 +231,11 @@ async fn accept_within<F: Future<Output = ()>>(
     }
 }
 
-/// A gRPC connection and the permit it holds while open.
+/// A gRPC connection and the permit it holds while open; the preface it was checked for is
+/// read back first.
 struct Limited {
     tcp: TcpStream,
+    pending: bytes::Bytes,
     _permit: OwnedSemaphorePermit,
 }
 
@@ -199,7 +245,13 @@ impl AsyncRead for Limited {
         cx: &mut Context<'_>,
         buf: &mut ReadBuf<'_>,
     ) -> Poll<std::io::Result<()>> {
-        Pin::new(&mut self.get_mut().tcp).poll_read(cx, buf)
+        let this = self.get_mut();
+        if !this.pending.is_empty() {
+            let n = buf.remaining().min(this.pending.len());
+            buf.put_slice(&this.pending.split_to(n));
+            return Poll::Ready(Ok(()));
+        }
+        Pin::new(&mut this.tcp).poll_read(cx, buf)
     }
 }
 

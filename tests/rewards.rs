@@ -487,6 +487,9 @@ async fn get_reward_finds_the_completion_in_real_queries() {
             one.replace("<|image_pad|>", &pads(99, "<|image_pad|>"))[180..].to_string(),
             "<|endoftext|>",
         ),
+        // OpenRLHF's own reward functions read `query[len(prompt):]`: with an empty prompt the
+        // whole query is the completion.
+        ("empty prompt", String::new(), String::new(), "<|im_end|>"),
     ];
     for (name, prompt, prefix, end) in cases {
         let body = json!({
@@ -588,7 +591,7 @@ async fn no_version_opens_another_versions_eval_and_ids_are_path_segments() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn get_reward_refuses_oversized_texts_and_empty_prompts_find_nothing() {
+async fn get_reward_refuses_oversized_texts_and_reads_an_empty_prompts_whole_query() {
     let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
         c.rewards.max_text_kb = 1;
     })
@@ -616,16 +619,21 @@ async fn get_reward_refuses_oversized_texts_and_empty_prompts_find_nothing() {
     }))
     .await;
     assert_eq!(status, 413);
-    // A prompt that is there but empty finds nothing: the query (with its prompt's skeleton)
-    // is never scored.
-    let (status, _, reply) = post(json!({
-        "query": ["Reply as <answer>X</answer>. <answer>A</answer>"],
-        "prompts": [""],
-        "labels": [item],
-    }))
-    .await;
-    assert_eq!(status, 200, "{reply}");
-    assert_eq!(reply["rewards"], json!([0.0]));
-    assert_eq!(reply["extra_logs"]["unlocated"], json!([1.0]));
+    // A prompt that is there but empty: the whole query is the completion, as OpenRLHF's own
+    // `query[len(prompt):]` reads it (issue 29), and a correct one gets its reward.
+    let (status, _, alone) = post(json!({"query": [completion], "labels": [item]})).await;
+    assert_eq!(status, 200, "{alone}");
+    for prompt in ["", " <s> "] {
+        let (status, _, reply) = post(json!({
+            "query": [format!("{completion}<|im_end|>")],
+            "prompts": [prompt],
+            "labels": [item],
+        }))
+        .await;
+        assert_eq!(status, 200, "{reply}");
+        assert_eq!(reply["rewards"], alone["rewards"], "prompt {prompt:?}");
+        assert_eq!(reply["extra_logs"]["unlocated"], json!([0.0]));
+    }
+    assert!(alone["rewards"][0].as_f64().unwrap() > 0.0, "{alone}");
     s.stop().await;
 }

@@ -82,7 +82,7 @@ def get_reward(queries: Sequence[str], prompts: Sequence[str], labels: Sequence[
     "versions"}`. `url` is the whole reward URL (`http://HOST:8080/get_reward?token=T`); without
     it, `base` + `/get_reward` with the token in the Authorization header. With `prompts` empty,
     each query is the completion; with prompts, the server finds the completion after each (an
-    empty prompt finds nothing, so that prompt text is never scored)."""
+    empty prompt gives the whole query, as OpenRLHF's own `query[len(prompt):]` does)."""
     headers = {"Content-Type": "application/json"}
     if url is None:
         url = base_url(base) + "/get_reward"

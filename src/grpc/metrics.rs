@@ -3,8 +3,10 @@
 //! (`chronograph_grpc_request_duration_seconds`). A failed call's code is in its headers
 //! (tonic answers errors trailers-only); a call whose headers carry none counts as `OK`.
 //! It also turns tonic's answer to a request body that is not valid protobuf (or not UTF-8),
-//! `INTERNAL "failed to decode Protobuf message"`, into `INVALID_ARGUMENT`: the client sent
-//! it, and `INTERNAL` is what operators are told to alert on.
+//! `INTERNAL "failed to decode Protobuf message"`, into `INVALID_ARGUMENT` (the client sent
+//! it, and `INTERNAL` is what operators are told to alert on), and to a message over the size
+//! limit, `OUT_OF_RANGE`, into `RESOURCE_EXHAUSTED`; and it holds the panic response of the
+//! gRPC router's panic layer.
 
 use crate::service::Service as AppService;
 use crate::telemetry::{GrpcLabels, GrpcMethodLabels};
@@ -34,30 +36,46 @@ pub struct Metered<S> {
     app: AppService,
 }
 
-/// Every method this server serves; a label takes one of these or `other`, so that clients
-/// cannot add series by calling made-up paths.
-const METHODS: [&str; 13] = [
-    "/chronograph.v1.BenchmarkService/ListBenchmarks",
-    "/chronograph.v1.BenchmarkService/ListItems",
-    "/chronograph.v1.BenchmarkService/GetItem",
-    "/chronograph.v1.SubmissionService/Submit",
-    "/chronograph.v1.SubmissionService/GetSubmission",
-    "/chronograph.v1.LeaderboardService/GetLeaderboard",
-    "/chronograph.v1.RewardService/Score",
-    "/chronograph.v1.RewardService/ScoreStream",
-    "/grpc.health.v1.Health/Check",
-    "/grpc.health.v1.Health/Watch",
-    "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",
-    "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
-    "other",
-];
+/// Every method this server serves, read from the descriptor sets of its services (its own,
+/// health's and reflection's), so that the list cannot fall behind the services: a label takes
+/// one of these or `other`, and clients cannot add series by calling made-up paths.
+pub fn served_methods() -> &'static std::collections::BTreeSet<String> {
+    use prost::Message;
+    static METHODS: std::sync::LazyLock<std::collections::BTreeSet<String>> =
+        std::sync::LazyLock::new(|| {
+            let mut methods = std::collections::BTreeSet::new();
+            for set in [
+                super::DESCRIPTOR_SET,
+                tonic_health::pb::FILE_DESCRIPTOR_SET,
+                tonic_reflection::pb::v1::FILE_DESCRIPTOR_SET,
+                tonic_reflection::pb::v1alpha::FILE_DESCRIPTOR_SET,
+            ] {
+                let files = prost_types::FileDescriptorSet::decode(set)
+                    .expect("the descriptor sets are built with the binary");
+                for file in files.file {
+                    let package = file.package.unwrap_or_default();
+                    for service in file.service {
+                        let name = service.name.unwrap_or_default();
+                        for method in service.method {
+                            methods.insert(format!(
+                                "/{package}.{name}/{}",
+                                method.name.unwrap_or_default()
+                            ));
+                        }
+                    }
+                }
+            }
+            methods
+        });
+    &METHODS
+}
 
-fn known_method(path: &str) -> &'static str {
-    METHODS
-        .iter()
-        .find(|m| **m == path)
-        .copied()
-        .unwrap_or("other")
+fn known_method(path: &str) -> String {
+    if served_methods().contains(path) {
+        path.to_owned()
+    } else {
+        "other".to_owned()
+    }
 }
 
 /// The name of a gRPC status code, as `grpc-status` carries it.
@@ -98,14 +116,14 @@ where
     }
 
     fn call(&mut self, request: Request<ReqBody>) -> Self::Future {
-        let method = known_method(request.uri().path()).to_owned();
+        let method = known_method(request.uri().path());
         let app = self.app.clone();
         let start = Instant::now();
         let response = self.inner.call(request);
         Box::pin(async move {
             let mut result = response.await;
             if let Ok(r) = &mut result {
-                undecodable_is_invalid_argument(r.headers_mut());
+                clients_fault(r.headers_mut());
             }
             let code = match &result {
                 Ok(r) => r
@@ -132,28 +150,52 @@ where
     }
 }
 
-/// A trailers-only `INTERNAL` that tonic's codec gave for a request it could not decode becomes
-/// `INVALID_ARGUMENT`, with its message.
-pub fn undecodable_is_invalid_argument(headers: &mut axum::http::HeaderMap) {
-    let undecodable = headers.get("grpc-status").is_some_and(|v| v == "13")
-        && headers
-            .get("grpc-message")
-            .and_then(|v| v.to_str().ok())
-            .is_some_and(|m| m.starts_with(DECODE_FAILED) || m.starts_with(DECODE_FAILED_ENCODED));
-    if undecodable {
-        headers.insert("grpc-status", axum::http::HeaderValue::from_static("3"));
-    }
+/// The codes tonic's codec gives for a request the client got wrong, in gRPC's words: a body
+/// that is not protobuf (`INTERNAL "failed to decode Protobuf message"`) is `INVALID_ARGUMENT`,
+/// and a message over the size limit (`OUT_OF_RANGE "Error, decoded message length too
+/// large"`) is `RESOURCE_EXHAUSTED`, the code gRPC clients know for it. Both are trailers-only
+/// answers, so the code is in the headers.
+pub fn clients_fault(headers: &mut axum::http::HeaderMap) {
+    let message = headers
+        .get("grpc-message")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let starts = |m: &str| message.starts_with(m) || message.starts_with(&m.replace(' ', "%20"));
+    let code = match headers.get("grpc-status").and_then(|v| v.to_str().ok()) {
+        Some("13") if starts(DECODE_FAILED) => "3",
+        Some("11") if starts(TOO_LARGE) => "8",
+        _ => return,
+    };
+    headers.insert("grpc-status", axum::http::HeaderValue::from_static(code));
 }
 
-/// How prost's decode error starts, as tonic writes it into `grpc-message` (percent-encoded).
+/// How prost's decode error starts, as tonic writes it into `grpc-message`.
 const DECODE_FAILED: &str = "failed to decode Protobuf message";
-const DECODE_FAILED_ENCODED: &str = "failed%20to%20decode%20Protobuf%20message";
+/// How tonic's size-limit error starts.
+const TOO_LARGE: &str = "Error, decoded message length too large";
 
 /// The same for a status a handler got from its request stream (a streaming call).
 pub fn undecodable_status(s: tonic::Status) -> tonic::Status {
     if s.code() == tonic::Code::Internal && s.message().starts_with(DECODE_FAILED) {
         tonic::Status::invalid_argument(s.message().to_string())
+    } else if s.code() == tonic::Code::OutOfRange && s.message().starts_with(TOO_LARGE) {
+        tonic::Status::resource_exhausted(s.message().to_string())
     } else {
         s
     }
+}
+
+/// A panic in a handler answers `INTERNAL` with a generic message (the cause goes to the log),
+/// as HTTP's panic layer answers 500: the client is told nothing of the server's state, and the
+/// call is counted.
+pub fn panic_response(
+    panic: Box<dyn std::any::Any + Send + 'static>,
+) -> Response<tonic::body::Body> {
+    let cause = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("a panic without a message");
+    tracing::error!(cause, "a gRPC handler panicked");
+    tonic::Status::internal("internal error").into_http()
 }

@@ -19,8 +19,32 @@ use crate::service::Service;
 use tonic::transport::server::Router;
 use tower::layer::util::{Identity, Stack};
 
-/// The gRPC router: every service behind the metrics layer.
-pub type GrpcRouter = Router<Stack<metrics::MetricsLayer, Identity>>;
+/// What the panic layer answers with.
+pub type PanicResponse =
+    fn(Box<dyn std::any::Any + Send + 'static>) -> axum::http::Response<tonic::body::Body>;
+
+/// The layers every gRPC service sits behind: the metrics layer outside (so a panic's
+/// `INTERNAL` is counted), the panic layer inside it.
+pub type GrpcLayers = Stack<
+    tower_http::catch_panic::CatchPanicLayer<PanicResponse>,
+    Stack<metrics::MetricsLayer, Identity>,
+>;
+
+/// The gRPC router: every service behind [`GrpcLayers`].
+pub type GrpcRouter = Router<GrpcLayers>;
+
+/// A server builder with the connection settings and the layers every gRPC service gets.
+pub fn server(service: &Service) -> tonic::transport::Server<GrpcLayers> {
+    tonic::transport::Server::builder()
+        // A ping every 30 s, and a connection whose peer does not answer within 10 s is
+        // closed: a trainer node that vanished frees its slot (docs/grpc.md § Connections).
+        .http2_keepalive_interval(Some(std::time::Duration::from_secs(30)))
+        .http2_keepalive_timeout(Some(std::time::Duration::from_secs(10)))
+        .layer(metrics::MetricsLayer(service.clone()))
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(
+            metrics::panic_response as PanicResponse,
+        ))
+}
 
 /// Every gRPC service over one shared `Service`, with `grpc.health.v1` and server reflection.
 pub async fn router(
@@ -48,8 +72,7 @@ pub async fn router(
     let reflection_v1 = reflection().build_v1()?;
     let reflection_v1alpha = reflection().build_v1alpha()?;
     let limit = (service.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
-    Ok(tonic::transport::Server::builder()
-        .layer(metrics::MetricsLayer(service.clone()))
+    Ok(server(&service)
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)

@@ -115,28 +115,74 @@ impl Params {
 }
 
 /// A request body that fails once `deadline` has passed, however slowly its bytes trickle in:
-/// `server.body_timeout_s` bounds how long one request can hold its connection and memory.
+/// `server.body_timeout_s` bounds how long one request can hold its connection and memory. It
+/// also fails when, after a grace period, its bytes arrive slower than a minimum rate (as
+/// Apache's mod_reqtimeout `MinRate`: the body may take `grace` plus one second per
+/// `min_rate` bytes received), so that a body trickled at a byte a second does not hold its
+/// connection for the whole `body_timeout_s`.
 pub struct Deadline {
     inner: Body,
     sleep: std::pin::Pin<Box<tokio::time::Sleep>>,
+    rate: Option<RateCheck>,
+}
+
+/// The minimum rate a body's bytes must keep after its grace period.
+pub struct MinRate {
+    /// Bytes per second; 0 turns the check off.
+    pub bytes_per_s: u64,
+    pub grace: std::time::Duration,
+}
+
+struct RateCheck {
+    bytes_per_s: u64,
+    grace: std::time::Duration,
+    started: tokio::time::Instant,
+    received: u64,
+    next: std::pin::Pin<Box<tokio::time::Sleep>>,
+}
+
+impl RateCheck {
+    /// When the body is too slow unless more bytes arrive: `grace` plus a second per
+    /// `bytes_per_s` received.
+    fn due(&self) -> tokio::time::Instant {
+        let earned = std::time::Duration::from_secs_f64(self.received as f64 / self.bytes_per_s as f64);
+        self.started + self.grace + earned.min(std::time::Duration::from_secs(1 << 30))
+    }
 }
 
 impl Deadline {
-    pub fn new(inner: Body, timeout: std::time::Duration) -> Deadline {
+    pub fn new(inner: Body, timeout: std::time::Duration, rate: MinRate) -> Deadline {
+        let started = tokio::time::Instant::now();
         Deadline {
             inner,
             sleep: Box::pin(tokio::time::sleep(timeout)),
+            rate: (rate.bytes_per_s > 0).then(|| RateCheck {
+                bytes_per_s: rate.bytes_per_s,
+                grace: rate.grace,
+                started,
+                received: 0,
+                next: Box::pin(tokio::time::sleep_until(started + rate.grace)),
+            }),
         }
     }
 }
 
-/// The error a [`Deadline`] body ends with.
+/// The error a [`Deadline`] body ends with: past the deadline, or slower than the rate.
 #[derive(Debug)]
-pub struct BodyTimeout;
+pub enum BodyTimeout {
+    Deadline,
+    TooSlow,
+}
 
 impl std::fmt::Display for BodyTimeout {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("the request body did not arrive in time")
+        f.write_str(match self {
+            BodyTimeout::Deadline => "the request body did not arrive within server.body_timeout_s",
+            BodyTimeout::TooSlow => {
+                "the request body arrived slower than server.body_min_rate_bytes_s after its \
+                 first server.body_rate_grace_s seconds"
+            }
+        })
     }
 }
 
@@ -150,12 +196,33 @@ impl http_body::Body for Deadline {
         mut self: std::pin::Pin<&mut Self>,
         cx: &mut std::task::Context<'_>,
     ) -> std::task::Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
-        if self.sleep.as_mut().poll(cx).is_ready() && !self.inner.is_end_stream() {
-            return std::task::Poll::Ready(Some(Err(Box::new(BodyTimeout))));
+        let this = &mut *self;
+        if this.sleep.as_mut().poll(cx).is_ready() && !this.inner.is_end_stream() {
+            return std::task::Poll::Ready(Some(Err(Box::new(BodyTimeout::Deadline))));
         }
-        std::pin::Pin::new(&mut self.inner)
+        if let Some(rate) = &mut this.rate {
+            // The timer fires at the due time as of the last check; bytes received since then
+            // move it on.
+            while rate.next.as_mut().poll(cx).is_ready() {
+                let due = rate.due();
+                if tokio::time::Instant::now() >= due {
+                    if this.inner.is_end_stream() {
+                        break;
+                    }
+                    return std::task::Poll::Ready(Some(Err(Box::new(BodyTimeout::TooSlow))));
+                }
+                rate.next.as_mut().reset(due);
+            }
+        }
+        let polled = std::pin::Pin::new(&mut this.inner)
             .poll_frame(cx)
-            .map_err(Into::into)
+            .map_err(Into::into);
+        if let (Some(rate), std::task::Poll::Ready(Some(Ok(frame)))) = (&mut this.rate, &polled)
+            && let Some(data) = frame.data_ref()
+        {
+            rate.received += data.len() as u64;
+        }
+        polled
     }
 
     fn is_end_stream(&self) -> bool {
@@ -167,16 +234,16 @@ impl http_body::Body for Deadline {
     }
 }
 
-/// Whether a body error is a [`Deadline`]'s.
-fn timed_out(e: &axum::Error) -> bool {
+/// A body error that is a [`Deadline`]'s.
+fn timed_out(e: &axum::Error) -> Option<&BodyTimeout> {
     let mut source: Option<&(dyn std::error::Error + 'static)> = Some(e);
     while let Some(s) = source {
-        if s.is::<BodyTimeout>() {
-            return true;
+        if let Some(t) = s.downcast_ref::<BodyTimeout>() {
+            return Some(t);
         }
         source = s.source();
     }
-    false
+    None
 }
 
 /// Reads a body of at most `limit` bytes, decompressing it if it is gzip-encoded (and then
@@ -191,13 +258,12 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(too_large());
     }
-    let raw = axum::body::to_bytes(body, limit).await.map_err(|e| {
-        if timed_out(&e) {
-            Error::Timeout("the request body did not arrive within server.body_timeout_s".into())
-        } else {
-            too_large()
-        }
-    })?;
+    let raw = axum::body::to_bytes(body, limit)
+        .await
+        .map_err(|e| match timed_out(&e) {
+            Some(t) => Error::Timeout(t.to_string()),
+            None => too_large(),
+        })?;
     let encoding = headers
         .get(header::CONTENT_ENCODING)
         .and_then(|v| v.to_str().ok())
@@ -273,10 +339,54 @@ pub fn typed<T: serde::de::DeserializeOwned>(value: Value, part: &str) -> Result
             vec![Detail {
                 record: part.into(),
                 field: part.into(),
-                message: e.to_string(),
+                message: in_json_words(&e.to_string()),
             }],
         )
     })
+}
+
+/// A serde message in the words of JSON: serde names the Rust type it wanted (`expected struct
+/// SubmissionMeta`), which tells a client nothing it can act on.
+pub fn in_json_words(message: &str) -> String {
+    static RUST_TYPE: std::sync::LazyLock<regex::Regex> = std::sync::LazyLock::new(|| {
+        regex::Regex::new(r"(expected )?\b(untagged enum|tuple struct|unit struct|struct|enum) [A-Z][A-Za-z0-9_]*")
+            .expect("a valid pattern")
+    });
+    RUST_TYPE
+        .replace_all(message, |c: &regex::Captures<'_>| {
+            let expected = if c.get(1).is_some() { "expected " } else { "" };
+            let words = match &c[2] {
+                "tuple struct" => "an array",
+                "unit struct" => "null",
+                "struct" => "a JSON object",
+                "untagged enum" => "the accepted shapes",
+                _ => "one of the accepted values",
+            };
+            format!("{expected}{words}")
+        })
+        .into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn serde_messages_name_no_rust_type() {
+        assert_eq!(
+            super::in_json_words(
+                "invalid type: string \"x\", expected struct SubmissionMeta at line 1"
+            ),
+            "invalid type: string \"x\", expected a JSON object at line 1"
+        );
+        assert_eq!(
+            super::in_json_words("data did not match any variant of untagged enum Body"),
+            "data did not match any variant of the accepted shapes"
+        );
+        assert_eq!(
+            super::in_json_words("invalid type: map, expected enum CoordMode"),
+            "invalid type: map, expected one of the accepted values"
+        );
+        assert_eq!(super::in_json_words("missing field `split`"), "missing field `split`");
+    }
 }
 
 /// The largest body a request may have, `server.body_limit_mb`.

@@ -164,7 +164,8 @@ fn log_failure(
     }
 }
 
-/// Gives every request body `server.body_timeout_s` from the request's arrival: a client that
+/// Gives every request body `server.body_timeout_s` from the request's arrival, and after
+/// `server.body_rate_grace_s` a minimum rate of `server.body_min_rate_bytes_s`: a client that
 /// trickles its body gets a 408 instead of holding the connection.
 async fn body_deadline(
     State(s): State<Service>,
@@ -175,9 +176,14 @@ async fn body_deadline(
     if http_body::Body::is_end_stream(request.body()) {
         return next.run(request).await;
     }
-    let timeout = std::time::Duration::from_secs(s.config().server.body_timeout_s);
+    let server = &s.config().server;
+    let timeout = std::time::Duration::from_secs(server.body_timeout_s);
+    let rate = extract::MinRate {
+        bytes_per_s: server.body_min_rate_bytes_s,
+        grace: std::time::Duration::from_secs(server.body_rate_grace_s),
+    };
     let http1 = request.version() < axum::http::Version::HTTP_2;
-    let request = request.map(|body| Body::new(extract::Deadline::new(body, timeout)));
+    let request = request.map(|body| Body::new(extract::Deadline::new(body, timeout, rate)));
     let mut response = next.run(request).await;
     // A refusal may come before the body was read (a reward token POSTing a submission): hyper
     // then closes the connection after the reply, and a client that sent its next request on

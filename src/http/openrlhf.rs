@@ -34,7 +34,8 @@ pub struct RewardModelRequest {
 
 /// The completion of one query, or `None` when no rule finds it in the query: it then scores
 /// 0, never the query (whose prompt holds the reply skeleton). A request without prompts sends
-/// completions as its queries; a prompt that is there but empty finds nothing.
+/// completions as its queries; a prompt that is there but empty gives the whole query, as
+/// OpenRLHF's own `query[len(prompt):]` does.
 fn completion(prompt: Option<&str>, query: &str) -> Option<String> {
     match prompt {
         Some(p) => locate_completion(p, query).map(|(c, _rule)| c.to_string()),

@@ -256,6 +256,9 @@ impl Service {
         // One transaction from the read to the last write: the change lands whole or not at
         // all, and no concurrent change comes between its checks and its writes.
         let mut tx = self.inner.store.begin_write().await?;
+        // Changes to one team's submissions take turns across servers (two marking entries at
+        // once left both marked); only the caller's own submissions can change.
+        tx.lock_team(team.pk).await?;
         let record = tx.submission(id).await?;
         // The one visibility rule: what the caller cannot read does not exist for changing.
         if !visible_to(&record, Some(team)) {
@@ -300,7 +303,12 @@ impl Service {
         if let Some(selected) = patch.selected_final {
             self.select_final(&mut tx, &record, selected).await?;
         }
-        if let Some(entry) = patch.entry {
+        // A renamed entry stays its team's entry, for its new name: the mark moves to it from
+        // any other submission of that name, as marking it would.
+        let entry = patch
+            .entry
+            .or((record.entry && patch.name.is_some()).then_some(true));
+        if let Some(entry) = entry {
             let updated = SubmissionRecord {
                 model: model.unwrap_or_else(|| record.model.clone()),
                 ..record

@@ -322,7 +322,11 @@ impl Service {
                     phase.as_ref().map(|p| p.pk),
                 )
                 .await?;
-            self.quota_error(team, today, total, &limits)?;
+            if let Err(refused) = self.quota_error(team, today, total, &limits) {
+                return self
+                    .replay_or(team, &version, idempotency_key, &request_hash, refused)
+                    .await;
+            }
         }
 
         let set = self.scoring_set(&version).await?;
@@ -335,8 +339,12 @@ impl Service {
         .map_err(Error::internal)?;
         let bodies = Self::read_records(&set, request.split, predictions)?;
         let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
-        if let Some(digests) = &digests {
-            self.check_changed(team, &version, digests).await?;
+        if let Some(digests) = &digests
+            && let Err(refused) = self.check_changed(team, &version, digests).await
+        {
+            return self
+                .replay_or(team, &version, idempotency_key, &request_hash, refused)
+                .await;
         }
         let scores = self
             .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
@@ -412,6 +420,35 @@ impl Service {
         Ok(Submitted::Created(
             self.reply(team, &version, record).await?,
         ))
+    }
+
+    /// A refusal by a rule checked before scoring, unless the request is a retry whose first
+    /// copy was stored meanwhile: twelve parallel copies of one request with one key gave one
+    /// 201, seven replays and four 422s (the changed-answers rule read the first copy's answers
+    /// before its key was seen). A retry is a replay, never a refusal.
+    async fn replay_or(
+        &self,
+        team: &Team,
+        version: &BenchmarkVersion,
+        key: Option<&str>,
+        request_hash: &Option<String>,
+        refused: Error,
+    ) -> Result<Submitted> {
+        let Some(key) = key else {
+            return Err(refused);
+        };
+        match self
+            .inner
+            .store
+            .submission_by_key(team.pk, &scoped_key(version, key))
+            .await?
+        {
+            Some(first) if first.request_hash == *request_hash => Ok(Submitted::Replayed(
+                self.reply(team, version, first).await?,
+            )),
+            Some(first) => Err(crate::store::key_reused(key, &first.id)),
+            None => Err(refused),
+        }
     }
 
     /// The reply for a stored submission: its rank as of now, its page and the quota left.

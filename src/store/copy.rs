@@ -170,6 +170,7 @@ const TABLES: &[Table] = &[
             ("answer_digests", OptBlob),
             ("phase_pk", OptInt),
             ("final", Int),
+            ("entry_key", OptText),
         ],
         order: "pk",
         identity: true,

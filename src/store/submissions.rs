@@ -618,39 +618,44 @@ impl WriteTx {
         Ok(())
     }
 
+    /// Takes the team's lock for the rest of the transaction (PostgreSQL; SQLite's write lock
+    /// is held already): the same lock the submission writer takes, so that two servers'
+    /// changes to one team's submissions take turns. Taken first, before any row is read or
+    /// written, so that it is always taken in the same order as the writer's.
+    pub async fn lock_team(&mut self, team_pk: i64) -> Result<()> {
+        super::advisory_locks(&mut self.tx, self.dialect, [team_pk]).await
+    }
+
     /// Makes a submission its team's entry for its model name (as `record.model` names it), and
     /// no other of the team's submissions of that model name, version and split; or stops it
-    /// being the entry.
+    /// being the entry. The unique index `submissions_one_entry` (migration 0012) holds the
+    /// rule in the database: at most one marked row per team, version, split and name.
     pub async fn set_entry(&mut self, record: &SubmissionRecord, entry: bool) -> Result<()> {
         if entry {
-            // The names compared here rather than in SQL: PostgreSQL's JSON operators refuse a
-            // document holding `\u0000` anywhere, and the marked entries are few.
-            let marked: Vec<(i64, String)> = sqlx::query_as(
-                "SELECT pk, model FROM submissions WHERE team_pk = $1 AND version_pk = $2 \
-                 AND split = $3 AND entry = 1 AND pk <> $4",
+            sqlx::query(
+                "UPDATE submissions SET entry = 0, entry_key = NULL WHERE team_pk = $1 \
+                 AND version_pk = $2 AND split = $3 AND entry_key = $4 AND pk <> $5",
             )
             .bind(record.team_pk)
             .bind(record.version_pk)
             .bind(record.split.as_str())
-            .bind(record.pk)
-            .fetch_all(&mut *self.tx)
-            .await?;
-            for (pk, model) in marked {
-                let model: ModelInfo = serde_json::from_str(&model)
-                    .map_err(|e| Error::internal(format!("stored model of {pk}: {e}")))?;
-                if model.name == record.model.name {
-                    sqlx::query("UPDATE submissions SET entry = 0 WHERE pk = $1")
-                        .bind(pk)
-                        .execute(&mut *self.tx)
-                        .await?;
-                }
-            }
-        }
-        sqlx::query("UPDATE submissions SET entry = $1 WHERE pk = $2 AND entry <> $1")
-            .bind(i64::from(entry))
+            .bind(&record.model.name)
             .bind(record.pk)
             .execute(&mut *self.tx)
             .await?;
+            sqlx::query("UPDATE submissions SET entry = 1, entry_key = $1 WHERE pk = $2")
+                .bind(&record.model.name)
+                .bind(record.pk)
+                .execute(&mut *self.tx)
+                .await?;
+        } else {
+            sqlx::query(
+                "UPDATE submissions SET entry = 0, entry_key = NULL WHERE pk = $1 AND entry <> 0",
+            )
+            .bind(record.pk)
+            .execute(&mut *self.tx)
+            .await?;
+        }
         Ok(())
     }
 }

@@ -6,6 +6,7 @@
 use super::params::{GraphWeights, MetricParams};
 use super::text::{Text, key_match, soft_f1, text_sim};
 use crate::domain::Components;
+use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
 /// A node as the scorer sees it.
@@ -25,10 +26,13 @@ pub struct GEdge {
 }
 
 impl GEdge {
-    fn same_key(&self, other: &GEdge) -> bool {
-        self.source.same_key(&other.source)
-            && self.relation.same_key(&other.relation)
-            && self.target.same_key(&other.target)
+    /// The edge's three key ids: equal exactly when the three keys are.
+    fn key(&self) -> (u32, u32, u32) {
+        (
+            self.source.key_id(),
+            self.relation.key_id(),
+            self.target.key_id(),
+        )
     }
 }
 
@@ -38,22 +42,29 @@ pub struct GState {
     pub description: Arc<Text>,
     pub nodes: Vec<GNode>,
     pub edges: Vec<GEdge>,
+    /// Each node's position by its name's key id, and the edges' keys: lookups in `changes` are
+    /// hash lookups, so that reading a state is linear in its size, not quadratic.
+    by_name: HashMap<u32, usize>,
+    edge_keys: HashSet<(u32, u32, u32)>,
 }
 
 impl GState {
     /// Builds a state, keeping the first of every name key (empty ones dropped) and the first of
     /// every edge key (edges with an empty key dropped).
     pub fn new(description: Arc<Text>, nodes: Vec<GNode>, edges: Vec<GEdge>) -> GState {
+        let mut by_name = HashMap::with_capacity(nodes.len());
         let mut kept_nodes: Vec<GNode> = Vec::with_capacity(nodes.len());
         for n in nodes {
-            if !n.name.is_empty() && !kept_nodes.iter().any(|k| k.name.same_key(&n.name)) {
+            if !n.name.is_empty() && !by_name.contains_key(&n.name.key_id()) {
+                by_name.insert(n.name.key_id(), kept_nodes.len());
                 kept_nodes.push(n);
             }
         }
+        let mut edge_keys = HashSet::with_capacity(edges.len());
         let mut kept_edges: Vec<GEdge> = Vec::with_capacity(edges.len());
         for e in edges {
             let empty = e.source.is_empty() || e.relation.is_empty() || e.target.is_empty();
-            if !empty && !kept_edges.iter().any(|k| k.same_key(&e)) {
+            if !empty && edge_keys.insert(e.key()) {
                 kept_edges.push(e);
             }
         }
@@ -61,11 +72,17 @@ impl GState {
             description,
             nodes: kept_nodes,
             edges: kept_edges,
+            by_name,
+            edge_keys,
         }
     }
 
     fn node_named(&self, name: &Text) -> Option<&GNode> {
-        self.nodes.iter().find(|n| n.name.same_key(name))
+        self.by_name.get(&name.key_id()).map(|&i| &self.nodes[i])
+    }
+
+    fn has_edge(&self, e: &GEdge) -> bool {
+        self.edge_keys.contains(&e.key())
     }
 }
 
@@ -121,12 +138,12 @@ pub fn changes(s: &GState, t: &GState) -> Vec<Change> {
         }
     }
     for e in &t.edges {
-        if !s.edges.iter().any(|f| f.same_key(e)) {
+        if !s.has_edge(e) {
             out.push(Change::Add(e.clone()));
         }
     }
     for e in &s.edges {
-        if !t.edges.iter().any(|f| f.same_key(e)) {
+        if !t.has_edge(e) {
             out.push(Change::Remove(e.clone()));
         }
     }
@@ -188,19 +205,17 @@ pub struct NameIndex {
 impl NameIndex {
     pub fn new(states: &[GState]) -> NameIndex {
         let mut index = NameIndex::default();
+        let mut seen: HashMap<u32, usize> = HashMap::new();
         for s in states {
             let ids = s
                 .nodes
                 .iter()
-                .map(
-                    |n| match index.names.iter().position(|k| k.same_key(&n.name)) {
-                        Some(i) => i,
-                        None => {
-                            index.names.push(n.name.clone());
-                            index.names.len() - 1
-                        }
-                    },
-                )
+                .map(|n| {
+                    *seen.entry(n.name.key_id()).or_insert_with(|| {
+                        index.names.push(n.name.clone());
+                        index.names.len() - 1
+                    })
+                })
                 .collect();
             index.ids.push(ids);
         }
@@ -272,11 +287,9 @@ impl RefGraph {
             for (after, q2) in w[1].nodes.iter().enumerate() {
                 let Some(c2) = q2.center else { continue };
                 let Some((before, c1)) = w[0]
-                    .nodes
-                    .iter()
-                    .enumerate()
-                    .find(|(_, q)| q.name.same_key(&q2.name))
-                    .and_then(|(i, q)| q.center.map(|c| (i, c)))
+                    .by_name
+                    .get(&q2.name.key_id())
+                    .and_then(|&i| w[0].nodes[i].center.map(|c| (i, c)))
                 else {
                     continue;
                 };

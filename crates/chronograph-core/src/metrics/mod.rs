@@ -337,6 +337,8 @@ impl<'s> Scorer<'s> {
             ),
         };
 
+        // A trace over a bound is unreadable: a format failure, at no matching cost.
+        let trace = trace.filter(|t| params.trace_limits.admits(t));
         let answer = score_answer(item, answer_input, coord_mode, params);
 
         let (format, graph_score, components) = match &item.reference {
@@ -394,6 +396,9 @@ impl<'s> Scorer<'s> {
             }
             PredictionBody::Structured { trace, .. } => read_trace(trace.as_ref()?)?,
         };
+        if !self.set.params.trace_limits.admits(&trace) {
+            return None;
+        }
         let prepared = self.prepare(&trace);
         let alignment = graph::matching(&prepared, reference, &self.set.params);
         Some(explain::TraceMatching::new(&trace, alignment))

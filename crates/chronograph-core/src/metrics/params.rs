@@ -113,6 +113,113 @@ impl RewardWeights {
     }
 }
 
+/// The bounds on a predicted trace (docs/metrics.md § Bounds on a predicted trace). A trace
+/// over any of them is unreadable, as a trace that is not JSON is: the wrapper check fails, so
+/// its format and graph scores are 0 and it costs no matching work. Counts are of the trace as
+/// written (before duplicate names and edges are dropped); text lengths are in bytes of UTF-8.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TraceLimits {
+    /// States in the trace.
+    pub states: usize,
+    /// Actions in the trace.
+    pub actions: usize,
+    /// Nodes in one state, and in all states together.
+    pub nodes_per_state: usize,
+    pub nodes: usize,
+    /// Edges in one state, and in all states together.
+    pub edges_per_state: usize,
+    pub edges: usize,
+    /// Bytes of any one text: a description, a node's name or state, an edge's source,
+    /// relation or target, an action's verb or target.
+    pub text_bytes: usize,
+}
+
+impl Default for TraceLimits {
+    fn default() -> Self {
+        TraceLimits {
+            states: 64,
+            actions: 64,
+            nodes_per_state: 256,
+            nodes: 2048,
+            edges_per_state: 1024,
+            edges: 8192,
+            text_bytes: 1024,
+        }
+    }
+}
+
+impl TraceLimits {
+    fn is_default(&self) -> bool {
+        *self == TraceLimits::default()
+    }
+
+    /// Whether `trace` is within every bound.
+    pub fn admits(&self, trace: &crate::metrics::completion::PredTrace<'_>) -> bool {
+        let TraceLimits {
+            states,
+            actions,
+            nodes_per_state,
+            nodes,
+            edges_per_state,
+            edges,
+            text_bytes,
+        } = *self;
+        let short = |t: &str| t.len() <= text_bytes;
+        if trace.states.len() > states || trace.actions.len() > actions {
+            return false;
+        }
+        let (mut all_nodes, mut all_edges) = (0usize, 0usize);
+        for s in &trace.states {
+            all_nodes += s.nodes.len();
+            all_edges += s.edges.len();
+            if s.nodes.len() > nodes_per_state
+                || s.edges.len() > edges_per_state
+                || all_nodes > nodes
+                || all_edges > edges
+                || !short(&s.description)
+                || !s.nodes.iter().all(|n| short(&n.name) && short(&n.state))
+                || !s
+                    .edges
+                    .iter()
+                    .all(|e| short(&e.source) && short(&e.relation) && short(&e.target))
+            {
+                return false;
+            }
+        }
+        trace
+            .actions
+            .iter()
+            .all(|a| short(&a.verb) && short(&a.target))
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let TraceLimits {
+            states,
+            actions,
+            nodes_per_state,
+            nodes,
+            edges_per_state,
+            edges,
+            text_bytes,
+        } = *self;
+        for (name, v) in [
+            ("states", states),
+            ("actions", actions),
+            ("nodes_per_state", nodes_per_state),
+            ("nodes", nodes),
+            ("edges_per_state", edges_per_state),
+            ("edges", edges),
+            ("text_bytes", text_bytes),
+        ] {
+            if v == 0 {
+                return Err(format!("metrics.trace_limits.{name} must be at least 1"));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Every scoring parameter of `chronograph-v1`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -135,6 +242,10 @@ pub struct MetricParams {
     pub motion_min: f64,
     pub graph_weights: GraphWeights,
     pub reward: RewardWeights,
+    /// Bounds on a predicted trace. Part of the fingerprint only when they differ from the
+    /// defaults, so that the default fingerprint of `chronograph-v1` stays what it was.
+    #[serde(skip_serializing_if = "TraceLimits::is_default")]
+    pub trace_limits: TraceLimits,
 }
 
 impl Default for MetricParams {
@@ -150,6 +261,7 @@ impl Default for MetricParams {
             motion_min: 0.02,
             graph_weights: GraphWeights::default(),
             reward: RewardWeights::default(),
+            trace_limits: TraceLimits::default(),
         }
     }
 }
@@ -201,6 +313,7 @@ impl MetricParams {
                     .into(),
             );
         }
+        self.trace_limits.validate()?;
         self.reward.validate().map_err(|e| format!("metrics.{e}"))
     }
 }

@@ -213,6 +213,11 @@ impl Text {
         self.key_id == other.key_id
     }
 
+    /// The id of `key(s)`: equal ids are equal keys, within one lexicon and its memos.
+    pub fn key_id(&self) -> u32 {
+        self.key_id
+    }
+
     /// Whether `tokens(s)` is empty (and so `key(s)` too).
     pub fn is_empty(&self) -> bool {
         self.sorted.is_empty()

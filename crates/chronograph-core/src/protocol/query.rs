@@ -82,14 +82,17 @@ impl Rule {
 /// The completion inside `query` (a sub-slice of it, end-of-turn tokens removed), and the rule
 /// that found it; `None` when no rule does (the caller then scores 0, never the query).
 ///
-/// A prompt that is empty (or only white space and BOS tokens) gives `None` as well: it says
-/// nothing about where the completion starts, and scoring the whole query is the failure this
-/// module exists to prevent.
+/// A prompt that is empty (or only white space and BOS tokens) gives the whole query (after
+/// its own white space and BOS tokens): OpenRLHF's reward functions read the completion as
+/// `query[len(prompt):]`, so a trainer that sends no prompt text means exactly that.
 pub fn locate_completion<'q>(prompt: &str, query: &'q str) -> Option<(&'q str, Rule)> {
     let found = |start: usize, rule| Some((strip_end_of_turn(&query[start..]), rule));
     let p = Collapsed::new(prompt, skip_preamble(prompt));
     if p.units.is_empty() {
-        return None;
+        return match query.strip_prefix(prompt) {
+            Some(rest) => Some((strip_end_of_turn(rest), Rule::Prefix)),
+            None => found(skip_preamble(query), Rule::Expanded),
+        };
     }
     if let Some(rest) = query.strip_prefix(prompt) {
         return Some((strip_end_of_turn(rest), Rule::Prefix));
@@ -380,14 +383,22 @@ mod tests {
     }
 
     #[test]
-    fn unrelated_or_empty_is_none() {
+    fn unrelated_is_none_and_an_empty_prompt_is_the_whole_query() {
         let p = qwen_prompt();
         let unrelated = "<|im_start|>user\nWhat is two plus two?<|im_end|>\n<answer>4</answer>";
         assert_eq!(locate_completion(&p, unrelated), None);
         assert_eq!(locate_completion(&p, ""), None);
-        assert_eq!(locate_completion("", COMPLETION), None);
-        assert_eq!(locate_completion("", ""), None);
-        assert_eq!(locate_completion(" <s> ", COMPLETION), None);
+        // An empty prompt (or one of white space and BOS tokens only): the whole query, as
+        // OpenRLHF's `query[len(prompt):]` reads it.
+        assert_eq!(
+            locate_completion("", &format!("{COMPLETION}<|im_end|>")),
+            Some((COMPLETION, Rule::Prefix))
+        );
+        assert_eq!(locate_completion("", ""), Some(("", Rule::Prefix)));
+        assert_eq!(
+            locate_completion(" <s> ", &format!("<s>{COMPLETION}")),
+            Some((COMPLETION, Rule::Expanded))
+        );
         // A query shorter than the prompt, and a query that is only the prompt.
         assert_eq!(locate_completion(&p, &p[..10]), None);
         assert_eq!(locate_completion(&p, &p), Some(("", Rule::Prefix)));
