@@ -887,9 +887,11 @@ async fn serve(config: Config) -> Result<(), Failure> {
         let _ = writeln!(out, "grpc on http://{grpc_addr}");
         let _ = out.flush();
     }
-    // The demo loads while the server already answers (/healthz live, /readyz not yet).
+    // The demo loads while the server already answers (/healthz live, /readyz not yet). At
+    // shutdown it is cancelled and awaited: a load cut short is finished by the next start
+    // (`Service::demo_pending`), and nothing of it runs past the process's last log line.
     let loader = service.clone();
-    tokio::spawn(async move {
+    let loading = tokio::spawn(async move {
         // Media copied by an import that was killed, which nothing refers to.
         if !loader.config().server.read_only
             && let Err(e) = loader.sweep_abandoned_media().await
@@ -935,14 +937,19 @@ async fn serve(config: Config) -> Result<(), Failure> {
             Err(e) => tracing::error!(error = %e, "the demo benchmark could not be loaded"),
         }
     });
-    crate::server::run(
+    let served = crate::server::run(
         listener,
         grpc,
         service.clone(),
         crate::server::shutdown_signal(),
     )
-    .await
-    .map_err(|e| Failure::Failed(format!("the server stopped: {e}")))?;
+    .await;
+    if !loading.is_finished() {
+        loading.abort();
+        tracing::warn!("shutdown: the demo load was cut short; the next start finishes it");
+    }
+    let _ = loading.await;
+    served.map_err(|e| Failure::Failed(format!("the server stopped: {e}")))?;
     service.store().close().await;
     Ok(())
 }

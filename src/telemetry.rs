@@ -49,6 +49,14 @@ pub struct Telemetry {
     pub grpc_latency: Family<GrpcMethodLabels, Histogram>,
     pub submissions: Family<SplitLabels, Counter>,
     pub items_scored: Counter,
+    /// Scoring stopped because the request that wanted it was gone (its client disconnected).
+    pub work_cancelled: Family<WorkLabels, Counter>,
+}
+
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct WorkLabels {
+    /// `score`, `submission` or `reward`.
+    pub kind: String,
 }
 
 impl Default for Telemetry {
@@ -66,6 +74,7 @@ impl Default for Telemetry {
         });
         let submissions = Family::<SplitLabels, Counter>::default();
         let items_scored = Counter::default();
+        let work_cancelled = Family::<WorkLabels, Counter>::default();
         registry.register(
             "http_requests",
             "HTTP requests by route, method and status",
@@ -96,6 +105,11 @@ impl Default for Telemetry {
             "Items scored (submissions, score requests, rescoring)",
             items_scored.clone(),
         );
+        registry.register(
+            "work_cancelled",
+            "Scoring stopped early because its client went away, by kind",
+            work_cancelled.clone(),
+        );
         Telemetry {
             registry,
             requests,
@@ -104,6 +118,7 @@ impl Default for Telemetry {
             grpc_latency,
             submissions,
             items_scored,
+            work_cancelled,
         }
     }
 }

@@ -249,7 +249,7 @@ fn timed_out(e: &axum::Error) -> Option<&BodyTimeout> {
 /// Reads a body of at most `limit` bytes, decompressing it if it is gzip-encoded (and then
 /// holding the decompressed size to the same limit, so that a small bomb cannot blow up).
 pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Vec<u8>, Error> {
-    let too_large = || Error::TooLarge(format!("the body is larger than {} MiB", limit >> 20));
+    let too_large = move || Error::TooLarge(format!("the body is larger than {} MiB", limit >> 20));
     // A declared length over the limit is refused at once, before a byte of the body is read.
     let declared = headers
         .get(header::CONTENT_LENGTH)
@@ -270,21 +270,46 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
         .map(|v| v.trim().to_ascii_lowercase());
     match encoding.as_deref() {
         None | Some("identity") => Ok(raw.to_vec()),
+        // Decompressed on the blocking pool, whatever its size: a small body can stand for the
+        // whole limit, and decoding 64 MiB held an async worker (and every request it would
+        // have served) for a quarter of a second.
         Some("gzip") => {
-            let mut out = Vec::new();
-            flate2::read::GzDecoder::new(&raw[..])
-                .take(limit as u64 + 1)
-                .read_to_end(&mut out)
-                .map_err(|e| Error::BadRequest(format!("the gzip body cannot be read: {e}")))?;
-            if out.len() > limit {
-                return Err(too_large());
-            }
-            Ok(out)
+            tokio::task::spawn_blocking(move || {
+                let mut out = Vec::new();
+                flate2::read::GzDecoder::new(&raw[..])
+                    .take(limit as u64 + 1)
+                    .read_to_end(&mut out)
+                    .map_err(|e| Error::BadRequest(format!("the gzip body cannot be read: {e}")))?;
+                if out.len() > limit {
+                    return Err(too_large());
+                }
+                Ok(out)
+            })
+            .await
+            .map_err(Error::internal)?
         }
         Some(other) => Err(Error::BadRequest(format!(
             "Content-Encoding `{other}` is not supported (use gzip or none)"
         ))),
     }
+}
+
+/// The largest body parsed on the async worker that read it; larger ones are parsed on the
+/// blocking pool (a 64 MiB JSON document takes about half a second to parse).
+pub const INLINE_PARSE_BYTES: usize = 64 << 10;
+
+/// Runs `parse` over a body of `size` bytes: inline when it is small, on the blocking pool
+/// otherwise, so that a large body never holds an async worker.
+pub async fn parse_off_worker<T: Send + 'static>(
+    size: usize,
+    parse: impl FnOnce() -> Result<T, Error> + Send + 'static,
+) -> Result<T, Error> {
+    if size <= INLINE_PARSE_BYTES {
+        return parse();
+    }
+    tokio::task::spawn_blocking(parse)
+        .await
+        .map_err(Error::internal)?
 }
 
 /// Parses a body as one strict JSON document.
@@ -395,12 +420,12 @@ pub fn body_limit(s: &Service) -> usize {
 }
 
 /// A JSON body read within the limit and converted to `T`; `part` names it in errors.
-pub async fn typed_body<T: serde::de::DeserializeOwned>(
+pub async fn typed_body<T: serde::de::DeserializeOwned + Send + 'static>(
     s: &Service,
     headers: &HeaderMap,
     body: Body,
-    part: &str,
+    part: &'static str,
 ) -> Result<T, Error> {
     let bytes = read_body(headers, body, body_limit(s)).await?;
-    typed(json_body(&bytes)?, part)
+    parse_off_worker(bytes.len(), move || typed(json_body(&bytes)?, part)).await
 }

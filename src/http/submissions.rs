@@ -44,11 +44,16 @@ pub(super) fn is_ndjson(headers: &HeaderMap) -> bool {
 
 /// The metadata and records of a submission body: JSON `{..., "predictions": [...]}`, or NDJSON
 /// whose first line is the metadata and every other line a record.
-pub(super) fn submission_body(
+pub(super) async fn submission_body(
     headers: &HeaderMap,
-    bytes: &[u8],
+    bytes: Vec<u8>,
 ) -> Result<(SubmissionMeta, Vec<Value>), Error> {
-    if is_ndjson(headers) {
+    let ndjson = is_ndjson(headers);
+    extract::parse_off_worker(bytes.len(), move || parse_submission(ndjson, &bytes)).await
+}
+
+fn parse_submission(ndjson: bool, bytes: &[u8]) -> Result<(SubmissionMeta, Vec<Value>), Error> {
+    if ndjson {
         let mut lines = extract::ndjson_body(bytes)?.into_iter();
         let meta = lines.next().ok_or_else(|| {
             Error::BadRequest(
@@ -102,7 +107,7 @@ pub(super) async fn submit(
     let dry_run: bool = params.parse("dry_run")?.unwrap_or(false);
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
-    let (meta, predictions) = submission_body(&headers, &bytes)?;
+    let (meta, predictions) = submission_body(&headers, bytes).await?;
     if headers.get_all("idempotency-key").iter().count() > 1 {
         return Err(
             Error::BadRequest("send one Idempotency-Key header, not several".into()).into(),
@@ -202,7 +207,7 @@ pub(super) async fn score(
     let benchmark = benchmark(&b, &params)?;
     let team = s.authenticate(token.as_deref()).await?;
     let bytes = extract::read_body(&headers, body, body_limit(&s)).await?;
-    let (meta, predictions) = submission_body(&headers, &bytes)?;
+    let (meta, predictions) = submission_body(&headers, bytes).await?;
     let reply = s
         .score(&team, &benchmark, meta.split, meta.coord_mode, predictions)
         .await?;

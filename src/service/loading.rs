@@ -151,18 +151,27 @@ impl Service {
     }
 
     /// Whether `load_demo_if_empty` would load the demo: `demo.load` is on, the server writes,
-    /// and the database holds no benchmark yet.
+    /// and the database holds no benchmark yet, or a demo load was cut short (a server stopped
+    /// while it ran left the benchmark without its baselines, and no later start finished it).
     pub async fn demo_pending(&self) -> Result<bool> {
         Ok(self.inner.config.demo.load
             && !self.inner.config.server.read_only
-            && self.inner.store.versions().await?.is_empty())
+            && (self.inner.store.versions().await?.is_empty()
+                || self.inner.store.deployment_secret(DEMO_LOADING).await?.is_some()))
     }
 
     async fn load_demo(&self, seed: u64) -> Result<()> {
         let started = std::time::Instant::now();
-        let staging = Path::new(&self.inner.config.media.root)
-            .join(format!(".demo-staging-{}", std::process::id()));
-        let dir = staging.clone();
+        // Marked before the first write and cleared after the last: a load cut short (the
+        // server stopped, or was killed) is finished by the next start. Every step can run
+        // again: the import is skipped when its version is stored, and each baseline has an
+        // idempotency key, so a second run replays it.
+        self.inner.store.set_flag(DEMO_LOADING).await?;
+        let staging = Staging(
+            Path::new(&self.inner.config.media.root)
+                .join(format!(".demo-staging-{}", std::process::id())),
+        );
+        let dir = staging.0.clone();
         let (generated, loaded) = tokio::task::spawn_blocking(move || {
             let generated = demo::generate(seed);
             demo::write(&generated, &dir).map_err(Error::internal)?;
@@ -172,27 +181,45 @@ impl Service {
         })
         .await
         .map_err(Error::internal)??;
-        let imported = self
-            .import_bundle(
-                &staging,
-                &loaded,
-                SceneRule::Checked {
-                    file: "samples.jsonl",
-                },
-                |_| {},
-            )
-            .await;
-        let _ = std::fs::remove_dir_all(&staging);
-        let version = match imported {
-            Ok(version) => version,
-            // Another server on the same PostgreSQL database started at the same moment and
-            // imported the demo first: it stores the baselines too.
-            Err(e) if !self.inner.store.versions().await?.is_empty() => {
-                tracing::info!(cause = %e, "another server loaded the demo benchmark first");
-                return Ok(());
+        let stored = self
+            .inner
+            .store
+            .version(&loaded.info.id, Some(&loaded.info.version))
+            .await
+            .ok();
+        let version = match stored {
+            Some(version) => version,
+            None => {
+                let imported = self
+                    .import_bundle(
+                        &staging.0,
+                        &loaded,
+                        SceneRule::Checked {
+                            file: "samples.jsonl",
+                        },
+                        |_| {},
+                    )
+                    .await;
+                match imported {
+                    Ok(version) => version,
+                    // Another server on the same PostgreSQL database started at the same
+                    // moment and imported the demo first: the baselines are replays for it.
+                    Err(e) => match self
+                        .inner
+                        .store
+                        .version(&loaded.info.id, Some(&loaded.info.version))
+                        .await
+                    {
+                        Ok(version) => {
+                            tracing::info!(cause = %e, "another server imported the demo benchmark first");
+                            version
+                        }
+                        Err(_) => return Err(e),
+                    },
+                }
             }
-            Err(e) => return Err(e),
         };
+        drop(staging);
         let team = match self.inner.store.create_team(BASELINE_TEAM).await {
             Ok((team, _token)) => team,
             Err(Error::Conflict(_)) => self
@@ -213,6 +240,7 @@ impl Service {
                 public: true,
                 predictions,
             };
+            let key = format!("demo-baseline-{}", baseline.model_name());
             match self
                 .store_submission(
                     &team,
@@ -221,7 +249,7 @@ impl Service {
                         version: Some(version.version.clone()),
                     },
                     request,
-                    None,
+                    Some(&key),
                     true,
                 )
                 .await?
@@ -231,6 +259,7 @@ impl Service {
                 }
             }
         }
+        self.inner.store.clear_flag(DEMO_LOADING).await?;
         tracing::info!(
             benchmark = %version.benchmark,
             version = %version.version,
@@ -238,6 +267,19 @@ impl Service {
             "demo benchmark loaded"
         );
         Ok(())
+    }
+}
+
+/// The flag a demo load in progress (or cut short) leaves in the database.
+const DEMO_LOADING: &str = "demo-loading";
+
+/// The folder the demo bundle is written to, removed when the load is done with it, however it
+/// ends (a load cancelled at shutdown too).
+struct Staging(std::path::PathBuf);
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
     }
 }
 

@@ -67,8 +67,10 @@ pub struct Service {
 struct Inner {
     store: Store,
     config: Config,
-    /// Scoring sets by benchmark version, built on first use (versions never change).
-    sets: Mutex<HashMap<i64, Arc<ScoringSet>>>,
+    /// Scoring sets by benchmark version, built on first use (versions never change): one
+    /// cell per version, so that the first load of one version (seconds, for a large one)
+    /// makes only the callers of that version wait, and it is loaded once however many ask.
+    sets: std::sync::Mutex<HashMap<i64, Arc<tokio::sync::OnceCell<Arc<ScoringSet>>>>>,
     /// The served names of each version's media, built on first use.
     media_names: std::sync::RwLock<HashMap<i64, Arc<MediaNames>>>,
     /// Held while a version's media names are built, so that they are built once.
@@ -112,7 +114,7 @@ impl Service {
             inner: Arc::new(Inner {
                 store,
                 config,
-                sets: Mutex::new(HashMap::new()),
+                sets: std::sync::Mutex::new(HashMap::new()),
                 media_names: std::sync::RwLock::new(HashMap::new()),
                 media_names_building: Mutex::new(()),
                 boards: cache::GenerationCache::new(),
@@ -155,10 +157,21 @@ impl Service {
 
     /// The scoring set of a version, built on first use.
     pub async fn scoring_set(&self, version: &BenchmarkVersion) -> Result<Arc<ScoringSet>> {
-        let mut sets = self.inner.sets.lock().await;
-        if let Some(set) = sets.get(&version.pk) {
-            return Ok(set.clone());
-        }
+        let cell = self
+            .inner
+            .sets
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .entry(version.pk)
+            .or_default()
+            .clone();
+        // A load that fails leaves the cell empty: the next caller tries again.
+        cell.get_or_try_init(|| self.load_scoring_set(version.pk))
+            .await
+            .cloned()
+    }
+
+    async fn load_scoring_set(&self, version_pk: i64) -> Result<Arc<ScoringSet>> {
         // A page of rows at a time is parsed and prepared on a blocking thread, so that
         // neither every row nor every parsed item is ever held, only the set being built.
         const PAGE: i64 = 512;
@@ -168,7 +181,7 @@ impl Service {
             let page = self
                 .inner
                 .store
-                .bench_item_page(version.pk, after, PAGE)
+                .bench_item_page(version_pk, after, PAGE)
                 .await?;
             let Some(&(last, _)) = page.last() else { break };
             after = last;
@@ -181,10 +194,24 @@ impl Service {
             .await
             .map_err(Error::internal)??;
         }
-        let set = builder.finish();
-        let set = Arc::new(set);
-        sets.insert(version.pk, set.clone());
-        Ok(set)
+        Ok(Arc::new(builder.finish()))
+    }
+
+    /// A stop flag for blocking work done for a request, and the guard that sets it when the
+    /// request's future is dropped (its client disconnected, or its gRPC call was cancelled):
+    /// the work checks the flag between items and ends within one item's work.
+    pub(super) fn stop_when_dropped(&self, kind: &'static str) -> (StopOnDrop, Stop) {
+        let flag = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let cancelled = self
+            .inner
+            .telemetry
+            .work_cancelled
+            .get_or_create(&crate::telemetry::WorkLabels { kind: kind.into() })
+            .clone();
+        (
+            StopOnDrop(flag.clone()),
+            Stop { flag, cancelled },
+        )
     }
 
     /// Readiness: the database answers, a benchmark is loaded and no demo load is under way.
@@ -197,5 +224,28 @@ impl Service {
                 .versions()
                 .await
                 .is_ok_and(|v| !v.is_empty())
+    }
+}
+
+/// Sets its flag when dropped: held by the request's future while its blocking work runs.
+pub(super) struct StopOnDrop(Arc<std::sync::atomic::AtomicBool>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// What blocking work checks: the flag, and the counter it bumps when it stops early.
+pub(super) struct Stop {
+    pub(super) flag: Arc<std::sync::atomic::AtomicBool>,
+    cancelled: prometheus_client::metrics::counter::Counter,
+}
+
+impl Stop {
+    /// `work` stopped early: counted, and the error its (gone) caller would have got.
+    pub(super) fn stopped(&self) -> Error {
+        self.cancelled.inc();
+        Error::internal("the work was cancelled: its client went away")
     }
 }

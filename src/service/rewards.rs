@@ -93,6 +93,7 @@ impl Service {
             fingerprint: set.fingerprint.clone(),
         };
         let n = rollouts.len();
+        let (_guard, stop) = self.stop_when_dropped("reward");
         let scores = tokio::task::spawn_blocking(move || {
             let bodies: Vec<PredictionBody> = rollouts
                 .into_iter()
@@ -103,10 +104,11 @@ impl Service {
                 .zip(&bodies)
                 .map(|(&pos, b)| (pos, Some(b)))
                 .collect();
-            metrics::score_batch(&set, &entries, coord_mode, weights.as_ref())
+            metrics::score_batch_until(&set, &entries, coord_mode, weights.as_ref(), &stop.flag)
+                .ok_or_else(|| stop.stopped())
         })
         .await
-        .map_err(Error::internal)?;
+        .map_err(Error::internal)??;
         self.inner.telemetry.items_scored.inc_by(n as u64);
         Ok(RewardReply { scores, used })
     }

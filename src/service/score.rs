@@ -35,17 +35,36 @@ impl Service {
         }
         let version = self.resolve(benchmark).await?;
         let set = self.scoring_set(&version).await?;
-        let bodies = Self::read_records(&set, split, predictions)?;
-        let scores = self
-            .score_blocking(set.clone(), split, bodies.clone(), coord_mode)
-            .await?;
-        let by_pos: HashMap<usize, &PredictionBody> = bodies.iter().map(|(p, b)| (*p, b)).collect();
-        let items =
-            crate::metrics::explain::item_records(&set, split, &by_pos, coord_mode, scores.items);
-        Ok(ScoreReply {
-            items,
-            row: scores.row,
-            fingerprint: set.fingerprint.clone(),
+        // Read, scored and explained on the blocking pool (a 64 MiB body is seconds of work),
+        // and stopped when the client goes away.
+        let (_guard, stop) = self.stop_when_dropped("score");
+        let (reply, scored) = tokio::task::spawn_blocking(move || {
+            let bodies = Self::read_records(&set, split, predictions)?;
+            let by_pos: HashMap<usize, &PredictionBody> =
+                bodies.iter().map(|(p, b)| (*p, b)).collect();
+            let scores =
+                crate::metrics::score_split_until(&set, split, &by_pos, coord_mode, &stop.flag)
+                    .ok_or_else(|| stop.stopped())?;
+            let scored = scores.items.len();
+            let items = crate::metrics::explain::item_records(
+                &set,
+                split,
+                &by_pos,
+                coord_mode,
+                scores.items,
+            );
+            Ok::<_, Error>((
+                ScoreReply {
+                    items,
+                    row: scores.row,
+                    fingerprint: set.fingerprint.clone(),
+                },
+                scored,
+            ))
         })
+        .await
+        .map_err(Error::internal)??;
+        self.inner.telemetry.items_scored.inc_by(scored as u64);
+        Ok(reply)
     }
 }

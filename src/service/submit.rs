@@ -231,13 +231,15 @@ impl Service {
         bodies: Vec<(usize, PredictionBody)>,
         coord_mode: CoordMode,
     ) -> Result<metrics::SplitScores> {
+        let (_guard, stop) = self.stop_when_dropped("submission");
         let scores = tokio::task::spawn_blocking(move || {
             let predictions: HashMap<usize, &PredictionBody> =
                 bodies.iter().map(|(pos, b)| (*pos, b)).collect();
-            metrics::score_split(&set, split, &predictions, coord_mode)
+            metrics::score_split_until(&set, split, &predictions, coord_mode, &stop.flag)
+                .ok_or_else(|| stop.stopped())
         })
         .await
-        .map_err(Error::internal)?;
+        .map_err(Error::internal)??;
         self.inner
             .telemetry
             .items_scored
@@ -331,13 +333,15 @@ impl Service {
 
         let set = self.scoring_set(&version).await?;
         let predictions = request.predictions;
-        let (records_json, predictions) = tokio::task::spawn_blocking(move || {
-            serde_json::to_string(&predictions).map(|json| (json, predictions))
-        })
-        .await
-        .map_err(Error::internal)?
-        .map_err(Error::internal)?;
-        let bodies = Self::read_records(&set, request.split, predictions)?;
+        let (records_json, bodies) = {
+            let (set, split) = (set.clone(), request.split);
+            tokio::task::spawn_blocking(move || {
+                let json = serde_json::to_string(&predictions).map_err(Error::internal)?;
+                Ok::<_, Error>((json, Self::read_records(&set, split, predictions)?))
+            })
+            .await
+            .map_err(Error::internal)??
+        };
         let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
         if let Some(digests) = &digests
             && let Err(refused) = self.check_changed(team, &version, digests).await

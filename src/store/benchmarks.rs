@@ -756,6 +756,28 @@ impl Store {
         Ok(found.map(|(value,)| value))
     }
 
+    /// Sets the deployment's flag `name` (a row of `deployment_secrets`, never served): the
+    /// demo loader marks its work with one, so that a load cut short is finished by the next
+    /// start instead of leaving a benchmark without its baselines.
+    pub async fn set_flag(&self, name: &str) -> Result<()> {
+        sqlx::query(
+            "INSERT INTO deployment_secrets (name, value) VALUES ($1, 'set') ON CONFLICT (name) DO NOTHING",
+        )
+        .bind(name)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Clears the deployment's flag `name`.
+    pub async fn clear_flag(&self, name: &str) -> Result<()> {
+        sqlx::query("DELETE FROM deployment_secrets WHERE name = $1")
+            .bind(name)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
     /// The deployment secret `name`, made from the operating system's randomness by the first
     /// caller (whichever process or server of the database that is) and the same for all after.
     pub async fn make_deployment_secret(&self, name: &str) -> Result<String> {

@@ -26,6 +26,7 @@ use graph::{GAction, GEdge, GEvidence, GNode, GState, GTrace, RefGraph};
 use params::{MetricParams, RewardWeights};
 use serde_json::Value;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use text::{Lexicon, Text, TextMemo};
 
@@ -510,6 +511,22 @@ pub fn score_batch(
     coord_mode: CoordMode,
     weights: Option<&RewardWeights>,
 ) -> Vec<ItemScore> {
+    score_batch_until(set, entries, coord_mode, weights, &NEVER)
+        .expect("a batch nobody stops is scored whole")
+}
+
+/// Never set: the `stop` of work that runs to its end.
+static NEVER: AtomicBool = AtomicBool::new(false);
+
+/// `score_batch`, unless `stop` is set before it is done: then `None`, within one item's work
+/// of the moment it was set (a request whose client has gone away stops its scoring).
+pub fn score_batch_until(
+    set: &ScoringSet,
+    entries: &[BatchEntry<'_>],
+    coord_mode: CoordMode,
+    weights: Option<&RewardWeights>,
+    stop: &AtomicBool,
+) -> Option<Vec<ItemScore>> {
     if entries.len() >= PARALLEL_BATCH && rayon::current_num_threads() > 1 {
         use rayon::prelude::*;
         let chunk = entries
@@ -518,13 +535,11 @@ pub fn score_batch(
             .max(32);
         entries
             .par_chunks(chunk)
-            .map(|part| score_serial(set, part, coord_mode, weights))
-            .collect::<Vec<_>>()
-            .into_iter()
-            .flatten()
-            .collect()
+            .map(|part| score_serial_until(set, part, coord_mode, weights, stop))
+            .collect::<Option<Vec<_>>>()
+            .map(|parts| parts.into_iter().flatten().collect())
     } else {
-        score_serial(set, entries, coord_mode, weights)
+        score_serial_until(set, entries, coord_mode, weights, stop)
     }
 }
 
@@ -535,11 +550,26 @@ pub fn score_serial(
     coord_mode: CoordMode,
     weights: Option<&RewardWeights>,
 ) -> Vec<ItemScore> {
+    score_serial_until(set, entries, coord_mode, weights, &NEVER)
+        .expect("a batch nobody stops is scored whole")
+}
+
+fn score_serial_until(
+    set: &ScoringSet,
+    entries: &[BatchEntry<'_>],
+    coord_mode: CoordMode,
+    weights: Option<&RewardWeights>,
+    stop: &AtomicBool,
+) -> Option<Vec<ItemScore>> {
     let mut scorer = set.scorer();
-    entries
-        .iter()
-        .map(|&(pos, pred)| scorer.score(&set.items[pos], pred, coord_mode, weights))
-        .collect()
+    let mut out = Vec::with_capacity(entries.len());
+    for &(pos, pred) in entries {
+        if stop.load(Ordering::Relaxed) {
+            return None;
+        }
+        out.push(scorer.score(&set.items[pos], pred, coord_mode, weights));
+    }
+    Some(out)
 }
 
 /// The scores of a whole split: per item in set order, and the leaderboard row.
@@ -558,6 +588,18 @@ pub fn score_split(
     predictions: &HashMap<usize, &PredictionBody>,
     coord_mode: CoordMode,
 ) -> SplitScores {
+    score_split_until(set, split, predictions, coord_mode, &NEVER)
+        .expect("a split nobody stops is scored whole")
+}
+
+/// `score_split`, unless `stop` is set before it is done (see `score_batch_until`).
+pub fn score_split_until(
+    set: &ScoringSet,
+    split: Split,
+    predictions: &HashMap<usize, &PredictionBody>,
+    coord_mode: CoordMode,
+    stop: &AtomicBool,
+) -> Option<SplitScores> {
     let entries: Vec<BatchEntry<'_>> = set
         .items
         .iter()
@@ -565,7 +607,7 @@ pub fn score_split(
         .filter(|(_, it)| it.split == split)
         .map(|(pos, _)| (pos, predictions.get(&pos).copied()))
         .collect();
-    let items = score_batch(set, &entries, coord_mode, None);
+    let items = score_batch_until(set, &entries, coord_mode, None, stop)?;
     let missing: Vec<bool> = entries.iter().map(|(_, p)| p.is_none()).collect();
     let cells: Vec<Cell> = entries
         .iter()
@@ -578,10 +620,10 @@ pub fn score_split(
             missing,
         },
     ));
-    SplitScores {
+    Some(SplitScores {
         items,
         missing,
         cells,
         row,
-    }
+    })
 }
