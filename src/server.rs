@@ -117,7 +117,7 @@ async fn serve_http(
         keep_alive(&tcp);
         let service = hyper_util::service::TowerToHyperService::new(app.clone());
         let connection = builder
-            .serve_connection_with_upgrades(TokioIo::new(tcp), service)
+            .serve_connection(TokioIo::new(tcp), service)
             .into_owned();
         let connection = graceful.watch(connection);
         tokio::spawn(async move {
@@ -160,7 +160,8 @@ fn limited_incoming(
             tokio::spawn(async move {
                 use tokio::io::AsyncReadExt;
                 let mut preface = [0u8; HTTP2_PREFACE.len()];
-                let read = tokio::time::timeout(limits.header_timeout, tcp.read_exact(&mut preface));
+                let read =
+                    tokio::time::timeout(limits.header_timeout, tcp.read_exact(&mut preface));
                 match read.await {
                     Ok(Ok(_)) if preface == *HTTP2_PREFACE => {}
                     Ok(Ok(_)) => {

@@ -145,7 +145,8 @@ impl RateCheck {
     /// When the body is too slow unless more bytes arrive: `grace` plus a second per
     /// `bytes_per_s` received.
     fn due(&self) -> tokio::time::Instant {
-        let earned = std::time::Duration::from_secs_f64(self.received as f64 / self.bytes_per_s as f64);
+        let earned =
+            std::time::Duration::from_secs_f64(self.received as f64 / self.bytes_per_s as f64);
         self.started + self.grace + earned.min(std::time::Duration::from_secs(1 << 30))
     }
 }
@@ -273,21 +274,19 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
         // Decompressed on the blocking pool, whatever its size: a small body can stand for the
         // whole limit, and decoding 64 MiB held an async worker (and every request it would
         // have served) for a quarter of a second.
-        Some("gzip") => {
-            tokio::task::spawn_blocking(move || {
-                let mut out = Vec::new();
-                flate2::read::GzDecoder::new(&raw[..])
-                    .take(limit as u64 + 1)
-                    .read_to_end(&mut out)
-                    .map_err(|e| Error::BadRequest(format!("the gzip body cannot be read: {e}")))?;
-                if out.len() > limit {
-                    return Err(too_large());
-                }
-                Ok(out)
-            })
-            .await
-            .map_err(Error::internal)?
-        }
+        Some("gzip") => tokio::task::spawn_blocking(move || {
+            let mut out = Vec::new();
+            flate2::read::GzDecoder::new(&raw[..])
+                .take(limit as u64 + 1)
+                .read_to_end(&mut out)
+                .map_err(|e| Error::BadRequest(format!("the gzip body cannot be read: {e}")))?;
+            if out.len() > limit {
+                return Err(too_large());
+            }
+            Ok(out)
+        })
+        .await
+        .map_err(Error::internal)?,
         Some(other) => Err(Error::BadRequest(format!(
             "Content-Encoding `{other}` is not supported (use gzip or none)"
         ))),
@@ -392,6 +391,22 @@ pub fn in_json_words(message: &str) -> String {
         .into_owned()
 }
 
+/// The largest body a request may have, `server.body_limit_mb`.
+pub fn body_limit(s: &Service) -> usize {
+    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
+}
+
+/// A JSON body read within the limit and converted to `T`; `part` names it in errors.
+pub async fn typed_body<T: serde::de::DeserializeOwned + Send + 'static>(
+    s: &Service,
+    headers: &HeaderMap,
+    body: Body,
+    part: &'static str,
+) -> Result<T, Error> {
+    let bytes = read_body(headers, body, body_limit(s)).await?;
+    parse_off_worker(bytes.len(), move || typed(json_body(&bytes)?, part)).await
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -410,22 +425,9 @@ mod tests {
             super::in_json_words("invalid type: map, expected enum CoordMode"),
             "invalid type: map, expected one of the accepted values"
         );
-        assert_eq!(super::in_json_words("missing field `split`"), "missing field `split`");
+        assert_eq!(
+            super::in_json_words("missing field `split`"),
+            "missing field `split`"
+        );
     }
-}
-
-/// The largest body a request may have, `server.body_limit_mb`.
-pub fn body_limit(s: &Service) -> usize {
-    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
-}
-
-/// A JSON body read within the limit and converted to `T`; `part` names it in errors.
-pub async fn typed_body<T: serde::de::DeserializeOwned + Send + 'static>(
-    s: &Service,
-    headers: &HeaderMap,
-    body: Body,
-    part: &'static str,
-) -> Result<T, Error> {
-    let bytes = read_body(headers, body, body_limit(s)).await?;
-    parse_off_worker(bytes.len(), move || typed(json_body(&bytes)?, part)).await
 }

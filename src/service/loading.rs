@@ -157,7 +157,12 @@ impl Service {
         Ok(self.inner.config.demo.load
             && !self.inner.config.server.read_only
             && (self.inner.store.versions().await?.is_empty()
-                || self.inner.store.deployment_secret(DEMO_LOADING).await?.is_some()))
+                || self
+                    .inner
+                    .store
+                    .deployment_secret(DEMO_LOADING)
+                    .await?
+                    .is_some()))
     }
 
     async fn load_demo(&self, seed: u64) -> Result<()> {

@@ -208,13 +208,12 @@ impl Service {
             .work_cancelled
             .get_or_create(&crate::telemetry::WorkLabels { kind: kind.into() })
             .clone();
-        (
-            StopOnDrop(flag.clone()),
-            Stop { flag, cancelled },
-        )
+        (StopOnDrop(flag.clone()), Stop { flag, cancelled })
     }
 
-    /// Readiness: the database answers, a benchmark is loaded and no demo load is under way.
+    /// Readiness: the database answers, a benchmark is loaded and no demo load is under way
+    /// or left to finish (a server stopped mid-load left the benchmark without its baselines:
+    /// the next start is ready once it has stored them).
     pub async fn ready(&self) -> bool {
         !self.inner.loading.load(std::sync::atomic::Ordering::SeqCst)
             && self.inner.store.ping().await
@@ -224,6 +223,7 @@ impl Service {
                 .versions()
                 .await
                 .is_ok_and(|v| !v.is_empty())
+            && self.demo_pending().await.is_ok_and(|pending| !pending)
     }
 }
 

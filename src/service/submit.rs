@@ -447,9 +447,9 @@ impl Service {
             .submission_by_key(team.pk, &scoped_key(version, key))
             .await?
         {
-            Some(first) if first.request_hash == *request_hash => Ok(Submitted::Replayed(
-                self.reply(team, version, first).await?,
-            )),
+            Some(first) if first.request_hash == *request_hash => {
+                Ok(Submitted::Replayed(self.reply(team, version, first).await?))
+            }
             Some(first) => Err(crate::store::key_reused(key, &first.id)),
             None => Err(refused),
         }

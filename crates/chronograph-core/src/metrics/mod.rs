@@ -26,8 +26,8 @@ use graph::{GAction, GEdge, GEvidence, GNode, GState, GTrace, RefGraph};
 use params::{MetricParams, RewardWeights};
 use serde_json::Value;
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use text::{Lexicon, Text, TextMemo};
 
 pub use fingerprint::{METRICS_VERSION, fingerprint};
