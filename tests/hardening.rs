@@ -831,3 +831,135 @@ async fn submit_says_what_happened_and_exits_2_on_every_refusal() {
     assert!(text.contains("a JSON object"), "{text}");
     s.stop().await;
 }
+
+/// Cancellation, where it happens: the scorer checks the stop flag between items. At the
+/// default bounds a whole request is too little work to stop in a test over sockets (the
+/// largest 64 MiB `/score` body is well under a second, docs/benchmarks.md), so the flag is
+/// checked here, on the scorer the server runs.
+#[test]
+fn scoring_stops_between_items_once_its_stop_flag_is_set() {
+    use chronograph::metrics::{ScoringSet, params::MetricParams};
+    use std::sync::atomic::AtomicBool;
+    let bundle = chronograph::bundle::load(&conformance("case-101").join("bundle")).unwrap();
+    let set = ScoringSet::new(&bundle.items, MetricParams::default());
+    let records = read_jsonl(&conformance("case-101").join("predictions-sft.jsonl"));
+    let bodies: Vec<(usize, chronograph::domain::PredictionBody)> = records
+        .into_iter()
+        .map(|r| {
+            let p = chronograph::submission::record_from_value(r, "p", 1).unwrap();
+            (set.position(&p.item).unwrap(), p.body)
+        })
+        .collect();
+    let by_pos = bodies.iter().map(|(p, b)| (*p, b)).collect();
+    let split = chronograph::domain::Split::Sft;
+    let coord = chronograph::domain::CoordMode::Norm01;
+    let whole = chronograph::metrics::score_split(&set, split, &by_pos, coord);
+    let running = AtomicBool::new(false);
+    let scored = chronograph::metrics::score_split_until(&set, split, &by_pos, coord, &running);
+    assert_eq!(scored.as_ref(), Some(&whole));
+    let stopped = AtomicBool::new(true);
+    assert!(
+        chronograph::metrics::score_split_until(&set, split, &by_pos, coord, &stopped).is_none()
+    );
+}
+
+/// A large body is parsed on the blocking pool: with one async worker, a `/healthz` sent while
+/// a 60 MB body is parsed is answered before that body's reply (parsed on the worker, as
+/// before, it waited for the whole parse).
+#[tokio::test(flavor = "multi_thread", worker_threads = 1)]
+async fn a_large_body_is_parsed_off_the_async_worker() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |_| {}).await;
+    // A JSON document of some 60 MB that fails at its very end: all parse, no other work.
+    let mut body = String::from("{\"split\": \"sft\", \"predictions\": [");
+    let record = json!({"item": "it00001", "answer": "A", "note": "x".repeat(200)}).to_string();
+    while body.len() < 60 << 20 {
+        body.push_str(&record);
+        body.push(',');
+    }
+    body.push_str("]]");
+    let addr = s.base.trim_start_matches("http://").to_string();
+    let token = s.tokens[0].clone();
+    let sent = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let sent_flag = sent.clone();
+    let big = tokio::spawn(async move {
+        let mut tcp = tokio::net::TcpStream::connect(&addr).await.unwrap();
+        tcp.write_all(
+            format!(
+                "POST /api/v1/benchmarks/cgtest/score HTTP/1.1\r\nHost: x\r\n\
+                 Authorization: Bearer {token}\r\nContent-Type: application/json\r\n\
+                 Content-Length: {}\r\n\r\n",
+                body.len()
+            )
+            .as_bytes(),
+        )
+        .await
+        .unwrap();
+        tcp.write_all(body.as_bytes()).await.unwrap();
+        sent_flag.store(true, std::sync::atomic::Ordering::SeqCst);
+        let mut reply = vec![0u8; 64];
+        let n = tcp.read(&mut reply).await.unwrap();
+        (
+            std::time::Instant::now(),
+            String::from_utf8_lossy(&reply[..n]).into_owned(),
+        )
+    });
+    // Asked once the body is sent: the big request is then being read or parsed.
+    let mut answered = None;
+    while !big.is_finished() {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+        if !sent.load(std::sync::atomic::Ordering::SeqCst) {
+            continue;
+        }
+        if let Ok(r) = s.client.get(s.url("/healthz")).send().await
+            && r.status() == 200
+            && !big.is_finished()
+        {
+            answered = Some(std::time::Instant::now());
+        }
+    }
+    let (replied, reply) = big.await.unwrap();
+    assert!(reply.starts_with("HTTP/1.1 400"), "{reply}");
+    let answered = answered.expect("no /healthz was answered while the body was parsed");
+    assert!(answered < replied);
+    s.stop().await;
+}
+
+/// The first load of one version's scoring set makes only that version's callers wait: a
+/// small version's set is ready while the demo's (thousands of items) still loads.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_versions_first_load_does_not_stall_another() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = dir.path().join("demo");
+    let out = command(dir.path())
+        .args(["demo", "--out"])
+        .arg(&bundle)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = TestServer::start(&[bundle, conformance("case-101").join("bundle")], 1, |_| {}).await;
+    let store = s.service.store();
+    let demo = store.version("chronograph-demo", None).await.unwrap();
+    let small = store.version("cgtest", None).await.unwrap();
+    let (service, large) = (s.service.clone(), demo.clone());
+    let big = tokio::spawn(async move {
+        service.scoring_set(&large).await.unwrap();
+        std::time::Instant::now()
+    });
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    assert!(!big.is_finished(), "the demo's set loaded too fast to tell");
+    s.service.scoring_set(&small).await.unwrap();
+    let small_ready = std::time::Instant::now();
+    let big_ready = big.await.unwrap();
+    assert!(
+        small_ready < big_ready,
+        "the small version waited for the demo's load"
+    );
+    // Loaded once, whoever asks.
+    let (a, b) = tokio::join!(s.service.scoring_set(&demo), s.service.scoring_set(&demo));
+    assert!(std::sync::Arc::ptr_eq(&a.unwrap(), &b.unwrap()));
+    s.stop().await;
+}

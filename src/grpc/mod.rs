@@ -98,3 +98,77 @@ pub async fn router(
                 .max_decoding_message_size(limit),
         ))
 }
+
+#[cfg(test)]
+mod tests {
+    //! The panic layer of [`server`], over a real socket with a real tonic client.
+
+    use super::*;
+
+    /// A service whose every call panics, as a bug in a handler would.
+    #[derive(Clone)]
+    struct Panics;
+
+    impl tonic::server::NamedService for Panics {
+        const NAME: &'static str = "test.Panics";
+    }
+
+    impl tower::Service<axum::http::Request<tonic::body::Body>> for Panics {
+        type Response = axum::http::Response<tonic::body::Body>;
+        type Error = std::convert::Infallible;
+        type Future = std::future::Ready<Result<Self::Response, Self::Error>>;
+
+        fn poll_ready(
+            &mut self,
+            _: &mut std::task::Context<'_>,
+        ) -> std::task::Poll<Result<(), Self::Error>> {
+            std::task::Poll::Ready(Ok(()))
+        }
+
+        fn call(&mut self, _: axum::http::Request<tonic::body::Body>) -> Self::Future {
+            panic!("a bug in a handler");
+        }
+    }
+
+    #[tokio::test]
+    async fn a_panicking_handler_answers_internal_and_the_server_lives_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let location = crate::store::Location::Sqlite(dir.path().join("t.db"));
+        let store = crate::store::Store::connect(&location).await.unwrap();
+        let service = Service::new(store, crate::config::Config::default());
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let router = server(&service).add_service(Panics);
+        tokio::spawn(
+            router.serve_with_incoming(tokio_stream::wrappers::TcpListenerStream::new(listener)),
+        );
+        let channel = tonic::transport::Channel::from_shared(format!("http://{addr}"))
+            .unwrap()
+            .connect()
+            .await
+            .unwrap();
+        for _ in 0..2 {
+            let mut grpc = tonic::client::Grpc::new(channel.clone());
+            grpc.ready().await.unwrap();
+            let codec = tonic_prost::ProstCodec::<pb::Interval, pb::Interval>::default();
+            let status = grpc
+                .unary(
+                    tonic::Request::new(pb::Interval {
+                        low: 0.0,
+                        high: 1.0,
+                    }),
+                    "/test.Panics/Boom".parse().unwrap(),
+                    codec,
+                )
+                .await
+                .unwrap_err();
+            assert_eq!(status.code(), tonic::Code::Internal, "{status:?}");
+            assert_eq!(status.message(), "internal error");
+        }
+        let counted = service.telemetry().render();
+        assert!(
+            counted.contains("code=\"INTERNAL\""),
+            "the panic was not counted: {counted}"
+        );
+    }
+}
