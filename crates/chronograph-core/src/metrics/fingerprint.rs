@@ -83,8 +83,15 @@ mod tests {
         let mut other = base.clone();
         other.graph_weights.evidence = 0.5;
         assert_ne!(f, fingerprint(&other));
-        let mut other = base;
+        let mut other = base.clone();
         other.reward.mc = 0.6;
         assert_ne!(f, fingerprint(&other));
+        // A trace bound counts once it differs from its default (the defaults are left out,
+        // so that the pinned fingerprint above stays chronograph-v1's).
+        let mut other = base;
+        other.trace_limits.nodes_per_state = 512;
+        assert_ne!(f, fingerprint(&other));
+        other.trace_limits.nodes_per_state = 0;
+        assert!(other.validate().is_err());
     }
 }
