@@ -383,15 +383,7 @@ async fn grpc_limits_panics_and_every_method_are_named_as_grpc_names_them() {
             version: None,
         })
         .await;
-    let metrics = s
-        .client
-        .get(s.url("/metrics"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = s.metrics_text().await;
     for method in [
         "/chronograph.v1.SubmissionService/GetTeam",
         "/chronograph.v1.SubmissionService/ListSubmissions",
@@ -557,17 +549,7 @@ async fn twelve_parallel_retries_of_one_keyed_request_are_one_201_and_eleven_rep
 fn a_backup_killed_with_minus_9_leaves_no_file_where_the_backup_goes() {
     let dir = tempfile::tempdir().unwrap();
     // A database large enough that the copy takes a while: the demo bundle.
-    let bundle = dir.path().join("demo");
-    let out = command(dir.path())
-        .args(["demo", "--out"])
-        .arg(&bundle)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let bundle = common::demo_bundle(dir.path());
     let out = command(dir.path())
         .arg("import")
         .arg(&bundle)
@@ -929,17 +911,7 @@ async fn a_large_body_is_parsed_off_the_async_worker() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn one_versions_first_load_does_not_stall_another() {
     let dir = tempfile::tempdir().unwrap();
-    let bundle = dir.path().join("demo");
-    let out = command(dir.path())
-        .args(["demo", "--out"])
-        .arg(&bundle)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let bundle = common::demo_bundle(dir.path());
     let s = TestServer::start(&[bundle, conformance("case-101").join("bundle")], 1, |_| {}).await;
     let store = s.service.store();
     let demo = store.version("chronograph-demo", None).await.unwrap();

@@ -8,25 +8,15 @@
 use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
-use common::{TestServer, command, conformance, import_with_teams, start_server, submission_body};
+use common::{
+    TestServer, command, conformance, demo_bundle, import_with_teams, start_server, submission_body,
+};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-/// The demo bundle (6,449 frames: copying them takes long enough to overlap) written into `dir`.
-fn demo_bundle(dir: &Path) -> PathBuf {
-    let out = dir.join("demo");
-    let done = command(dir)
-        .args(["demo", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(done.status.success(), "{}", text(&done.stderr));
-    out
 }
 
 /// Every media file the database names, and whether it is on disk.

@@ -265,6 +265,18 @@ impl TestServer {
         (status, r.json().await.unwrap_or(Value::Null))
     }
 
+    /// The `/metrics` page as text.
+    pub async fn metrics_text(&self) -> String {
+        self.client
+            .get(self.url("/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap()
+    }
+
     /// Stops the server, draining requests in flight.
     pub async fn stop(mut self) {
         if let Some(s) = self.stop.take() {
@@ -401,6 +413,22 @@ pub fn spawn_server(mut command: Command) -> (Child, String, String) {
     let http = read("listening on ");
     let grpc = read("grpc on ");
     (child, http, grpc)
+}
+
+/// The demo bundle (6,449 frames, thousands of items), written into `dir/demo` by the binary.
+pub fn demo_bundle(dir: &Path) -> PathBuf {
+    let out = dir.join("demo");
+    let done = command(dir)
+        .args(["demo", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    out
 }
 
 /// Imports a conformance case's bundle and creates teams with the binary; returns their tokens.
