@@ -176,8 +176,12 @@ pub struct RewardsConfig {
     /// The benchmark (an id, or `id@version` to pin it) that a bare item id on `/get_reward`
     /// belongs to. Empty: the one benchmark whose current version holds an item of that id.
     pub default_benchmark: String,
-    /// The largest query or prompt on `/get_reward`, in KiB.
+    /// The largest query or prompt on `/get_reward`, and the largest completion of a gRPC
+    /// `Score` rollout, in KiB.
     pub max_text_kb: usize,
+    /// The most rollouts one reward request (a `/get_reward`, a `Score` call, one message of a
+    /// `ScoreStream`) may hold.
+    pub max_rollouts: usize,
 }
 
 impl Default for RewardsConfig {
@@ -185,6 +189,7 @@ impl Default for RewardsConfig {
         RewardsConfig {
             default_benchmark: String::new(),
             max_text_kb: 1024,
+            max_rollouts: 4096,
         }
     }
 }
@@ -240,6 +245,7 @@ impl Config {
             ("server.header_timeout_s", s.header_timeout_s),
             ("server.body_timeout_s", s.body_timeout_s),
             ("server.max_connections", s.max_connections as u64),
+            ("rewards.max_rollouts", self.rewards.max_rollouts as u64),
         ] {
             if value == 0 {
                 return Err(format!("configuration: {name} must be at least 1"));

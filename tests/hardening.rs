@@ -935,3 +935,82 @@ async fn one_versions_first_load_does_not_stall_another() {
     assert!(std::sync::Arc::ptr_eq(&a.unwrap(), &b.unwrap()));
     s.stop().await;
 }
+
+/// What the trace bounds do not cover, bounded too: a completion over 1 MiB reads as empty, an
+/// answer text over 64 KiB is no answer, a body of short JSON values is refused before it is
+/// parsed (it grew 35-fold in memory), and a reward request holds at most
+/// `rewards.max_rollouts` rollouts of at most `rewards.max_text_kb` each, over both transports.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn answers_bodies_and_reward_batches_are_bounded_too() {
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.rewards.max_rollouts = 8;
+    })
+    .await;
+    let token = s.tokens[0].clone();
+    let record = |output: String| json!({"item": "it00001", "output": output});
+    let correct = score_one(&s, record("<answer>A</answer>".into())).await;
+    for output in [
+        // An answer block over 64 KiB.
+        format!("<answer>A{}</answer>", " ".repeat(70_000)),
+        // A completion over 1 MiB of tags (60 MB of them cost ten seconds of CPU).
+        "<answer>".repeat(140_000),
+    ] {
+        let r = score_one(&s, record(output)).await;
+        assert_eq!(r["parsed"], false, "{r}");
+        assert_eq!(r["answer"], 0.0, "{r}");
+    }
+    let _ = correct;
+
+    // `[1,1,1,…]`: two bytes a value; refused with a 413 before parsing.
+    let mut body = submission_body("case-101", "sft", false, "numbers");
+    body["predictions"] = json!([{"item": "it00001", "answer": vec![1; 300_000]}]);
+    let (code, _, reply) = s
+        .post("/api/v1/benchmarks/cgtest/score", Some(&token), &body)
+        .await;
+    assert_eq!(code, 413, "{reply}");
+
+    // Reward batches: too many rollouts, or one completion too long.
+    let mut rewards = pb::reward_service_client::RewardServiceClient::connect(s.grpc.clone())
+        .await
+        .unwrap()
+        .max_encoding_message_size(64 << 20);
+    let request = |n: usize, completion: String| pb::ScoreRequest {
+        benchmark: "cgtest".into(),
+        rollouts: (0..n)
+            .map(|_| pb::Rollout {
+                item: "it00001".into(),
+                completion: completion.clone(),
+            })
+            .collect(),
+        weights: None,
+        coord_mode: String::new(),
+        version: String::new(),
+    };
+    for (n, completion) in [
+        (9, "<answer>A</answer>".to_string()),
+        (1, "x".repeat(1 << 21)),
+    ] {
+        let refused = rewards
+            .score(authorized(request(n, completion), &token))
+            .await
+            .unwrap_err();
+        assert_eq!(
+            refused.code(),
+            tonic::Code::ResourceExhausted,
+            "{refused:?}"
+        );
+    }
+    let ok = rewards
+        .score(authorized(request(8, "<answer>A</answer>".into()), &token))
+        .await;
+    assert!(ok.is_ok(), "{ok:?}");
+    let (code, _, reply) = s
+        .post(
+            &format!("/get_reward?token={token}"),
+            None,
+            &json!({"query": vec!["<answer>A</answer>"; 9], "labels": vec!["it00001"; 9]}),
+        )
+        .await;
+    assert_eq!(code, 413, "{reply}");
+    s.stop().await;
+}

@@ -107,8 +107,23 @@ impl Params {
     {
         self.get(name)
             .map(|v| {
-                v.parse::<T>()
-                    .map_err(|e| Error::BadRequest(format!("query parameter `{name}`: {e}")))
+                v.parse::<T>().map_err(|e| {
+                    // The standard library's words for a bad number, in a client's.
+                    let e = e.to_string();
+                    let why = match e.as_str() {
+                        "invalid digit found in string" => " is not a whole number 0 or more",
+                        "number too large to fit in target type" => " is too large",
+                        "cannot parse integer from empty string" => " is empty",
+                        "invalid float literal" => " is not a number",
+                        "provided string was not `true` or `false`" => " must be true or false",
+                        _ => "",
+                    };
+                    if why.is_empty() {
+                        Error::BadRequest(format!("query parameter `{name}`: {e}"))
+                    } else {
+                        Error::BadRequest(format!("query parameter `{name}`{why}"))
+                    }
+                })
             })
             .transpose()
     }
@@ -311,8 +326,47 @@ pub async fn parse_off_worker<T: Send + 'static>(
         .map_err(Error::internal)?
 }
 
+/// The least bytes a JSON body spends on each value it holds. A parsed value takes some 30 to
+/// 100 bytes of memory, so a body of short values (`[1,1,1,…]`, two bytes each) grew 35-fold
+/// when parsed: 62 MB became 2.4 GB, and 60 KB of gzip did the same. Traces and records spend
+/// some 20 to 30 bytes a value; one value per 8 bytes bounds a parsed body to a few times its
+/// size.
+pub const BYTES_PER_VALUE: usize = 8;
+
+/// Refuses a body that holds more JSON values than `BYTES_PER_VALUE` allows (counted before
+/// parsing, in one pass: commas and opening brackets outside strings).
+fn check_values(bytes: &[u8]) -> Result<(), Error> {
+    let allowed = (bytes.len() / BYTES_PER_VALUE).max(1 << 16);
+    let (mut values, mut in_string, mut escaped) = (1usize, false, false);
+    for &b in bytes {
+        if in_string {
+            match (escaped, b) {
+                (true, _) => escaped = false,
+                (false, b'\\') => escaped = true,
+                (false, b'"') => in_string = false,
+                _ => {}
+            }
+        } else {
+            match b {
+                b'"' => in_string = true,
+                b',' | b'[' | b'{' => values += 1,
+                _ => {}
+            }
+        }
+    }
+    if values > allowed {
+        return Err(Error::TooLarge(format!(
+            "the body holds about {values} JSON values in {} bytes; at most one value per \
+             {BYTES_PER_VALUE} bytes is read",
+            bytes.len()
+        )));
+    }
+    Ok(())
+}
+
 /// Parses a body as one strict JSON document.
 pub fn json_body(bytes: &[u8]) -> Result<Value, Error> {
+    check_values(bytes)?;
     let text = std::str::from_utf8(bytes).map_err(|e| {
         Error::BadRequest(format!("the body is not UTF-8 (byte {})", e.valid_up_to()))
     })?;
@@ -326,6 +380,7 @@ pub fn json_body(bytes: &[u8]) -> Result<Value, Error> {
 
 /// Parses an NDJSON body: its non-blank lines, each a strict JSON document.
 pub fn ndjson_body(bytes: &[u8]) -> Result<Vec<Value>, Error> {
+    check_values(bytes)?;
     let text = std::str::from_utf8(bytes).map_err(|e| {
         Error::BadRequest(format!("the body is not UTF-8 (byte {})", e.valid_up_to()))
     })?;
@@ -409,6 +464,17 @@ pub async fn typed_body<T: serde::de::DeserializeOwned + Send + 'static>(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_body_of_short_values_is_refused_before_it_is_parsed() {
+        let numbers = format!("[{}1]", "1,".repeat(1 << 17));
+        assert!(super::json_body(numbers.as_bytes()).is_err());
+        // The same count inside a string is one value.
+        let text = format!("[\"{}\"]", "1,".repeat(1 << 17));
+        assert!(super::json_body(text.as_bytes()).is_ok());
+        let escaped = format!("[\"\\\"{}\"]", "1,".repeat(1 << 17));
+        assert!(super::json_body(escaped.as_bytes()).is_ok());
+    }
+
     #[test]
     fn serde_messages_name_no_rust_type() {
         assert_eq!(

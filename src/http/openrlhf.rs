@@ -106,6 +106,14 @@ pub async fn get_reward(
         )
         .into());
     }
+    let max_rollouts = s.config().rewards.max_rollouts;
+    if query.len() > max_rollouts {
+        return Err(Error::TooLarge(format!(
+            "{} queries in one request; at most {max_rollouts} (rewards.max_rollouts)",
+            query.len()
+        ))
+        .into());
+    }
     let max_kb = s.config().rewards.max_text_kb;
     check_sizes(&query, "query", max_kb)?;
     check_sizes(&prompts, "prompts", max_kb)?;

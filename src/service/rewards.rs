@@ -73,6 +73,23 @@ impl Service {
                 )
             })?;
         }
+        let limits = &self.inner.config.rewards;
+        if rollouts.len() > limits.max_rollouts {
+            return Err(Error::TooLarge(format!(
+                "{} rollouts in one request; at most {} (rewards.max_rollouts)",
+                rollouts.len(),
+                limits.max_rollouts
+            )));
+        }
+        let max_bytes = limits.max_text_kb.saturating_mul(1024);
+        if let Some(i) = rollouts.iter().position(|(_, c)| c.len() > max_bytes) {
+            return Err(Error::TooLarge(format!(
+                "rollout {i}'s completion is {} KiB; each may be at most {} KiB \
+                 (rewards.max_text_kb)",
+                rollouts[i].1.len() / 1024,
+                limits.max_text_kb
+            )));
+        }
         let version = self.resolve(benchmark).await?;
         let set = self.scoring_set(&version).await?;
         let mut positions = Vec::with_capacity(rollouts.len());

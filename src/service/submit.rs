@@ -207,7 +207,10 @@ impl Service {
                     "{total} errors in the predictions (the first {MAX_DETAILS} listed); nothing was scored"
                 )
             } else {
-                format!("{total} errors in the predictions; nothing was scored")
+                format!(
+                    "{total} error{} in the predictions; nothing was scored",
+                    if total == 1 { "" } else { "s" }
+                )
             };
             return Err(Error::invalid(
                 message,

@@ -335,7 +335,8 @@ impl Store {
             .await;
         if let Err(e) = written {
             discard();
-            let cause = e.to_string();
+            // Named by the file asked for, not the partial one beside it.
+            let cause = e.to_string().replace(&target, &path.display().to_string());
             return Err(match Error::from(e) {
                 Error::StorageFull(_) => Error::StorageFull(format!(
                     "storage full: no space left for the backup {}; nothing was kept",

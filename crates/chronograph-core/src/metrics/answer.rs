@@ -139,7 +139,7 @@ pub fn numbers(text: &str) -> Vec<f64> {
 /// What a grounding answer gives: numbers read from text, or a structured array.
 pub fn structured_numbers(answer: &Value) -> Option<Vec<f64>> {
     match answer {
-        Value::String(s) => Some(numbers(s)),
+        Value::String(s) => Some(numbers(super::completion::bounded_answer(s))),
         Value::Array(items) => items.iter().map(Value::as_f64).collect(),
         _ => None,
     }

@@ -29,10 +29,30 @@ pub struct Completion {
     evidence: Option<Range<usize>>,
 }
 
+/// The longest completion read (docs/metrics.md § Bounds on a prediction): a longer one reads
+/// as an empty completion (no answer, no trace). Generation lengths are tens of thousands of
+/// tokens, a few hundred KiB; past a MiB a completion is an attack on the reader, not an answer.
+pub const MAX_COMPLETION_BYTES: usize = 1 << 20;
+
+/// The longest answer text read: an answer block (or, without one, the whole remaining
+/// completion) or a structured answer string that is longer is no answer (unparsed). The
+/// answer rules run over the whole text, and 60 MB of `<answer>` tags cost ten seconds.
+pub const MAX_ANSWER_BYTES: usize = 64 << 10;
+
+/// `answer`, or the empty text when it is over `MAX_ANSWER_BYTES`.
+pub fn bounded_answer(answer: &str) -> &str {
+    if answer.len() > MAX_ANSWER_BYTES {
+        ""
+    } else {
+        answer
+    }
+}
+
 impl Completion {
-    /// The answer block, or the whole remaining completion when there is none.
+    /// The answer block, or the whole remaining completion when there is none; the empty text
+    /// when that is over `MAX_ANSWER_BYTES`.
     pub fn answer_text(&self) -> &str {
-        &self.text[self.answer.clone()]
+        bounded_answer(&self.text[self.answer.clone()])
     }
 
     /// Whether the completion has an `<answer>` block.
@@ -112,8 +132,13 @@ fn normalize_tags(raw: &str) -> (String, Vec<Tag>) {
     (text, tags)
 }
 
-/// Reads a raw completion.
+/// Reads a raw completion; one over `MAX_COMPLETION_BYTES` reads as the empty completion.
 pub fn read_completion(raw: &str) -> Completion {
+    let raw = if raw.len() > MAX_COMPLETION_BYTES {
+        ""
+    } else {
+        raw
+    };
     let (text, all_tags) = normalize_tags(raw);
     // Everything up to and including the last `</think>` is dropped.
     let cut = all_tags

@@ -65,7 +65,7 @@ pub fn reading(
         AnswerKey::Choice { choices, .. } => {
             let text = match (text, value) {
                 (Some(t), _) => t,
-                (None, Some(Value::String(s))) => s.as_str(),
+                (None, Some(Value::String(s))) => super::completion::bounded_answer(s),
                 (None, _) => return Reading::unread("the answer is not a string"),
             };
             read_letter(text, choices, no_tag)

@@ -469,7 +469,7 @@ fn score_answer(
         AnswerKey::Choice { choices, answer } => {
             let text = match input {
                 AnswerInput::Text(t) => t,
-                AnswerInput::Value(Value::String(s)) => s.as_str(),
+                AnswerInput::Value(Value::String(s)) => completion::bounded_answer(s),
                 AnswerInput::Value(_) => return AnswerScore::UNPARSED,
                 AnswerInput::Nothing => "",
             };
