@@ -334,7 +334,8 @@ pub async fn parse_off_worker<T: Send + 'static>(
 pub const BYTES_PER_VALUE: usize = 8;
 
 /// Refuses a body that holds more JSON values than `BYTES_PER_VALUE` allows (counted before
-/// parsing, in one pass: commas and opening brackets outside strings).
+/// parsing, in one pass: the commas outside strings, which separate them; nesting is the
+/// parser's to bound, at 127 levels).
 fn check_values(bytes: &[u8]) -> Result<(), Error> {
     let allowed = (bytes.len() / BYTES_PER_VALUE).max(1 << 16);
     let (mut values, mut in_string, mut escaped) = (1usize, false, false);
@@ -349,7 +350,7 @@ fn check_values(bytes: &[u8]) -> Result<(), Error> {
         } else {
             match b {
                 b'"' => in_string = true,
-                b',' | b'[' | b'{' => values += 1,
+                b',' => values += 1,
                 _ => {}
             }
         }
