@@ -620,7 +620,9 @@ async fn get_reward_refuses_oversized_texts_and_reads_an_empty_prompts_whole_que
     .await;
     assert_eq!(status, 413);
     // A prompt that is there but empty: the whole query is the completion, as OpenRLHF's own
-    // `query[len(prompt):]` reads it (issue 29), and a correct one gets its reward.
+    // `query[len(prompt):]` reads it (issue 29), and a correct one gets its reward. (Its
+    // answer block alone: this server holds texts to 1 KiB.)
+    let completion = &completion[completion.find("<answer>").unwrap()..];
     let (status, _, alone) = post(json!({"query": [completion], "labels": [item]})).await;
     assert_eq!(status, 200, "{alone}");
     for prompt in ["", " <s> "] {
