@@ -215,14 +215,15 @@ async fn submit_dry_run_and_submit_from_the_command_line_spend_the_quota_as_the_
         .unwrap();
     assert_eq!(q["resets_at"], tomorrow, "{q}");
 
-    // The fourth of the day is refused, exit 1, with the server's reason; a dry run says so too.
+    // The fourth of the day is refused, exit 2 (a refused request, as a 422 is), with the
+    // server's reason; a dry run says so too.
     for extra in [&["--dry-run"][..], &[]] {
         let mut args = vec!["--model", "cli model", "--coord-mode", coord];
         args.extend_from_slice(extra);
         args.push(file);
         let out = submit(&server, &args);
         let (stdout, stderr) = text(&out);
-        assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+        assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
         assert!(
             stderr.contains("429") && stderr.contains("today"),
             "{stderr}"

@@ -643,11 +643,15 @@ impl WriteTx {
             .bind(record.pk)
             .execute(&mut *self.tx)
             .await?;
-            sqlx::query("UPDATE submissions SET entry = 1, entry_key = $1 WHERE pk = $2")
-                .bind(&record.model.name)
-                .bind(record.pk)
-                .execute(&mut *self.tx)
-                .await?;
+            // Only a change is written: a no-op PATCH must not move the board's generation.
+            sqlx::query(
+                "UPDATE submissions SET entry = 1, entry_key = $1 WHERE pk = $2 \
+                 AND (entry <> 1 OR entry_key IS NULL OR entry_key <> $1)",
+            )
+            .bind(&record.model.name)
+            .bind(record.pk)
+            .execute(&mut *self.tx)
+            .await?;
         } else {
             sqlx::query(
                 "UPDATE submissions SET entry = 0, entry_key = NULL WHERE pk = $1 AND entry <> 0",
