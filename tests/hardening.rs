@@ -10,17 +10,12 @@
 use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
-use common::{TestServer, command, conformance, read_jsonl, submission_body};
+use common::{
+    TestServer, authorized, command, conformance, read_jsonl, read_until_closed, submission_body,
+};
 use serde_json::{Value, json};
 use std::time::Duration;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-
-fn authorized<T>(message: T, token: &str) -> tonic::Request<T> {
-    let mut r = tonic::Request::new(message);
-    r.metadata_mut()
-        .insert("authorization", format!("Bearer {token}").parse().unwrap());
-    r
-}
 
 /// case-101's first sft record (it00001, a structured prediction with a trace), its first
 /// state given `nodes` nodes in all, each name `name_bytes` long.
@@ -122,20 +117,6 @@ async fn a_predicted_trace_over_a_bound_is_a_format_failure_at_no_cost() {
     assert_eq!(reply.rewards[1].format, Some(0.0), "{reply:?}");
     assert_eq!(reply.rewards[1].graph, Some(0.0), "{reply:?}");
     s.stop().await;
-}
-
-/// Reads from `tcp` until it closes or `within` passes; the bytes read, and whether it closed.
-async fn read_until_closed(tcp: &mut tokio::net::TcpStream, within: Duration) -> (Vec<u8>, bool) {
-    let mut got = Vec::new();
-    let deadline = tokio::time::Instant::now() + within;
-    loop {
-        let mut buf = [0u8; 4096];
-        match tokio::time::timeout_at(deadline, tcp.read(&mut buf)).await {
-            Ok(Ok(0)) | Ok(Err(_)) => return (got, true),
-            Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
-            Err(_) => return (got, false),
-        }
-    }
 }
 
 const PREFACE: &[u8] = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
@@ -758,11 +739,6 @@ async fn submit_says_what_happened_and_exits_2_on_every_refusal() {
     assert!(!said.contains("benchmarks ("), "{said}");
 
     // Public, but another submission of the name is the team's entry: it says so, not "private".
-    let first_id = said
-        .lines()
-        .find_map(|l| l.strip_prefix("submission: "))
-        .unwrap()
-        .to_string();
     let second = submit(&["--split", "sft", "--model", "e", "--public"]);
     assert!(second.status.success());
     let out = String::from_utf8_lossy(&second.stdout).into_owned();
@@ -782,7 +758,6 @@ async fn submit_says_what_happened_and_exits_2_on_every_refusal() {
     let out = String::from_utf8_lossy(&third.stdout).into_owned();
     assert!(out.contains("rank: none (public, but not ranked"), "{out}");
     assert!(!out.contains("private"), "{out}");
-    let _ = first_id;
 
     // A quota refusal is a refused request: exit 2, as a 422 is.
     let refused = submit(&["--split", "eval", "--model", "m2", "--public"]);
@@ -959,7 +934,8 @@ async fn answers_bodies_and_reward_batches_are_bounded_too() {
         assert_eq!(r["parsed"], false, "{r}");
         assert_eq!(r["answer"], 0.0, "{r}");
     }
-    let _ = correct;
+    // The same item answered within the bounds is read.
+    assert_eq!(correct["parsed"], true, "{correct}");
 
     // `[1,1,1,…]`: two bytes a value; refused with a 413 before parsing.
     let mut body = submission_body("case-101", "sft", false, "numbers");

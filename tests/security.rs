@@ -9,7 +9,8 @@ use chronograph_testkit as common;
 
 use chronograph::grpc::pb;
 use common::{
-    TestServer, command, conformance, demo_bundle, import_with_teams, start_server, submission_body,
+    TestServer, authorized, command, conformance, demo_bundle, import_with_teams,
+    read_until_closed, start_server, submission_body,
 };
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -313,13 +314,6 @@ mod reqwest {
                 .as_u16()
         })
     }
-}
-
-fn authorized<T>(message: T, token: &str) -> tonic::Request<T> {
-    let mut r = tonic::Request::new(message);
-    r.metadata_mut()
-        .insert("authorization", format!("Bearer {token}").parse().unwrap());
-    r
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1202,24 +1196,6 @@ async fn eval_scores_are_no_oracle_for_single_items() {
         429
     );
     s.stop().await;
-}
-
-/// Reads from `tcp` until it closes or `within` passes; the bytes read, and whether it closed.
-async fn read_until_closed(
-    tcp: &mut tokio::net::TcpStream,
-    within: std::time::Duration,
-) -> (Vec<u8>, bool) {
-    use tokio::io::AsyncReadExt;
-    let mut got = Vec::new();
-    let deadline = tokio::time::Instant::now() + within;
-    loop {
-        let mut buf = [0u8; 4096];
-        match tokio::time::timeout_at(deadline, tcp.read(&mut buf)).await {
-            Ok(Ok(0)) | Ok(Err(_)) => return (got, true),
-            Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
-            Err(_) => return (got, false),
-        }
-    }
 }
 
 #[tokio::test]

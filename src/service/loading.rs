@@ -165,6 +165,15 @@ impl Service {
                     .is_some()))
     }
 
+    /// Whether no demo load is marked as under way or cut short.
+    pub(super) async fn demo_flag_clear(&self) -> bool {
+        self.inner
+            .store
+            .deployment_secret(DEMO_LOADING)
+            .await
+            .is_ok_and(|flag| flag.is_none())
+    }
+
     async fn load_demo(&self, seed: u64) -> Result<()> {
         let started = std::time::Instant::now();
         // Marked before the first write and cleared after the last: a load cut short (the

@@ -215,15 +215,21 @@ impl Service {
     /// or left to finish (a server stopped mid-load left the benchmark without its baselines:
     /// the next start is ready once it has stored them).
     pub async fn ready(&self) -> bool {
-        !self.inner.loading.load(std::sync::atomic::Ordering::SeqCst)
-            && self.inner.store.ping().await
-            && self
+        if self.inner.loading.load(std::sync::atomic::Ordering::SeqCst)
+            || !self.inner.store.ping().await
+            || !self
                 .inner
                 .store
                 .versions()
                 .await
                 .is_ok_and(|v| !v.is_empty())
-            && self.demo_pending().await.is_ok_and(|pending| !pending)
+        {
+            return false;
+        }
+        // With a benchmark stored, the demo is pending only while its flag is set: read the
+        // flag alone rather than `demo_pending`, which would list the versions again.
+        let demo_may_load = self.inner.config.demo.load && !self.inner.config.server.read_only;
+        !demo_may_load || self.demo_flag_clear().await
     }
 }
 

@@ -415,6 +415,32 @@ pub fn spawn_server(mut command: Command) -> (Child, String, String) {
     (child, http, grpc)
 }
 
+/// A gRPC request carrying `token` as its bearer token.
+pub fn authorized<T>(message: T, token: &str) -> tonic::Request<T> {
+    let mut r = tonic::Request::new(message);
+    r.metadata_mut()
+        .insert("authorization", format!("Bearer {token}").parse().unwrap());
+    r
+}
+
+/// Reads from `tcp` until it closes or `within` passes; the bytes read, and whether it closed.
+pub async fn read_until_closed(
+    tcp: &mut tokio::net::TcpStream,
+    within: std::time::Duration,
+) -> (Vec<u8>, bool) {
+    use tokio::io::AsyncReadExt;
+    let mut got = Vec::new();
+    let deadline = tokio::time::Instant::now() + within;
+    loop {
+        let mut buf = [0u8; 4096];
+        match tokio::time::timeout_at(deadline, tcp.read(&mut buf)).await {
+            Ok(Ok(0)) | Ok(Err(_)) => return (got, true),
+            Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
+            Err(_) => return (got, false),
+        }
+    }
+}
+
 /// The demo bundle (6,449 frames, thousands of items), written into `dir/demo` by the binary.
 pub fn demo_bundle(dir: &Path) -> PathBuf {
     let out = dir.join("demo");
