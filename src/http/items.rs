@@ -69,7 +69,7 @@ pub(super) async fn item(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
     params: Params,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<crate::service::ItemView>> {
     params.only(&["version"])?;
     Ok(Json(s.item(&benchmark(&b, &params)?, &id).await?))
 }

@@ -7,6 +7,7 @@ use super::{benchmark, openapi};
 use crate::domain::{CoordMode, Split};
 use crate::error::Error;
 use crate::service::{ModelInfo, Service, SubmissionPatch, SubmitRequest, Submitted};
+use crate::submission::Records;
 use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
@@ -47,12 +48,18 @@ pub(super) fn is_ndjson(headers: &HeaderMap) -> bool {
 pub(super) async fn submission_body(
     headers: &HeaderMap,
     bytes: Vec<u8>,
-) -> Result<(SubmissionMeta, Vec<Value>), Error> {
+) -> Result<(SubmissionMeta, Records), Error> {
     let ndjson = is_ndjson(headers);
     extract::parse_off_worker(bytes.len(), move || parse_submission(ndjson, &bytes)).await
 }
 
-fn parse_submission(ndjson: bool, bytes: &[u8]) -> Result<(SubmissionMeta, Vec<Value>), Error> {
+/// Reads the body and its records where they arrive, on the worker that parsed them.
+fn parse_submission(ndjson: bool, bytes: &[u8]) -> Result<(SubmissionMeta, Records), Error> {
+    let (meta, values) = submission_values(ndjson, bytes)?;
+    Ok((meta, Records::from_values(values, "predictions")))
+}
+
+fn submission_values(ndjson: bool, bytes: &[u8]) -> Result<(SubmissionMeta, Vec<Value>), Error> {
     if ndjson {
         let mut lines = extract::ndjson_body(bytes)?.into_iter();
         let meta = lines.next().ok_or_else(|| {

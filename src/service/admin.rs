@@ -76,7 +76,8 @@ impl Service {
             let values: Vec<Value> = serde_json::from_str(&records).map_err(|e| {
                 Error::internal(format!("stored predictions of submission {pk}: {e}"))
             })?;
-            let bodies = Self::read_records(&set, split, values)?;
+            let read = crate::submission::Records::from_values(values, "predictions");
+            let bodies = Self::read_records(&set, split, read.into_parts().1)?;
             let scores = self
                 .score_blocking(set.clone(), split, bodies, coord_mode)
                 .await?;

@@ -2,7 +2,7 @@
 //! item. Items of the eval split are shown without their truth (`media::shown_item`).
 
 use super::{BenchmarkRef, BenchmarkSummary, OPEN_SPLITS, Service, media};
-use crate::domain::ItemFilter;
+use crate::domain::{Domain, Horizon, Item, ItemFilter, Split};
 use crate::error::{Error, Result};
 use crate::store::BenchmarkVersion;
 use serde::{Deserialize, Serialize};
@@ -14,8 +14,83 @@ pub struct ItemsPage {
     /// Items as in docs/data.md § A benchmark bundle with `split`, `domain`, `horizon`; eval items
     /// without `answer`, `target`, `reference`.
     #[schema(value_type = Vec<Object>)]
-    pub items: Vec<Value>,
+    pub items: Vec<ItemView>,
     pub next_cursor: Option<String>,
+}
+
+/// An item as the API shows it: its public fields, its truth where its split shows it, what it
+/// inherits from its sample (`split`, `domain`, `horizon`), and, for an evaluation item, its
+/// media under their served names (`media::shown_item`).
+///
+/// It serialises as the JSON object the API has always served (keys in byte order, as the
+/// stored row's), byte for byte (a unit test holds that), and gives the typed item to the
+/// callers that need one (prompts, the gRPC message) without either reading JSON itself.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ItemView {
+    shown: serde_json::Map<String, Value>,
+    split: Split,
+}
+
+impl ItemView {
+    /// The view of an item as shown (`media::shown_item` builds it).
+    pub(super) fn new(shown: serde_json::Map<String, Value>, split: Split) -> ItemView {
+        ItemView { shown, split }
+    }
+
+    /// The item's id.
+    pub fn id(&self) -> &str {
+        self.text("id")
+    }
+
+    /// The split its sample is in.
+    pub fn split(&self) -> Split {
+        self.split
+    }
+
+    /// The item's domain, inherited from its sample.
+    pub fn domain(&self) -> Result<Domain> {
+        self.text("domain")
+            .parse()
+            .map_err(|e| Error::internal(format!("a stored item's domain: {e}")))
+    }
+
+    /// The item's horizon, inherited from its sample.
+    pub fn horizon(&self) -> Result<Horizon> {
+        self.text("horizon")
+            .parse()
+            .map_err(|e| Error::internal(format!("a stored item's horizon: {e}")))
+    }
+
+    /// The item as shown, typed: without its truth on the eval split.
+    pub fn item(&self) -> Result<Item> {
+        Item::deserialize(serde::de::value::MapDeserializer::new(
+            self.shown.iter().map(|(k, v)| (k.as_str(), v)),
+        ))
+        .map_err(|e: serde_json::Error| Error::internal(format!("a stored item: {e}")))
+    }
+
+    fn text(&self, key: &str) -> &str {
+        self.shown.get(key).and_then(Value::as_str).unwrap_or("")
+    }
+}
+
+impl Serialize for ItemView {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        self.shown.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ItemView {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let shown = serde_json::Map::<String, Value>::deserialize(d)?;
+        let split = shown
+            .get("split")
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .parse()
+            .map_err(serde::de::Error::custom)?;
+        Ok(ItemView { shown, split })
+    }
 }
 
 /// The cursor of the item after position `pos` of a version.
@@ -118,20 +193,20 @@ impl Service {
             items: rows
                 .into_iter()
                 .map(|r| media::shown_item(r, &names))
-                .collect(),
+                .collect::<Result<_>>()?,
             next_cursor,
         })
     }
 
-    pub async fn item(&self, benchmark: &BenchmarkRef, id: &str) -> Result<Value> {
+    pub async fn item(&self, benchmark: &BenchmarkRef, id: &str) -> Result<ItemView> {
         let version = self.resolve(benchmark).await?;
         self.item_of(&version, id).await
     }
 
     /// One item of a resolved version.
-    pub async fn item_of(&self, version: &BenchmarkVersion, id: &str) -> Result<Value> {
+    pub async fn item_of(&self, version: &BenchmarkVersion, id: &str) -> Result<ItemView> {
         let row = self.inner.store.item(version.pk, id, &OPEN_SPLITS).await?;
-        Ok(media::shown_item(row, &*self.media_names(version).await?))
+        media::shown_item(row, &*self.media_names(version).await?)
     }
 
     /// Every item of a resolved version that passes `filter`, in order (eval items without
@@ -140,7 +215,7 @@ impl Service {
         &self,
         version: &BenchmarkVersion,
         filter: &ItemFilter,
-    ) -> Result<Vec<Value>> {
+    ) -> Result<Vec<ItemView>> {
         let mut out = Vec::new();
         let mut cursor: Option<String> = None;
         loop {
@@ -153,5 +228,39 @@ impl Service {
                 None => return Ok(out),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ItemView;
+    use serde_json::{Value, json};
+
+    /// The bytes an item is served as are the bytes its JSON value was served as before the
+    /// view was typed (keys in byte order, nested ones too), and the typed item is the one the
+    /// JSON holds.
+    #[test]
+    fn a_view_serialises_as_the_value_did() {
+        let shown = json!({
+            "id": "cgd-00001", "sample": "s0001", "setting": "understanding",
+            "category": "grounding", "template": "t1", "question": "Where is the mug?",
+            "split": "eval", "domain": "robot", "horizon": "short",
+            "target": {"kind": "box2d", "min": [0.1, 0.2], "max": [0.5, 0.25]},
+            "input": {"frames": ["0f3a.png", "aa01.png"], "goal": null, "image": ""}
+        });
+        let Value::Object(map) = shown.clone() else {
+            unreachable!()
+        };
+        let view = ItemView::new(map, crate::domain::Split::Eval);
+        assert_eq!(
+            serde_json::to_string(&view).unwrap(),
+            serde_json::to_string(&shown).unwrap()
+        );
+        let item = view.item().unwrap();
+        assert_eq!(item.id, "cgd-00001");
+        assert_eq!(item.input.frames, ["0f3a.png", "aa01.png"]);
+        assert_eq!(view.domain().unwrap().to_string(), "robot");
+        let back: ItemView = serde_json::from_str(&serde_json::to_string(&view).unwrap()).unwrap();
+        assert_eq!(back, view);
     }
 }

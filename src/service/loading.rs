@@ -252,7 +252,7 @@ impl Service {
                 model: baseline_model(baseline),
                 coord_mode: CoordMode::Norm01,
                 public: true,
-                predictions,
+                predictions: crate::submission::Records::from_values(predictions, "predictions"),
             };
             let key = format!("demo-baseline-{}", baseline.model_name());
             match self

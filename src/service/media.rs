@@ -173,7 +173,7 @@ fn digest_of(path: &std::path::Path) -> std::io::Result<String> {
 
 /// An item as the API shows it: its public fields, its truth where the split shows it, and,
 /// for an evaluation item, its media under their served names.
-pub(crate) fn shown_item(row: ItemRow, names: &MediaNames) -> Value {
+pub(crate) fn shown_item(row: ItemRow, names: &MediaNames) -> Result<super::ItemView> {
     let mut item = row.public;
     if let (Some(obj), Some(Value::Object(truth))) = (item.as_object_mut(), row.truth) {
         obj.extend(truth);
@@ -181,5 +181,8 @@ pub(crate) fn shown_item(row: ItemRow, names: &MediaNames) -> Value {
     if row.split == Split::Eval {
         crate::protocol::hide_media_paths(&mut item, &|p| names.name(p).map(str::to_string));
     }
-    item
+    match item {
+        Value::Object(shown) => Ok(super::ItemView::new(shown, row.split)),
+        _ => Err(Error::internal("a stored item is not a JSON object")),
+    }
 }

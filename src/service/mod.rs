@@ -37,7 +37,7 @@ pub use auth::bearer_token;
 pub use crate::domain::ModelInfo;
 pub use crate::store::{BenchmarkVersion, Scope, Team};
 pub use breakdowns::{Breakdown, BreakdownRow};
-pub use items::{DEFAULT_PAGE, ItemsPage, MAX_PAGE};
+pub use items::{DEFAULT_PAGE, ItemView, ItemsPage, MAX_PAGE};
 use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard, RunFilter};
 pub use loading::SceneRule;
@@ -48,7 +48,7 @@ pub use phases::{
 pub use prompts::media_url;
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
-pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView};
+pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView, SubmittedRecord};
 pub use submit::{DryRunReply, MAX_DETAILS, SubmitReply, SubmitRequest, Submitted};
 pub use teams::{
     DEFAULT_SUBMISSIONS_PAGE, MAX_SUBMISSIONS_PAGE, SplitQuota, SubmissionsPage, TeamView,

@@ -3,12 +3,11 @@
 //! target of every split; nothing else of the truth reaches the text.
 
 use super::{BenchmarkRef, MediaNames, Service};
-use crate::domain::{CoordMode, Domain, Item};
+use crate::domain::CoordMode;
 use crate::error::{Error, Result};
 use crate::metrics::{AnswerKey, ScoringSet};
 use crate::protocol::{self, Dims, Prompt, Style};
 use crate::store::BenchmarkVersion;
-use serde_json::Value;
 
 impl Service {
     /// One item's prompt.
@@ -41,7 +40,7 @@ impl Service {
         &self,
         benchmark: &BenchmarkRef,
         version: &BenchmarkVersion,
-        items: &[Value],
+        items: &[super::ItemView],
         style: Style,
         coord_mode: CoordMode,
     ) -> Result<Vec<Prompt>> {
@@ -83,21 +82,15 @@ fn encode(s: &str, keep_slash: bool) -> String {
 }
 
 fn render_public(
-    v: &Value,
+    v: &super::ItemView,
     set: &ScoringSet,
     names: &MediaNames,
     benchmark: &BenchmarkRef,
     style: Style,
     coord_mode: CoordMode,
 ) -> Result<Prompt> {
-    let item: Item = serde_json::from_value(v.clone())
-        .map_err(|e| Error::internal(format!("a stored item: {e}")))?;
-    let domain: Domain = v
-        .get("domain")
-        .and_then(Value::as_str)
-        .unwrap_or("")
-        .parse()
-        .map_err(|e| Error::internal(format!("a stored item's domain: {e}")))?;
+    let item = v.item()?;
+    let domain = v.domain()?;
     let dims = set
         .position(&item.id)
         .and_then(|pos| match &set.items[pos].key {

@@ -5,7 +5,6 @@ use crate::domain::{CoordMode, ItemRecord, PredictionBody, Row, Split};
 use crate::error::{Error, Result};
 use crate::store::Team;
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 use std::collections::HashMap;
 
 /// Scores of predictions that are not stored (`POST /score`).
@@ -25,7 +24,7 @@ impl Service {
         benchmark: &BenchmarkRef,
         split: Split,
         coord_mode: CoordMode,
-        predictions: Vec<Value>,
+        predictions: crate::submission::Records,
     ) -> Result<ScoreReply> {
         if split == Split::Eval {
             return Err(Error::Forbidden(
@@ -39,7 +38,7 @@ impl Service {
         // and stopped when the client goes away.
         let (_guard, stop) = self.stop_when_dropped("score");
         let (reply, scored) = tokio::task::spawn_blocking(move || {
-            let bodies = Self::read_records(&set, split, predictions)?;
+            let bodies = Self::read_records(&set, split, predictions.into_parts().1)?;
             let by_pos: HashMap<usize, &PredictionBody> =
                 bodies.iter().map(|(p, b)| (*p, b)).collect();
             let scores =

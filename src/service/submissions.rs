@@ -54,11 +54,17 @@ pub struct SubmissionItem {
     /// The record as submitted; absent for a missing item.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
-    pub prediction: Option<serde_json::Value>,
+    pub prediction: Option<SubmittedRecord>,
     /// Absent when the item has no reference trace or the prediction no trace.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trace: Option<TraceMatching>,
 }
+
+/// A prediction record as its team submitted it, shown back to the team as the JSON object it
+/// sent (its keys in byte order).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct SubmittedRecord(serde_json::Value);
 
 /// A change to a submission by its owner.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -123,7 +129,8 @@ impl Service {
             .iter()
             .filter_map(|v| Some((v.get("item")?.as_str()?.to_string(), v.clone())))
             .collect();
-        let bodies = Self::read_records(&set, record.split, raw)
+        let read = crate::submission::Records::from_values(raw, "predictions");
+        let bodies = Self::read_records(&set, record.split, read.into_parts().1)
             .map_err(|e| Error::internal(format!("stored predictions no longer read: {e}")))?;
         let predictions: HashMap<usize, (serde_json::Value, PredictionBody)> = bodies
             .into_iter()
@@ -194,7 +201,7 @@ impl Service {
             benchmark: version.benchmark,
             version: version.version,
             record: record_of_item,
-            prediction: prediction.map(|(raw, _)| raw.clone()),
+            prediction: prediction.map(|(raw, _)| SubmittedRecord(raw.clone())),
             trace,
         })
     }

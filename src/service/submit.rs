@@ -7,21 +7,21 @@ use crate::domain::{CoordMode, PredictionBody, Row, Split};
 use crate::error::{Detail, Error, Result};
 use crate::metrics::{self, ScoringSet};
 use crate::store::{BenchmarkVersion, NewSubmission, Packed, Rules, Stored, StoredScore, Team};
-use crate::submission;
+use crate::submission::{self, Records};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// A submission as a client sends it (docs/server.md); predictions are raw JSON records.
+/// A submission as a client sends it (docs/server.md): its records read where they arrived
+/// (`submission::Records`: from the JSON body, or from gRPC's typed messages).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SubmitRequest {
     pub split: Split,
     pub model: ModelInfo,
     pub coord_mode: CoordMode,
     pub public: bool,
-    pub predictions: Vec<Value>,
+    pub predictions: Records,
 }
 
 /// The reply to a stored submission.
@@ -143,18 +143,20 @@ pub(super) fn scoped_key(version: &BenchmarkVersion, key: &str) -> String {
     format!("{}@{}\u{1f}{key}", version.benchmark, version.version)
 }
 
-/// The hash an idempotency key is bound to: the whole request, canonically.
+/// The hash an idempotency key is bound to: the whole request, canonically. The object's keys
+/// are written in byte order, as `canonical_json` writes them, with the records' JSON (canonical
+/// already) in its place, so that the records are never turned into JSON values again.
 pub(super) fn request_hash(r: &SubmitRequest) -> String {
-    let v = serde_json::json!({
-        "split": r.split,
-        "model": r.model,
-        "coord_mode": r.coord_mode,
-        "public": r.public,
-        "predictions": r.predictions,
-    });
-    hex::encode(Sha256::digest(
-        metrics::fingerprint::canonical_json(&v).as_bytes(),
-    ))
+    let canonical = |v: serde_json::Value| metrics::fingerprint::canonical_json(&v);
+    let text = format!(
+        "{{\"coord_mode\":{},\"model\":{},\"predictions\":{},\"public\":{},\"split\":{}}}",
+        canonical(serde_json::json!(r.coord_mode)),
+        canonical(serde_json::json!(r.model)),
+        r.predictions.json(),
+        r.public,
+        canonical(serde_json::json!(r.split)),
+    );
+    hex::encode(Sha256::digest(text.as_bytes()))
 }
 
 impl Service {
@@ -162,12 +164,9 @@ impl Service {
     pub(super) fn read_records(
         set: &ScoringSet,
         split: Split,
-        values: Vec<Value>,
+        read: Vec<submission::RecordRead>,
     ) -> Result<Vec<(usize, PredictionBody)>> {
-        let ids: Vec<Option<String>> = values
-            .iter()
-            .map(|v| v.get("item").and_then(Value::as_str).map(str::to_string))
-            .collect();
+        let ids: Vec<Option<String>> = read.iter().map(|(id, _)| id.clone()).collect();
         let detail = |e: crate::bundle::FieldError| Detail {
             record: ids
                 .get(e.line.saturating_sub(1))
@@ -177,10 +176,10 @@ impl Service {
             field: e.field,
             message: e.message,
         };
-        let mut records = Vec::with_capacity(values.len());
+        let mut records = Vec::with_capacity(read.len());
         let mut errors = Vec::new();
-        for (i, v) in values.into_iter().enumerate() {
-            match submission::record_from_value(v, "predictions", i + 1) {
+        for (i, (_, r)) in read.into_iter().enumerate() {
+            match r {
                 Ok(prediction) => records.push(submission::Record {
                     line: i + 1,
                     prediction,
@@ -335,15 +334,12 @@ impl Service {
         }
 
         let set = self.scoring_set(&version).await?;
-        let predictions = request.predictions;
-        let (records_json, bodies) = {
+        let (records_json, read) = request.predictions.into_parts();
+        let bodies = {
             let (set, split) = (set.clone(), request.split);
-            tokio::task::spawn_blocking(move || {
-                let json = serde_json::to_string(&predictions).map_err(Error::internal)?;
-                Ok::<_, Error>((json, Self::read_records(&set, split, predictions)?))
-            })
-            .await
-            .map_err(Error::internal)??
+            tokio::task::spawn_blocking(move || Self::read_records(&set, split, read))
+                .await
+                .map_err(Error::internal)??
         };
         let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
         if let Some(digests) = &digests
@@ -560,7 +556,8 @@ impl Service {
             .iter()
             .filter(|i| i.split == request.split)
             .count() as u64;
-        let bodies = Self::read_records(&set, request.split, request.predictions)?;
+        let (_, read) = request.predictions.into_parts();
+        let bodies = Self::read_records(&set, request.split, read)?;
         if request.split == Split::Eval {
             let digests = answer_digests(&set, &bodies, request.coord_mode);
             self.check_changed(team, &version, &digests).await?;
@@ -651,5 +648,43 @@ impl Service {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    /// The hash an Idempotency-Key is bound to is the hash of the request's canonical JSON as it
+    /// was computed from JSON values before the records were typed: a retry sent to a newer
+    /// build (the demo's baselines, replayed at every start) is still a replay.
+    #[test]
+    fn the_request_hash_is_the_canonical_json_of_the_request() {
+        let records = vec![
+            json!({"item": "a", "output": "<answer>B</answer>", "meta": {"z": 1, "a": [1.5, "é\n"]}}),
+            json!({"item": "b", "answer": {"box": [0.1, 0.2, 0.3, 0.4]}, "trace": null}),
+        ];
+        let request = SubmitRequest {
+            split: Split::Sft,
+            model: ModelInfo {
+                name: "m".into(),
+                ..ModelInfo::default()
+            },
+            coord_mode: CoordMode::Rel1000,
+            public: true,
+            predictions: Records::from_values(records.clone(), "predictions"),
+        };
+        let before = serde_json::json!({
+            "split": request.split,
+            "model": request.model,
+            "coord_mode": request.coord_mode,
+            "public": request.public,
+            "predictions": records,
+        });
+        let before = hex::encode(Sha256::digest(
+            metrics::fingerprint::canonical_json(&before).as_bytes(),
+        ));
+        assert_eq!(request_hash(&request), before);
     }
 }

@@ -6,7 +6,7 @@ use crate::domain::{CellCounts, CoordMode, ItemScore, Row};
 use crate::error::Error;
 use crate::grpc::pb;
 use crate::service::{BenchmarkRef, ModelInfo};
-use serde_json::{Value, json};
+use serde_json::Value;
 use tonic::Status;
 
 pub(super) fn parse<T: std::str::FromStr<Err = String>>(
@@ -328,16 +328,14 @@ pub(super) fn prompt_message(p: crate::protocol::Prompt) -> pb::Prompt {
     }
 }
 
-/// An item as the API gives it (JSON) as a message.
-pub(super) fn item_message(v: Value) -> Result<pb::Item, Status> {
-    let inherited = |k: &str| v.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+/// An item as the API shows it, as a message.
+pub(super) fn item_message(v: &crate::service::ItemView) -> Result<pb::Item, Status> {
     let (split, domain, horizon) = (
-        inherited("split"),
-        inherited("domain"),
-        inherited("horizon"),
+        v.split().to_string(),
+        v.domain().map_err(status)?.to_string(),
+        v.horizon().map_err(status)?.to_string(),
     );
-    let item: crate::domain::Item = serde_json::from_value(v)
-        .map_err(|e| status(Error::internal(format!("a stored item: {e}"))))?;
+    let item = v.item().map_err(status)?;
     let crate::domain::Item {
         id,
         sample,
@@ -405,9 +403,10 @@ pub(super) fn item_message(v: Value) -> Result<pb::Item, Status> {
     })
 }
 
-/// A prediction message as the JSON record of docs/data.md § Predictions (so both transports share
-/// one reader).
-pub(super) fn prediction_record(p: pb::Prediction) -> Result<Value, Status> {
+/// A prediction message as a typed prediction: its JSON fields (`answer_json`, ...) read by the
+/// reader bundles and predictions files use, so that both transports accept the same records.
+pub(super) fn prediction(p: pb::Prediction) -> Result<crate::domain::Prediction, Status> {
+    use crate::domain::{Prediction, PredictionBody};
     let pb::Prediction { item, body } = p;
     let json_field = |field: &str, text: Option<String>| -> Result<Option<Value>, Status> {
         text.map(|t| {
@@ -420,27 +419,25 @@ pub(super) fn prediction_record(p: pb::Prediction) -> Result<Value, Status> {
         })
         .transpose()
     };
-    Ok(match body {
-        None => json!({ "item": item }),
-        Some(pb::prediction::Body::Output(output)) => json!({ "item": item, "output": output }),
+    let body = match body {
+        None => PredictionBody::Structured {
+            answer: None,
+            trace: None,
+            evidence: None,
+        },
+        Some(pb::prediction::Body::Output(output)) => PredictionBody::Output { output },
         Some(pb::prediction::Body::Structured(s)) => {
             let pb::StructuredPrediction {
                 answer_json,
                 trace_json,
                 evidence_json,
             } = s;
-            let mut record = serde_json::Map::new();
-            record.insert("item".into(), Value::String(item.clone()));
-            for (field, value) in [
-                ("answer", json_field("answer_json", answer_json)?),
-                ("trace", json_field("trace_json", trace_json)?),
-                ("evidence", json_field("evidence_json", evidence_json)?),
-            ] {
-                if let Some(v) = value {
-                    record.insert(field.into(), v);
-                }
+            PredictionBody::Structured {
+                answer: json_field("answer_json", answer_json)?,
+                trace: json_field("trace_json", trace_json)?,
+                evidence: json_field("evidence_json", evidence_json)?,
             }
-            Value::Object(record)
         }
-    })
+    };
+    Ok(Prediction { item, body })
 }

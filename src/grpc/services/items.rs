@@ -96,7 +96,7 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
             .into_iter()
             .map(|v| {
                 let prompt = prompts.as_mut().and_then(Iterator::next);
-                item_message(v).map(|mut m| {
+                item_message(&v).map(|mut m| {
                     m.prompt = prompt.map(prompt_message);
                     m
                 })
@@ -137,7 +137,7 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
                 .pop(),
             None => None,
         };
-        let mut message = item_message(item)?;
+        let mut message = item_message(&item)?;
         message.prompt = prompt.map(prompt_message);
         Ok(Response::new(message))
     }

@@ -2,7 +2,7 @@
 
 use super::convert::{
     benchmark_ref, coord_mode, item_score_message, model_info, model_message, parse,
-    prediction_record, row_message,
+    prediction, row_message,
 };
 use super::status::{bearer, status};
 use crate::grpc::pb;
@@ -64,7 +64,7 @@ impl pb::submission_service_server::SubmissionService for Submissions {
                             limit >> 20
                         )));
                     }
-                    predictions.push(prediction_record(p)?)
+                    predictions.push(prediction(p)?)
                 }
                 pb::SubmitRequest {
                     kind: Some(pb::submit_request::Kind::Header(_)),
@@ -77,7 +77,7 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             model: model.map(model_info).unwrap_or_default(),
             coord_mode: coord_mode(&mode)?,
             public,
-            predictions,
+            predictions: crate::submission::Records::from_predictions(predictions, "predictions"),
         };
         let reply = match self
             .0
