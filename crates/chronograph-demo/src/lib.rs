@@ -363,6 +363,22 @@ fn generate_split(
     robot: usize,
     first_household: &mut [usize; 2],
 ) -> Vec<Generated> {
+    let specs = sample_specs(human, robot, first_household);
+    let built = build_households(seed, &specs);
+    specs
+        .par_iter()
+        .map(|&spec| generate_sample(seed, split, &built, spec))
+        .collect()
+}
+
+/// Which sample of which household each sample of a split is, as `(domain, household, k)`:
+/// `count` samples per domain spread over fresh households (numbered on from
+/// `first_household`), ordered by domain, household and k.
+fn sample_specs(
+    human: usize,
+    robot: usize,
+    first_household: &mut [usize; 2],
+) -> Vec<(Domain, usize, usize)> {
     let mut specs = Vec::new();
     for (domain, count) in [(Domain::Human, human), (Domain::Robot, robot)] {
         let d = usize::from(domain == Domain::Robot);
@@ -374,92 +390,103 @@ fn generate_split(
         }
     }
     specs.sort_by_key(|&(d, h, k)| (d == Domain::Robot, h, k));
+    specs
+}
+
+/// The households the specs name, each from its own generator.
+fn build_households(seed: u64, specs: &[(Domain, usize, usize)]) -> Vec<Household> {
     let households: Vec<(Domain, usize)> = {
         let mut v: Vec<(Domain, usize)> = specs.iter().map(|&(d, h, _)| (d, h)).collect();
         v.dedup();
         v
     };
-    let built: Vec<Household> = households
+    households
         .par_iter()
         .map(|&(domain, h)| {
             let stream = if domain == Domain::Human { 1 } else { 2 };
             let mut rng = sub_rng(seed, stream, h as u64);
             world::household(household_id(domain, h), domain, &mut rng)
         })
-        .collect();
-    specs
-        .par_iter()
-        .enumerate()
-        .map(|(n, &(domain, h, k))| {
-            let house = built
-                .iter()
-                .find(|x| x.domain == domain && x.id == household_id(domain, h))
-                .unwrap_or(&built[0]);
-            let stream = 10 + u64::from(domain == Domain::Robot);
-            let mut rng = sub_rng(seed, stream, ((h as u64) << 16) | k as u64);
-            let mut horizon = pick_horizon(&mut rng);
-            let mut episode = None;
-            for attempt in 0..200 {
-                if attempt % 40 == 39 {
-                    horizon = match horizon {
-                        Horizon::Long => Horizon::Short,
-                        _ => Horizon::Atomic,
-                    };
-                }
-                let extra = rng.random_range(0..=1);
-                if let Some(e) = world::episode(house, horizon, extra, &mut rng) {
-                    episode = Some(e);
-                    break;
-                }
-            }
-            // Every household can open or close something, so an atomic episode always exists.
-            let episode = episode.unwrap_or_else(|| Episode {
-                goal: String::new(),
-                horizon: Horizon::Atomic,
-                trace: Trace {
-                    states: vec![],
-                    actions: vec![],
-                },
-                looks: vec![],
-            });
-            let id = format!("{}/{}-{:04}", house.source, house.id, k + 1);
-            let dir = format!("media/{}/{:04}", house.id, k + 1);
-            let media: Vec<(String, Vec<u8>)> = episode
-                .trace
-                .states
-                .iter()
-                .enumerate()
-                .map(|(i, s)| {
-                    (
-                        format!("{dir}/{i:03}.png"),
-                        render::frame(s, &episode.looks),
-                    )
-                })
-                .collect();
-            let frames: Vec<String> = media.iter().map(|(p, _)| p.clone()).collect();
-            let _ = n;
-            Generated {
-                sample: Sample {
-                    id,
-                    split,
-                    source: house.source.into(),
-                    domain,
-                    scene: house.id.clone(),
-                    goal: episode.goal.clone(),
-                    horizon: episode.horizon,
-                    media: Some(SampleMedia {
-                        video: None,
-                        fps: Some(4.0),
-                        frames: frames.clone(),
-                    }),
-                    graph: Some(episode.trace.clone()),
-                },
-                episode,
-                frames,
-                media,
-            }
-        })
         .collect()
+}
+
+/// Sample k of household h: its episode, drawn from its own generator, and its frames.
+fn generate_sample(
+    seed: u64,
+    split: Split,
+    built: &[Household],
+    (domain, h, k): (Domain, usize, usize),
+) -> Generated {
+    let house = built
+        .iter()
+        .find(|x| x.domain == domain && x.id == household_id(domain, h))
+        .unwrap_or(&built[0]);
+    let stream = 10 + u64::from(domain == Domain::Robot);
+    let mut rng = sub_rng(seed, stream, ((h as u64) << 16) | k as u64);
+    let episode = draw_episode(house, &mut rng);
+    let id = format!("{}/{}-{:04}", house.source, house.id, k + 1);
+    let dir = format!("media/{}/{:04}", house.id, k + 1);
+    let media: Vec<(String, Vec<u8>)> = episode
+        .trace
+        .states
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            (
+                format!("{dir}/{i:03}.png"),
+                render::frame(s, &episode.looks),
+            )
+        })
+        .collect();
+    let frames: Vec<String> = media.iter().map(|(p, _)| p.clone()).collect();
+    Generated {
+        sample: Sample {
+            id,
+            split,
+            source: house.source.into(),
+            domain,
+            scene: house.id.clone(),
+            goal: episode.goal.clone(),
+            horizon: episode.horizon,
+            media: Some(SampleMedia {
+                video: None,
+                fps: Some(4.0),
+                frames: frames.clone(),
+            }),
+            graph: Some(episode.trace.clone()),
+        },
+        episode,
+        frames,
+        media,
+    }
+}
+
+/// An episode of a household, of a drawn horizon; after every 40 failed attempts the horizon
+/// steps down, so that a household that cannot give a long episode gives a shorter one.
+fn draw_episode(house: &Household, rng: &mut ChaCha8Rng) -> Episode {
+    let mut horizon = pick_horizon(rng);
+    for attempt in 0..200 {
+        if attempt % 40 == 39 {
+            horizon = match horizon {
+                Horizon::Long => Horizon::Short,
+                _ => Horizon::Atomic,
+            };
+        }
+        let extra = rng.random_range(0..=1);
+        if let Some(e) = world::episode(house, horizon, extra, rng) {
+            return e;
+        }
+    }
+    // Every household can open or close something, so an atomic episode always exists.
+    Episode {
+        goal: String::new(),
+        horizon: Horizon::Atomic,
+        trace: Trace {
+            states: vec![],
+            actions: vec![],
+        },
+        looks: vec![],
+    }
 }
 
 /// Draws a split's items from its samples, cell by cell, round robin over the samples.
@@ -633,80 +660,97 @@ pub fn baseline_predictions(bundle: &DemoBundle, baseline: Baseline) -> Vec<Valu
             continue;
         }
         let reference = item.reference.clone().unwrap_or_default();
-        let record = match (baseline, &item.target, item.answer) {
-            (Baseline::Oracle, Some(target), _) => json!({
-                "item": item.id,
-                "answer": camera::target_center(target),
-                "trace": reference.trace,
-                "evidence": evidence_value(&reference.evidence),
-            }),
-            (Baseline::Oracle, None, answer) => json!({
-                "item": item.id,
-                "answer": answer.map(|l| l.as_char().to_string()),
-                "trace": reference.trace,
-                "evidence": evidence_value(&reference.evidence),
-            }),
-            (Baseline::Random, Some(target), _) => {
-                let point: Vec<f64> = match target {
-                    Target::Box2d { .. } => vec![rng.random(), rng.random()],
-                    Target::Box3d { .. } => vec![
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-0.6..0.6),
-                        rng.random_range(0.5..3.0),
-                    ],
-                };
-                json!({"item": item.id, "answer": point})
-            }
-            (Baseline::Random, None, _) => {
-                let letter = ['A', 'B', 'C', 'D'][rng.random_range(0..4)];
-                json!({"item": item.id, "answer": letter.to_string()})
-            }
-            (Baseline::AlwaysA, Some(Target::Box2d { .. }), _) => {
-                json!({"item": item.id, "answer": [0.5, 0.5]})
-            }
-            (Baseline::AlwaysA, Some(Target::Box3d { .. }), _) => {
-                json!({"item": item.id, "answer": [0.0, 0.0, 1.5]})
-            }
-            (Baseline::AlwaysA, None, _) => json!({"item": item.id, "answer": "A"}),
-            (Baseline::Noisy, target, answer) => {
-                let trace = reference.trace.as_ref().map(|t| perturb(t, &mut rng));
-                let answer: Value = match (target, answer) {
-                    (Some(t), _) => {
-                        let c = camera::target_center(t);
-                        let spread = if c.len() == 2 { 0.06 } else { 0.2 };
-                        json!(
-                            c.iter()
-                                .map(|x| x + rng.random_range(-spread..spread))
-                                .collect::<Vec<f64>>()
-                        )
-                    }
-                    (None, Some(l)) => {
-                        let right = rng.random_bool(0.6);
-                        let pos = if right {
-                            l.position()
-                        } else {
-                            (l.position() + rng.random_range(1..4)) % 4
-                        };
-                        json!(
-                            Letter::from_position(pos)
-                                .unwrap_or(l)
-                                .as_char()
-                                .to_string()
-                        )
-                    }
-                    (None, None) => Value::Null,
-                };
-                json!({
-                    "item": item.id,
-                    "answer": answer,
-                    "trace": trace,
-                    "evidence": evidence_value(&reference.evidence),
-                })
-            }
+        let record = match baseline {
+            Baseline::Oracle => oracle_record(item, &reference),
+            Baseline::Random => random_record(item, &mut rng),
+            Baseline::AlwaysA => always_a_record(item),
+            Baseline::Noisy => noisy_record(item, &reference, &mut rng),
         };
         out.push(record);
     }
     out
+}
+
+/// The oracle's record: the reference answer, trace and evidence.
+fn oracle_record(item: &Item, reference: &Reference) -> Value {
+    let answer = match &item.target {
+        Some(target) => json!(camera::target_center(target)),
+        None => json!(item.answer.map(|l| l.as_char().to_string())),
+    };
+    json!({
+        "item": item.id,
+        "answer": answer,
+        "trace": reference.trace,
+        "evidence": evidence_value(&reference.evidence),
+    })
+}
+
+/// The random baseline's record: a uniform point or letter, and no trace.
+fn random_record(item: &Item, rng: &mut ChaCha8Rng) -> Value {
+    match &item.target {
+        Some(target) => {
+            let point: Vec<f64> = match target {
+                Target::Box2d { .. } => vec![rng.random(), rng.random()],
+                Target::Box3d { .. } => vec![
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-0.6..0.6),
+                    rng.random_range(0.5..3.0),
+                ],
+            };
+            json!({"item": item.id, "answer": point})
+        }
+        None => {
+            let letter = ['A', 'B', 'C', 'D'][rng.random_range(0..4)];
+            json!({"item": item.id, "answer": letter.to_string()})
+        }
+    }
+}
+
+/// The always-A baseline's record: choice A, or the middle of the view.
+fn always_a_record(item: &Item) -> Value {
+    match &item.target {
+        Some(Target::Box2d { .. }) => json!({"item": item.id, "answer": [0.5, 0.5]}),
+        Some(Target::Box3d { .. }) => json!({"item": item.id, "answer": [0.0, 0.0, 1.5]}),
+        None => json!({"item": item.id, "answer": "A"}),
+    }
+}
+
+/// The noisy baseline's record: the reference trace perturbed, then the answer near the
+/// reference one (a point off by a little, the right letter 60% of the time).
+fn noisy_record(item: &Item, reference: &Reference, rng: &mut ChaCha8Rng) -> Value {
+    let trace = reference.trace.as_ref().map(|t| perturb(t, rng));
+    let answer: Value = match (&item.target, item.answer) {
+        (Some(t), _) => {
+            let c = camera::target_center(t);
+            let spread = if c.len() == 2 { 0.06 } else { 0.2 };
+            json!(
+                c.iter()
+                    .map(|x| x + rng.random_range(-spread..spread))
+                    .collect::<Vec<f64>>()
+            )
+        }
+        (None, Some(l)) => {
+            let right = rng.random_bool(0.6);
+            let pos = if right {
+                l.position()
+            } else {
+                (l.position() + rng.random_range(1..4)) % 4
+            };
+            json!(
+                Letter::from_position(pos)
+                    .unwrap_or(l)
+                    .as_char()
+                    .to_string()
+            )
+        }
+        (None, None) => Value::Null,
+    };
+    json!({
+        "item": item.id,
+        "answer": answer,
+        "trace": trace,
+        "evidence": evidence_value(&reference.evidence),
+    })
 }
 
 fn jsonl<T: serde::Serialize>(rows: &[T]) -> std::io::Result<Vec<u8>> {

@@ -435,122 +435,153 @@ impl World {
         rng: &mut ChaCha8Rng,
     ) -> bool {
         let look = self.entities[target].look;
-        let owner = self.entities[target].owner;
-        let state = self.entities[target].state.clone();
         match (look, verb) {
-            (Look::Handle, "pull") | (Look::Handle, "push") => {
-                let Some(drawer) = owner else { return false };
-                let opening = verb == "pull";
-                if (self.entities[drawer].state == "open") == opening {
-                    return false;
-                }
-                self.entities[drawer].state = if opening { "open" } else { "closed" }.into();
-                self.entities[target].state =
-                    if opening { "pulled out" } else { "pushed in" }.into();
-                let dz = if opening { -0.3 } else { 0.3 };
-                let dv = if opening { 0.04 } else { -0.04 };
-                self.shift_with_contents(drawer, [0.0, dv, dz]);
-                true
-            }
-            (Look::Door, "open") | (Look::Door, "close") => {
-                let Some(object) = owner else { return false };
-                let opening = verb == "open";
-                if (state == "open") == opening {
-                    return false;
-                }
-                self.entities[target].state = if opening { "open" } else { "closed" }.into();
-                if matches!(self.entities[object].look, Look::Cabinet | Look::Fridge) {
-                    self.entities[object].state = if opening { "open" } else { "closed" }.into();
-                }
-                // The door swings out towards the camera, hinged on its outer side.
-                let side = if self.entities[object].center[0] < 0.5 {
-                    -1.0
-                } else {
-                    1.0
-                };
-                let s = if opening { 1.0 } else { -1.0 };
-                self.shift(target, [s * side * 0.08, 0.0, -s * 0.15]);
-                true
-            }
-            (Look::Lid, "open") | (Look::Lid, "close") => {
-                let opening = verb == "open";
-                if (state == "open") == opening {
-                    return false;
-                }
-                self.entities[target].state = if opening { "open" } else { "closed" }.into();
-                let s = if opening { 1.0 } else { -1.0 };
-                self.shift(target, [0.0, -s * 0.04, 0.0]);
-                true
-            }
-            (Look::Button, "press") => {
-                let Some(m) = owner else { return false };
-                if self.is_open(m) || self.entities[m].state == "running" {
-                    return false;
-                }
-                self.entities[m].state = "running".into();
-                true
-            }
+            (Look::Handle, "pull") | (Look::Handle, "push") => self.slide_drawer(target, verb),
+            (Look::Door, "open") | (Look::Door, "close") => self.swing_door(target, verb),
+            (Look::Lid, "open") | (Look::Lid, "close") => self.lift_lid(target, verb),
+            (Look::Button, "press") => self.press_button(target),
             (Look::Knob, "turn") | (Look::Dial, "turn") | (Look::Switch, "press") => {
-                let Some(device) = self
-                    .relations
-                    .iter()
-                    .find(|r| {
-                        r.source == target
-                            && matches!(r.relation, "controls" | "adjusts" | "powers")
-                    })
-                    .map(|r| r.target)
-                else {
-                    return false;
-                };
-                let on = state == "on";
-                self.entities[target].state = if on { "off" } else { "on" }.into();
-                self.entities[device].state = match (self.entities[device].look, on) {
-                    (Look::Oven, false) => "heating",
-                    (_, false) => "on",
-                    (_, true) => "off",
-                }
-                .into();
-                true
+                self.toggle_control(target)
             }
-            (Look::Lever, "lift") | (Look::Lever, "push down") => {
-                let Some(faucet) = owner else { return false };
-                let lifting = verb == "lift";
-                if (state == "up") == lifting {
-                    return false;
-                }
-                self.entities[target].state = if lifting { "up" } else { "down" }.into();
-                self.entities[faucet].state = if lifting { "running" } else { "off" }.into();
-                self.shift(target, [0.0, if lifting { -0.02 } else { 0.02 }, 0.0]);
-                true
-            }
-            (Look::Thing | Look::Kettle, "pick up" | "grasp") => {
-                if self.entities[target].place == Some(Place::Held)
-                    || !self.visible(target)
-                    || self.holding().is_some()
-                {
-                    return false;
-                }
-                self.put(target, Place::Held, rng);
-                true
-            }
-            (Look::Thing | Look::Kettle, "place") => {
-                let Some(place) = place else { return false };
-                if self.entities[target].place != Some(Place::Held) {
-                    return false;
-                }
-                let ok = match place {
-                    Place::Inside(c) => self.is_container(c) && self.is_open(c),
-                    Place::On(s) => self.is_support(s) && self.occupant(s).is_none(),
-                    Place::Held => false,
-                };
-                if !ok {
-                    return false;
-                }
-                self.put(target, place, rng);
-                true
-            }
+            (Look::Lever, "lift") | (Look::Lever, "push down") => self.move_lever(target, verb),
+            (Look::Thing | Look::Kettle, "pick up" | "grasp") => self.pick(target, rng),
+            (Look::Thing | Look::Kettle, "place") => self.place(target, place, rng),
             _ => false,
         }
+    }
+
+    /// A drawer handle pulled (the drawer opens, coming towards the camera with its contents)
+    /// or pushed.
+    fn slide_drawer(&mut self, handle: usize, verb: &str) -> bool {
+        let Some(drawer) = self.entities[handle].owner else {
+            return false;
+        };
+        let opening = verb == "pull";
+        if (self.entities[drawer].state == "open") == opening {
+            return false;
+        }
+        self.entities[drawer].state = if opening { "open" } else { "closed" }.into();
+        self.entities[handle].state = if opening { "pulled out" } else { "pushed in" }.into();
+        let dz = if opening { -0.3 } else { 0.3 };
+        let dv = if opening { 0.04 } else { -0.04 };
+        self.shift_with_contents(drawer, [0.0, dv, dz]);
+        true
+    }
+
+    /// A door opened or closed; a cabinet's or fridge's state is its door's.
+    fn swing_door(&mut self, door: usize, verb: &str) -> bool {
+        let Some(object) = self.entities[door].owner else {
+            return false;
+        };
+        let opening = verb == "open";
+        if (self.entities[door].state == "open") == opening {
+            return false;
+        }
+        self.entities[door].state = if opening { "open" } else { "closed" }.into();
+        if matches!(self.entities[object].look, Look::Cabinet | Look::Fridge) {
+            self.entities[object].state = if opening { "open" } else { "closed" }.into();
+        }
+        // The door swings out towards the camera, hinged on its outer side.
+        let side = if self.entities[object].center[0] < 0.5 {
+            -1.0
+        } else {
+            1.0
+        };
+        let s = if opening { 1.0 } else { -1.0 };
+        self.shift(door, [s * side * 0.08, 0.0, -s * 0.15]);
+        true
+    }
+
+    /// A lid opened (it rises a little) or closed.
+    fn lift_lid(&mut self, lid: usize, verb: &str) -> bool {
+        let opening = verb == "open";
+        if (self.entities[lid].state == "open") == opening {
+            return false;
+        }
+        self.entities[lid].state = if opening { "open" } else { "closed" }.into();
+        let s = if opening { 1.0 } else { -1.0 };
+        self.shift(lid, [0.0, -s * 0.04, 0.0]);
+        true
+    }
+
+    /// A start button pressed: its appliance runs, if it is closed and not running yet.
+    fn press_button(&mut self, button: usize) -> bool {
+        let Some(m) = self.entities[button].owner else {
+            return false;
+        };
+        if self.is_open(m) || self.entities[m].state == "running" {
+            return false;
+        }
+        self.entities[m].state = "running".into();
+        true
+    }
+
+    /// A knob, dial or switch flipped, and with it the device it controls.
+    fn toggle_control(&mut self, control: usize) -> bool {
+        let Some(device) = self
+            .relations
+            .iter()
+            .find(|r| {
+                r.source == control && matches!(r.relation, "controls" | "adjusts" | "powers")
+            })
+            .map(|r| r.target)
+        else {
+            return false;
+        };
+        let on = self.entities[control].state == "on";
+        self.entities[control].state = if on { "off" } else { "on" }.into();
+        self.entities[device].state = match (self.entities[device].look, on) {
+            (Look::Oven, false) => "heating",
+            (_, false) => "on",
+            (_, true) => "off",
+        }
+        .into();
+        true
+    }
+
+    /// A faucet lever lifted (the water runs) or pushed down.
+    fn move_lever(&mut self, lever: usize, verb: &str) -> bool {
+        let Some(faucet) = self.entities[lever].owner else {
+            return false;
+        };
+        let lifting = verb == "lift";
+        if (self.entities[lever].state == "up") == lifting {
+            return false;
+        }
+        self.entities[lever].state = if lifting { "up" } else { "down" }.into();
+        self.entities[faucet].state = if lifting { "running" } else { "off" }.into();
+        self.shift(lever, [0.0, if lifting { -0.02 } else { 0.02 }, 0.0]);
+        true
+    }
+
+    /// A thing in sight picked up, when the hand is free.
+    fn pick(&mut self, thing: usize, rng: &mut ChaCha8Rng) -> bool {
+        if self.entities[thing].place == Some(Place::Held)
+            || !self.visible(thing)
+            || self.holding().is_some()
+        {
+            return false;
+        }
+        self.put(thing, Place::Held, rng);
+        true
+    }
+
+    /// A held thing placed into an open container or onto a free support.
+    fn place(&mut self, thing: usize, place: Option<Place>, rng: &mut ChaCha8Rng) -> bool {
+        let Some(place) = place else { return false };
+        if self.entities[thing].place != Some(Place::Held) {
+            return false;
+        }
+        let ok = match place {
+            Place::Inside(c) => self.is_container(c) && self.is_open(c),
+            Place::On(s) => self.is_support(s) && self.occupant(s).is_none(),
+            Place::Held => false,
+        };
+        if !ok {
+            return false;
+        }
+        self.put(thing, place, rng);
+        true
     }
 
     /// What is held, if anything.
@@ -651,107 +682,169 @@ impl World {
     }
 }
 
+/// A value drawn uniformly within `d` of `x`, to three decimals: where a fixture stands differs
+/// from one household to the next.
+fn jitter(rng: &mut ChaCha8Rng, x: f64, d: f64) -> f64 {
+    round3(x + rng.random_range(-d..d))
+}
+
 /// Builds a household: which fixtures it has and where, and its movable things.
+///
+/// Each fixture's presence and position are drawn in one fixed order (the benchmark's bytes
+/// are pinned by a digest), so the steps below must keep their order and their draws.
 pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household {
     let mut w = World {
         domain,
         entities: Vec::new(),
         relations: Vec::new(),
     };
-    let jitter = |rng: &mut ChaCha8Rng, x: f64, d: f64| round3(x + rng.random_range(-d..d));
-    let counter = w.add(
-        "counter",
-        NodeKind::Object,
-        Look::Surface,
-        "static",
-        [0.5, jitter(rng, 0.62, 0.02), jitter(rng, 1.7, 0.15)],
-        None,
-    );
-    let mut supports = vec![counter];
+    let counter = w.add_surfaces(rng);
+    w.add_drawers(rng);
+    w.add_cabinets(rng);
     if rng.random_bool(0.5) {
-        let t = w.add(
-            "table",
+        w.add_fridge(rng);
+    }
+    if rng.random_bool(0.6) {
+        w.add_microwave(counter, rng);
+    }
+    if rng.random_bool(0.5) {
+        w.add_oven(rng);
+    }
+    if rng.random_bool(0.6) {
+        w.add_burners(counter, rng);
+    }
+    if rng.random_bool(0.5) {
+        w.add_lamp(rng);
+    }
+    if rng.random_bool(0.5) {
+        w.add_faucet(rng);
+    }
+    w.add_movables(counter, rng);
+    let source = match domain {
+        Domain::Human => "demo-ego",
+        Domain::Robot => "demo-sim",
+    };
+    Household {
+        id,
+        source,
+        domain,
+        world: w,
+    }
+}
+
+/// The household builder's steps, one per kind of fixture.
+impl World {
+    /// Adds a part of `owner` that is `part_of` it and stands in `role` to it.
+    fn add_part(
+        &mut self,
+        name: &str,
+        look: Look,
+        state: &str,
+        center: [f64; 3],
+        owner: usize,
+        role: &'static str,
+    ) -> usize {
+        let part = self.add(name, NodeKind::Part, look, state, center, Some(owner));
+        self.relate(part, "part_of", owner);
+        self.relate(part, role, owner);
+        part
+    }
+
+    /// The counter, and maybe a table and a shelf; returns the counter.
+    fn add_surfaces(&mut self, rng: &mut ChaCha8Rng) -> usize {
+        let counter = self.add(
+            "counter",
             NodeKind::Object,
             Look::Surface,
             "static",
-            [jitter(rng, 0.5, 0.1), 0.86, jitter(rng, 1.1, 0.1)],
+            [0.5, jitter(rng, 0.62, 0.02), jitter(rng, 1.7, 0.15)],
             None,
         );
-        supports.push(t);
-    }
-    if rng.random_bool(0.3) {
-        let s = w.add(
-            "shelf",
-            NodeKind::Object,
-            Look::Surface,
-            "static",
-            [jitter(rng, 0.5, 0.1), 0.2, jitter(rng, 2.3, 0.1)],
-            None,
-        );
-        supports.push(s);
-    }
-    let mut containers = Vec::new();
-    // A stack of drawers under the counter.
-    let du = jitter(rng, 0.2, 0.06);
-    let dz = jitter(rng, 1.6, 0.15);
-    let rows = [("top", 0.68), ("middle", 0.76), ("bottom", 0.84)];
-    let n_drawers = rng.random_range(1..=3);
-    let mut chosen: Vec<usize> = (0..3).collect();
-    chosen.shuffle(rng);
-    chosen.truncate(n_drawers);
-    chosen.sort_unstable();
-    for r in chosen {
-        let (pos, v) = rows[r];
-        let d = w.add(
-            &format!("{pos} drawer"),
-            NodeKind::Object,
-            Look::Drawer,
-            "closed",
-            [du, v, dz],
-            None,
-        );
-        let h = w.add(
-            &format!("{pos} drawer handle"),
-            NodeKind::Part,
-            Look::Handle,
-            "pushed in",
-            [du, round3(v - 0.02), round3(dz - 0.26)],
-            Some(d),
-        );
-        w.relate(h, "part_of", d);
-        w.relate(h, "opens_or_closes", d);
-        containers.push(d);
-    }
-    for (side, u) in [("left", 0.18), ("right", 0.82)] {
-        if rng.random_bool(0.45) {
-            let c = w.add(
-                &format!("{side} cabinet"),
+        if rng.random_bool(0.5) {
+            self.add(
+                "table",
                 NodeKind::Object,
-                Look::Cabinet,
-                "closed",
-                [
-                    jitter(rng, u, 0.04),
-                    jitter(rng, 0.24, 0.03),
-                    jitter(rng, 2.0, 0.15),
-                ],
+                Look::Surface,
+                "static",
+                [jitter(rng, 0.5, 0.1), 0.86, jitter(rng, 1.1, 0.1)],
                 None,
             );
-            let cc = w.entities[c].center;
-            let d = w.add(
-                &format!("{side} cabinet door"),
-                NodeKind::Part,
-                Look::Door,
-                "closed",
-                [cc[0], cc[1], round3(cc[2] - 0.2)],
-                Some(c),
+        }
+        if rng.random_bool(0.3) {
+            self.add(
+                "shelf",
+                NodeKind::Object,
+                Look::Surface,
+                "static",
+                [jitter(rng, 0.5, 0.1), 0.2, jitter(rng, 2.3, 0.1)],
+                None,
             );
-            w.relate(d, "part_of", c);
-            w.relate(d, "opens_or_closes", c);
-            containers.push(c);
+        }
+        counter
+    }
+
+    /// A stack of one to three drawers under the counter, each with its handle.
+    fn add_drawers(&mut self, rng: &mut ChaCha8Rng) {
+        let du = jitter(rng, 0.2, 0.06);
+        let dz = jitter(rng, 1.6, 0.15);
+        let rows = [("top", 0.68), ("middle", 0.76), ("bottom", 0.84)];
+        let n_drawers = rng.random_range(1..=3);
+        let mut chosen: Vec<usize> = (0..3).collect();
+        chosen.shuffle(rng);
+        chosen.truncate(n_drawers);
+        chosen.sort_unstable();
+        for r in chosen {
+            let (pos, v) = rows[r];
+            let d = self.add(
+                &format!("{pos} drawer"),
+                NodeKind::Object,
+                Look::Drawer,
+                "closed",
+                [du, v, dz],
+                None,
+            );
+            self.add_part(
+                &format!("{pos} drawer handle"),
+                Look::Handle,
+                "pushed in",
+                [du, round3(v - 0.02), round3(dz - 0.26)],
+                d,
+                "opens_or_closes",
+            );
         }
     }
-    if rng.random_bool(0.5) {
-        let f = w.add(
+
+    /// A wall cabinet on either side, each maybe, with its door.
+    fn add_cabinets(&mut self, rng: &mut ChaCha8Rng) {
+        for (side, u) in [("left", 0.18), ("right", 0.82)] {
+            if rng.random_bool(0.45) {
+                let c = self.add(
+                    &format!("{side} cabinet"),
+                    NodeKind::Object,
+                    Look::Cabinet,
+                    "closed",
+                    [
+                        jitter(rng, u, 0.04),
+                        jitter(rng, 0.24, 0.03),
+                        jitter(rng, 2.0, 0.15),
+                    ],
+                    None,
+                );
+                let cc = self.entities[c].center;
+                self.add_part(
+                    &format!("{side} cabinet door"),
+                    Look::Door,
+                    "closed",
+                    [cc[0], cc[1], round3(cc[2] - 0.2)],
+                    c,
+                    "opens_or_closes",
+                );
+            }
+        }
+    }
+
+    fn add_fridge(&mut self, rng: &mut ChaCha8Rng) {
+        let f = self.add(
             "fridge",
             NodeKind::Object,
             Look::Fridge,
@@ -759,21 +852,20 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
             [jitter(rng, 0.9, 0.03), 0.45, jitter(rng, 2.3, 0.15)],
             None,
         );
-        let fc = w.entities[f].center;
-        let d = w.add(
+        let fc = self.entities[f].center;
+        self.add_part(
             "fridge door",
-            NodeKind::Part,
             Look::Door,
             "closed",
             [fc[0], fc[1], round3(fc[2] - 0.36)],
-            Some(f),
+            f,
+            "opens_or_closes",
         );
-        w.relate(d, "part_of", f);
-        w.relate(d, "opens_or_closes", f);
-        containers.push(f);
     }
-    if rng.random_bool(0.6) {
-        let m = w.add(
+
+    /// A microwave on the counter, with its door and start button.
+    fn add_microwave(&mut self, counter: usize, rng: &mut ChaCha8Rng) {
+        let m = self.add(
             "microwave",
             NodeKind::Object,
             Look::Microwave,
@@ -781,18 +873,17 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
             [jitter(rng, 0.68, 0.04), 0.5, jitter(rng, 1.9, 0.1)],
             None,
         );
-        let mc = w.entities[m].center;
-        let d = w.add(
+        let mc = self.entities[m].center;
+        self.add_part(
             "microwave door",
-            NodeKind::Part,
             Look::Door,
             "closed",
             [round3(mc[0] - 0.02), mc[1], round3(mc[2] - 0.2)],
-            Some(m),
+            m,
+            "opens_or_closes",
         );
-        let b = w.add(
+        self.add_part(
             "microwave button",
-            NodeKind::Part,
             Look::Button,
             "released",
             [
@@ -800,17 +891,15 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
                 round3(mc[1] + 0.03),
                 round3(mc[2] - 0.21),
             ],
-            Some(m),
+            m,
+            "activates",
         );
-        w.relate(d, "part_of", m);
-        w.relate(d, "opens_or_closes", m);
-        w.relate(b, "part_of", m);
-        w.relate(b, "activates", m);
-        w.relate(m, "on_top_of", counter);
-        containers.push(m);
+        self.relate(m, "on_top_of", counter);
     }
-    if rng.random_bool(0.5) {
-        let o = w.add(
+
+    /// An oven under the counter, with its door and knob.
+    fn add_oven(&mut self, rng: &mut ChaCha8Rng) {
+        let o = self.add(
             "oven",
             NodeKind::Object,
             Look::Oven,
@@ -818,18 +907,17 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
             [jitter(rng, 0.47, 0.04), 0.82, jitter(rng, 1.6, 0.1)],
             None,
         );
-        let oc = w.entities[o].center;
-        let d = w.add(
+        let oc = self.entities[o].center;
+        self.add_part(
             "oven door",
-            NodeKind::Part,
             Look::Door,
             "closed",
             [oc[0], round3(oc[1] + 0.02), round3(oc[2] - 0.3)],
-            Some(o),
+            o,
+            "opens_or_closes",
         );
-        let k = w.add(
+        self.add_part(
             "oven knob",
-            NodeKind::Part,
             Look::Knob,
             "off",
             [
@@ -837,22 +925,20 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
                 round3(oc[1] - 0.1),
                 round3(oc[2] - 0.31),
             ],
-            Some(o),
+            o,
+            "adjusts",
         );
-        w.relate(d, "part_of", o);
-        w.relate(d, "opens_or_closes", o);
-        w.relate(k, "part_of", o);
-        w.relate(k, "adjusts", o);
-        containers.push(o);
     }
-    if rng.random_bool(0.6) {
+
+    /// A front burner on the counter and maybe a back one, each controlled by a dial.
+    fn add_burners(&mut self, counter: usize, rng: &mut ChaCha8Rng) {
         let bu = jitter(rng, 0.45, 0.05);
         for (pos, dz, du) in [("front", -0.15, 0.0), ("back", 0.15, 0.04)] {
             if pos == "back" && rng.random_bool(0.5) {
                 continue;
             }
-            let cz = w.entities[counter].center;
-            let b = w.add(
+            let cz = self.entities[counter].center;
+            let b = self.add(
                 &format!("{pos} burner"),
                 NodeKind::Object,
                 Look::Burner,
@@ -860,8 +946,8 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
                 [round3(bu + du), round3(cz[1] - 0.02), round3(cz[2] + dz)],
                 None,
             );
-            let bc = w.entities[b].center;
-            let dial = w.add(
+            let bc = self.entities[b].center;
+            let dial = self.add(
                 &format!("{pos} burner dial"),
                 NodeKind::Part,
                 Look::Dial,
@@ -873,13 +959,14 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
                 ],
                 None,
             );
-            w.relate(dial, "controls", b);
-            w.relate(b, "on_top_of", counter);
-            supports.push(b);
+            self.relate(dial, "controls", b);
+            self.relate(b, "on_top_of", counter);
         }
     }
-    if rng.random_bool(0.5) {
-        let l = w.add(
+
+    /// A desk lamp and the switch that powers it.
+    fn add_lamp(&mut self, rng: &mut ChaCha8Rng) {
+        let l = self.add(
             "desk lamp",
             NodeKind::Object,
             Look::Lamp,
@@ -887,8 +974,8 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
             [jitter(rng, 0.1, 0.04), 0.42, jitter(rng, 2.0, 0.2)],
             None,
         );
-        let lc = w.entities[l].center;
-        let s = w.add(
+        let lc = self.entities[l].center;
+        let s = self.add(
             "lamp switch",
             NodeKind::Part,
             Look::Switch,
@@ -900,10 +987,12 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
             ],
             None,
         );
-        w.relate(s, "powers", l);
+        self.relate(s, "powers", l);
     }
-    if rng.random_bool(0.5) {
-        let f = w.add(
+
+    /// A faucet and its lever.
+    fn add_faucet(&mut self, rng: &mut ChaCha8Rng) {
+        let f = self.add(
             "faucet",
             NodeKind::Object,
             Look::Faucet,
@@ -911,10 +1000,9 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
             [jitter(rng, 0.32, 0.04), 0.5, jitter(rng, 1.95, 0.1)],
             None,
         );
-        let fc = w.entities[f].center;
-        let l = w.add(
+        let fc = self.entities[f].center;
+        self.add_part(
             "faucet lever",
-            NodeKind::Part,
             Look::Lever,
             "down",
             [
@@ -922,59 +1010,50 @@ pub fn household(id: String, domain: Domain, rng: &mut ChaCha8Rng) -> Household 
                 round3(fc[1] - 0.04),
                 round3(fc[2] + 0.02),
             ],
-            Some(f),
+            f,
+            "adjusts",
         );
-        w.relate(l, "part_of", f);
-        w.relate(l, "adjusts", f);
     }
-    let mut movables = Vec::new();
-    if rng.random_bool(0.5) {
-        let k = w.add(
-            "kettle",
-            NodeKind::Object,
-            Look::Kettle,
-            "",
-            [0.5, 0.5, 1.5],
-            None,
-        );
-        let lid = w.add(
-            "kettle lid",
-            NodeKind::Part,
-            Look::Lid,
-            "closed",
-            [0.5, 0.42, 1.5],
-            Some(k),
-        );
-        w.relate(lid, "part_of", k);
-        w.relate(lid, "opens_or_closes", k);
-        movables.push(k);
-    }
-    let mut things: Vec<&str> = THINGS.to_vec();
-    things.shuffle(rng);
-    for name in things.iter().take(rng.random_range(2..=4)) {
-        let t = w.add(
-            name,
-            NodeKind::Object,
-            Look::Thing,
-            "",
-            [0.5, 0.5, 1.5],
-            None,
-        );
-        movables.push(t);
-    }
-    // An initial place for every movable thing; `arrange` re-draws it per episode.
-    for &m in &movables {
-        w.entities[m].place = Some(Place::On(counter));
-    }
-    let source = match domain {
-        Domain::Human => "demo-ego",
-        Domain::Robot => "demo-sim",
-    };
-    Household {
-        id,
-        source,
-        domain,
-        world: w,
+
+    /// Maybe a kettle with its lid, and two to four things, all on the counter for now
+    /// (`arrange` re-draws their places per episode).
+    fn add_movables(&mut self, counter: usize, rng: &mut ChaCha8Rng) {
+        let mut movables = Vec::new();
+        if rng.random_bool(0.5) {
+            let k = self.add(
+                "kettle",
+                NodeKind::Object,
+                Look::Kettle,
+                "",
+                [0.5, 0.5, 1.5],
+                None,
+            );
+            self.add_part(
+                "kettle lid",
+                Look::Lid,
+                "closed",
+                [0.5, 0.42, 1.5],
+                k,
+                "opens_or_closes",
+            );
+            movables.push(k);
+        }
+        let mut things: Vec<&str> = THINGS.to_vec();
+        things.shuffle(rng);
+        for name in things.iter().take(rng.random_range(2..=4)) {
+            let t = self.add(
+                name,
+                NodeKind::Object,
+                Look::Thing,
+                "",
+                [0.5, 0.5, 1.5],
+                None,
+            );
+            movables.push(t);
+        }
+        for &m in &movables {
+            self.entities[m].place = Some(Place::On(counter));
+        }
     }
 }
 
@@ -1073,185 +1152,240 @@ fn prep(w: &World, place: Place) -> String {
 
 /// Every recipe that can start from `w`, with its steps.
 fn recipes(w: &World, rng: &mut ChaCha8Rng) -> Vec<Recipe> {
-    let n = w.entities.len();
     let mut out = Vec::new();
-    for i in 0..n {
-        let e = &w.entities[i];
-        if w.is_container(i) && w.visible(i) {
-            let open = !w.is_open(i);
-            if let Some(step) = opener(w, i, open) {
-                out.push(Recipe {
-                    goal: format!("{} the {}", if open { "open" } else { "close" }, e.name),
-                    steps: vec![step],
-                });
-            }
-        }
-        match e.look {
-            Look::Switch | Look::Dial | Look::Knob | Look::Lever => {
-                let device = w
-                    .relations
-                    .iter()
-                    .find(|r| {
-                        r.source == i && matches!(r.relation, "controls" | "adjusts" | "powers")
-                    })
-                    .map(|r| r.target)
-                    .unwrap_or(i);
-                let on = matches!(e.state.as_str(), "on" | "up");
-                let verb = match (e.look, on) {
-                    (Look::Lever, false) => "lift",
-                    (Look::Lever, true) => "push down",
-                    (Look::Switch, _) => "press",
-                    _ => "turn",
-                };
-                out.push(Recipe {
-                    goal: format!(
-                        "turn {} the {}",
-                        if on { "off" } else { "on" },
-                        w.entities[device].name
-                    ),
-                    steps: vec![Step {
-                        verb,
-                        target: i,
-                        place: None,
-                    }],
-                });
-            }
-            Look::Button => {
-                if let Some(m) = e.owner
-                    && w.entities[m].state != "running"
-                {
-                    let mut steps = Vec::new();
-                    if let Some(s) = opener(w, m, false) {
-                        steps.push(s);
-                    }
-                    steps.push(Step {
-                        verb: "press",
-                        target: i,
-                        place: None,
-                    });
-                    out.push(Recipe {
-                        goal: format!("start the {}", w.entities[m].name),
-                        steps,
-                    });
-                }
-            }
-            Look::Lid if w.visible(i) => {
-                let open = e.state != "open";
-                out.push(Recipe {
-                    goal: format!("{} the kettle lid", if open { "open" } else { "close" }),
-                    steps: vec![Step {
-                        verb: if open { "open" } else { "close" },
-                        target: i,
-                        place: None,
-                    }],
-                });
-            }
-            _ => {}
-        }
+    for i in 0..w.entities.len() {
+        out.extend(container_recipe(w, i));
+        out.extend(fixture_recipe(w, i));
         if w.is_movable(i) && w.holding().is_none() {
-            // Move it somewhere else: a support, or into a container.
-            let from = e.place;
-            let mut steps = Vec::new();
-            let mut closing = Vec::new();
-            if let Some(Place::Inside(c)) = from {
-                if !w.visible(c) {
-                    continue;
-                }
-                if let Some(s) = opener(w, c, true) {
-                    steps.push(s);
-                    if rng.random_bool(0.5) {
-                        closing.extend(opener(
-                            &{
-                                let mut shut = w.clone();
-                                shut.apply(s.verb, s.target, None, rng);
-                                shut
-                            },
-                            c,
-                            false,
-                        ));
-                    }
-                }
-            }
-            if !w.visible(i) && steps.is_empty() {
-                continue;
-            }
-            let mut dests: Vec<Place> = (0..n)
-                .filter(|&s| w.is_support(s) && w.occupant(s).is_none())
-                .map(Place::On)
-                .chain(
-                    (0..n)
-                        .filter(|&c| w.is_container(c) && w.entities[c].look != Look::Oven)
-                        .map(Place::Inside),
-                )
-                .filter(|&p| Some(p) != from)
-                .filter(|&p| match p {
-                    Place::On(s) => !matches!(from, Some(Place::On(f)) if f == s),
-                    _ => true,
-                })
-                .collect();
-            if e.look == Look::Thing {
-                dests.retain(|p| !matches!(p, Place::On(s) if w.entities[*s].look == Look::Burner));
-            }
-            let Some(&dest) = dests.choose(rng) else {
-                continue;
-            };
-            steps.push(Step {
-                verb: pick_verb(w),
-                target: i,
-                place: None,
-            });
-            let mut dest_close = None;
-            if let Place::Inside(c) = dest
-                && let Some(s) = opener(w, c, true)
-            {
-                // Opened with the thing in hand is awkward: open first.
-                steps.insert(0, s);
-                if rng.random_bool(0.6) {
-                    dest_close = Some(c);
-                }
-            }
-            steps.push(Step {
-                verb: "place",
-                target: i,
-                place: Some(dest),
-            });
-            steps.extend(closing);
-            let goal = match (from, dest) {
-                (Some(Place::Inside(c)), _) => format!(
-                    "take the {} out of the {} and put it {}",
-                    e.name,
-                    w.entities[c].name,
-                    prep(w, dest)
-                ),
-                _ => format!("put the {} {}", e.name, prep(w, dest)),
-            };
-            let mut recipe = Recipe { goal, steps };
-            if let Some(c) = dest_close {
-                let verb = if w.entities[c].look == Look::Drawer {
-                    "push"
-                } else {
-                    "close"
-                };
-                let look = if w.entities[c].look == Look::Drawer {
-                    Look::Handle
-                } else {
-                    Look::Door
-                };
-                if let Some(p) = w.part_of_look(c, look) {
-                    recipe.steps.push(Step {
-                        verb,
-                        target: p,
-                        place: None,
-                    });
-                    recipe
-                        .goal
-                        .push_str(&format!(" and close the {}", w.entities[c].name));
-                }
-            }
-            out.push(recipe);
+            out.extend(move_recipe(w, i, rng));
         }
     }
     out
+}
+
+/// Opening a container in sight that is closed, or closing one that is open.
+fn container_recipe(w: &World, i: usize) -> Option<Recipe> {
+    if !(w.is_container(i) && w.visible(i)) {
+        return None;
+    }
+    let open = !w.is_open(i);
+    let step = opener(w, i, open)?;
+    Some(Recipe {
+        goal: format!(
+            "{} the {}",
+            if open { "open" } else { "close" },
+            w.entities[i].name
+        ),
+        steps: vec![step],
+    })
+}
+
+/// Operating a fixture through one of its controls: a switch, dial, knob or lever, a start
+/// button, a kettle lid.
+fn fixture_recipe(w: &World, i: usize) -> Option<Recipe> {
+    match w.entities[i].look {
+        Look::Switch | Look::Dial | Look::Knob | Look::Lever => Some(control_recipe(w, i)),
+        Look::Button => button_recipe(w, i),
+        Look::Lid if w.visible(i) => Some(lid_recipe(w, i)),
+        _ => None,
+    }
+}
+
+/// Turning on or off the device a switch, dial, knob or lever controls.
+fn control_recipe(w: &World, i: usize) -> Recipe {
+    let e = &w.entities[i];
+    let device = w
+        .relations
+        .iter()
+        .find(|r| r.source == i && matches!(r.relation, "controls" | "adjusts" | "powers"))
+        .map(|r| r.target)
+        .unwrap_or(i);
+    let on = matches!(e.state.as_str(), "on" | "up");
+    let verb = match (e.look, on) {
+        (Look::Lever, false) => "lift",
+        (Look::Lever, true) => "push down",
+        (Look::Switch, _) => "press",
+        _ => "turn",
+    };
+    Recipe {
+        goal: format!(
+            "turn {} the {}",
+            if on { "off" } else { "on" },
+            w.entities[device].name
+        ),
+        steps: vec![Step {
+            verb,
+            target: i,
+            place: None,
+        }],
+    }
+}
+
+/// Starting an appliance that is not running: closing it first when it is open.
+fn button_recipe(w: &World, i: usize) -> Option<Recipe> {
+    let m = w.entities[i].owner?;
+    if w.entities[m].state == "running" {
+        return None;
+    }
+    let mut steps = Vec::new();
+    if let Some(s) = opener(w, m, false) {
+        steps.push(s);
+    }
+    steps.push(Step {
+        verb: "press",
+        target: i,
+        place: None,
+    });
+    Some(Recipe {
+        goal: format!("start the {}", w.entities[m].name),
+        steps,
+    })
+}
+
+/// Opening a kettle lid that is closed, or closing one that is open.
+fn lid_recipe(w: &World, i: usize) -> Recipe {
+    let open = w.entities[i].state != "open";
+    Recipe {
+        goal: format!("{} the kettle lid", if open { "open" } else { "close" }),
+        steps: vec![Step {
+            verb: if open { "open" } else { "close" },
+            target: i,
+            place: None,
+        }],
+    }
+}
+
+/// Moving a thing somewhere else: onto a free support or into a container, opening what it
+/// leaves and what it enters first, and sometimes closing them again after.
+fn move_recipe(w: &World, i: usize, rng: &mut ChaCha8Rng) -> Option<Recipe> {
+    let e = &w.entities[i];
+    let from = e.place;
+    let (mut steps, closing) = reach(w, from, rng)?;
+    if !w.visible(i) && steps.is_empty() {
+        return None;
+    }
+    let dests = destinations(w, i, from);
+    let &dest = dests.choose(rng)?;
+    steps.push(Step {
+        verb: pick_verb(w),
+        target: i,
+        place: None,
+    });
+    let mut dest_close = None;
+    if let Place::Inside(c) = dest
+        && let Some(s) = opener(w, c, true)
+    {
+        // Opened with the thing in hand is awkward: open first.
+        steps.insert(0, s);
+        if rng.random_bool(0.6) {
+            dest_close = Some(c);
+        }
+    }
+    steps.push(Step {
+        verb: "place",
+        target: i,
+        place: Some(dest),
+    });
+    steps.extend(closing);
+    let goal = match (from, dest) {
+        (Some(Place::Inside(c)), _) => format!(
+            "take the {} out of the {} and put it {}",
+            e.name,
+            w.entities[c].name,
+            prep(w, dest)
+        ),
+        _ => format!("put the {} {}", e.name, prep(w, dest)),
+    };
+    let mut recipe = Recipe { goal, steps };
+    if let Some(c) = dest_close {
+        close_behind(w, &mut recipe, c);
+    }
+    Some(recipe)
+}
+
+/// The steps that reach a thing where it is (opening the container it is in) and, half the
+/// time, the step that closes that container again once the thing is out; `None` when the
+/// container is itself out of sight.
+fn reach(w: &World, from: Option<Place>, rng: &mut ChaCha8Rng) -> Option<(Vec<Step>, Vec<Step>)> {
+    let mut steps = Vec::new();
+    let mut closing = Vec::new();
+    if let Some(Place::Inside(c)) = from {
+        if !w.visible(c) {
+            return None;
+        }
+        if let Some(s) = opener(w, c, true) {
+            steps.push(s);
+            if rng.random_bool(0.5) {
+                closing.extend(opener(
+                    &{
+                        let mut shut = w.clone();
+                        shut.apply(s.verb, s.target, None, rng);
+                        shut
+                    },
+                    c,
+                    false,
+                ));
+            }
+        }
+    }
+    Some((steps, closing))
+}
+
+/// Where thing `i` can go from `from`: a free support other than its own, or a container (an
+/// oven holds no things, and a burner holds only a kettle).
+fn destinations(w: &World, i: usize, from: Option<Place>) -> Vec<Place> {
+    let n = w.entities.len();
+    let mut dests: Vec<Place> = (0..n)
+        .filter(|&s| w.is_support(s) && w.occupant(s).is_none())
+        .map(Place::On)
+        .chain(
+            (0..n)
+                .filter(|&c| w.is_container(c) && w.entities[c].look != Look::Oven)
+                .map(Place::Inside),
+        )
+        .filter(|&p| Some(p) != from)
+        .filter(|&p| match p {
+            Place::On(s) => !matches!(from, Some(Place::On(f)) if f == s),
+            _ => true,
+        })
+        .collect();
+    if w.entities[i].look == Look::Thing {
+        dests.retain(|p| !matches!(p, Place::On(s) if w.entities[*s].look == Look::Burner));
+    }
+    dests
+}
+
+/// Ends a recipe by closing container `c` the thing went into.
+fn close_behind(w: &World, recipe: &mut Recipe, c: usize) {
+    let verb = if w.entities[c].look == Look::Drawer {
+        "push"
+    } else {
+        "close"
+    };
+    let look = if w.entities[c].look == Look::Drawer {
+        Look::Handle
+    } else {
+        Look::Door
+    };
+    if let Some(p) = w.part_of_look(c, look) {
+        recipe.steps.push(Step {
+            verb,
+            target: p,
+            place: None,
+        });
+        recipe
+            .goal
+            .push_str(&format!(" and close the {}", w.entities[c].name));
+    }
+}
+
+/// The fewest and most steps an episode of a horizon has.
+fn step_bounds(horizon: Horizon) -> (usize, usize) {
+    match horizon {
+        Horizon::Atomic => (1, 1),
+        Horizon::Short => (2, 4),
+        Horizon::Long => (5, 9),
+    }
 }
 
 /// Runs recipes on an arrangement until the horizon is reached; `None` when this arrangement
@@ -1263,15 +1397,33 @@ pub fn episode(
     rng: &mut ChaCha8Rng,
 ) -> Option<Episode> {
     let mut w = arrange(h, rng);
-    let (lo, hi) = match horizon {
-        Horizon::Atomic => (1, 1),
-        Horizon::Short => (2, 4),
-        Horizon::Long => (5, 9),
+    let (steps, goals) = plan(&w, horizon, rng)?;
+    let keep = episode_nodes(&w, &steps, extra, rng);
+    let trace = play(&mut w, &steps, &keep, rng)?;
+    let looks = keep
+        .iter()
+        .map(|&i| (w.entities[i].name.clone(), w.entities[i].look))
+        .collect();
+    let horizon = match steps.len() {
+        1 => Horizon::Atomic,
+        2..=4 => Horizon::Short,
+        _ => Horizon::Long,
     };
-    let start = w.clone();
+    Some(Episode {
+        goal: goals.join(", then "),
+        horizon,
+        trace,
+        looks,
+    })
+}
+
+/// Chooses recipes, tried on a copy of the world, until the steps reach the horizon's fewest;
+/// returns the steps and the goals, or `None` when they miss the horizon.
+fn plan(start: &World, horizon: Horizon, rng: &mut ChaCha8Rng) -> Option<(Vec<Step>, Vec<String>)> {
+    let (lo, hi) = step_bounds(horizon);
     let mut steps: Vec<Step> = Vec::new();
     let mut goals: Vec<String> = Vec::new();
-    let mut sim = w.clone();
+    let mut sim = start.clone();
     for _ in 0..12 {
         if steps.len() >= lo {
             break;
@@ -1299,8 +1451,13 @@ pub fn episode(
     if steps.len() < lo || steps.len() > hi {
         return None;
     }
-    // The nodes of the episode: everything the steps touch, the owners and parts of those,
-    // the contents of touched containers, supports of touched things, and a few bystanders.
+    Some((steps, goals))
+}
+
+/// The nodes of the episode, in entity order: everything the steps touch, the owners and parts
+/// of those, the contents of touched containers, supports of touched things, and `extra`
+/// bystanders with their parts. `w` is the world before the first step.
+fn episode_nodes(w: &World, steps: &[Step], extra: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
     let n = w.entities.len();
     let mut keep: Vec<usize> = Vec::new();
     let add = |i: usize, keep: &mut Vec<usize>| {
@@ -1308,7 +1465,7 @@ pub fn episode(
             keep.push(i);
         }
     };
-    for s in &steps {
+    for s in steps {
         add(s.target, &mut keep);
         if let Some(o) = w.entities[s.target].owner {
             add(o, &mut keep);
@@ -1321,7 +1478,7 @@ pub fn episode(
         if let Some(Place::Inside(c) | Place::On(c)) = s.place {
             add(c, &mut keep);
         }
-        if let Some(Place::Inside(c) | Place::On(c)) = start.entities[s.target].place {
+        if let Some(Place::Inside(c) | Place::On(c)) = w.entities[s.target].place {
             add(c, &mut keep);
         }
     }
@@ -1344,7 +1501,13 @@ pub fn episode(
         }
     }
     keep.sort_unstable();
-    let mut states = vec![w.snapshot(&keep, 0)];
+    keep
+}
+
+/// Applies the steps to the world, one graph state of the kept nodes after each; `None` when
+/// a step acts on something out of sight or fails, or a state would have no node.
+fn play(w: &mut World, steps: &[Step], keep: &[usize], rng: &mut ChaCha8Rng) -> Option<Trace> {
+    let mut states = vec![w.snapshot(keep, 0)];
     let mut actions = Vec::new();
     for (k, s) in steps.iter().enumerate() {
         // An action acts on something in sight.
@@ -1356,24 +1519,10 @@ pub fn episode(
             verb: s.verb.into(),
             target: w.entities[s.target].name.clone(),
         });
-        states.push(w.snapshot(&keep, k as u64 + 1));
+        states.push(w.snapshot(keep, k as u64 + 1));
     }
     if states.iter().any(|s| s.nodes.is_empty()) {
         return None;
     }
-    let looks = keep
-        .iter()
-        .map(|&i| (w.entities[i].name.clone(), w.entities[i].look))
-        .collect();
-    let horizon = match steps.len() {
-        1 => Horizon::Atomic,
-        2..=4 => Horizon::Short,
-        _ => Horizon::Long,
-    };
-    Some(Episode {
-        goal: goals.join(", then "),
-        horizon,
-        trace: Trace { states, actions },
-        looks,
-    })
+    Some(Trace { states, actions })
 }
