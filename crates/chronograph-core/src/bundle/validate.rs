@@ -329,6 +329,33 @@ impl Check<'_> {
         }
     }
 
+    /// benchmark.json's fields: ids that are path segments, the metrics version of this build.
+    fn benchmark(&mut self, v: &Value) {
+        let Some(o) = self.object(v, "") else { return };
+        for name in ["id", "name", "version"] {
+            self.nonempty(o, "", name);
+        }
+        // Both name a folder under media.root and are written `id@version` in
+        // requests: one safe path segment each.
+        for name in ["id", "version"] {
+            if let Some(text) = o.get(name).and_then(Value::as_str)
+                && !text.is_empty()
+                && let Err(m) = check_segment(text)
+            {
+                self.err(name, m);
+            }
+        }
+        self.string(o, "", "description", false);
+        if let Some(m) = self.string(o, "", "metrics", true)
+            && m != METRICS_VERSION
+        {
+            self.err(
+                "metrics",
+                format!("is `{m}`, but this build scores `{METRICS_VERSION}`"),
+            );
+        }
+    }
+
     fn item(&mut self, v: &Value) {
         let Some(o) = self.object(v, "") else { return };
         self.nonempty(o, "", "id");
@@ -346,80 +373,99 @@ impl Check<'_> {
         self.string(o, "", "template", false);
         self.nonempty(o, "", "question");
         if category == Some(Category::Grounding) {
-            for name in ["choices", "answer"] {
-                if o.contains_key(name) {
-                    self.err(
-                        name,
-                        "a grounding item has a `target`, not choices and an answer",
-                    );
-                }
-            }
-            match o.get("target") {
-                None => self.err("target", "is missing (a grounding item needs one)"),
-                Some(t) => self.target(t),
-            }
+            self.grounding_answer(o);
         } else if category.is_some() {
-            if o.contains_key("target") {
+            self.choice_answer(o);
+        }
+        if let Some(i) = o.get("input") {
+            self.item_input(i);
+        }
+        if let Some(r) = o.get("reference") {
+            self.item_reference(r);
+        }
+    }
+
+    /// A grounding item's answer: a `target`, and no choices or letter.
+    fn grounding_answer(&mut self, o: &Map<String, Value>) {
+        for name in ["choices", "answer"] {
+            if o.contains_key(name) {
                 self.err(
-                    "target",
-                    "a multiple-choice item has choices and an answer, not a target",
+                    name,
+                    "a grounding item has a `target`, not choices and an answer",
                 );
             }
-            match o.get("choices") {
-                Some(Value::Array(c)) if c.len() == 4 && c.iter().all(Value::is_string) => {}
-                Some(_) => self.err("choices", "must be an array of exactly 4 strings"),
-                None => self.err("choices", "is missing (a multiple-choice item needs 4)"),
-            }
-            match o.get("answer") {
-                Some(Value::String(a)) if ["A", "B", "C", "D"].contains(&a.as_str()) => {}
-                Some(_) => self.err("answer", "must be one of the letters `A`, `B`, `C`, `D`"),
-                None => self.err("answer", "is missing"),
+        }
+        match o.get("target") {
+            None => self.err("target", "is missing (a grounding item needs one)"),
+            Some(t) => self.target(t),
+        }
+    }
+
+    /// A multiple-choice item's answer: 4 choices and a letter, and no target.
+    fn choice_answer(&mut self, o: &Map<String, Value>) {
+        if o.contains_key("target") {
+            self.err(
+                "target",
+                "a multiple-choice item has choices and an answer, not a target",
+            );
+        }
+        match o.get("choices") {
+            Some(Value::Array(c)) if c.len() == 4 && c.iter().all(Value::is_string) => {}
+            Some(_) => self.err("choices", "must be an array of exactly 4 strings"),
+            None => self.err("choices", "is missing (a multiple-choice item needs 4)"),
+        }
+        match o.get("answer") {
+            Some(Value::String(a)) if ["A", "B", "C", "D"].contains(&a.as_str()) => {}
+            Some(_) => self.err("answer", "must be one of the letters `A`, `B`, `C`, `D`"),
+            None => self.err("answer", "is missing"),
+        }
+    }
+
+    /// An item's `input`: its media, goal and image size.
+    fn item_input(&mut self, i: &Value) {
+        let Some(i) = self.object(i, "input") else {
+            return;
+        };
+        // An empty `image` means none (understanding and history items show frames).
+        if let Some(img) = i.get("image").filter(|v| v.as_str() != Some("")) {
+            self.media_path("input.image", img);
+        }
+        self.media_paths(i, "input", "frames");
+        self.string(i, "input", "goal", false);
+        if let Some(size) = i.get("image_size") {
+            let ok = size.as_array().is_some_and(|a| {
+                a.len() == 2
+                    && a.iter().all(|d| {
+                        d.as_u64()
+                            .is_some_and(|d| d > 0 && d <= u64::from(u32::MAX))
+                    })
+            });
+            if !ok {
+                self.err(
+                    "input.image_size",
+                    "must be [width, height], two positive integers (pixels)",
+                );
             }
         }
-        match o.get("input") {
-            None => {}
-            Some(i) => {
-                if let Some(i) = self.object(i, "input") {
-                    // An empty `image` means none (understanding and history items show frames).
-                    if let Some(img) = i.get("image").filter(|v| v.as_str() != Some("")) {
-                        self.media_path("input.image", img);
-                    }
-                    self.media_paths(i, "input", "frames");
-                    self.string(i, "input", "goal", false);
-                    if let Some(size) = i.get("image_size") {
-                        let ok = size.as_array().is_some_and(|a| {
-                            a.len() == 2
-                                && a.iter().all(|d| {
-                                    d.as_u64()
-                                        .is_some_and(|d| d > 0 && d <= u64::from(u32::MAX))
-                                })
-                        });
-                        if !ok {
-                            self.err(
-                                "input.image_size",
-                                "must be [width, height], two positive integers (pixels)",
-                            );
-                        }
-                    }
-                }
-            }
+    }
+
+    /// An item's `reference`: its trace and its evidence.
+    fn item_reference(&mut self, r: &Value) {
+        let Some(r) = self.object(r, "reference") else {
+            return;
+        };
+        if let Some(t) = r.get("trace") {
+            self.trace(t, "reference.trace");
         }
-        if let Some(r) = o.get("reference")
-            && let Some(r) = self.object(r, "reference")
+        for (i, e) in self
+            .array(r, "reference", "evidence", false)
+            .iter()
+            .enumerate()
         {
-            if let Some(t) = r.get("trace") {
-                self.trace(t, "reference.trace");
-            }
-            for (i, e) in self
-                .array(r, "reference", "evidence", false)
-                .iter()
-                .enumerate()
-            {
-                let ep = format!("reference.evidence[{i}]");
-                if let Some(e) = self.object(e, &ep) {
-                    self.string(e, &ep, "label", true);
-                    self.string(e, &ep, "content", true);
-                }
+            let ep = format!("reference.evidence[{i}]");
+            if let Some(e) = self.object(e, &ep) {
+                self.string(e, &ep, "label", true);
+                self.string(e, &ep, "content", true);
             }
         }
     }
@@ -543,61 +589,74 @@ fn records<T: DeserializeOwned>(
 /// Validates a whole bundle: every error of every file, or the typed bundle.
 pub fn validate(raw: RawBundle) -> Result<Bundle, Vec<FieldError>> {
     let mut errors = Vec::new();
-
-    let info = match parse_json(&raw.benchmark) {
-        Err(e) => {
-            errors.push(e.on_line("benchmark.json", 1));
-            None
-        }
-        Ok(v) => {
-            let before = errors.len();
-            let mut c = Check {
-                file: "benchmark.json",
-                line: 1,
-                errors: &mut errors,
-            };
-            if let Some(o) = c.object(&v, "") {
-                for name in ["id", "name", "version"] {
-                    c.nonempty(o, "", name);
-                }
-                // Both name a folder under media.root and are written `id@version` in
-                // requests: one safe path segment each.
-                for name in ["id", "version"] {
-                    if let Some(text) = o.get(name).and_then(Value::as_str)
-                        && !text.is_empty()
-                        && let Err(m) = check_segment(text)
-                    {
-                        c.err(name, m);
-                    }
-                }
-                c.string(o, "", "description", false);
-                if let Some(m) = c.string(o, "", "metrics", true)
-                    && m != METRICS_VERSION
-                {
-                    c.err(
-                        "metrics",
-                        format!("is `{m}`, but this build scores `{METRICS_VERSION}`"),
-                    );
-                }
-            }
-            if errors.len() == before {
-                serde_json::from_value::<BenchmarkInfo>(v)
-                    .map_err(|e| {
-                        errors.push(FieldError::new("benchmark.json", 1, RECORD, e.to_string()))
-                    })
-                    .ok()
-            } else {
-                None
-            }
-        }
-    };
-
+    let info = benchmark_info(&raw.benchmark, &mut errors);
     let (samples, refused_samples): (Vec<(usize, Sample)>, _) =
         records("samples.jsonl", &raw.samples, &mut errors, |c, v| {
             c.sample(v)
         });
+    let sample_lines = sample_lines(&samples, &mut errors);
+    let (items, _): (Vec<(usize, Item)>, _) =
+        records("items.jsonl", &raw.items, &mut errors, |c, v| c.item(v));
+    let bench_items = bench_items(&items, &sample_lines, &refused_samples, &mut errors);
+    if items.is_empty() && errors.is_empty() {
+        errors.push(FieldError::new(
+            "items.jsonl",
+            1,
+            RECORD,
+            "the bundle holds no items",
+        ));
+    }
+
+    errors.sort_by_key(|e| {
+        let order = ["benchmark.json", "samples.jsonl", "items.jsonl"]
+            .iter()
+            .position(|f| *f == e.file)
+            .unwrap_or(3);
+        (order, e.line)
+    });
+    match info {
+        Some(info) if errors.is_empty() => Ok(Bundle {
+            info,
+            samples: samples.into_iter().map(|(_, s)| s).collect(),
+            items: bench_items,
+            media: raw.media,
+            root: raw.root,
+        }),
+        _ => Err(errors),
+    }
+}
+
+/// benchmark.json, checked field by field and then typed; `None` when it has errors.
+fn benchmark_info(text: &str, errors: &mut Vec<FieldError>) -> Option<BenchmarkInfo> {
+    let v = match parse_json(text) {
+        Err(e) => {
+            errors.push(e.on_line("benchmark.json", 1));
+            return None;
+        }
+        Ok(v) => v,
+    };
+    let before = errors.len();
+    Check {
+        file: "benchmark.json",
+        line: 1,
+        errors: &mut *errors,
+    }
+    .benchmark(&v);
+    if errors.len() != before {
+        return None;
+    }
+    serde_json::from_value::<BenchmarkInfo>(v)
+        .map_err(|e| errors.push(FieldError::new("benchmark.json", 1, RECORD, e.to_string())))
+        .ok()
+}
+
+/// The line of each sample id, with the sample; a repeated id is an error.
+fn sample_lines<'s>(
+    samples: &'s [(usize, Sample)],
+    errors: &mut Vec<FieldError>,
+) -> HashMap<&'s str, (usize, &'s Sample)> {
     let mut sample_lines: HashMap<&str, (usize, &Sample)> = HashMap::new();
-    for (line, s) in &samples {
+    for (line, s) in samples {
         if let Some((first, _)) = sample_lines.get(s.id.as_str()) {
             errors.push(FieldError::new(
                 "samples.jsonl",
@@ -609,12 +668,20 @@ pub fn validate(raw: RawBundle) -> Result<Bundle, Vec<FieldError>> {
             sample_lines.insert(&s.id, (*line, s));
         }
     }
+    sample_lines
+}
 
-    let (items, _): (Vec<(usize, Item)>, _) =
-        records("items.jsonl", &raw.items, &mut errors, |c, v| c.item(v));
+/// The items with their sample's split, domain and horizon; a repeated id or an unknown
+/// sample is an error (unless that sample was refused: its own errors are listed).
+fn bench_items(
+    items: &[(usize, Item)],
+    sample_lines: &HashMap<&str, (usize, &Sample)>,
+    refused_samples: &HashSet<String>,
+    errors: &mut Vec<FieldError>,
+) -> Vec<BenchItem> {
     let mut item_lines: HashMap<&str, usize> = HashMap::new();
     let mut bench_items = Vec::with_capacity(items.len());
-    for (line, item) in &items {
+    for (line, item) in items {
         if let Some(first) = item_lines.get(item.id.as_str()) {
             errors.push(FieldError::new(
                 "items.jsonl",
@@ -642,30 +709,5 @@ pub fn validate(raw: RawBundle) -> Result<Bundle, Vec<FieldError>> {
             }),
         }
     }
-    if items.is_empty() && errors.is_empty() {
-        errors.push(FieldError::new(
-            "items.jsonl",
-            1,
-            RECORD,
-            "the bundle holds no items",
-        ));
-    }
-
-    errors.sort_by_key(|e| {
-        let order = ["benchmark.json", "samples.jsonl", "items.jsonl"]
-            .iter()
-            .position(|f| *f == e.file)
-            .unwrap_or(3);
-        (order, e.line)
-    });
-    match info {
-        Some(info) if errors.is_empty() => Ok(Bundle {
-            info,
-            samples: samples.into_iter().map(|(_, s)| s).collect(),
-            items: bench_items,
-            media: raw.media,
-            root: raw.root,
-        }),
-        _ => Err(errors),
-    }
+    bench_items
 }
