@@ -20,7 +20,9 @@
 use crate::table::{self, Column, Kind, col};
 use crate::{error, media_plan};
 use chronograph_core::bundle::{Bundle, BundleError, FieldError, RawBundle, list_media};
-use chronograph_core::domain::{BenchItem, Cell, Item, ItemInput, Sample, SampleMedia, Split};
+use chronograph_core::domain::{
+    BenchItem, BenchmarkInfo, Cell, Item, ItemInput, Sample, SampleMedia, Split,
+};
 use chronograph_core::protocol::{Dims, Style};
 use serde_json::{Map, Value, json};
 use std::collections::BTreeMap;
@@ -214,30 +216,7 @@ fn sample_row(
 /// what a person reading it on the Hub needs: the counts per cell and what eval rows hold.
 fn card(bundle: &Bundle, summary: &Summary, eval_truth: bool) -> String {
     let info = &bundle.info;
-    let mut yaml = String::new();
-    yaml.push_str("---\n");
-    yaml.push_str(&format!(
-        "pretty_name: {}\n",
-        serde_json::to_string(&info.name).expect("a string")
-    ));
-    yaml.push_str("configs:\n");
-    for (config, counts, default) in [
-        ("items", &summary.items, true),
-        ("samples", &summary.samples, false),
-    ] {
-        yaml.push_str(&format!("- config_name: {config}\n"));
-        if default {
-            yaml.push_str("  default: true\n");
-        }
-        yaml.push_str("  data_files:\n");
-        for split in counts.keys() {
-            yaml.push_str(&format!(
-                "  - split: {split}\n    path: data/{config}/{split}.parquet\n"
-            ));
-        }
-    }
-    yaml.push_str("---\n\n");
-    let mut md = yaml;
+    let mut md = card_yaml(info, summary);
     md.push_str(&format!("# {} {}\n\n", info.name, info.version));
     if !info.description.trim().is_empty() {
         md.push_str(info.description.trim());
@@ -263,6 +242,47 @@ fn card(bundle: &Bundle, summary: &Summary, eval_truth: bool) -> String {
              server. Their media are named by their content.\n\n",
         );
     }
+    md.push_str(&cell_table(bundle, summary));
+    md.push_str(&format!(
+        "\n{} samples, {} items, {} media files.\n",
+        summary.samples.values().sum::<usize>(),
+        summary.items.values().sum::<usize>(),
+        summary.media
+    ));
+    md
+}
+
+/// The card's YAML front matter: the pretty name and each config's files per split.
+fn card_yaml(info: &BenchmarkInfo, summary: &Summary) -> String {
+    let mut yaml = String::new();
+    yaml.push_str("---\n");
+    yaml.push_str(&format!(
+        "pretty_name: {}\n",
+        serde_json::to_string(&info.name).expect("a string")
+    ));
+    yaml.push_str("configs:\n");
+    for (config, counts, default) in [
+        ("items", &summary.items, true),
+        ("samples", &summary.samples, false),
+    ] {
+        yaml.push_str(&format!("- config_name: {config}\n"));
+        if default {
+            yaml.push_str("  default: true\n");
+        }
+        yaml.push_str("  data_files:\n");
+        for split in counts.keys() {
+            yaml.push_str(&format!(
+                "  - split: {split}\n    path: data/{config}/{split}.parquet\n"
+            ));
+        }
+    }
+    yaml.push_str("---\n\n");
+    yaml
+}
+
+/// The card's table of items per cell and split.
+fn cell_table(bundle: &Bundle, summary: &Summary) -> String {
+    let mut md = String::new();
     md.push_str("## Items per cell\n\n| cell | label |");
     let splits: Vec<Split> = summary.items.keys().copied().collect();
     for s in &splits {
@@ -289,12 +309,6 @@ fn card(bundle: &Bundle, summary: &Summary, eval_truth: bool) -> String {
         }
         md.push('\n');
     }
-    md.push_str(&format!(
-        "\n{} samples, {} items, {} media files.\n",
-        summary.samples.values().sum::<usize>(),
-        summary.items.values().sum::<usize>(),
-        summary.media
-    ));
     md
 }
 

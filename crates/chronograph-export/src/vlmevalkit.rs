@@ -13,7 +13,7 @@
 use crate::error;
 use base64::Engine;
 use chronograph_core::bundle::{self, Bundle, BundleError};
-use chronograph_core::domain::Split;
+use chronograph_core::domain::{BenchItem, Split};
 use chronograph_core::protocol::{self, Dims, Style, media_name};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
@@ -63,7 +63,43 @@ pub fn write(
     let staged = crate::begin(source, out)?;
     let dir = staged.path();
     let mut summary = Summary::default();
-    // Every file the protocol shows, read once: its bytes and the name it is served under.
+    let files = read_media(source, bundle)?;
+    let fps = bundle.frame_rates();
+    for split in Split::ALL {
+        let items: Vec<_> = bundle.items.iter().filter(|b| b.split == *split).collect();
+        if items.is_empty() {
+            continue;
+        }
+        let tsv = SplitTsv {
+            files: &files,
+            fps: &fps,
+            style,
+        }
+        .write(&items, &mut summary);
+        let path = dir.join(format!("{}.tsv", dataset_name(*split)));
+        std::fs::write(&path, tsv.text).map_err(|e| BundleError::write(&path, e))?;
+        summary.rows.insert(*split, tsv.rows);
+    }
+    let datasets: Vec<String> = summary
+        .rows
+        .keys()
+        .map(|s| format!("\"{}\": \"\"", dataset_name(*s)))
+        .collect();
+    let hook = HOOK
+        .replace("@STYLE@", style.as_str())
+        .replace("@DATASETS@", &datasets.join(", "));
+    let path = dir.join("chronograph_vlmeval.py");
+    std::fs::write(&path, hook).map_err(|e| BundleError::write(&path, e))?;
+    staged.finish()?;
+    Ok(summary)
+}
+
+/// Every file the protocol shows, read once: by bundle path, its base64 and the name it is
+/// served under.
+fn read_media(
+    source: &Path,
+    bundle: &Bundle,
+) -> Result<HashMap<String, (String, String)>, BundleError> {
     let wanted: BTreeSet<String> = bundle
         .items
         .iter()
@@ -83,108 +119,126 @@ pub fn write(
         files.insert(rel.to_string(), (encoded, media_name(&digest, rel)));
         Ok(())
     })?;
-    let fps = bundle.frame_rates();
-    for split in Split::ALL {
-        let items: Vec<_> = bundle.items.iter().filter(|b| b.split == *split).collect();
-        if items.is_empty() {
-            continue;
-        }
-        // What the style shows: the protocol's media, or nothing for `blind`.
-        let listed = |b: &chronograph_core::domain::BenchItem| match style {
+    Ok(files)
+}
+
+/// What one split's TSV is written from: the media read, the samples' frame rates and the
+/// prompt style.
+struct SplitTsv<'a> {
+    files: &'a HashMap<String, (String, String)>,
+    fps: &'a HashMap<&'a str, f64>,
+    style: Style,
+}
+
+/// One split's TSV and how many rows it has.
+struct Written {
+    text: String,
+    rows: usize,
+}
+
+impl SplitTsv<'_> {
+    /// The protocol's media of an item, or nothing for `blind`.
+    fn listed(&self, b: &BenchItem) -> Vec<protocol::MediaInput> {
+        match self.style {
             Style::Blind => Vec::new(),
             Style::Direct | Style::Think | Style::Graph => {
                 protocol::media(&b.item, &|_| String::new())
             }
-        };
-        let shown = |b: &chronograph_core::domain::BenchItem| {
-            listed(b)
-                .into_iter()
-                .filter_map(|m| files.get(&m.path).cloned())
-                .collect::<Vec<_>>()
-        };
-        // Whether any item shows a held file, without copying its base64 to find out.
-        let with_media = items
-            .iter()
-            .any(|b| listed(b).iter().any(|m| files.contains_key(&m.path)));
-        let mut header = vec!["index", "item"];
-        if with_media {
-            header.extend(["image", "image_path"]);
         }
-        header.extend([
-            "question",
-            "A",
-            "B",
-            "C",
-            "D",
-            "answer",
-            "category",
-            "l2-category",
-            "split",
-            "dims",
-            "prompt",
-        ]);
-        let mut tsv = header.join("\t");
+    }
+
+    /// The held files an item shows: their base64 and their names.
+    fn shown(&self, b: &BenchItem) -> Vec<(String, String)> {
+        self.listed(b)
+            .into_iter()
+            .filter_map(|m| self.files.get(&m.path).cloned())
+            .collect()
+    }
+
+    /// The TSV of a split's items; items without media in a split with media are left out
+    /// and counted in `summary`.
+    fn write(&self, items: &[&BenchItem], summary: &mut Summary) -> Written {
+        // Whether any item shows a held file, without copying its base64 to find out.
+        let with_media = items.iter().any(|b| {
+            self.listed(b)
+                .iter()
+                .any(|m| self.files.contains_key(&m.path))
+        });
+        let mut tsv = header(with_media).join("\t");
         tsv.push('\n');
         let mut rows = 0;
         for (index, b) in items.iter().enumerate() {
-            let media = shown(b);
+            let media = self.shown(b);
             if with_media && media.is_empty() {
                 summary.without_media += 1;
                 continue;
             }
-            let item = &b.item;
-            let dims = item.target.as_ref().map(Dims::of);
-            let prompt = crate::prompt(b, fps.get(b.item.sample.as_str()).copied(), style);
-            let mut cells = vec![index.to_string(), item.id.clone()];
+            let mut cells = vec![index.to_string(), b.item.id.clone()];
             if with_media {
                 let (images, names): (Vec<String>, Vec<String>) = media.into_iter().unzip();
                 cells.push(list(&images));
                 cells.push(list(&names));
             }
-            let choice = |i: usize| {
-                item.choices
-                    .as_ref()
-                    .map_or(String::new(), |c| c[i].clone())
-            };
-            cells.extend([
-                item.question.clone(),
-                choice(0),
-                choice(1),
-                choice(2),
-                choice(3),
-                match (b.split, item.answer) {
-                    (Split::Eval, _) | (_, None) => String::new(),
-                    (_, Some(letter)) => letter.as_char().to_string(),
-                },
-                format!("{}.{}", item.setting, item.category),
-                item.template.clone(),
-                b.split.to_string(),
-                match dims {
-                    None => String::new(),
-                    Some(Dims::Two) => "2".into(),
-                    Some(Dims::Three) => "3".into(),
-                },
-                prompt.text,
-            ]);
+            cells.extend(self.text_cells(b));
             let line: Vec<String> = cells.iter().map(|c| field(c)).collect();
             tsv.push_str(&line.join("\t"));
             tsv.push('\n');
             rows += 1;
         }
-        let path = dir.join(format!("{}.tsv", dataset_name(*split)));
-        std::fs::write(&path, tsv).map_err(|e| BundleError::write(&path, e))?;
-        summary.rows.insert(*split, rows);
+        Written { text: tsv, rows }
     }
-    let datasets: Vec<String> = summary
-        .rows
-        .keys()
-        .map(|s| format!("\"{}\": \"\"", dataset_name(*s)))
-        .collect();
-    let hook = HOOK
-        .replace("@STYLE@", style.as_str())
-        .replace("@DATASETS@", &datasets.join(", "));
-    let path = dir.join("chronograph_vlmeval.py");
-    std::fs::write(&path, hook).map_err(|e| BundleError::write(&path, e))?;
-    staged.finish()?;
-    Ok(summary)
+
+    /// An item's cells after its media, `question` to `prompt`.
+    fn text_cells(&self, b: &BenchItem) -> [String; 11] {
+        let item = &b.item;
+        let dims = item.target.as_ref().map(Dims::of);
+        let prompt = crate::prompt(b, self.fps.get(b.item.sample.as_str()).copied(), self.style);
+        let choice = |i: usize| {
+            item.choices
+                .as_ref()
+                .map_or(String::new(), |c| c[i].clone())
+        };
+        [
+            item.question.clone(),
+            choice(0),
+            choice(1),
+            choice(2),
+            choice(3),
+            match (b.split, item.answer) {
+                (Split::Eval, _) | (_, None) => String::new(),
+                (_, Some(letter)) => letter.as_char().to_string(),
+            },
+            format!("{}.{}", item.setting, item.category),
+            item.template.clone(),
+            b.split.to_string(),
+            match dims {
+                None => String::new(),
+                Some(Dims::Two) => "2".into(),
+                Some(Dims::Three) => "3".into(),
+            },
+            prompt.text,
+        ]
+    }
+}
+
+/// The TSV's columns; `image` and `image_path` only in a split with media.
+fn header(with_media: bool) -> Vec<&'static str> {
+    let mut header = vec!["index", "item"];
+    if with_media {
+        header.extend(["image", "image_path"]);
+    }
+    header.extend([
+        "question",
+        "A",
+        "B",
+        "C",
+        "D",
+        "answer",
+        "category",
+        "l2-category",
+        "split",
+        "dims",
+        "prompt",
+    ]);
+    header
 }

@@ -14,7 +14,8 @@ use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tonic::metadata::MetadataValue;
+use tonic::metadata::{Ascii, MetadataValue};
+use tonic::transport::Channel;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -176,7 +177,7 @@ pub async fn run(load: Load) -> Report {
         .build()
         .unwrap();
     let m = Arc::new(material(&http, &load.http).await);
-    let channel = tonic::transport::Channel::from_shared(load.grpc.clone())
+    let channel = Channel::from_shared(load.grpc.clone())
         .unwrap()
         .connect()
         .await
@@ -185,85 +186,8 @@ pub async fn run(load: Load) -> Report {
     let deadline = start + load.duration;
     let mut tasks = Vec::new();
     for c in 0..load.clients {
-        let (http, m, channel, load) = (http.clone(), m.clone(), channel.clone(), load.clone());
-        tasks.push(tokio::spawn(async move {
-            let mut rng = ChaCha8Rng::seed_from_u64(c as u64);
-            let mut kinds: BTreeMap<&'static str, Kind> = BTreeMap::new();
-            let mut acknowledged = Vec::new();
-            let token = load.tokens[c % load.tokens.len()].clone();
-            let bearer: MetadataValue<_> = format!("Bearer {token}").parse().unwrap();
-            let mut rewards = RewardServiceClient::new(channel).max_decoding_message_size(64 << 20);
-            let b = &m.benchmark;
-            let base = &load.http;
-            while Instant::now() < deadline {
-                let pick: f64 = rng.random();
-                let began = Instant::now();
-                let (kind, outcome): (&'static str, Result<(), String>) = if pick < 0.25 {
-                    let split = ["sft", "rl", "eval"][rng.random_range(0..3)];
-                    let url = format!("{base}/api/v1/benchmarks/{b}/items?split={split}&limit=50");
-                    ("items page", get(&http, &url).await)
-                } else if pick < 0.40 {
-                    let id = &m.eval_ids[rng.random_range(0..m.eval_ids.len())];
-                    ("item", get(&http, &format!("{base}/api/v1/benchmarks/{b}/items/{id}")).await)
-                } else if pick < 0.65 {
-                    let q = ["", "?domain=human", "?horizon=short"][rng.random_range(0..3)];
-                    ("leaderboard", get(&http, &format!("{base}/api/v1/benchmarks/{b}/leaderboard{q}")).await)
-                } else if pick < 0.92 {
-                    let at = rng.random_range(0..m.rollouts.len());
-                    let request = pb::ScoreRequest {
-                        benchmark: b.clone(),
-                        rollouts: (0..load.batch)
-                            .map(|k| m.rollouts[(at + k) % m.rollouts.len()].clone())
-                            .collect(),
-                        weights: None,
-                        coord_mode: "norm01".into(),
-                        version: Default::default(),
-                    };
-                    let mut req = tonic::Request::new(request);
-                    req.metadata_mut().insert("authorization", bearer.clone());
-                    let r = rewards.score(req).await;
-                    ("reward", match r {
-                        Ok(reply) if reply.get_ref().rewards.len() == load.batch => Ok(()),
-                        Ok(_) => Err("a reward is missing".into()),
-                        Err(s) => Err(format!("{:?}: {}", s.code(), s.message())),
-                    })
-                } else {
-                    let at = rng.random_range(0..m.sft.len());
-                    let predictions: Vec<Value> = (0..load.predictions.min(m.sft.len()))
-                        .map(|k| m.sft[(at + k) % m.sft.len()].clone())
-                        .collect();
-                    let body = json!({
-                        "split": "sft", "model": {"name": format!("load client {c}")},
-                        "coord_mode": "norm01", "public": rng.random_bool(0.5), "predictions": predictions,
-                    });
-                    let r = http
-                        .post(format!("{base}/api/v1/benchmarks/{b}/submissions"))
-                        .bearer_auth(&token)
-                        .json(&body)
-                        .send()
-                        .await;
-                    ("submission", match r {
-                        Ok(r) if r.status() == 201 => {
-                            let v: Value = r.json().await.unwrap_or(Value::Null);
-                            acknowledged.push(Acknowledged {
-                                token: token.clone(),
-                                id: v["id"].as_str().unwrap_or_default().to_string(),
-                                row: v["row"].clone(),
-                            });
-                            Ok(())
-                        }
-                        Ok(r) => Err(format!("{} {}", r.status(), r.text().await.unwrap_or_default())),
-                        Err(e) => Err(e.to_string()),
-                    })
-                };
-                let k = kinds.entry(kind).or_default();
-                match outcome {
-                    Ok(()) => k.latencies.push(began.elapsed()),
-                    Err(e) => k.errors.push(e),
-                }
-            }
-            (kinds, acknowledged)
-        }));
+        let client = Client::new(c, http.clone(), m.clone(), channel.clone(), load.clone());
+        tasks.push(tokio::spawn(client.run(deadline)));
     }
     let mut report = Report::default();
     for t in tasks {
@@ -277,6 +201,160 @@ pub async fn run(load: Load) -> Report {
     }
     report.elapsed = start.elapsed();
     report
+}
+
+/// One client of the load: its own generator, its team's token, and what it measured.
+struct Client {
+    /// Which client it is: its generator's seed and its model's name.
+    index: usize,
+    rng: ChaCha8Rng,
+    http: reqwest::Client,
+    m: Arc<Material>,
+    load: Load,
+    token: String,
+    bearer: MetadataValue<Ascii>,
+    rewards: RewardServiceClient<Channel>,
+    kinds: BTreeMap<&'static str, Kind>,
+    acknowledged: Vec<Acknowledged>,
+}
+
+impl Client {
+    fn new(
+        c: usize,
+        http: reqwest::Client,
+        m: Arc<Material>,
+        channel: Channel,
+        load: Load,
+    ) -> Self {
+        let token = load.tokens[c % load.tokens.len()].clone();
+        let bearer: MetadataValue<Ascii> = format!("Bearer {token}").parse().unwrap();
+        Client {
+            index: c,
+            rng: ChaCha8Rng::seed_from_u64(c as u64),
+            http,
+            m,
+            load,
+            token,
+            bearer,
+            rewards: RewardServiceClient::new(channel).max_decoding_message_size(64 << 20),
+            kinds: BTreeMap::new(),
+            acknowledged: Vec::new(),
+        }
+    }
+
+    /// Sends requests of a random mix of kinds until the deadline; returns the latencies and
+    /// errors per kind and the acknowledged submissions.
+    async fn run(mut self, deadline: Instant) -> (BTreeMap<&'static str, Kind>, Vec<Acknowledged>) {
+        while Instant::now() < deadline {
+            let pick: f64 = self.rng.random();
+            let began = Instant::now();
+            let (kind, outcome): (&'static str, Result<(), String>) = if pick < 0.25 {
+                ("items page", self.items_page().await)
+            } else if pick < 0.40 {
+                ("item", self.item().await)
+            } else if pick < 0.65 {
+                ("leaderboard", self.leaderboard().await)
+            } else if pick < 0.92 {
+                ("reward", self.reward().await)
+            } else {
+                ("submission", self.submission().await)
+            };
+            let k = self.kinds.entry(kind).or_default();
+            match outcome {
+                Ok(()) => k.latencies.push(began.elapsed()),
+                Err(e) => k.errors.push(e),
+            }
+        }
+        (self.kinds, self.acknowledged)
+    }
+
+    async fn items_page(&mut self) -> Result<(), String> {
+        let split = ["sft", "rl", "eval"][self.rng.random_range(0..3)];
+        let (base, b) = (&self.load.http, &self.m.benchmark);
+        let url = format!("{base}/api/v1/benchmarks/{b}/items?split={split}&limit=50");
+        get(&self.http, &url).await
+    }
+
+    async fn item(&mut self) -> Result<(), String> {
+        let id = &self.m.eval_ids[self.rng.random_range(0..self.m.eval_ids.len())];
+        let (base, b) = (&self.load.http, &self.m.benchmark);
+        get(
+            &self.http,
+            &format!("{base}/api/v1/benchmarks/{b}/items/{id}"),
+        )
+        .await
+    }
+
+    async fn leaderboard(&mut self) -> Result<(), String> {
+        let q = ["", "?domain=human", "?horizon=short"][self.rng.random_range(0..3)];
+        let (base, b) = (&self.load.http, &self.m.benchmark);
+        get(
+            &self.http,
+            &format!("{base}/api/v1/benchmarks/{b}/leaderboard{q}"),
+        )
+        .await
+    }
+
+    /// A reward call on `batch` consecutive rl rollouts.
+    async fn reward(&mut self) -> Result<(), String> {
+        let m = &self.m;
+        let at = self.rng.random_range(0..m.rollouts.len());
+        let request = pb::ScoreRequest {
+            benchmark: m.benchmark.clone(),
+            rollouts: (0..self.load.batch)
+                .map(|k| m.rollouts[(at + k) % m.rollouts.len()].clone())
+                .collect(),
+            weights: None,
+            coord_mode: "norm01".into(),
+            version: Default::default(),
+        };
+        let mut req = tonic::Request::new(request);
+        req.metadata_mut()
+            .insert("authorization", self.bearer.clone());
+        match self.rewards.score(req).await {
+            Ok(reply) if reply.get_ref().rewards.len() == self.load.batch => Ok(()),
+            Ok(_) => Err("a reward is missing".into()),
+            Err(s) => Err(format!("{:?}: {}", s.code(), s.message())),
+        }
+    }
+
+    /// A submission of consecutive sft predictions; an acknowledged one is kept.
+    async fn submission(&mut self) -> Result<(), String> {
+        let m = &self.m;
+        let at = self.rng.random_range(0..m.sft.len());
+        let predictions: Vec<Value> = (0..self.load.predictions.min(m.sft.len()))
+            .map(|k| m.sft[(at + k) % m.sft.len()].clone())
+            .collect();
+        let body = json!({
+            "split": "sft", "model": {"name": format!("load client {}", self.index)},
+            "coord_mode": "norm01", "public": self.rng.random_bool(0.5), "predictions": predictions,
+        });
+        let (base, b) = (&self.load.http, &m.benchmark);
+        let r = self
+            .http
+            .post(format!("{base}/api/v1/benchmarks/{b}/submissions"))
+            .bearer_auth(&self.token)
+            .json(&body)
+            .send()
+            .await;
+        match r {
+            Ok(r) if r.status() == 201 => {
+                let v: Value = r.json().await.unwrap_or(Value::Null);
+                self.acknowledged.push(Acknowledged {
+                    token: self.token.clone(),
+                    id: v["id"].as_str().unwrap_or_default().to_string(),
+                    row: v["row"].clone(),
+                });
+                Ok(())
+            }
+            Ok(r) => Err(format!(
+                "{} {}",
+                r.status(),
+                r.text().await.unwrap_or_default()
+            )),
+            Err(e) => Err(e.to_string()),
+        }
+    }
 }
 
 async fn get(http: &reqwest::Client, url: &str) -> Result<(), String> {
