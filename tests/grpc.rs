@@ -290,6 +290,19 @@ async fn submit_streams_score_and_match_http() {
         "{}",
         invalid.message()
     );
+    // The refusal names the record and field as google.rpc.BadRequest too, which gRPC
+    // clients read without parsing the message.
+    use tonic_types::StatusExt;
+    let violations = invalid
+        .get_details_bad_request()
+        .expect("a BadRequest detail")
+        .field_violations;
+    assert!(
+        violations
+            .iter()
+            .any(|v| v.field == "no-such-item.item" && v.description.contains("not an item")),
+        "{violations:?}"
+    );
     let headless = vec![pb::SubmitRequest {
         kind: Some(pb::submit_request::Kind::Prediction(prediction(
             &records[0],
@@ -339,7 +352,17 @@ async fn quotas_are_resource_exhausted() {
         .await
         .unwrap_err();
     assert_eq!(e.code(), Code::ResourceExhausted);
-    assert!(e.metadata().get("retry-after").is_some());
+    let seconds: u64 = e
+        .metadata()
+        .get("retry-after")
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    use tonic_types::StatusExt;
+    let retry = e.get_details_retry_info().expect("a RetryInfo detail");
+    assert_eq!(retry.retry_delay.map(|d| d.as_secs()), Some(seconds));
     s.stop().await;
 }
 

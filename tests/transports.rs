@@ -94,8 +94,19 @@ async fn a_malformed_authorization_is_unauthenticated_over_both_transports() {
             .expect_err(malformed);
         assert_eq!(refused.code(), Code::Unauthenticated, "gRPC, `{malformed}`");
     }
-    // A well-formed token that is not a team's is refused alike too.
+    // A well-formed token that is not a team's is refused alike too, and the 401 says which
+    // scheme it wants (RFC 6750 § 3).
     assert_eq!(get_with(&s, &path, "Bearer nope").await, 401);
+    let answer = reqwest::Client::new()
+        .get(s.url(&path))
+        .header("authorization", "Bearer nope")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(
+        answer.headers()["www-authenticate"],
+        "Bearer realm=\"chronograph\""
+    );
     let refused = grpc
         .get_submission(get_request(&id, Some("Bearer nope")))
         .await

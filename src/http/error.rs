@@ -77,6 +77,13 @@ impl IntoResponse for ApiError {
                 .headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from(*seconds));
         }
+        // RFC 6750 § 3: a 401 says which scheme it wants.
+        if let Error::Unauthenticated = &self.0 {
+            response.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"chronograph\""),
+            );
+        }
         if let Error::StorageFull(m) = &self.0 {
             tracing::error!("{m}");
             response

@@ -1,14 +1,12 @@
 //! OpenRLHF's remote reward model protocol (`--reward.remote_url` in OpenRLHF 0.11,
-//! `--remote_rm_url` before): `POST /get_reward` with the decoded queries, their prompts and a
-//! label per query. This module owns that protocol: where the completion is in a query
-//! (`protocol::query`), what a label names, and the reply OpenRLHF parses (`rewards`, `scores`,
-//! `extra_logs` lists of numbers) plus the `versions` that scored it.
+//! `--remote_rm_url` before) over HTTP: `POST /get_reward` with the decoded queries, their
+//! prompts and a label per query, and the reply OpenRLHF parses (`rewards`, `scores`,
+//! `extra_logs` lists of numbers) plus the `versions` that scored it. The rules (bounds, where
+//! the completion is in a query, what a label names) are the service's (`service::queries`).
 
 use super::error::ApiResult;
 use super::extract::{Bearer, Params};
-use crate::error::{Detail, Error};
-use crate::protocol::query::{locate_completion, strip_end_of_turn};
-use crate::service::Service;
+use crate::service::{QueryBatch, QueryRewards, Service};
 use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
@@ -30,33 +28,6 @@ pub struct RewardModelRequest {
     prompts: Vec<String>,
     /// One per query: an item id, `benchmark/item` or `benchmark@version/item`.
     labels: Vec<String>,
-}
-
-/// The completion of one query, or `None` when no rule finds it in the query: it then scores
-/// 0, never the query (whose prompt holds the reply skeleton). A request without prompts sends
-/// completions as its queries; a prompt that is there but empty gives the whole query, as
-/// OpenRLHF's own `query[len(prompt):]` does.
-fn completion(prompt: Option<&str>, query: &str) -> Option<String> {
-    match prompt {
-        Some(p) => locate_completion(p, query).map(|(c, _rule)| c.to_string()),
-        None => Some(strip_end_of_turn(query).to_string()),
-    }
-}
-
-/// Refuses a query or prompt over `rewards.max_text_kb`: locating is linear, but a few huge
-/// texts would still hold a core and memory for seconds.
-fn check_sizes(texts: &[String], field: &str, max_kb: usize) -> Result<(), Error> {
-    match texts
-        .iter()
-        .position(|t| t.len() > max_kb.saturating_mul(1024))
-    {
-        None => Ok(()),
-        Some(i) => Err(Error::TooLarge(format!(
-            "`{field}[{i}]` is {} KiB; each query and prompt may be at most {max_kb} KiB \
-             (rewards.max_text_kb)",
-            texts[i].len() / 1024
-        ))),
-    }
 }
 
 #[utoipa::path(post, path = "/get_reward", tag = "rewards",
@@ -90,62 +61,22 @@ pub async fn get_reward(
         prompts,
         labels,
     } = request;
-    if labels.len() != query.len() || (!prompts.is_empty() && prompts.len() != query.len()) {
-        return Err(Error::invalid(
-            "`query`, `prompts` and `labels` must be as long as each other",
-            vec![Detail {
-                record: "request".into(),
-                field: "labels".into(),
-                message: format!(
-                    "{} queries, {} prompts, {} labels",
-                    query.len(),
-                    prompts.len(),
-                    labels.len()
-                ),
-            }],
+    let QueryRewards { reply, unlocated } = s
+        .query_rewards(
+            &team,
+            QueryBatch {
+                query,
+                prompts,
+                labels,
+            },
         )
-        .into());
-    }
-    let max_rollouts = s.config().rewards.max_rollouts;
-    if query.len() > max_rollouts {
-        return Err(Error::TooLarge(format!(
-            "{} queries in one request; at most {max_rollouts} (rewards.max_rollouts)",
-            query.len()
-        ))
-        .into());
-    }
-    let max_kb = s.config().rewards.max_text_kb;
-    check_sizes(&query, "query", max_kb)?;
-    check_sizes(&prompts, "prompts", max_kb)?;
-    let n = query.len();
-    // Locating is CPU work: on the blocking pool, never on the async workers.
-    let (labelled, unlocated) = tokio::task::spawn_blocking(move || {
-        let mut unlocated = Vec::with_capacity(query.len());
-        let labelled: Vec<(String, String)> = query
-            .iter()
-            .zip(labels)
-            .enumerate()
-            .map(|(i, (q, label))| {
-                let found = completion(prompts.get(i).map(String::as_str), q);
-                unlocated.push(if found.is_some() { 0.0 } else { 1.0 });
-                // An empty completion scores 0 on every term and is not parsed.
-                (label, found.unwrap_or_default())
-            })
-            .collect();
-        (labelled, unlocated)
-    })
-    .await
-    .map_err(Error::internal)?;
-    let missed = unlocated.iter().filter(|&&u| u > 0.0).count();
-    if missed > 0 {
-        tracing::warn!(
-            unlocated = missed,
-            queries = n,
-            "get_reward: no rule found the completion in some queries (they score 0); do the \
-             prompts match the queries' text?"
-        );
-    }
-    let reply = s.labelled_rewards(&team, labelled).await?;
+        .await?;
+    Ok(Json(reply_json(reply, unlocated)))
+}
+
+/// The reply OpenRLHF parses: `rewards` and `scores` per query, `extra_logs` per component
+/// (numeric lists: a component that does not apply logs 0), and the `versions` that scored it.
+fn reply_json(reply: crate::service::LabelledReply, unlocated: Vec<f64>) -> Value {
     let rewards: Vec<f64> = reply.scores.iter().map(|x| x.reward).collect();
     let mut logs: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     for x in &reply.scores {
@@ -176,10 +107,10 @@ pub async fn get_reward(
             )
         })
         .collect();
-    Ok(Json(json!({
+    json!({
         "rewards": rewards,
         "scores": rewards,
         "extra_logs": logs,
         "versions": versions,
-    })))
+    })
 }

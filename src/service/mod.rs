@@ -26,6 +26,7 @@ mod media;
 mod model;
 mod phases;
 mod prompts;
+mod queries;
 mod rewards;
 mod score;
 mod submissions;
@@ -46,6 +47,7 @@ pub use phases::{
     FinalRanking, FinalRow, PhaseChange, PhaseSpec, PhaseState, PhaseView, TeamPhase,
 };
 pub use prompts::media_url;
+pub use queries::{QueryBatch, QueryRewards};
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
 pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView, SubmittedRecord};

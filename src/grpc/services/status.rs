@@ -2,7 +2,9 @@
 //! request's metadata, read by the parser HTTP uses too.
 
 use crate::error::{Error, shown_message};
+use std::time::Duration;
 use tonic::{Request, Status};
+use tonic_types::{ErrorDetails, FieldViolation, StatusExt};
 
 /// The longest status message listing a refusal's details.
 pub(super) const MAX_STATUS_BYTES: usize = 8 * 1024;
@@ -19,26 +21,19 @@ pub fn status(e: Error) -> Status {
         Error::Conflict(m) => Status::already_exists(shown_message(m)),
         Error::TooLarge(m) => Status::resource_exhausted(shown_message(m)),
         Error::MethodNotAllowed(m) => Status::unimplemented(shown_message(m)),
-        Error::Invalid { message, details } => {
-            // A status travels in a header, and clients drop one over 16 KiB (grpcio does):
-            // details are listed while they fit in 8 KiB, then counted.
-            let mut text = shown_message(message);
-            for (i, d) in details.iter().enumerate() {
-                let line = format!("{}: {}: {}", d.record, d.field, d.message);
-                if text.len() + line.len() > MAX_STATUS_BYTES {
-                    text.push_str(&format!("; and {} more", details.len() - i));
-                    break;
-                }
-                text.push_str(if i == 0 { ": " } else { "; " });
-                text.push_str(&line);
-            }
-            Status::invalid_argument(text)
-        }
+        Error::Invalid { message, details } => invalid(message, &details),
         Error::QuotaExceeded {
             message,
             retry_after,
         } => {
-            let mut s = Status::resource_exhausted(shown_message(message));
+            // The wait is told both ways: as google.rpc.RetryInfo, which gRPC clients read,
+            // and as the `retry-after` entry it was before, which scripts read.
+            let retry = ErrorDetails::with_retry_info(retry_after.map(Duration::from_secs));
+            let mut s = Status::with_error_details(
+                tonic::Code::ResourceExhausted,
+                shown_message(message),
+                retry,
+            );
             if let Some(seconds) = retry_after
                 && let Ok(v) = seconds.to_string().parse()
             {
@@ -57,6 +52,45 @@ pub fn status(e: Error) -> Status {
         }
     }
 }
+
+/// Invalid records as a status: each named in a google.rpc.BadRequest field violation (field
+/// `record.field`, e.g. `cgd-00012.answer`), and listed in the message as well for clients
+/// that read only the message. A status travels in headers, and clients drop them over
+/// 16 KiB (grpcio does): the message lists details while it fits in 8 KiB and the violations
+/// while they fit in `MAX_VIOLATION_BYTES`, and each then says how many more there are.
+fn invalid(message: String, details: &[crate::error::Detail]) -> Status {
+    let mut text = shown_message(message);
+    for (i, d) in details.iter().enumerate() {
+        let line = format!("{}: {}: {}", d.record, d.field, d.message);
+        if text.len() + line.len() > MAX_STATUS_BYTES {
+            text.push_str(&format!("; and {} more", details.len() - i));
+            break;
+        }
+        text.push_str(if i == 0 { ": " } else { "; " });
+        text.push_str(&line);
+    }
+    let (mut violations, mut bytes) = (Vec::new(), 0usize);
+    for (i, d) in details.iter().enumerate() {
+        let field = format!("{}.{}", d.record, d.field);
+        bytes += field.len() + d.message.len();
+        if bytes > MAX_VIOLATION_BYTES {
+            violations.push(FieldViolation::new(
+                "predictions",
+                format!("and {} more", details.len() - i),
+            ));
+            break;
+        }
+        violations.push(FieldViolation::new(field, d.message.clone()));
+    }
+    Status::with_error_details(
+        tonic::Code::InvalidArgument,
+        text,
+        ErrorDetails::with_bad_request(violations),
+    )
+}
+
+/// The most bytes of field violations a status carries (base64 makes them 4/3 as many).
+pub(super) const MAX_VIOLATION_BYTES: usize = 3 * 1024;
 
 /// The bearer token of a request's metadata, by the one parser HTTP uses too: a malformed
 /// `authorization` entry is UNAUTHENTICATED, never read as an anonymous call.

@@ -1,8 +1,8 @@
 //! `SubmissionService`: a client-streamed submission, and reading one.
 
 use super::convert::{
-    benchmark_ref, coord_mode, item_score_message, model_info, model_message, parse,
-    prediction, row_message,
+    benchmark_ref, coord_mode, item_score_message, model_info, model_message, parse, prediction,
+    row_message,
 };
 use super::status::{bearer, status};
 use crate::grpc::pb;
