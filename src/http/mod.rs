@@ -19,7 +19,7 @@ use axum::body::Body;
 use axum::extract::{Request, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
 use error::ApiError;
 use extract::Params;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
@@ -28,14 +28,71 @@ use tower_http::trace::TraceLayer;
 /// The whole HTTP surface over one shared service.
 pub fn router(service: Service) -> Router {
     let api = Router::new()
+        .merge(item_routes())
+        .merge(board_routes())
+        .merge(submission_routes())
+        .merge(admin_routes())
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed);
+    let request_id = axum::http::HeaderName::from_static("x-request-id");
+    Router::new()
+        .nest("/api/v1", api)
+        .route("/", get(page::index))
+        .route("/static/app.js", get(page::script))
+        .route("/static/style.css", get(page::style))
+        .route("/healthz", get(|| async { "ok" }))
+        .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics_text))
+        .route("/openapi.json", get(openapi::document))
+        .route("/get_reward", post(openrlhf::get_reward))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(axum::middleware::from_fn_with_state(
+            service.clone(),
+            record_request,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            service.clone(),
+            body_deadline,
+        ))
+        .with_state(service)
+        .layer(
+            TraceLayer::new_for_http()
+                .on_failure(log_failure)
+                .make_span_with(request_span),
+        )
+        // A bug must still answer in the error shape (and be logged), never drop the connection.
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(
+            panic_response,
+        ))
+        .layer(PropagateRequestIdLayer::new(request_id.clone()))
+        .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+}
+
+/// A request's span: its id, method and path. The path only: query strings may carry tokens
+/// (OpenRLHF's `?token=`).
+fn request_span(req: &Request) -> tracing::Span {
+    let id = req
+        .headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-");
+    tracing::info_span!("request", id = %id, method = %req.method(), path = %req.uri().path())
+}
+
+/// Benchmarks, items, prompts and media.
+fn item_routes() -> Router<Service> {
+    Router::new()
         .route("/benchmarks", get(items::benchmarks))
         .route("/benchmarks/{b}/items", get(items::items))
         .route("/benchmarks/{b}/items/{id}", get(items::item))
         .route("/benchmarks/{b}/items/{id}/prompt", get(items::prompt))
-        .route(
-            "/benchmarks/{b}/submissions",
-            axum::routing::post(submissions::submit),
-        )
+        .route("/media/{b}/{*path}", get(items::media))
+}
+
+/// Leaderboards, comparisons, breakdowns and their exports, and the phases.
+fn board_routes() -> Router<Service> {
+    Router::new()
         .route(
             "/benchmarks/{b}/leaderboard",
             get(leaderboards::leaderboard),
@@ -58,15 +115,18 @@ pub fn router(service: Service) -> Router {
             "/benchmarks/{b}/breakdown.csv",
             get(leaderboards::breakdown_csv),
         )
-        .route(
-            "/benchmarks/{b}/score",
-            axum::routing::post(submissions::score),
-        )
         .route("/benchmarks/{b}/phases", get(phases::phases))
         .route(
             "/benchmarks/{b}/phases/{name}/final",
             get(phases::final_ranking),
         )
+}
+
+/// Submitting, scoring, and a team's submissions.
+fn submission_routes() -> Router<Service> {
+    Router::new()
+        .route("/benchmarks/{b}/submissions", post(submissions::submit))
+        .route("/benchmarks/{b}/score", post(submissions::score))
         .route("/submissions", get(submissions::list_submissions))
         .route("/teams/me", get(submissions::team_me))
         .route(
@@ -77,74 +137,34 @@ pub fn router(service: Service) -> Router {
             "/submissions/{id}",
             get(submissions::submission).patch(submissions::patch_submission),
         )
-        .route("/media/{b}/{*path}", get(items::media))
+}
+
+/// The operator's routes (an admin token).
+fn admin_routes() -> Router<Service> {
+    Router::new()
         .route(
             "/admin/teams",
             get(admin::admin_teams).post(admin::admin_create_team),
         )
-        .route(
-            "/admin/teams/{name}/token",
-            axum::routing::post(admin::admin_rotate_token),
-        )
-        .route(
-            "/admin/submissions/{id}",
-            axum::routing::post(admin::admin_flags),
-        )
+        .route("/admin/teams/{name}/token", post(admin::admin_rotate_token))
+        .route("/admin/submissions/{id}", post(admin::admin_flags))
         .route(
             "/admin/teams/{name}/tokens",
-            axum::routing::post(admin::admin_create_token),
+            post(admin::admin_create_token),
         )
-        .route(
-            "/admin/benchmarks/{b}/promote",
-            axum::routing::post(admin::admin_promote),
-        )
+        .route("/admin/benchmarks/{b}/promote", post(admin::admin_promote))
         .route(
             "/admin/benchmarks/{b}/phases",
-            axum::routing::post(phases::admin_add_phase),
+            post(phases::admin_add_phase),
         )
         .route(
             "/admin/benchmarks/{b}/phases/{name}/close",
-            axum::routing::post(phases::admin_close_phase),
+            post(phases::admin_close_phase),
         )
         .route(
             "/admin/benchmarks/{b}/phases/{name}",
             axum::routing::delete(phases::admin_remove_phase),
         )
-        .fallback(not_found)
-        .method_not_allowed_fallback(method_not_allowed);
-    let request_id = axum::http::HeaderName::from_static("x-request-id");
-    Router::new()
-        .nest("/api/v1", api)
-        .route("/", get(page::index))
-        .route("/static/app.js", get(page::script))
-        .route("/static/style.css", get(page::style))
-        .route("/healthz", get(|| async { "ok" }))
-        .route("/readyz", get(readyz))
-        .route("/metrics", get(metrics_text))
-        .route("/openapi.json", get(openapi::document))
-        .route("/get_reward", axum::routing::post(openrlhf::get_reward))
-        .fallback(not_found)
-        .method_not_allowed_fallback(method_not_allowed)
-        .layer(axum::middleware::from_fn_with_state(service.clone(), record_request))
-        .layer(axum::middleware::from_fn_with_state(service.clone(), body_deadline))
-        .with_state(service)
-        .layer(
-            TraceLayer::new_for_http()
-                .on_failure(log_failure)
-                .make_span_with(|req: &Request| {
-                let id = req
-                    .headers()
-                    .get("x-request-id")
-                    .and_then(|v| v.to_str().ok())
-                    .unwrap_or("-");
-                // The path only: query strings may carry tokens (OpenRLHF's `?token=`).
-                tracing::info_span!("request", id = %id, method = %req.method(), path = %req.uri().path())
-            }),
-        )
-        // A bug must still answer in the error shape (and be logged), never drop the connection.
-        .layer(tower_http::catch_panic::CatchPanicLayer::custom(panic_response))
-        .layer(PropagateRequestIdLayer::new(request_id.clone()))
-        .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
 }
 
 /// Logs a failed response. A 503 is no error of the server's: `/readyz` answers it while the

@@ -14,6 +14,72 @@ use tonic::{Request, Response, Status, Streaming};
 #[derive(Clone)]
 pub struct Submissions(pub Service);
 
+/// The header of a Submit stream: its first message.
+async fn first_header(
+    stream: &mut Streaming<pb::SubmitRequest>,
+) -> Result<pb::SubmissionHeader, Status> {
+    match stream.next().await {
+        Some(Ok(pb::SubmitRequest {
+            kind: Some(pb::submit_request::Kind::Header(h)),
+        })) => Ok(h),
+        Some(Err(e)) => Err(crate::grpc::metrics::undecodable_status(e)),
+        _ => Err(Status::invalid_argument(
+            "the first message of Submit is the header",
+        )),
+    }
+}
+
+/// The predictions of a Submit stream after its header. The body limit holds for the
+/// stream's total, as for an HTTP body: refused as soon as it is passed, never buffered whole.
+async fn read_predictions(
+    stream: &mut Streaming<pb::SubmitRequest>,
+    limit: usize,
+) -> Result<Vec<crate::domain::Prediction>, Status> {
+    let mut predictions = Vec::new();
+    let mut received = 0usize;
+    while let Some(message) = stream.next().await {
+        match message.map_err(crate::grpc::metrics::undecodable_status)? {
+            pb::SubmitRequest {
+                kind: Some(pb::submit_request::Kind::Prediction(p)),
+            } => {
+                received = received.saturating_add(prost::Message::encoded_len(&p));
+                if received > limit {
+                    return Err(Status::resource_exhausted(format!(
+                        "the submission's stream is over {} MiB (server.body_limit_mb)",
+                        limit >> 20
+                    )));
+                }
+                predictions.push(prediction(p)?)
+            }
+            pb::SubmitRequest {
+                kind: Some(pb::submit_request::Kind::Header(_)),
+            } => return Err(Status::invalid_argument("Submit takes one header, first")),
+            pb::SubmitRequest { kind: None } => {}
+        }
+    }
+    Ok(predictions)
+}
+
+/// A stored submission's reply as a message.
+fn submit_response(reply: crate::service::SubmitReply) -> pb::SubmitResponse {
+    let crate::service::SubmitReply {
+        id,
+        row,
+        fingerprint,
+        rank,
+        page,
+        quota,
+    } = reply;
+    pb::SubmitResponse {
+        row: Some(row_message(&row)),
+        id,
+        fingerprint,
+        rank,
+        page,
+        quota: Some(quota_message(quota)),
+    }
+}
+
 #[tonic::async_trait]
 impl pb::submission_service_server::SubmissionService for Submissions {
     async fn submit(
@@ -26,17 +92,9 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             .await
             .map_err(status)?;
         let mut stream = request.into_inner();
-        let header = match stream.next().await {
-            Some(Ok(pb::SubmitRequest {
-                kind: Some(pb::submit_request::Kind::Header(h)),
-            })) => h,
-            Some(Err(e)) => return Err(crate::grpc::metrics::undecodable_status(e)),
-            _ => {
-                return Err(Status::invalid_argument(
-                    "the first message of Submit is the header",
-                ));
-            }
-        };
+        let header = first_header(&mut stream).await?;
+        let limit = (self.0.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
+        let predictions = read_predictions(&mut stream, limit).await?;
         let pb::SubmissionHeader {
             benchmark,
             split,
@@ -47,31 +105,6 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             version,
         } = header;
         let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        let mut predictions = Vec::new();
-        // The body limit holds for the stream's total, as for an HTTP body: refused as soon as
-        // it is passed, never buffered whole.
-        let limit = (self.0.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
-        let mut received = 0usize;
-        while let Some(message) = stream.next().await {
-            match message.map_err(crate::grpc::metrics::undecodable_status)? {
-                pb::SubmitRequest {
-                    kind: Some(pb::submit_request::Kind::Prediction(p)),
-                } => {
-                    received = received.saturating_add(prost::Message::encoded_len(&p));
-                    if received > limit {
-                        return Err(Status::resource_exhausted(format!(
-                            "the submission's stream is over {} MiB (server.body_limit_mb)",
-                            limit >> 20
-                        )));
-                    }
-                    predictions.push(prediction(p)?)
-                }
-                pb::SubmitRequest {
-                    kind: Some(pb::submit_request::Kind::Header(_)),
-                } => return Err(Status::invalid_argument("Submit takes one header, first")),
-                pb::SubmitRequest { kind: None } => {}
-            }
-        }
         let request = SubmitRequest {
             split: parse("split", &split)?,
             model: model.map(model_info).unwrap_or_default(),
@@ -79,30 +112,24 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             public,
             predictions: crate::submission::Records::from_predictions(predictions, "predictions"),
         };
-        let reply = match self
+        let submitted = self
             .0
             .submit(&team, &benchmark, request, idempotency_key.as_deref())
             .await
-            .map_err(status)?
-        {
-            Submitted::Created(r) | Submitted::Replayed(r) => r,
+            .map_err(status)?;
+        // A retried key is told as over HTTP (`idempotent-replayed: true`), in the metadata.
+        let (reply, replayed) = match submitted {
+            Submitted::Created(r) => (r, false),
+            Submitted::Replayed(r) => (r, true),
         };
-        let crate::service::SubmitReply {
-            id,
-            row,
-            fingerprint,
-            rank,
-            page,
-            quota,
-        } = reply;
-        Ok(Response::new(pb::SubmitResponse {
-            row: Some(row_message(&row)),
-            id,
-            fingerprint,
-            rank,
-            page,
-            quota: Some(quota_message(quota)),
-        }))
+        let mut response = Response::new(submit_response(reply));
+        if replayed {
+            response.metadata_mut().insert(
+                "idempotent-replayed",
+                tonic::metadata::MetadataValue::from_static("true"),
+            );
+        }
+        Ok(response)
     }
 
     async fn get_team(

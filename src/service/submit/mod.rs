@@ -1,19 +1,28 @@
-//! Submitting: records read and matched to the split, scored off the async threads, and
-//! stored under the team's quota with idempotent retries.
+//! Submitting: records read and matched to the split (`records`), scored off the async
+//! threads, and stored under the team's quota (`quotas`) with idempotent retries; a dry run
+//! checks all of that without scoring or storing (`dry_run`).
 
-use super::digests::{answer_digests, changed_answers};
+mod dry_run;
+mod quotas;
+mod records;
+#[cfg(test)]
+mod tests;
+
+use super::digests::answer_digests;
 use super::{BenchmarkRef, ModelInfo, Service};
-use crate::domain::{CoordMode, PredictionBody, Row, Split};
-use crate::error::{Detail, Error, Result};
-use crate::metrics::{self, ScoringSet};
-use crate::store::{BenchmarkVersion, NewSubmission, Packed, Rules, Stored, StoredScore, Team};
-use crate::submission::{self, Records};
+use crate::domain::{CoordMode, Row, Split};
+use crate::error::{Error, Result};
+use crate::metrics;
+use crate::store::{BenchmarkVersion, NewSubmission, Packed, Rules, Stored, Team};
+use crate::submission::Records;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use std::collections::HashMap;
-use std::sync::Arc;
 
-/// A submission as a client sends it (docs/server.md): its records read where they arrived
+use quotas::changed_enough;
+pub use records::MAX_DETAILS;
+use records::check_not_empty;
+pub(super) use records::stored_scores;
+
 /// (`submission::Records`: from the JSON body, or from gRPC's typed messages).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SubmitRequest {
@@ -61,78 +70,10 @@ pub enum Submitted {
     Replayed(SubmitReply),
 }
 
-/// Refuses an eval submission (its answer `digests`) that changes fewer than `min` answers of
-/// the team's earlier submission `id` (its digests `earlier`).
-fn changed_enough(digests: &[u8], id: &str, earlier: &[u8], min: usize) -> Result<()> {
-    let changed = changed_answers(digests, earlier);
-    if changed < min {
-        return Err(Error::invalid(
-            format!(
-                "this evaluation submission changes {changed} answers of your submission \
-                 `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
-                 two submissions cannot single out items. Nothing was scored or counted."
-            ),
-            Vec::new(),
-        ));
-    }
-    Ok(())
-}
-
-/// The eval quotas a submission is counted against: a phase's, or the configured ones.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub(super) struct EvalLimits {
-    pub per_day: u32,
-    pub total: u32,
-    /// The phase's name, for the refusal.
-    pub phase: Option<String>,
-}
-
-/// The most errors a refused submission lists (the message gives the total).
-pub const MAX_DETAILS: usize = 1000;
-
-/// Refuses a submission without one prediction: it would score 0 on every figure, and on the
-/// eval split spend a slot of the day's quota (a loop whose model answered nothing).
-fn check_not_empty(request: &SubmitRequest) -> Result<()> {
-    if request.predictions.is_empty() {
-        return Err(Error::invalid(
-            "the submission has no predictions: it would score 0 on every figure; nothing was \
-             stored and no quota was spent",
-            vec![Detail {
-                record: "submission".into(),
-                field: "predictions".into(),
-                message: "must hold at least one record".into(),
-            }],
-        ));
-    }
-    Ok(())
-}
-
 pub(super) fn new_submission_id() -> Result<String> {
     let mut bytes = [0u8; 12];
     getrandom::fill(&mut bytes).map_err(Error::internal)?;
     Ok(format!("sub_{}", hex::encode(bytes)))
-}
-
-/// The scores of a split as stored: each with its item's position in the set.
-pub(super) fn stored_scores(
-    set: &ScoringSet,
-    split: Split,
-    scores: &metrics::SplitScores,
-) -> Vec<StoredScore> {
-    let positions = set
-        .items
-        .iter()
-        .enumerate()
-        .filter(move |(_, it)| it.split == split)
-        .map(|(pos, _)| pos as i64);
-    positions
-        .zip(scores.items.iter().zip(&scores.missing))
-        .map(|(pos, (score, &missing))| StoredScore {
-            pos,
-            missing,
-            score: score.clone(),
-        })
-        .collect()
 }
 
 /// An idempotency key as stored: scoped to the benchmark version (and, by the table's unique
@@ -160,95 +101,6 @@ pub(super) fn request_hash(r: &SubmitRequest) -> String {
 }
 
 impl Service {
-    /// Checks the records of a request and matches them to the items of its split.
-    pub(super) fn read_records(
-        set: &ScoringSet,
-        split: Split,
-        read: Vec<submission::RecordRead>,
-    ) -> Result<Vec<(usize, PredictionBody)>> {
-        let ids: Vec<Option<String>> = read.iter().map(|(id, _)| id.clone()).collect();
-        let detail = |e: crate::bundle::FieldError| Detail {
-            record: ids
-                .get(e.line.saturating_sub(1))
-                .cloned()
-                .flatten()
-                .unwrap_or_else(|| format!("predictions[{}]", e.line.saturating_sub(1))),
-            field: e.field,
-            message: e.message,
-        };
-        let mut records = Vec::with_capacity(read.len());
-        let mut errors = Vec::new();
-        for (i, (_, r)) in read.into_iter().enumerate() {
-            match r {
-                Ok(prediction) => records.push(submission::Record {
-                    line: i + 1,
-                    prediction,
-                }),
-                Err(e) => errors.extend(e),
-            }
-        }
-        // Every error in one reply: the records' shapes, and how the well-formed ones fit the
-        // split (unknown ids, duplicates, other splits), in record order.
-        let by_item = match submission::match_records("predictions", &records, set, split) {
-            Ok(by_item) if errors.is_empty() => by_item,
-            Ok(_) => Default::default(),
-            Err(e) => {
-                errors.extend(e);
-                Default::default()
-            }
-        };
-        if !errors.is_empty() {
-            errors.sort_by_key(|e| e.line);
-            let total = errors.len();
-            errors.truncate(MAX_DETAILS);
-            let message = if total > MAX_DETAILS {
-                format!(
-                    "{total} errors in the predictions (the first {MAX_DETAILS} listed); nothing was scored"
-                )
-            } else {
-                format!(
-                    "{total} error{} in the predictions; nothing was scored",
-                    if total == 1 { "" } else { "s" }
-                )
-            };
-            return Err(Error::invalid(
-                message,
-                errors.into_iter().map(detail).collect(),
-            ));
-        }
-        let mut bodies: Vec<Option<PredictionBody>> = records
-            .into_iter()
-            .map(|r| Some(r.prediction.body))
-            .collect();
-        Ok(by_item
-            .into_iter()
-            .filter_map(|(pos, r)| bodies[r].take().map(|b| (pos, b)))
-            .collect())
-    }
-
-    pub(super) async fn score_blocking(
-        &self,
-        set: Arc<ScoringSet>,
-        split: Split,
-        bodies: Vec<(usize, PredictionBody)>,
-        coord_mode: CoordMode,
-    ) -> Result<metrics::SplitScores> {
-        let (_guard, stop) = self.stop_when_dropped("submission");
-        let scores = tokio::task::spawn_blocking(move || {
-            let predictions: HashMap<usize, &PredictionBody> =
-                bodies.iter().map(|(pos, b)| (*pos, b)).collect();
-            metrics::score_split_until(&set, split, &predictions, coord_mode, &stop.flag)
-                .ok_or_else(|| stop.stopped())
-        })
-        .await
-        .map_err(Error::internal)??;
-        self.inner
-            .telemetry
-            .items_scored
-            .inc_by(scores.items.len() as u64);
-        Ok(scores)
-    }
-
     /// Scores and stores a submission, in one transaction, before it is acknowledged.
     pub async fn submit(
         &self,
@@ -511,180 +363,5 @@ impl Service {
             rank,
             quota,
         })
-    }
-
-    /// Reads and checks a submission as `submit` would (model, records, quota, the eval rule
-    /// on changed answers), without scoring or storing it: no quota is spent.
-    pub async fn dry_run(
-        &self,
-        team: &Team,
-        benchmark: &BenchmarkRef,
-        request: SubmitRequest,
-    ) -> Result<DryRunReply> {
-        super::model::check_model(&request.model, "model")?;
-        let version = self.resolve(benchmark).await?;
-        check_not_empty(&request)?;
-        let set = self.scoring_set(&version).await?;
-        let quota = self
-            .quotas(team)
-            .await?
-            .into_iter()
-            .find(|q| q.split == request.split)
-            .ok_or_else(|| Error::internal("no quota entry for the split"))?;
-        let quota = if request.split == Split::Eval {
-            let phase = self.submission_phase(&version).await?;
-            let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
-            let (today, total) = self
-                .inner
-                .store
-                .eval_counts(
-                    team.pk,
-                    &crate::store::timestamp(day_start),
-                    phase.as_ref().map(|p| p.pk),
-                )
-                .await?;
-            self.quota_error(team, today, total, &self.eval_limits(phase.as_ref()))?;
-            match &phase {
-                Some(p) => self.phase_quota(team, p).await?,
-                None => quota,
-            }
-        } else {
-            quota
-        };
-        let items = set
-            .items
-            .iter()
-            .filter(|i| i.split == request.split)
-            .count() as u64;
-        let (_, read) = request.predictions.into_parts();
-        let bodies = Self::read_records(&set, request.split, read)?;
-        if request.split == Split::Eval {
-            let digests = answer_digests(&set, &bodies, request.coord_mode);
-            self.check_changed(team, &version, &digests).await?;
-        }
-        let predictions = bodies.len() as u64;
-        Ok(DryRunReply {
-            predictions,
-            items,
-            missing: items.saturating_sub(predictions),
-            quota,
-        })
-    }
-
-    /// Refuses an eval submission that changes fewer than `quotas.eval_min_changed` answers of
-    /// one of the team's earlier eval submissions to any version of the benchmark (compared on
-    /// the items they share): before scoring, at no quota.
-    pub(super) async fn check_changed(
-        &self,
-        team: &Team,
-        version: &BenchmarkVersion,
-        digests: &[u8],
-    ) -> Result<()> {
-        let min = self.inner.config.quotas.eval_min_changed as usize;
-        if min == 0 {
-            return Ok(());
-        }
-        for (id, earlier) in self
-            .inner
-            .store
-            .eval_answer_digests(team.pk, version.pk)
-            .await?
-        {
-            changed_enough(digests, &id, &earlier, min)?;
-        }
-        Ok(())
-    }
-
-    /// The eval quotas in force: a phase's own, or the configured ones.
-    pub(super) fn eval_limits(&self, phase: Option<&crate::store::Phase>) -> EvalLimits {
-        let quotas = &self.inner.config.quotas;
-        EvalLimits {
-            per_day: phase
-                .and_then(|p| p.eval_per_day)
-                .unwrap_or(quotas.eval_per_day),
-            total: phase
-                .and_then(|p| p.eval_total)
-                .unwrap_or(quotas.eval_total),
-            phase: phase.map(|p| p.name.clone()),
-        }
-    }
-
-    /// The refusal of a team's eval submission when it has made `today` of them today (UTC)
-    /// and `total` in all (in the phase, when there is one).
-    pub(super) fn quota_error(
-        &self,
-        team: &Team,
-        today: u64,
-        total: u64,
-        limits: &EvalLimits,
-    ) -> Result<()> {
-        let now = time::OffsetDateTime::now_utc();
-        let day_start = now.replace_time(time::Time::MIDNIGHT);
-        let within = limits
-            .phase
-            .as_ref()
-            .map(|p| format!(" in phase `{p}`"))
-            .unwrap_or_default();
-        if total >= u64::from(limits.total) {
-            return Err(Error::QuotaExceeded {
-                message: format!(
-                    "team `{}` has made all {} evaluation submissions it may make{within}",
-                    team.name, limits.total
-                ),
-                retry_after: None,
-            });
-        }
-        if today >= u64::from(limits.per_day) {
-            let next_day = day_start + time::Duration::DAY;
-            let wait = (next_day - now).whole_seconds().max(1) as u64;
-            return Err(Error::QuotaExceeded {
-                message: format!(
-                    "team `{}` has made its {} evaluation submissions of today (UTC){within}; the next one is allowed at {}",
-                    team.name,
-                    limits.per_day,
-                    crate::store::timestamp(next_day)
-                ),
-                retry_after: Some(wait),
-            });
-        }
-        Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use serde_json::json;
-
-    /// The hash an Idempotency-Key is bound to is the hash of the request's canonical JSON as it
-    /// was computed from JSON values before the records were typed: a retry sent to a newer
-    /// build (the demo's baselines, replayed at every start) is still a replay.
-    #[test]
-    fn the_request_hash_is_the_canonical_json_of_the_request() {
-        let records = vec![
-            json!({"item": "a", "output": "<answer>B</answer>", "meta": {"z": 1, "a": [1.5, "é\n"]}}),
-            json!({"item": "b", "answer": {"box": [0.1, 0.2, 0.3, 0.4]}, "trace": null}),
-        ];
-        let request = SubmitRequest {
-            split: Split::Sft,
-            model: ModelInfo {
-                name: "m".into(),
-                ..ModelInfo::default()
-            },
-            coord_mode: CoordMode::Rel1000,
-            public: true,
-            predictions: Records::from_values(records.clone(), "predictions"),
-        };
-        let before = serde_json::json!({
-            "split": request.split,
-            "model": request.model,
-            "coord_mode": request.coord_mode,
-            "public": request.public,
-            "predictions": records,
-        });
-        let before = hex::encode(Sha256::digest(
-            metrics::fingerprint::canonical_json(&before).as_bytes(),
-        ));
-        assert_eq!(request_hash(&request), before);
     }
 }
