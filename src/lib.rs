@@ -18,9 +18,12 @@ macro_rules! say {
     }};
 }
 
+/// The application `serve` runs: built from the configuration, it owns the serve-lock, the
+/// store, the listeners and the demo loader, and serves until stopped.
+pub mod app;
 /// The command line: clap arguments and every command (serving, importing, scoring, teams).
 pub mod cli;
-// The command line's HTTP client of a running server (`chronograph submit`).
+/// The HTTP client of a running server that `chronograph submit` uses.
 pub mod client;
 /// Configuration: `config.toml` and `CHRONOGRAPH__…` environment overrides.
 pub mod config;
