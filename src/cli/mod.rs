@@ -20,7 +20,7 @@ mod submit;
 pub use args::*;
 
 use crate::bundle::{BundleError, FieldError};
-use crate::config::Config;
+use crate::config::{Config, LogConfig};
 use crate::error::Error;
 use clap::Parser;
 use std::path::Path;
@@ -78,10 +78,7 @@ pub fn run() -> ExitCode {
 
 fn execute(cli: Cli) -> Result<(), Failure> {
     let config = load_config(cli.config.as_deref())?;
-    // Every command logs as `[log]` says: a warning or an error of a use case that a command
-    // runs (a failed group of submissions, a media root that cannot be written) reaches the
-    // operator as it would a server's.
-    crate::server::init_tracing(&config.log);
+    crate::server::init_tracing(&command_log(&config.log, &cli.command));
     match cli.command {
         Command::Score(args) => score::score(&config, args),
         Command::Export(args) => offline::export(&args),
@@ -116,6 +113,22 @@ fn load_config(path: Option<&Path>) -> Result<Config, Failure> {
         None => Config::load(Path::new("config.toml")),
     }
     .map_err(Failure::Failed)
+}
+
+/// How a command logs. Every command does, so that a warning or an error of a use case it runs
+/// (a failed group of submissions, a media root that cannot be swept) reaches the operator as
+/// it would a server's log. A command other than `serve` says itself what it did, so at the
+/// default level (`info`) the use cases' info events, meant for a server's log ("phase
+/// added"), are left out: `warn`. Any other level is kept as it is.
+fn command_log(log: &LogConfig, command: &Command) -> LogConfig {
+    match command {
+        Command::Serve => log.clone(),
+        _ if log.level == LogConfig::default().level => LogConfig {
+            level: "warn".into(),
+            ..log.clone()
+        },
+        _ => log.clone(),
+    }
 }
 
 /// The commands that run on the async runtime: every one that opens a store or a connection.
