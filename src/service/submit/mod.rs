@@ -130,30 +130,12 @@ impl Service {
         }
         // Only a request with a key can be replayed, so only it needs the hash.
         let request_hash = idempotency_key.map(|_| request_hash(&request));
-        if let Some(key) = idempotency_key {
-            // No control characters: a key is text a client chose, and PostgreSQL's text holds
-            // no NUL.
-            if key.is_empty() || key.len() > 200 || key.chars().any(char::is_control) {
-                return Err(Error::BadRequest(
-                    "Idempotency-Key must be 1 to 200 characters, none of them a control character"
-                        .into(),
-                ));
-            }
-            // A retry of a stored request is answered before scoring; the writer checks the key
-            // again inside the transaction, for retries that race.
-            if let Some(first) = self
-                .inner
-                .store
-                .submission_by_key(team.pk, &scoped_key(&version, key))
+        if let Some(key) = idempotency_key
+            && let Some(replayed) = self
+                .earlier_copy(team, &version, key, &request_hash)
                 .await?
-            {
-                return if first.request_hash == request_hash {
-                    let reply = self.reply(team, &version, first).await?;
-                    Ok(Submitted::Replayed(reply))
-                } else {
-                    Err(crate::store::key_reused(key, &first.id))
-                };
-            }
+        {
+            return Ok(replayed);
         }
         // Checked here so that a team over its quota is refused before scoring, and again by
         // the writer inside the transaction that stores the submission, so that it holds for
@@ -214,23 +196,7 @@ impl Service {
             .await
             .map_err(Error::internal)??
         };
-        let rules = Rules {
-            quota: counted.then(|| {
-                let (service, team, limits) = (self.clone(), team.clone(), limits.clone());
-                let check: crate::store::QuotaCheck =
-                    Box::new(move |today, total| service.quota_error(&team, today, total, &limits));
-                (crate::store::timestamp(day_start), check)
-            }),
-            changed: match (&digests, self.inner.config.quotas.eval_min_changed as usize) {
-                (Some(digests), min) if min > 0 => {
-                    let digests = digests.clone();
-                    let check: crate::store::ChangedCheck =
-                        Box::new(move |id, earlier| changed_enough(&digests, id, earlier, min));
-                    Some(check)
-                }
-                _ => None,
-            },
-        };
+        let rules = self.rules(team, counted, day_start, limits, &digests);
         let stored = self
             .inner
             .store
@@ -275,6 +241,67 @@ impl Service {
         Ok(Submitted::Created(
             self.reply(team, &version, record).await?,
         ))
+    }
+
+    /// The first copy of a request sent with this Idempotency-Key, answered as a replay before
+    /// any scoring (the writer checks the key again inside the transaction, for retries that
+    /// race); a key used for another request is refused.
+    async fn earlier_copy(
+        &self,
+        team: &Team,
+        version: &BenchmarkVersion,
+        key: &str,
+        request_hash: &Option<String>,
+    ) -> Result<Option<Submitted>> {
+        // No control characters: a key is text a client chose, and PostgreSQL's text holds
+        // no NUL.
+        if key.is_empty() || key.len() > 200 || key.chars().any(char::is_control) {
+            return Err(Error::BadRequest(
+                "Idempotency-Key must be 1 to 200 characters, none of them a control character"
+                    .into(),
+            ));
+        }
+        match self
+            .inner
+            .store
+            .submission_by_key(team.pk, &scoped_key(version, key))
+            .await?
+        {
+            Some(first) if first.request_hash == *request_hash => Ok(Some(Submitted::Replayed(
+                self.reply(team, version, first).await?,
+            ))),
+            Some(first) => Err(crate::store::key_reused(key, &first.id)),
+            None => Ok(None),
+        }
+    }
+
+    /// What the writer checks inside the transaction that stores a submission: the quota of
+    /// a counted one, and the rule on changed answers of an eval one.
+    fn rules(
+        &self,
+        team: &Team,
+        counted: bool,
+        day_start: time::OffsetDateTime,
+        limits: quotas::EvalLimits,
+        digests: &Option<Vec<u8>>,
+    ) -> Rules {
+        Rules {
+            quota: counted.then(|| {
+                let (service, team, limits) = (self.clone(), team.clone(), limits.clone());
+                let check: crate::store::QuotaCheck =
+                    Box::new(move |today, total| service.quota_error(&team, today, total, &limits));
+                (crate::store::timestamp(day_start), check)
+            }),
+            changed: match (&digests, self.inner.config.quotas.eval_min_changed as usize) {
+                (Some(digests), min) if min > 0 => {
+                    let digests = digests.clone();
+                    let check: crate::store::ChangedCheck =
+                        Box::new(move |id, earlier| changed_enough(&digests, id, earlier, min));
+                    Some(check)
+                }
+                _ => None,
+            },
+        }
     }
 
     /// A refusal by a rule checked before scoring, unless the request is a retry whose first

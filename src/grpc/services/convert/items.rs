@@ -1,207 +1,13 @@
-//! Conversions between protobuf messages and the service's types. Messages are destructured
-//! without `..`, so a new field breaks the build until it is handled here.
+//! Items, their prompts and traces, and predictions: the messages of the benchmark's own
+//! content, built from and into the service's typed values without JSON in between.
 
-use super::status::status;
-use crate::domain::{CellCounts, CoordMode, ItemScore, Row};
+use super::status;
 use crate::error::Error;
 use crate::grpc::pb;
-use crate::service::{BenchmarkRef, ModelInfo};
 use serde_json::Value;
 use tonic::Status;
 
-pub(super) fn parse<T: std::str::FromStr<Err = String>>(
-    field: &str,
-    value: &str,
-) -> Result<T, Status> {
-    value
-        .parse()
-        .map_err(|e| Status::invalid_argument(format!("{field}: {e}")))
-}
-
-pub(super) fn optional<T: std::str::FromStr<Err = String>>(
-    field: &str,
-    value: Option<String>,
-) -> Result<Option<T>, Status> {
-    value.map(|v| parse(field, &v)).transpose()
-}
-
-/// The benchmark of a request: `benchmark` (an id or `id@version`) and its `version` field.
-pub(super) fn benchmark_ref(
-    benchmark: &str,
-    version: Option<&str>,
-) -> Result<BenchmarkRef, Status> {
-    BenchmarkRef::parse(benchmark, version).map_err(status)
-}
-
-pub(super) fn coord_mode(value: &str) -> Result<CoordMode, Status> {
-    if value.is_empty() {
-        Ok(CoordMode::Norm01)
-    } else {
-        parse("coord_mode", value)
-    }
-}
-
-pub(super) fn row_message(row: &Row) -> pb::LeaderboardRow {
-    let Row {
-        cells,
-        tracks,
-        overall,
-        counts,
-        graph,
-    } = row;
-    let crate::domain::GraphMeans {
-        items,
-        format,
-        graph: graph_mean,
-        components,
-    } = graph;
-    pb::LeaderboardRow {
-        cells: cells.iter().map(|(c, v)| (c.to_string(), *v)).collect(),
-        tracks: tracks.iter().map(|(s, v)| (s.to_string(), *v)).collect(),
-        overall: *overall,
-        counts: counts
-            .iter()
-            .map(|(c, n)| {
-                let CellCounts {
-                    items,
-                    missing,
-                    unparsed,
-                } = *n;
-                (
-                    c.to_string(),
-                    pb::CellCounts {
-                        items,
-                        missing,
-                        unparsed,
-                    },
-                )
-            })
-            .collect(),
-        graph: Some(pb::GraphMeans {
-            items: *items,
-            format: *format,
-            graph: *graph_mean,
-            components: components.iter().map(|(k, v)| (k.clone(), *v)).collect(),
-        }),
-    }
-}
-
-pub(super) fn components_map(score: &ItemScore) -> std::collections::HashMap<String, f64> {
-    score
-        .components
-        .map(|c| c.applicable().map(|(k, v)| (k.to_string(), v)).collect())
-        .unwrap_or_default()
-}
-
-pub(super) fn item_score_message(score: &ItemScore) -> pb::ItemScore {
-    let ItemScore {
-        item,
-        answer,
-        parsed,
-        format,
-        graph,
-        components: _,
-        reward,
-    } = score;
-    pb::ItemScore {
-        item: item.clone(),
-        answer: *answer,
-        parsed: *parsed,
-        format: *format,
-        graph: *graph,
-        components: components_map(score),
-        reward: *reward,
-    }
-}
-
-pub(super) fn reward_message(score: &ItemScore) -> pb::Reward {
-    let pb::ItemScore {
-        item,
-        answer,
-        parsed,
-        format,
-        graph,
-        components,
-        reward,
-    } = item_score_message(score);
-    pb::Reward {
-        item,
-        reward,
-        answer,
-        parsed,
-        format,
-        graph,
-        components,
-    }
-}
-
-pub(super) fn model_message(model: &ModelInfo) -> pb::ModelInfo {
-    let ModelInfo {
-        name,
-        params,
-        kind,
-        url,
-        description,
-        prompt_style,
-        prompt_version,
-        frames_protocol,
-        reasoning_effort,
-        base_model,
-        paper_url,
-        code_url,
-        notes,
-    } = model.clone();
-    pb::ModelInfo {
-        name,
-        params,
-        kind,
-        url,
-        description,
-        prompt_style,
-        prompt_version,
-        frames_protocol,
-        reasoning_effort,
-        base_model,
-        paper_url,
-        code_url,
-        notes,
-    }
-}
-
-pub(super) fn model_info(m: pb::ModelInfo) -> ModelInfo {
-    let pb::ModelInfo {
-        name,
-        params,
-        kind,
-        url,
-        description,
-        prompt_style,
-        prompt_version,
-        frames_protocol,
-        reasoning_effort,
-        base_model,
-        paper_url,
-        code_url,
-        notes,
-    } = m;
-    ModelInfo {
-        name,
-        params,
-        kind,
-        url,
-        description,
-        prompt_style,
-        prompt_version,
-        frames_protocol,
-        reasoning_effort,
-        base_model,
-        paper_url,
-        code_url,
-        notes,
-    }
-}
-
-pub(super) fn trace_message(t: crate::domain::Trace) -> pb::Trace {
+pub(in crate::grpc::services) fn trace_message(t: crate::domain::Trace) -> pb::Trace {
     let crate::domain::Trace { states, actions } = t;
     pb::Trace {
         states: states
@@ -274,7 +80,7 @@ pub(super) fn trace_message(t: crate::domain::Trace) -> pb::Trace {
 
 /// The prompt a request asks for: a style (and a coordinate convention, norm01 by default), or
 /// none. A coord_mode without a style is refused, as it would be silently ignored.
-pub(super) fn prompt_request(
+pub(in crate::grpc::services) fn prompt_request(
     style: Option<String>,
     coord_mode: Option<String>,
 ) -> Result<Option<(crate::protocol::Style, crate::domain::CoordMode)>, Status> {
@@ -300,7 +106,7 @@ pub(super) fn prompt_request(
 }
 
 /// A rendered prompt as a message.
-pub(super) fn prompt_message(p: crate::protocol::Prompt) -> pb::Prompt {
+pub(in crate::grpc::services) fn prompt_message(p: crate::protocol::Prompt) -> pb::Prompt {
     let crate::protocol::Prompt {
         item: _,
         style,
@@ -329,7 +135,9 @@ pub(super) fn prompt_message(p: crate::protocol::Prompt) -> pb::Prompt {
 }
 
 /// An item as the API shows it, as a message.
-pub(super) fn item_message(v: &crate::service::ItemView) -> Result<pb::Item, Status> {
+pub(in crate::grpc::services) fn item_message(
+    v: &crate::service::ItemView,
+) -> Result<pb::Item, Status> {
     let (split, domain, horizon) = (
         v.split().to_string(),
         v.domain().map_err(status)?.to_string(),
@@ -405,7 +213,9 @@ pub(super) fn item_message(v: &crate::service::ItemView) -> Result<pb::Item, Sta
 
 /// A prediction message as a typed prediction: its JSON fields (`answer_json`, ...) read by the
 /// reader bundles and predictions files use, so that both transports accept the same records.
-pub(super) fn prediction(p: pb::Prediction) -> Result<crate::domain::Prediction, Status> {
+pub(in crate::grpc::services) fn prediction(
+    p: pb::Prediction,
+) -> Result<crate::domain::Prediction, Status> {
     use crate::domain::{Prediction, PredictionBody};
     let pb::Prediction { item, body } = p;
     let json_field = |field: &str, text: Option<String>| -> Result<Option<Value>, Status> {
