@@ -150,21 +150,14 @@ impl Service {
             None
         };
         let limits = self.eval_limits(phase.as_ref());
-        if counted {
-            let (today, total) = self
-                .inner
-                .store
-                .eval_counts(
-                    team.pk,
-                    &crate::store::timestamp(day_start),
-                    phase.as_ref().map(|p| p.pk),
-                )
-                .await?;
-            if let Err(refused) = self.quota_error(team, today, total, &limits) {
-                return self
-                    .replay_or(team, &version, idempotency_key, &request_hash, refused)
-                    .await;
-            }
+        if counted
+            && let Some(refused) = self
+                .quota_refusal(team, day_start, phase.as_ref(), &limits)
+                .await?
+        {
+            return self
+                .replay_or(team, &version, idempotency_key, &request_hash, refused)
+                .await;
         }
 
         let set = self.scoring_set(&version).await?;
@@ -183,19 +176,15 @@ impl Service {
                 .replay_or(team, &version, idempotency_key, &request_hash, refused)
                 .await;
         }
-        let scores = self
-            .score_blocking(set.clone(), request.split, bodies, request.coord_mode)
+        let (packed, row) = self
+            .score_and_pack(
+                &set,
+                request.split,
+                bodies,
+                request.coord_mode,
+                records_json,
+            )
             .await?;
-        let (packed, row) = {
-            let set = set.clone();
-            let split = request.split;
-            tokio::task::spawn_blocking(move || {
-                let stored = stored_scores(&set, split, &scores);
-                Packed::new(&records_json, &stored).map(|p| (p, scores.row))
-            })
-            .await
-            .map_err(Error::internal)??
-        };
         let rules = self.rules(team, counted, day_start, limits, &digests);
         let stored = self
             .inner
@@ -222,12 +211,21 @@ impl Service {
                 rules,
             )
             .await?;
+        self.answer_stored(team, &version, stored).await
+    }
+
+    /// The answer to what the writer did: a new submission counted and logged, or the first
+    /// copy of a retried key.
+    async fn answer_stored(
+        &self,
+        team: &Team,
+        version: &BenchmarkVersion,
+        stored: Stored,
+    ) -> Result<Submitted> {
         let record = match stored {
             Stored::Created(record) => record,
             Stored::Replayed(first) => {
-                return Ok(Submitted::Replayed(
-                    self.reply(team, &version, first).await?,
-                ));
+                return Ok(Submitted::Replayed(self.reply(team, version, first).await?));
             }
         };
         self.inner
@@ -238,9 +236,7 @@ impl Service {
             })
             .inc();
         tracing::info!(submission = %record.id, team = %team.name, split = %record.split, "submission stored");
-        Ok(Submitted::Created(
-            self.reply(team, &version, record).await?,
-        ))
+        Ok(Submitted::Created(self.reply(team, version, record).await?))
     }
 
     /// The first copy of a request sent with this Idempotency-Key, answered as a replay before
@@ -273,6 +269,49 @@ impl Service {
             Some(first) => Err(crate::store::key_reused(key, &first.id)),
             None => Ok(None),
         }
+    }
+
+    /// Scores a submission's records (stopped if the client goes away) and packs them with
+    /// their scores for the store.
+    async fn score_and_pack(
+        &self,
+        set: &std::sync::Arc<metrics::ScoringSet>,
+        split: Split,
+        bodies: Vec<(usize, crate::domain::PredictionBody)>,
+        coord_mode: CoordMode,
+        records_json: String,
+    ) -> Result<(Packed, Row)> {
+        let scores = self
+            .score_blocking(set.clone(), split, bodies, coord_mode)
+            .await?;
+        let set = set.clone();
+        // Packing is CPU work too (zstd): on the blocking pool.
+        tokio::task::spawn_blocking(move || {
+            let stored = stored_scores(&set, split, &scores);
+            Packed::new(&records_json, &stored).map(|p| (p, scores.row))
+        })
+        .await
+        .map_err(Error::internal)?
+    }
+
+    /// The refusal of a counted submission by the quota as it stands now (before scoring).
+    async fn quota_refusal(
+        &self,
+        team: &Team,
+        day_start: time::OffsetDateTime,
+        phase: Option<&crate::store::Phase>,
+        limits: &quotas::EvalLimits,
+    ) -> Result<Option<Error>> {
+        let (today, total) = self
+            .inner
+            .store
+            .eval_counts(
+                team.pk,
+                &crate::store::timestamp(day_start),
+                phase.map(|p| p.pk),
+            )
+            .await?;
+        Ok(self.quota_error(team, today, total, limits).err())
     }
 
     /// What the writer checks inside the transaction that stores a submission: the quota of
