@@ -114,7 +114,7 @@ impl Application {
         }
         let _ = loading.await;
         served.map_err(|e| AppError::Failed(format!("the server stopped: {e}")))?;
-        service.store().close().await;
+        service.close().await;
         Ok(())
     }
 }

@@ -24,7 +24,7 @@ pub(super) async fn open_service(config: &Config) -> Result<Service, Failure> {
 /// `backup`: a consistent copy (`VACUUM INTO`), checked before it is said to be written.
 pub(super) async fn backup(config: &Config, out: &Path) -> Result<(), Failure> {
     let service = open_service(config).await?;
-    service.store().backup(out).await?;
+    service.backup(out).await?;
     let check = Store::integrity_check_file(out).await?;
     if check != "ok" {
         return Err(Failure::Failed(format!(
@@ -243,7 +243,7 @@ pub(super) async fn phase(config: &Config, command: PhaseCommand) -> Result<(), 
             );
         }
     }
-    service.store().close().await;
+    service.close().await;
     Ok(())
 }
 

@@ -131,8 +131,21 @@ impl Service {
         }
     }
 
+    /// The store, for the tests' own set-up (importing a crafted bundle, reading a row). The
+    /// entry point never reaches around the use cases with it: it calls `backup` and `close`.
+    #[doc(hidden)]
     pub fn store(&self) -> &Store {
         &self.inner.store
+    }
+
+    /// Writes a consistent copy of the database to `path` (`chronograph backup`).
+    pub async fn backup(&self, path: &std::path::Path) -> Result<()> {
+        self.inner.store.backup(path).await
+    }
+
+    /// Closes the store's connections, so that the process exits with its database whole.
+    pub async fn close(&self) {
+        self.inner.store.close().await
     }
 
     pub fn config(&self) -> &Config {
