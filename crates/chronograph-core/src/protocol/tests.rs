@@ -1,3 +1,5 @@
+//! The tests of the prompt protocol: rendered prompts, media names and hidden media paths.
+
 use super::*;
 use crate::domain::{Category, ItemInput};
 

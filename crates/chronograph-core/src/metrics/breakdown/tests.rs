@@ -1,3 +1,5 @@
+//! The tests of the breakdowns: facets and their rows, plans withholding small groups, output lengths.
+
 use super::*;
 use crate::domain::PredictionBody;
 use std::collections::HashMap;

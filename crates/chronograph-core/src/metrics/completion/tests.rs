@@ -1,3 +1,5 @@
+//! The tests of the completion reader: tags, answers, JSON blocks, and lenient traces and evidence.
+
 use super::*;
 use serde_json::Value;
 

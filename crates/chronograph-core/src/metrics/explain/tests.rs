@@ -1,3 +1,5 @@
+//! The tests of the score explanations.
+
 use super::*;
 use crate::domain::{Category, Cell, Domain, Horizon, Letter, Setting, Split};
 

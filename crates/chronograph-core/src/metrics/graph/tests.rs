@@ -1,3 +1,5 @@
+//! The tests of the graph reward: changes, alignment, node matching and the components.
+
 use super::*;
 use crate::metrics::params::MetricParams;
 

@@ -1,3 +1,5 @@
+//! The tests of text normalization, tokens and keys, and text similarity.
+
 use super::*;
 
 #[test]

@@ -1,3 +1,5 @@
+//! The tests of the prompt queries.
+
 use super::*;
 
 const COMPLETION: &str = r#"<graph>{"states":[]}</graph><evidence>[]</evidence><answer>B</answer>"#;
