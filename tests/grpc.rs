@@ -582,3 +582,36 @@ async fn openrlhf_get_reward_gives_the_reward_service_rewards() {
     );
     s.stop().await;
 }
+
+/// A retried Idempotency-Key is answered with the first submission over gRPC as over HTTP, and
+/// says so: `idempotent-replayed: true` in the response metadata (HTTP: the header with a 200).
+/// The records arrive as typed messages, and the replay still matches: the key's hash covers
+/// the same canonical records whichever transport carried them.
+#[tokio::test]
+async fn a_replayed_key_is_told_in_the_metadata() {
+    let s = case101().await;
+    let records = read_jsonl(&conformance("case-101").join("predictions.jsonl"));
+    let mut client = SubmissionServiceClient::new(channel(&s).await);
+    let keyed = || {
+        let mut messages = submit_stream("eval", false, &records);
+        if let Some(pb::SubmitRequest {
+            kind: Some(pb::submit_request::Kind::Header(h)),
+        }) = messages.first_mut()
+        {
+            h.idempotency_key = Some("grpc-retry-1".into());
+        }
+        messages
+    };
+    let first = client
+        .submit(authorized(tokio_stream::iter(keyed()), &s.tokens[0]))
+        .await
+        .unwrap();
+    assert!(first.metadata().get("idempotent-replayed").is_none());
+    let again = client
+        .submit(authorized(tokio_stream::iter(keyed()), &s.tokens[0]))
+        .await
+        .unwrap();
+    assert_eq!(again.metadata().get("idempotent-replayed").unwrap(), "true");
+    assert_eq!(again.get_ref().id, first.get_ref().id);
+    s.stop().await;
+}
