@@ -6,7 +6,6 @@ use crate::bundle::{Bundle, MediaFile};
 use crate::domain::{BenchItem, Category, Domain, Horizon, Item, ItemFilter, Setting, Split};
 use crate::error::{Error, Result};
 use serde_json::{Value, json};
-use sqlx::Row;
 use std::collections::{BTreeMap, HashMap};
 
 /// One imported version of a benchmark.
@@ -48,16 +47,32 @@ pub struct ItemRow {
     pub truth: Option<Value>,
 }
 
-fn version_of(row: &sqlx::any::AnyRow) -> BenchmarkVersion {
-    BenchmarkVersion {
-        pk: row.get("pk"),
-        benchmark: row.get("benchmark"),
-        version: row.get("version"),
-        name: row.get("name"),
-        description: row.get("description"),
-        metrics: row.get("metrics"),
-        imported_at: row.get("imported_at"),
-        current: row.get::<i64, _>("current") != 0,
+/// A version's row as `versions!` selects it: read with `try_get`, so that a missing column or
+/// a value of another type is an error, not a panic.
+#[derive(sqlx::FromRow)]
+struct VersionRow {
+    pk: i64,
+    benchmark: String,
+    version: String,
+    name: String,
+    description: String,
+    metrics: String,
+    imported_at: String,
+    current: i64,
+}
+
+impl From<VersionRow> for BenchmarkVersion {
+    fn from(r: VersionRow) -> BenchmarkVersion {
+        BenchmarkVersion {
+            pk: r.pk,
+            benchmark: r.benchmark,
+            version: r.version,
+            name: r.name,
+            description: r.description,
+            metrics: r.metrics,
+            imported_at: r.imported_at,
+            current: r.current != 0,
+        }
     }
 }
 
@@ -95,13 +110,24 @@ fn truth_column(truth_for: &[Split]) -> String {
     format!("CASE WHEN split IN ({}) THEN truth END", splits.join(", "))
 }
 
-fn item_row(r: &sqlx::any::AnyRow) -> Result<ItemRow> {
-    Ok(ItemRow {
-        pos: r.get("pos"),
-        split: parse(r.get("split"))?,
-        public: json_of(r.get("public"))?,
-        truth: r.get::<Option<&str>, _>("truth").map(json_of).transpose()?,
-    })
+/// An item's row as the public queries select it (`truth` NULL unless its split may show it).
+#[derive(sqlx::FromRow)]
+struct PublicItemRow {
+    pos: i64,
+    split: String,
+    public: String,
+    truth: Option<String>,
+}
+
+impl PublicItemRow {
+    fn parse(self) -> Result<ItemRow> {
+        Ok(ItemRow {
+            pos: self.pos,
+            split: parse(&self.split)?,
+            public: json_of(&self.public)?,
+            truth: self.truth.as_deref().map(json_of).transpose()?,
+        })
+    }
 }
 
 /// An item's row as read, with its truth, before its JSON is parsed.
@@ -310,7 +336,7 @@ impl Store {
             )));
         }
         check_splits_across_versions(&mut tx, bundle).await?;
-        let pk: i64 = sqlx::query(
+        let pk: i64 = sqlx::query_scalar(
             "INSERT INTO benchmark_versions (benchmark, version, name, description, metrics, imported_at)
              VALUES ($1, $2, $3, $4, $5, $6) RETURNING pk",
         )
@@ -321,8 +347,7 @@ impl Store {
         .bind(&info.metrics)
         .bind(now())
         .fetch_one(&mut *tx)
-        .await?
-        .get(0);
+        .await?;
         for s in &bundle.samples {
             let mut public = serde_json::to_value(s).map_err(Error::internal)?;
             let graph = public.as_object_mut().and_then(|o| o.remove("graph"));
@@ -379,20 +404,20 @@ impl Store {
         .bind(now())
         .execute(&mut *tx)
         .await?;
-        let version = sqlx::query(versions!("WHERE v.pk = $1"))
+        let version: VersionRow = sqlx::query_as(versions!("WHERE v.pk = $1"))
             .bind(pk)
             .fetch_one(&mut *tx)
             .await?;
         tx.commit().await?;
-        Ok(version_of(&version))
+        Ok(version.into())
     }
 
     /// Every imported version, newest first.
     pub async fn versions(&self) -> Result<Vec<BenchmarkVersion>> {
-        let rows = sqlx::query(versions!("ORDER BY v.pk DESC"))
+        let rows: Vec<VersionRow> = sqlx::query_as(versions!("ORDER BY v.pk DESC"))
             .fetch_all(&self.pool)
             .await?;
-        Ok(rows.iter().map(version_of).collect())
+        Ok(rows.into_iter().map(BenchmarkVersion::from).collect())
     }
 
     /// The benchmarks whose stored versions disagree on whether a sample or item id is eval:
@@ -461,9 +486,9 @@ impl Store {
         benchmark: &str,
         version: Option<&str>,
     ) -> Result<BenchmarkVersion> {
-        let row = match version {
+        let row: Option<VersionRow> = match version {
             Some(v) => {
-                sqlx::query(versions!("WHERE v.benchmark = $1 AND v.version = $2"))
+                sqlx::query_as(versions!("WHERE v.benchmark = $1 AND v.version = $2"))
                     .bind(benchmark)
                     .bind(v)
                     .fetch_optional(&self.pool)
@@ -471,7 +496,7 @@ impl Store {
             }
             None => {
                 // The current one; were none marked, the newest.
-                sqlx::query(versions!(
+                sqlx::query_as(versions!(
                     "WHERE v.benchmark = $1 ORDER BY current DESC, v.pk DESC LIMIT 1"
                 ))
                 .bind(benchmark)
@@ -479,35 +504,33 @@ impl Store {
                 .await?
             }
         };
-        row.map(|r| version_of(&r)).ok_or_else(|| match version {
-            Some(v) => Error::NotFound(format!("no benchmark `{benchmark}` version `{v}`")),
-            None => Error::NotFound(format!("no benchmark `{benchmark}`")),
-        })
+        row.map(BenchmarkVersion::from)
+            .ok_or_else(|| match version {
+                Some(v) => Error::NotFound(format!("no benchmark `{benchmark}` version `{v}`")),
+                None => Error::NotFound(format!("no benchmark `{benchmark}`")),
+            })
     }
 
     /// A version by its key.
     pub async fn version_by_pk(&self, pk: i64) -> Result<BenchmarkVersion> {
-        let row = sqlx::query(versions!("WHERE v.pk = $1"))
+        let row: VersionRow = sqlx::query_as(versions!("WHERE v.pk = $1"))
             .bind(pk)
             .fetch_one(&self.pool)
             .await?;
-        Ok(version_of(&row))
+        Ok(row.into())
     }
 
     /// Item counts per split of a version.
     pub async fn split_counts(&self, version_pk: i64) -> Result<BTreeMap<Split, u64>> {
-        let rows = sqlx::query(
+        let rows: Vec<(String, i64)> = sqlx::query_as(
             "SELECT split, COUNT(*) AS n FROM items WHERE version_pk = $1 GROUP BY split",
         )
         .bind(version_pk)
         .fetch_all(&self.pool)
         .await?;
         let mut counts: BTreeMap<Split, u64> = Split::ALL.iter().map(|&s| (s, 0)).collect();
-        for r in rows {
-            counts.insert(
-                parse(r.get::<&str, _>("split"))?,
-                r.get::<i64, _>("n") as u64,
-            );
+        for (split, n) in rows {
+            counts.insert(parse(&split)?, n as u64);
         }
         Ok(counts)
     }
@@ -576,7 +599,7 @@ impl Store {
         sql.push_str(&format!(" ORDER BY pos LIMIT ${}", bound + 1));
         // Safe: the statement is built from fixed fragments (column names and the closed split
         // vocabulary); every value is bound.
-        let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
+        let mut q = sqlx::query_as::<_, PublicItemRow>(sqlx::AssertSqlSafe(sql))
             .bind(version_pk)
             .bind(after.unwrap_or(-1));
         for (_, value) in conditions {
@@ -585,7 +608,7 @@ impl Store {
             }
         }
         let rows = q.bind(i64::from(limit)).fetch_all(&self.pool).await?;
-        rows.iter().map(item_row).collect()
+        rows.into_iter().map(PublicItemRow::parse).collect()
     }
 
     /// One item by id; truth only if its split is in `truth_for`.
@@ -595,7 +618,7 @@ impl Store {
             truth_column(truth_for)
         );
         // Safe: fixed fragments only (see `truth_column`); the values are bound.
-        let r = sqlx::query(sqlx::AssertSqlSafe(sql))
+        let r: PublicItemRow = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(version_pk)
             .bind(id)
             .fetch_optional(&self.pool)
@@ -606,7 +629,7 @@ impl Store {
                     id.chars().take(100).collect::<String>()
                 ))
             })?;
-        item_row(&r)
+        r.parse()
     }
 
     /// What prompts and breakdowns need of each sample of a version, by sample id: its

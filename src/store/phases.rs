@@ -3,10 +3,9 @@
 //! submissions teams select in them. The rules (windows that do not overlap, what a phase's
 //! figures may depend on) are the service's; here are the rows.
 
-use super::submissions::{SubmissionRecord, record_of};
+use super::submissions::{RecordRow, SubmissionRecord};
 use super::{Store, WriteTx};
 use crate::error::{Error, Result};
-use sqlx::Row as _;
 
 /// Which part of the eval split a phase's figures are over while it runs.
 #[derive(
@@ -79,60 +78,81 @@ pub struct NewPhase {
     pub finals: u32,
 }
 
-fn phase_of(r: &sqlx::any::AnyRow) -> Result<Phase> {
-    let count = |col: &str| -> Result<Option<u32>> {
-        r.get::<Option<i64>, _>(col)
-            .map(|n| u32::try_from(n).map_err(Error::internal))
-            .transpose()
-    };
-    Ok(Phase {
-        pk: r.get("pk"),
-        version_pk: r.get("version_pk"),
-        name: r.get("name"),
-        opens_at: r.get("opens_at"),
-        closes_at: r.get("closes_at"),
-        part: r.get::<&str, _>("part").parse().map_err(Error::internal)?,
-        private_fraction: r.get("private_fraction"),
-        board_shown: r.get::<i64, _>("board_shown") != 0,
-        eval_per_day: count("eval_per_day")?,
-        eval_total: count("eval_total")?,
-        ladder_step: r.get("ladder_step"),
-        finals: u32::try_from(r.get::<i64, _>("finals")).map_err(Error::internal)?,
-    })
+/// A phase's row as stored, read by `try_get` (a missing column or a value of another type is
+/// an error, not a panic).
+#[derive(sqlx::FromRow)]
+struct PhaseRow {
+    pk: i64,
+    version_pk: i64,
+    name: String,
+    opens_at: String,
+    closes_at: Option<String>,
+    part: String,
+    private_fraction: f64,
+    board_shown: i64,
+    eval_per_day: Option<i64>,
+    eval_total: Option<i64>,
+    ladder_step: Option<f64>,
+    finals: i64,
+}
+
+impl PhaseRow {
+    fn parse(self) -> Result<Phase> {
+        let count = |n: Option<i64>| -> Result<Option<u32>> {
+            n.map(|n| u32::try_from(n).map_err(Error::internal))
+                .transpose()
+        };
+        Ok(Phase {
+            pk: self.pk,
+            version_pk: self.version_pk,
+            name: self.name,
+            opens_at: self.opens_at,
+            closes_at: self.closes_at,
+            part: self.part.parse().map_err(Error::internal)?,
+            private_fraction: self.private_fraction,
+            board_shown: self.board_shown != 0,
+            eval_per_day: count(self.eval_per_day)?,
+            eval_total: count(self.eval_total)?,
+            ladder_step: self.ladder_step,
+            finals: u32::try_from(self.finals).map_err(Error::internal)?,
+        })
+    }
 }
 
 impl Store {
     /// The phases of a version, in the order they open.
     pub async fn phases(&self, version_pk: i64) -> Result<Vec<Phase>> {
-        let rows = sqlx::query("SELECT * FROM phases WHERE version_pk = $1 ORDER BY opens_at, pk")
-            .bind(version_pk)
-            .fetch_all(&self.pool)
-            .await?;
-        rows.iter().map(phase_of).collect()
+        let rows: Vec<PhaseRow> =
+            sqlx::query_as("SELECT * FROM phases WHERE version_pk = $1 ORDER BY opens_at, pk")
+                .bind(version_pk)
+                .fetch_all(&self.pool)
+                .await?;
+        rows.into_iter().map(PhaseRow::parse).collect()
     }
 
     /// Every submission of a phase (private ones too), oldest first: what its final ranking
     /// and its Ladder are computed from.
     pub async fn phase_submissions(&self, phase_pk: i64) -> Result<Vec<SubmissionRecord>> {
-        let rows = sqlx::query(
+        let rows: Vec<RecordRow> = sqlx::query_as(
             "SELECT s.*, t.name AS team FROM submissions s JOIN teams t ON t.pk = s.team_pk \
              WHERE s.phase_pk = $1 ORDER BY s.pk",
         )
         .bind(phase_pk)
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(record_of).collect()
+        rows.into_iter().map(RecordRow::parse).collect()
     }
 }
 
 impl WriteTx {
     /// The phases of a version, inside the transaction that adds or changes one.
     pub async fn phases(&mut self, version_pk: i64) -> Result<Vec<Phase>> {
-        let rows = sqlx::query("SELECT * FROM phases WHERE version_pk = $1 ORDER BY opens_at, pk")
-            .bind(version_pk)
-            .fetch_all(&mut *self.tx)
-            .await?;
-        rows.iter().map(phase_of).collect()
+        let rows: Vec<PhaseRow> =
+            sqlx::query_as("SELECT * FROM phases WHERE version_pk = $1 ORDER BY opens_at, pk")
+                .bind(version_pk)
+                .fetch_all(&mut *self.tx)
+                .await?;
+        rows.into_iter().map(PhaseRow::parse).collect()
     }
 
     /// Stores a new phase; a name the version has already is a conflict.
@@ -149,7 +169,7 @@ impl WriteTx {
                 p.name
             )));
         }
-        let row = sqlx::query(
+        let row: PhaseRow = sqlx::query_as(
             "INSERT INTO phases (version_pk, name, opens_at, closes_at, part, private_fraction,
                  board_shown, eval_per_day, eval_total, ladder_step, finals)
              VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) RETURNING *",
@@ -167,7 +187,7 @@ impl WriteTx {
         .bind(i64::from(p.finals))
         .fetch_one(&mut *self.tx)
         .await?;
-        phase_of(&row)
+        row.parse()
     }
 
     /// Sets when a phase closes (an operator closing it early, or moving its deadline).

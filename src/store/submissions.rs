@@ -8,7 +8,6 @@ use super::{Store, now};
 use crate::domain::{CoordMode, ItemScore, ModelInfo, Row, Split};
 use crate::error::{Error, Result};
 use serde_json::Value;
-use sqlx::Row as _;
 
 /// One item's stored score.
 #[derive(Clone, Debug, PartialEq)]
@@ -79,33 +78,60 @@ macro_rules! select {
     };
 }
 
-pub(super) fn record_of(r: &sqlx::any::AnyRow) -> Result<SubmissionRecord> {
-    let json = |col: &str| -> Result<Value> {
-        serde_json::from_str(r.get::<&str, _>(col))
-            .map_err(|e| Error::internal(format!("stored {col}: {e}")))
-    };
-    let parse = |col: &str| r.get::<&str, _>(col).to_string();
-    Ok(SubmissionRecord {
-        pk: r.get("pk"),
-        id: r.get("id"),
-        version_pk: r.get("version_pk"),
-        team_pk: r.get("team_pk"),
-        team: r.get("team"),
-        split: parse("split").parse().map_err(Error::internal)?,
-        model: serde_json::from_value(json("model")?).map_err(Error::internal)?,
-        coord_mode: parse("coord_mode").parse().map_err(Error::internal)?,
-        public: r.get::<i64, _>("public") != 0,
-        baseline: r.get::<i64, _>("baseline") != 0,
-        hidden: r.get::<i64, _>("hidden") != 0,
-        entry: r.get::<i64, _>("entry") != 0,
-        created_at: r.get("created_at"),
-        metrics: r.get("metrics"),
-        fingerprint: r.get("fingerprint"),
-        row: serde_json::from_value(json("row")?).map_err(Error::internal)?,
-        request_hash: r.get("request_hash"),
-        phase_pk: r.get("phase_pk"),
-        selected_final: r.get::<i64, _>("final") != 0,
-    })
+/// A submission's row as `select!` reads it: by `try_get`, so that a missing column or a value
+/// of another type is an error, not a panic.
+#[derive(sqlx::FromRow)]
+pub(super) struct RecordRow {
+    pk: i64,
+    id: String,
+    version_pk: i64,
+    team_pk: i64,
+    team: String,
+    split: String,
+    model: String,
+    coord_mode: String,
+    public: i64,
+    baseline: i64,
+    hidden: i64,
+    entry: i64,
+    created_at: String,
+    metrics: String,
+    fingerprint: String,
+    row: String,
+    request_hash: Option<String>,
+    phase_pk: Option<i64>,
+    #[sqlx(rename = "final")]
+    selected_final: i64,
+}
+
+impl RecordRow {
+    /// The record the row holds, its JSON and vocabulary columns parsed.
+    pub(super) fn parse(self) -> Result<SubmissionRecord> {
+        let json = |col: &str, text: &str| -> Result<Value> {
+            serde_json::from_str(text).map_err(|e| Error::internal(format!("stored {col}: {e}")))
+        };
+        Ok(SubmissionRecord {
+            pk: self.pk,
+            id: self.id,
+            version_pk: self.version_pk,
+            team_pk: self.team_pk,
+            team: self.team,
+            split: self.split.parse().map_err(Error::internal)?,
+            model: serde_json::from_value(json("model", &self.model)?).map_err(Error::internal)?,
+            coord_mode: self.coord_mode.parse().map_err(Error::internal)?,
+            public: self.public != 0,
+            baseline: self.baseline != 0,
+            hidden: self.hidden != 0,
+            entry: self.entry != 0,
+            created_at: self.created_at,
+            metrics: self.metrics,
+            fingerprint: self.fingerprint,
+            row: serde_json::from_value(json("row", &self.row)?).map_err(Error::internal)?,
+            request_hash: self.request_hash,
+            phase_pk: self.phase_pk,
+            selected_final: self.selected_final != 0,
+        })
+    }
 }
 
 /// The submission a team made with an idempotency key (as stored), on the pool or inside the
@@ -115,12 +141,12 @@ async fn by_key(
     team_pk: i64,
     key: &str,
 ) -> Result<Option<SubmissionRecord>> {
-    sqlx::query(select!("WHERE s.team_pk = $1 AND s.idempotency_key = $2"))
+    sqlx::query_as::<_, RecordRow>(select!("WHERE s.team_pk = $1 AND s.idempotency_key = $2"))
         .bind(team_pk)
         .bind(key)
         .fetch_optional(db)
         .await?
-        .map(|r| record_of(&r))
+        .map(RecordRow::parse)
         .transpose()
 }
 
@@ -258,7 +284,7 @@ impl Store {
         .fetch_optional(&mut **tx)
         .await?
         .ok_or_else(|| fail("it has no predictions".into()))?;
-        let rows = sqlx::query(
+        let rows: Vec<(i64, i64, String)> = sqlx::query_as(
             "SELECT pos, missing, score FROM item_scores WHERE submission_pk = $1 ORDER BY pos",
         )
         .bind(pk)
@@ -274,7 +300,7 @@ impl Store {
             || rows
                 .iter()
                 .zip(items)
-                .any(|(r, (pos, _))| r.get::<i64, _>("pos") != *pos)
+                .any(|((stored, _, _), (pos, _))| stored != pos)
         {
             return Err(fail(format!(
                 "{} item scores for the {} items of its split",
@@ -283,12 +309,12 @@ impl Store {
             )));
         }
         let scores = rows
-            .iter()
-            .map(|r| {
+            .into_iter()
+            .map(|(pos, missing, score)| {
                 Ok(StoredScore {
-                    pos: r.get("pos"),
-                    missing: r.get::<i64, _>("missing") != 0,
-                    score: serde_json::from_str(r.get("score"))
+                    pos,
+                    missing: missing != 0,
+                    score: serde_json::from_str(&score)
                         .map_err(|e| fail(format!("a stored score: {e}")))?,
                 })
             })
@@ -325,11 +351,11 @@ impl Store {
     }
 
     pub async fn submission(&self, id: &str) -> Result<SubmissionRecord> {
-        sqlx::query(select!("WHERE s.id = $1"))
+        sqlx::query_as::<_, RecordRow>(select!("WHERE s.id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
-            .map(|r| record_of(&r))
+            .map(RecordRow::parse)
             .transpose()?
             .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
     }
@@ -440,7 +466,7 @@ impl Store {
                 ))
             })?,
         };
-        let rows = sqlx::query(select!(
+        let rows: Vec<RecordRow> = sqlx::query_as(select!(
             "WHERE s.team_pk = $1 AND s.pk < $2 ORDER BY s.pk DESC LIMIT $3"
         ))
         .bind(team_pk)
@@ -448,7 +474,7 @@ impl Store {
         .bind(i64::from(limit))
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(record_of).collect()
+        rows.into_iter().map(RecordRow::parse).collect()
     }
 
     /// The answer digests of a team's earlier eval submissions of a version (those that have
@@ -463,14 +489,14 @@ impl Store {
 
     /// The submissions a leaderboard may rank: public, not hidden, of one version and split.
     pub async fn board(&self, version_pk: i64, split: Split) -> Result<Vec<SubmissionRecord>> {
-        let rows = sqlx::query(select!(
+        let rows: Vec<RecordRow> = sqlx::query_as(select!(
             "WHERE s.version_pk = $1 AND s.split = $2 AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"
         ))
         .bind(version_pk)
         .bind(split.as_str())
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(record_of).collect()
+        rows.into_iter().map(RecordRow::parse).collect()
     }
 
     /// Sets the flags only an administrator may set. Here and in `WriteTx`'s updates a column
@@ -502,22 +528,20 @@ impl Store {
 
     /// Every submission's pk, version, split, coordinate mode and raw predictions, for rescoring.
     pub async fn all_predictions(&self) -> Result<Vec<(i64, i64, Split, CoordMode, String)>> {
-        let rows = sqlx::query(
+        let rows: Vec<(i64, i64, String, String, Vec<u8>)> = sqlx::query_as(
             "SELECT s.pk, s.version_pk, s.split, s.coord_mode, d.predictions FROM submissions s
              JOIN submission_data d ON d.submission_pk = s.pk ORDER BY s.pk",
         )
         .fetch_all(&self.pool)
         .await?;
-        rows.iter()
-            .map(|r| {
+        rows.into_iter()
+            .map(|(pk, version_pk, split, coord_mode, predictions)| {
                 Ok((
-                    r.get("pk"),
-                    r.get("version_pk"),
-                    r.get::<&str, _>("split").parse().map_err(Error::internal)?,
-                    r.get::<&str, _>("coord_mode")
-                        .parse()
-                        .map_err(Error::internal)?,
-                    packed::unpack_predictions(r.get("predictions"))?,
+                    pk,
+                    version_pk,
+                    split.parse().map_err(Error::internal)?,
+                    coord_mode.parse().map_err(Error::internal)?,
+                    packed::unpack_predictions(&predictions)?,
                 ))
             })
             .collect()
@@ -585,11 +609,11 @@ impl WriteTx {
             super::Dialect::Sqlite => select!("WHERE s.id = $1"),
             super::Dialect::Postgres => select!("WHERE s.id = $1 FOR UPDATE OF s"),
         };
-        sqlx::query(sql)
+        sqlx::query_as::<_, RecordRow>(sql)
             .bind(id)
             .fetch_optional(&mut *self.tx)
             .await?
-            .map(|r| record_of(&r))
+            .map(RecordRow::parse)
             .transpose()?
             .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
     }

@@ -6,7 +6,6 @@
 use super::{Store, now};
 use crate::error::{Error, Result};
 use sha2::{Digest, Sha256};
-use sqlx::Row;
 use subtle::ConstantTimeEq;
 
 /// A team as the store knows it, with the scope of the token it was found by.
@@ -62,12 +61,22 @@ fn token_hash(token: &str) -> Vec<u8> {
     Sha256::digest(token.as_bytes()).to_vec()
 }
 
-fn team_of(r: &sqlx::any::AnyRow, scope: Scope) -> Team {
-    Team {
-        pk: r.get("pk"),
-        name: r.get("name"),
-        created_at: r.get("created_at"),
-        scope,
+/// A team's row (`pk`, `name`, `created_at`), read by `try_get`.
+#[derive(sqlx::FromRow)]
+struct TeamRow {
+    pk: i64,
+    name: String,
+    created_at: String,
+}
+
+impl TeamRow {
+    fn team(self, scope: Scope) -> Team {
+        Team {
+            pk: self.pk,
+            name: self.name,
+            created_at: self.created_at,
+            scope,
+        }
     }
 }
 
@@ -101,7 +110,7 @@ impl Store {
     pub async fn create_team(&self, name: &str) -> Result<(Team, String)> {
         check_team_name(name)?;
         let token = new_token()?;
-        let row = sqlx::query(
+        let row: TeamRow = sqlx::query_as(
             "INSERT INTO teams (name, token_hash, created_at) VALUES ($1, $2, $3) RETURNING *",
         )
         .bind(name)
@@ -119,14 +128,15 @@ impl Store {
             }
             other => other.into(),
         })?;
-        Ok((team_of(&row, Scope::Full), token))
+        Ok((row.team(Scope::Full), token))
     }
 
     pub async fn teams(&self) -> Result<Vec<Team>> {
-        let rows = sqlx::query("SELECT pk, name, created_at FROM teams ORDER BY name")
-            .fetch_all(&self.pool)
-            .await?;
-        Ok(rows.iter().map(|r| team_of(r, Scope::Full)).collect())
+        let rows: Vec<TeamRow> =
+            sqlx::query_as("SELECT pk, name, created_at FROM teams ORDER BY name")
+                .fetch_all(&self.pool)
+                .await?;
+        Ok(rows.into_iter().map(|r| r.team(Scope::Full)).collect())
     }
 
     /// Replaces a team's token; the old one stops working at once.
@@ -197,7 +207,7 @@ impl Store {
     /// The team a token belongs to, if any, with the token's scope.
     pub async fn team_by_token(&self, token: &str) -> Result<Option<Team>> {
         let hash = token_hash(token);
-        let row = sqlx::query(
+        let row: Option<(i64, String, String, Vec<u8>, String)> = sqlx::query_as(
             "SELECT pk, name, created_at, token_hash, 'full' AS scope FROM teams WHERE token_hash = $1
              UNION ALL
              SELECT t.pk, t.name, t.created_at, k.token_hash, k.scope
@@ -206,13 +216,17 @@ impl Store {
         .bind(&hash)
         .fetch_optional(&self.pool)
         .await?;
-        Ok(row.and_then(|r| {
-            let stored: Vec<u8> = r.get("token_hash");
-            let scope = match r.get::<&str, _>("scope") {
+        Ok(row.and_then(|(pk, name, created_at, stored, scope)| {
+            let scope = match scope.as_str() {
                 "full" => Scope::Full,
                 _ => Scope::Reward,
             };
-            bool::from(stored.ct_eq(&hash)).then(|| team_of(&r, scope))
+            let team = TeamRow {
+                pk,
+                name,
+                created_at,
+            };
+            bool::from(stored.ct_eq(&hash)).then(|| team.team(scope))
         }))
     }
 }

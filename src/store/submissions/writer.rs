@@ -9,10 +9,9 @@
 //! insert.
 
 use super::super::Dialect;
-use super::{NewSubmission, SubmissionRecord, record_of};
+use super::{NewSubmission, RecordRow, SubmissionRecord};
 use crate::error::{Error, Result};
 use sqlx::AnyPool;
-use sqlx::Row as _;
 use tokio::sync::{mpsc, oneshot};
 
 /// The most submissions one transaction stores.
@@ -231,7 +230,7 @@ async fn write_one(
             check(&id, &digests)?;
         }
     }
-    let pk: i64 = sqlx::query(
+    let pk: i64 = sqlx::query_scalar(
         "INSERT INTO submissions (id, version_pk, team_pk, split, model, coord_mode, public, baseline,
              created_at, metrics, fingerprint, row, idempotency_key, request_hash, answer_digests,
              phase_pk)
@@ -254,8 +253,7 @@ async fn write_one(
     .bind(&s.answer_digests)
     .bind(s.phase_pk)
     .fetch_one(&mut *tx)
-    .await?
-    .get(0);
+    .await?;
     sqlx::query(
         "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES ($1, $2, $3)",
     )
@@ -264,9 +262,9 @@ async fn write_one(
     .bind(&s.packed.scores)
     .execute(&mut *tx)
     .await?;
-    let row = sqlx::query(select!("WHERE s.pk = $1"))
+    let row: RecordRow = sqlx::query_as(select!("WHERE s.pk = $1"))
         .bind(pk)
         .fetch_one(&mut *tx)
         .await?;
-    Ok(Stored::Created(record_of(&row)?))
+    Ok(Stored::Created(row.parse()?))
 }
