@@ -1,6 +1,7 @@
 //! Benchmarks in the store: importing a validated bundle in one transaction, versions, samples,
 //! items (public columns apart from truth), media files.
 
+use super::statement::Statement;
 use super::{Store, now};
 use crate::bundle::{Bundle, MediaFile};
 use crate::domain::{BenchItem, Category, Domain, Horizon, Item, ItemFilter, Setting, Split};
@@ -578,36 +579,30 @@ impl Store {
         limit: u32,
         truth_for: &[Split],
     ) -> Result<Vec<ItemRow>> {
-        let mut sql = format!(
-            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = $1 AND pos > $2",
+        // The fragments are fixed (column names, the closed split vocabulary of
+        // `truth_column`); every value is bound.
+        let mut sql = Statement::new(format!(
+            "SELECT pos, split, public, {} AS truth FROM items WHERE version_pk = ",
             truth_column(truth_for)
-        );
+        ));
+        sql.push_bind(version_pk)?
+            .push(" AND pos > ")
+            .push_bind(after.unwrap_or(-1))?;
         let conditions = [
-            ("split", filter.split.map(Split::as_str)),
-            ("setting", filter.setting.map(Setting::as_str)),
-            ("category", filter.category.map(Category::as_str)),
-            ("domain", filter.domain.map(Domain::as_str)),
-            ("horizon", filter.horizon.map(Horizon::as_str)),
+            (" AND split = ", filter.split.map(Split::as_str)),
+            (" AND setting = ", filter.setting.map(Setting::as_str)),
+            (" AND category = ", filter.category.map(Category::as_str)),
+            (" AND domain = ", filter.domain.map(Domain::as_str)),
+            (" AND horizon = ", filter.horizon.map(Horizon::as_str)),
         ];
-        let mut bound = 2;
-        for (column, value) in &conditions {
-            if value.is_some() {
-                bound += 1;
-                sql.push_str(&format!(" AND {column} = ${bound}"));
+        for (condition, value) in conditions {
+            if let Some(value) = value {
+                sql.push(condition).push_bind(value)?;
             }
         }
-        sql.push_str(&format!(" ORDER BY pos LIMIT ${}", bound + 1));
-        // Safe: the statement is built from fixed fragments (column names and the closed split
-        // vocabulary); every value is bound.
-        let mut q = sqlx::query_as::<_, PublicItemRow>(sqlx::AssertSqlSafe(sql))
-            .bind(version_pk)
-            .bind(after.unwrap_or(-1));
-        for (_, value) in conditions {
-            if let Some(v) = value {
-                q = q.bind(v);
-            }
-        }
-        let rows = q.bind(i64::from(limit)).fetch_all(&self.pool).await?;
+        sql.push(" ORDER BY pos LIMIT ")
+            .push_bind(i64::from(limit))?;
+        let rows: Vec<PublicItemRow> = sql.query_as().fetch_all(&self.pool).await?;
         rows.into_iter().map(PublicItemRow::parse).collect()
     }
 

@@ -9,6 +9,7 @@ mod benchmarks;
 mod copy;
 pub mod packed;
 mod phases;
+mod statement;
 mod submissions;
 mod teams;
 
