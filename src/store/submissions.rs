@@ -3,11 +3,10 @@
 //! acknowledged submission is there whole after a crash and an unacknowledged one leaves nothing
 //! behind.
 
-use super::packed::{self, Packed};
-use super::{Store, now};
-use crate::domain::{CoordMode, ItemScore, ModelInfo, Row, Split};
+use super::Store;
+use super::packed;
+use crate::domain::{CoordMode, ItemScore, Row, Split};
 use crate::error::{Error, Result};
-use serde_json::Value;
 
 /// One item's stored score.
 #[derive(Clone, Debug, PartialEq)]
@@ -15,57 +14,6 @@ pub struct StoredScore {
     pub pos: i64,
     pub missing: bool,
     pub score: ItemScore,
-}
-
-/// A submission to store.
-#[derive(Clone, Debug)]
-pub struct NewSubmission {
-    pub id: String,
-    pub version_pk: i64,
-    pub team_pk: i64,
-    pub split: Split,
-    pub model: ModelInfo,
-    pub coord_mode: CoordMode,
-    pub public: bool,
-    pub baseline: bool,
-    pub metrics: String,
-    pub fingerprint: String,
-    pub row: Row,
-    /// The predictions as submitted and every item's score of the split, packed.
-    pub packed: Packed,
-    pub idempotency_key: Option<String>,
-    pub request_hash: Option<String>,
-    /// For an eval submission: its answers by item id, hashed (`service::answer_digests`).
-    pub answer_digests: Option<Vec<u8>>,
-    /// The challenge phase an eval submission was made in; none on a standing benchmark.
-    pub phase_pk: Option<i64>,
-}
-
-/// A stored submission, without its predictions and scores.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SubmissionRecord {
-    pub pk: i64,
-    pub id: String,
-    pub version_pk: i64,
-    pub team_pk: i64,
-    pub team: String,
-    pub split: Split,
-    pub model: ModelInfo,
-    pub coord_mode: CoordMode,
-    pub public: bool,
-    pub baseline: bool,
-    pub hidden: bool,
-    /// The team's entry for this model name.
-    pub entry: bool,
-    pub created_at: String,
-    pub metrics: String,
-    pub fingerprint: String,
-    pub row: Row,
-    pub request_hash: Option<String>,
-    /// The challenge phase it was made in (eval only; none on a standing benchmark).
-    pub phase_pk: Option<i64>,
-    /// Whether its team selected it as one of its final submissions of the phase.
-    pub selected_final: bool,
 }
 
 /// A query of submissions with their team's name: `select!("WHERE ...")`.
@@ -78,61 +26,14 @@ macro_rules! select {
     };
 }
 
-/// A submission's row as `select!` reads it: by `try_get`, so that a missing column or a value
-/// of another type is an error, not a panic.
-#[derive(sqlx::FromRow)]
-pub(super) struct RecordRow {
-    pk: i64,
-    id: String,
-    version_pk: i64,
-    team_pk: i64,
-    team: String,
-    split: String,
-    model: String,
-    coord_mode: String,
-    public: i64,
-    baseline: i64,
-    hidden: i64,
-    entry: i64,
-    created_at: String,
-    metrics: String,
-    fingerprint: String,
-    row: String,
-    request_hash: Option<String>,
-    phase_pk: Option<i64>,
-    #[sqlx(rename = "final")]
-    selected_final: i64,
-}
-
-impl RecordRow {
-    /// The record the row holds, its JSON and vocabulary columns parsed.
-    pub(super) fn parse(self) -> Result<SubmissionRecord> {
-        let json = |col: &str, text: &str| -> Result<Value> {
-            serde_json::from_str(text).map_err(|e| Error::internal(format!("stored {col}: {e}")))
-        };
-        Ok(SubmissionRecord {
-            pk: self.pk,
-            id: self.id,
-            version_pk: self.version_pk,
-            team_pk: self.team_pk,
-            team: self.team,
-            split: self.split.parse().map_err(Error::internal)?,
-            model: serde_json::from_value(json("model", &self.model)?).map_err(Error::internal)?,
-            coord_mode: self.coord_mode.parse().map_err(Error::internal)?,
-            public: self.public != 0,
-            baseline: self.baseline != 0,
-            hidden: self.hidden != 0,
-            entry: self.entry != 0,
-            created_at: self.created_at,
-            metrics: self.metrics,
-            fingerprint: self.fingerprint,
-            row: serde_json::from_value(json("row", &self.row)?).map_err(Error::internal)?,
-            request_hash: self.request_hash,
-            phase_pk: self.phase_pk,
-            selected_final: self.selected_final != 0,
-        })
-    }
-}
+// After `select!`, which they use.
+mod record;
+mod write_tx;
+mod writer;
+pub(super) use record::RecordRow;
+pub use record::{NewSubmission, SubmissionRecord};
+pub use write_tx::WriteTx;
+pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
 
 /// The submission a team made with an idempotency key (as stored), on the pool or inside the
 /// writer's transaction.
@@ -212,133 +113,11 @@ pub fn key_reused(sent: &str, first: &str) -> Error {
     ))
 }
 
-/// Submissions a transaction of the conversion of migration 0008 converts.
-const CONVERT_BATCH: usize = 64;
-
-mod writer;
-pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
-
 impl Store {
     /// Stores a submission once `rules` hold, through the writer (`writer`): with others that
     /// queued meanwhile, in one transaction; returns after the commit that stored it.
     pub async fn insert_submission(&self, s: NewSubmission, rules: Rules) -> Result<Stored> {
         self.writer.store(s, rules).await
-    }
-
-    /// Converts the submissions stored before migration 0008 (an `item_scores` row per item and
-    /// their `submission_predictions` record) into the packed form, one transaction per
-    /// submission, deleting the old rows; returns how many it converted. A conversion cut short
-    /// resumes at the next call: a submission is converted or not at all.
-    pub(super) async fn convert_legacy(&self) -> Result<usize> {
-        let pks: Vec<i64> = sqlx::query_scalar(
-            "SELECT s.pk FROM submissions s WHERE NOT EXISTS \
-             (SELECT 1 FROM submission_data d WHERE d.submission_pk = s.pk) ORDER BY s.pk",
-        )
-        .fetch_all(&self.pool)
-        .await?;
-        if pks.is_empty() {
-            return Ok(0);
-        }
-        // Said before it starts: a large database takes a while, and nothing listens meanwhile.
-        say!(
-            "converting {} stored submissions to the packed form (migration 0008) ...",
-            pks.len()
-        );
-        let mut splits = std::collections::HashMap::new();
-        // CONVERT_BATCH submissions a transaction: one fsync per batch, not per submission.
-        for (done, batch) in pks.chunks(CONVERT_BATCH).enumerate() {
-            let mut tx = self.begin_immediate().await?;
-            for &pk in batch {
-                self.convert_one(&mut tx, pk, &mut splits).await?;
-            }
-            tx.commit().await?;
-            let converted = ((done + 1) * CONVERT_BATCH).min(pks.len());
-            if converted.is_multiple_of(CONVERT_BATCH * 16) || converted == pks.len() {
-                say!("  {converted} of {} converted", pks.len());
-            }
-        }
-        Ok(pks.len())
-    }
-
-    /// Converts one submission stored before migration 0008, inside `tx`.
-    async fn convert_one(
-        &self,
-        tx: &mut sqlx::Transaction<'static, sqlx::Any>,
-        pk: i64,
-        splits: &mut std::collections::HashMap<(i64, String), Vec<(i64, String)>>,
-    ) -> Result<()> {
-        let (id, version_pk, split): (String, i64, String) =
-            sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = $1")
-                .bind(pk)
-                .fetch_one(&mut **tx)
-                .await?;
-        let fail = |what: String| {
-            Error::internal(format!(
-                "cannot convert the stored submission `{id}` (migration 0008): {what}"
-            ))
-        };
-        let records: String = sqlx::query_scalar(
-            "SELECT records FROM submission_predictions WHERE submission_pk = $1",
-        )
-        .bind(pk)
-        .fetch_optional(&mut **tx)
-        .await?
-        .ok_or_else(|| fail("it has no predictions".into()))?;
-        let rows: Vec<(i64, i64, String)> = sqlx::query_as(
-            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = $1 ORDER BY pos",
-        )
-        .bind(pk)
-        .fetch_all(&mut **tx)
-        .await?;
-        let key = (version_pk, split);
-        if !splits.contains_key(&key) {
-            let items = self.split_items(version_pk, &key.1).await?;
-            splits.insert(key.clone(), items);
-        }
-        let items = &splits[&key];
-        if rows.len() != items.len()
-            || rows
-                .iter()
-                .zip(items)
-                .any(|((stored, _, _), (pos, _))| stored != pos)
-        {
-            return Err(fail(format!(
-                "{} item scores for the {} items of its split",
-                rows.len(),
-                items.len()
-            )));
-        }
-        let scores = rows
-            .into_iter()
-            .map(|(pos, missing, score)| {
-                Ok(StoredScore {
-                    pos,
-                    missing: missing != 0,
-                    score: serde_json::from_str(&score)
-                        .map_err(|e| fail(format!("a stored score: {e}")))?,
-                })
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let packed = tokio::task::spawn_blocking(move || Packed::new(&records, &scores))
-            .await
-            .map_err(Error::internal)??;
-        sqlx::query(
-            "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES ($1, $2, $3)",
-        )
-        .bind(pk)
-        .bind(&packed.predictions)
-        .bind(&packed.scores)
-        .execute(&mut **tx)
-        .await?;
-        sqlx::query("DELETE FROM item_scores WHERE submission_pk = $1")
-            .bind(pk)
-            .execute(&mut **tx)
-            .await?;
-        sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = $1")
-            .bind(pk)
-            .execute(&mut **tx)
-            .await?;
-        Ok(())
     }
 
     /// The submission a team made with an idempotency key, if any.
@@ -572,118 +351,6 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok(())
-    }
-}
-
-/// One use case's reads and writes in one transaction (`Store::begin_write`): a submission's
-/// changes by its owner (PATCH) are read, checked and written under one write lock, so that
-/// they land together or not at all and no other writer comes between the check and the write.
-pub struct WriteTx {
-    pub(super) tx: sqlx::Transaction<'static, sqlx::Any>,
-    dialect: super::Dialect,
-}
-
-impl Store {
-    /// Begins a write transaction (`Store::begin_immediate`): on SQLite it holds the write
-    /// lock from its first read; on PostgreSQL `WriteTx::submission` locks the row it reads.
-    pub async fn begin_write(&self) -> Result<WriteTx> {
-        Ok(WriteTx {
-            tx: self.begin_immediate().await?,
-            dialect: self.dialect,
-        })
-    }
-}
-
-impl WriteTx {
-    /// Commits every change made through this transaction.
-    pub async fn commit(self) -> Result<()> {
-        self.tx.commit().await?;
-        Ok(())
-    }
-
-    /// A submission by id, read inside the transaction; on PostgreSQL its row stays locked
-    /// until the transaction ends, so that two servers' changes to it take turns.
-    pub async fn submission(&mut self, id: &str) -> Result<SubmissionRecord> {
-        let sql = match self.dialect {
-            super::Dialect::Sqlite => select!("WHERE s.id = $1"),
-            super::Dialect::Postgres => select!("WHERE s.id = $1 FOR UPDATE OF s"),
-        };
-        sqlx::query_as::<_, RecordRow>(sql)
-            .bind(id)
-            .fetch_optional(&mut *self.tx)
-            .await?
-            .map(RecordRow::parse)
-            .transpose()?
-            .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
-    }
-
-    /// Sets a submission's visibility and model info (those given).
-    pub async fn update_submission(
-        &mut self,
-        pk: i64,
-        public: Option<bool>,
-        model: Option<&ModelInfo>,
-    ) -> Result<()> {
-        if let Some(p) = public {
-            sqlx::query("UPDATE submissions SET public = $1 WHERE pk = $2 AND public <> $1")
-                .bind(i64::from(p))
-                .bind(pk)
-                .execute(&mut *self.tx)
-                .await?;
-        }
-        if let Some(m) = model {
-            sqlx::query("UPDATE submissions SET model = $1 WHERE pk = $2 AND model <> $1")
-                .bind(serde_json::to_string(m).map_err(Error::internal)?)
-                .bind(pk)
-                .execute(&mut *self.tx)
-                .await?;
-        }
-        Ok(())
-    }
-
-    /// Takes the team's lock for the rest of the transaction (PostgreSQL; SQLite's write lock
-    /// is held already): the same lock the submission writer takes, so that two servers'
-    /// changes to one team's submissions take turns. Taken first, before any row is read or
-    /// written, so that it is always taken in the same order as the writer's.
-    pub async fn lock_team(&mut self, team_pk: i64) -> Result<()> {
-        super::advisory_locks(&mut self.tx, self.dialect, [team_pk]).await
-    }
-
-    /// Makes a submission its team's entry for its model name (as `record.model` names it), and
-    /// no other of the team's submissions of that model name, version and split; or stops it
-    /// being the entry. The unique index `submissions_one_entry` (migration 0012) holds the
-    /// rule in the database: at most one marked row per team, version, split and name.
-    pub async fn set_entry(&mut self, record: &SubmissionRecord, entry: bool) -> Result<()> {
-        if entry {
-            sqlx::query(
-                "UPDATE submissions SET entry = 0, entry_key = NULL WHERE team_pk = $1 \
-                 AND version_pk = $2 AND split = $3 AND entry_key = $4 AND pk <> $5",
-            )
-            .bind(record.team_pk)
-            .bind(record.version_pk)
-            .bind(record.split.as_str())
-            .bind(&record.model.name)
-            .bind(record.pk)
-            .execute(&mut *self.tx)
-            .await?;
-            // Only a change is written: a no-op PATCH must not move the board's generation.
-            sqlx::query(
-                "UPDATE submissions SET entry = 1, entry_key = $1 WHERE pk = $2 \
-                 AND (entry <> 1 OR entry_key IS NULL OR entry_key <> $1)",
-            )
-            .bind(&record.model.name)
-            .bind(record.pk)
-            .execute(&mut *self.tx)
-            .await?;
-        } else {
-            sqlx::query(
-                "UPDATE submissions SET entry = 0, entry_key = NULL WHERE pk = $1 AND entry <> 0",
-            )
-            .bind(record.pk)
-            .execute(&mut *self.tx)
-            .await?;
-        }
         Ok(())
     }
 }

@@ -244,7 +244,7 @@ async fn write_one(
     .bind(s.coord_mode.as_str())
     .bind(i64::from(s.public))
     .bind(i64::from(s.baseline))
-    .bind(super::now())
+    .bind(super::super::now())
     .bind(&s.metrics)
     .bind(&s.fingerprint)
     .bind(serde_json::to_string(&s.row).map_err(Error::internal)?)
