@@ -3,12 +3,10 @@
 //! acknowledged submission is there whole after a crash and an unacknowledged one leaves nothing
 //! behind.
 
-use super::packed::{self, Packed};
-use super::{Store, now};
-use crate::domain::{CoordMode, ItemScore, ModelInfo, Row, Split};
+use super::Store;
+use super::packed;
+use crate::domain::{CoordMode, ItemScore, Row, Split};
 use crate::error::{Error, Result};
-use serde_json::Value;
-use sqlx::Row as _;
 
 /// One item's stored score.
 #[derive(Clone, Debug, PartialEq)]
@@ -16,57 +14,6 @@ pub struct StoredScore {
     pub pos: i64,
     pub missing: bool,
     pub score: ItemScore,
-}
-
-/// A submission to store.
-#[derive(Clone, Debug)]
-pub struct NewSubmission {
-    pub id: String,
-    pub version_pk: i64,
-    pub team_pk: i64,
-    pub split: Split,
-    pub model: ModelInfo,
-    pub coord_mode: CoordMode,
-    pub public: bool,
-    pub baseline: bool,
-    pub metrics: String,
-    pub fingerprint: String,
-    pub row: Row,
-    /// The predictions as submitted and every item's score of the split, packed.
-    pub packed: Packed,
-    pub idempotency_key: Option<String>,
-    pub request_hash: Option<String>,
-    /// For an eval submission: its answers by item id, hashed (`service::answer_digests`).
-    pub answer_digests: Option<Vec<u8>>,
-    /// The challenge phase an eval submission was made in; none on a standing benchmark.
-    pub phase_pk: Option<i64>,
-}
-
-/// A stored submission, without its predictions and scores.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SubmissionRecord {
-    pub pk: i64,
-    pub id: String,
-    pub version_pk: i64,
-    pub team_pk: i64,
-    pub team: String,
-    pub split: Split,
-    pub model: ModelInfo,
-    pub coord_mode: CoordMode,
-    pub public: bool,
-    pub baseline: bool,
-    pub hidden: bool,
-    /// The team's entry for this model name.
-    pub entry: bool,
-    pub created_at: String,
-    pub metrics: String,
-    pub fingerprint: String,
-    pub row: Row,
-    pub request_hash: Option<String>,
-    /// The challenge phase it was made in (eval only; none on a standing benchmark).
-    pub phase_pk: Option<i64>,
-    /// Whether its team selected it as one of its final submissions of the phase.
-    pub selected_final: bool,
 }
 
 /// A query of submissions with their team's name: `select!("WHERE ...")`.
@@ -79,34 +26,14 @@ macro_rules! select {
     };
 }
 
-pub(super) fn record_of(r: &sqlx::any::AnyRow) -> Result<SubmissionRecord> {
-    let json = |col: &str| -> Result<Value> {
-        serde_json::from_str(r.get::<&str, _>(col))
-            .map_err(|e| Error::internal(format!("stored {col}: {e}")))
-    };
-    let parse = |col: &str| r.get::<&str, _>(col).to_string();
-    Ok(SubmissionRecord {
-        pk: r.get("pk"),
-        id: r.get("id"),
-        version_pk: r.get("version_pk"),
-        team_pk: r.get("team_pk"),
-        team: r.get("team"),
-        split: parse("split").parse().map_err(Error::internal)?,
-        model: serde_json::from_value(json("model")?).map_err(Error::internal)?,
-        coord_mode: parse("coord_mode").parse().map_err(Error::internal)?,
-        public: r.get::<i64, _>("public") != 0,
-        baseline: r.get::<i64, _>("baseline") != 0,
-        hidden: r.get::<i64, _>("hidden") != 0,
-        entry: r.get::<i64, _>("entry") != 0,
-        created_at: r.get("created_at"),
-        metrics: r.get("metrics"),
-        fingerprint: r.get("fingerprint"),
-        row: serde_json::from_value(json("row")?).map_err(Error::internal)?,
-        request_hash: r.get("request_hash"),
-        phase_pk: r.get("phase_pk"),
-        selected_final: r.get::<i64, _>("final") != 0,
-    })
-}
+// After `select!`, which they use.
+mod record;
+mod write_tx;
+mod writer;
+pub(super) use record::RecordRow;
+pub use record::{NewSubmission, SubmissionRecord};
+pub use write_tx::WriteTx;
+pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
 
 /// The submission a team made with an idempotency key (as stored), on the pool or inside the
 /// writer's transaction.
@@ -115,12 +42,12 @@ async fn by_key(
     team_pk: i64,
     key: &str,
 ) -> Result<Option<SubmissionRecord>> {
-    sqlx::query(select!("WHERE s.team_pk = $1 AND s.idempotency_key = $2"))
+    sqlx::query_as::<_, RecordRow>(select!("WHERE s.team_pk = $1 AND s.idempotency_key = $2"))
         .bind(team_pk)
         .bind(key)
         .fetch_optional(db)
         .await?
-        .map(|r| record_of(&r))
+        .map(RecordRow::parse)
         .transpose()
 }
 
@@ -186,133 +113,11 @@ pub fn key_reused(sent: &str, first: &str) -> Error {
     ))
 }
 
-/// Submissions a transaction of the conversion of migration 0008 converts.
-const CONVERT_BATCH: usize = 64;
-
-mod writer;
-pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
-
 impl Store {
     /// Stores a submission once `rules` hold, through the writer (`writer`): with others that
     /// queued meanwhile, in one transaction; returns after the commit that stored it.
     pub async fn insert_submission(&self, s: NewSubmission, rules: Rules) -> Result<Stored> {
         self.writer.store(s, rules).await
-    }
-
-    /// Converts the submissions stored before migration 0008 (an `item_scores` row per item and
-    /// their `submission_predictions` record) into the packed form, one transaction per
-    /// submission, deleting the old rows; returns how many it converted. A conversion cut short
-    /// resumes at the next call: a submission is converted or not at all.
-    pub(super) async fn convert_legacy(&self) -> Result<usize> {
-        let pks: Vec<i64> = sqlx::query_scalar(
-            "SELECT s.pk FROM submissions s WHERE NOT EXISTS \
-             (SELECT 1 FROM submission_data d WHERE d.submission_pk = s.pk) ORDER BY s.pk",
-        )
-        .fetch_all(&self.pool)
-        .await?;
-        if pks.is_empty() {
-            return Ok(0);
-        }
-        // Said before it starts: a large database takes a while, and nothing listens meanwhile.
-        say!(
-            "converting {} stored submissions to the packed form (migration 0008) ...",
-            pks.len()
-        );
-        let mut splits = std::collections::HashMap::new();
-        // CONVERT_BATCH submissions a transaction: one fsync per batch, not per submission.
-        for (done, batch) in pks.chunks(CONVERT_BATCH).enumerate() {
-            let mut tx = self.begin_immediate().await?;
-            for &pk in batch {
-                self.convert_one(&mut tx, pk, &mut splits).await?;
-            }
-            tx.commit().await?;
-            let converted = ((done + 1) * CONVERT_BATCH).min(pks.len());
-            if converted.is_multiple_of(CONVERT_BATCH * 16) || converted == pks.len() {
-                say!("  {converted} of {} converted", pks.len());
-            }
-        }
-        Ok(pks.len())
-    }
-
-    /// Converts one submission stored before migration 0008, inside `tx`.
-    async fn convert_one(
-        &self,
-        tx: &mut sqlx::Transaction<'static, sqlx::Any>,
-        pk: i64,
-        splits: &mut std::collections::HashMap<(i64, String), Vec<(i64, String)>>,
-    ) -> Result<()> {
-        let (id, version_pk, split): (String, i64, String) =
-            sqlx::query_as("SELECT id, version_pk, split FROM submissions WHERE pk = $1")
-                .bind(pk)
-                .fetch_one(&mut **tx)
-                .await?;
-        let fail = |what: String| {
-            Error::internal(format!(
-                "cannot convert the stored submission `{id}` (migration 0008): {what}"
-            ))
-        };
-        let records: String = sqlx::query_scalar(
-            "SELECT records FROM submission_predictions WHERE submission_pk = $1",
-        )
-        .bind(pk)
-        .fetch_optional(&mut **tx)
-        .await?
-        .ok_or_else(|| fail("it has no predictions".into()))?;
-        let rows = sqlx::query(
-            "SELECT pos, missing, score FROM item_scores WHERE submission_pk = $1 ORDER BY pos",
-        )
-        .bind(pk)
-        .fetch_all(&mut **tx)
-        .await?;
-        let key = (version_pk, split);
-        if !splits.contains_key(&key) {
-            let items = self.split_items(version_pk, &key.1).await?;
-            splits.insert(key.clone(), items);
-        }
-        let items = &splits[&key];
-        if rows.len() != items.len()
-            || rows
-                .iter()
-                .zip(items)
-                .any(|(r, (pos, _))| r.get::<i64, _>("pos") != *pos)
-        {
-            return Err(fail(format!(
-                "{} item scores for the {} items of its split",
-                rows.len(),
-                items.len()
-            )));
-        }
-        let scores = rows
-            .iter()
-            .map(|r| {
-                Ok(StoredScore {
-                    pos: r.get("pos"),
-                    missing: r.get::<i64, _>("missing") != 0,
-                    score: serde_json::from_str(r.get("score"))
-                        .map_err(|e| fail(format!("a stored score: {e}")))?,
-                })
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let packed = tokio::task::spawn_blocking(move || Packed::new(&records, &scores))
-            .await
-            .map_err(Error::internal)??;
-        sqlx::query(
-            "INSERT INTO submission_data (submission_pk, predictions, scores) VALUES ($1, $2, $3)",
-        )
-        .bind(pk)
-        .bind(&packed.predictions)
-        .bind(&packed.scores)
-        .execute(&mut **tx)
-        .await?;
-        sqlx::query("DELETE FROM item_scores WHERE submission_pk = $1")
-            .bind(pk)
-            .execute(&mut **tx)
-            .await?;
-        sqlx::query("DELETE FROM submission_predictions WHERE submission_pk = $1")
-            .bind(pk)
-            .execute(&mut **tx)
-            .await?;
-        Ok(())
     }
 
     /// The submission a team made with an idempotency key, if any.
@@ -325,11 +130,11 @@ impl Store {
     }
 
     pub async fn submission(&self, id: &str) -> Result<SubmissionRecord> {
-        sqlx::query(select!("WHERE s.id = $1"))
+        sqlx::query_as::<_, RecordRow>(select!("WHERE s.id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
-            .map(|r| record_of(&r))
+            .map(RecordRow::parse)
             .transpose()?
             .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
     }
@@ -440,7 +245,7 @@ impl Store {
                 ))
             })?,
         };
-        let rows = sqlx::query(select!(
+        let rows: Vec<RecordRow> = sqlx::query_as(select!(
             "WHERE s.team_pk = $1 AND s.pk < $2 ORDER BY s.pk DESC LIMIT $3"
         ))
         .bind(team_pk)
@@ -448,7 +253,7 @@ impl Store {
         .bind(i64::from(limit))
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(record_of).collect()
+        rows.into_iter().map(RecordRow::parse).collect()
     }
 
     /// The answer digests of a team's earlier eval submissions of a version (those that have
@@ -463,14 +268,14 @@ impl Store {
 
     /// The submissions a leaderboard may rank: public, not hidden, of one version and split.
     pub async fn board(&self, version_pk: i64, split: Split) -> Result<Vec<SubmissionRecord>> {
-        let rows = sqlx::query(select!(
+        let rows: Vec<RecordRow> = sqlx::query_as(select!(
             "WHERE s.version_pk = $1 AND s.split = $2 AND s.public = 1 AND s.hidden = 0 ORDER BY s.pk"
         ))
         .bind(version_pk)
         .bind(split.as_str())
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(record_of).collect()
+        rows.into_iter().map(RecordRow::parse).collect()
     }
 
     /// Sets the flags only an administrator may set. Here and in `WriteTx`'s updates a column
@@ -502,22 +307,20 @@ impl Store {
 
     /// Every submission's pk, version, split, coordinate mode and raw predictions, for rescoring.
     pub async fn all_predictions(&self) -> Result<Vec<(i64, i64, Split, CoordMode, String)>> {
-        let rows = sqlx::query(
+        let rows: Vec<(i64, i64, String, String, Vec<u8>)> = sqlx::query_as(
             "SELECT s.pk, s.version_pk, s.split, s.coord_mode, d.predictions FROM submissions s
              JOIN submission_data d ON d.submission_pk = s.pk ORDER BY s.pk",
         )
         .fetch_all(&self.pool)
         .await?;
-        rows.iter()
-            .map(|r| {
+        rows.into_iter()
+            .map(|(pk, version_pk, split, coord_mode, predictions)| {
                 Ok((
-                    r.get("pk"),
-                    r.get("version_pk"),
-                    r.get::<&str, _>("split").parse().map_err(Error::internal)?,
-                    r.get::<&str, _>("coord_mode")
-                        .parse()
-                        .map_err(Error::internal)?,
-                    packed::unpack_predictions(r.get("predictions"))?,
+                    pk,
+                    version_pk,
+                    split.parse().map_err(Error::internal)?,
+                    coord_mode.parse().map_err(Error::internal)?,
+                    packed::unpack_predictions(&predictions)?,
                 ))
             })
             .collect()
@@ -548,118 +351,6 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok(())
-    }
-}
-
-/// One use case's reads and writes in one transaction (`Store::begin_write`): a submission's
-/// changes by its owner (PATCH) are read, checked and written under one write lock, so that
-/// they land together or not at all and no other writer comes between the check and the write.
-pub struct WriteTx {
-    pub(super) tx: sqlx::Transaction<'static, sqlx::Any>,
-    dialect: super::Dialect,
-}
-
-impl Store {
-    /// Begins a write transaction (`Store::begin_immediate`): on SQLite it holds the write
-    /// lock from its first read; on PostgreSQL `WriteTx::submission` locks the row it reads.
-    pub async fn begin_write(&self) -> Result<WriteTx> {
-        Ok(WriteTx {
-            tx: self.begin_immediate().await?,
-            dialect: self.dialect,
-        })
-    }
-}
-
-impl WriteTx {
-    /// Commits every change made through this transaction.
-    pub async fn commit(self) -> Result<()> {
-        self.tx.commit().await?;
-        Ok(())
-    }
-
-    /// A submission by id, read inside the transaction; on PostgreSQL its row stays locked
-    /// until the transaction ends, so that two servers' changes to it take turns.
-    pub async fn submission(&mut self, id: &str) -> Result<SubmissionRecord> {
-        let sql = match self.dialect {
-            super::Dialect::Sqlite => select!("WHERE s.id = $1"),
-            super::Dialect::Postgres => select!("WHERE s.id = $1 FOR UPDATE OF s"),
-        };
-        sqlx::query(sql)
-            .bind(id)
-            .fetch_optional(&mut *self.tx)
-            .await?
-            .map(|r| record_of(&r))
-            .transpose()?
-            .ok_or_else(|| Error::NotFound(format!("no submission `{id}`")))
-    }
-
-    /// Sets a submission's visibility and model info (those given).
-    pub async fn update_submission(
-        &mut self,
-        pk: i64,
-        public: Option<bool>,
-        model: Option<&ModelInfo>,
-    ) -> Result<()> {
-        if let Some(p) = public {
-            sqlx::query("UPDATE submissions SET public = $1 WHERE pk = $2 AND public <> $1")
-                .bind(i64::from(p))
-                .bind(pk)
-                .execute(&mut *self.tx)
-                .await?;
-        }
-        if let Some(m) = model {
-            sqlx::query("UPDATE submissions SET model = $1 WHERE pk = $2 AND model <> $1")
-                .bind(serde_json::to_string(m).map_err(Error::internal)?)
-                .bind(pk)
-                .execute(&mut *self.tx)
-                .await?;
-        }
-        Ok(())
-    }
-
-    /// Takes the team's lock for the rest of the transaction (PostgreSQL; SQLite's write lock
-    /// is held already): the same lock the submission writer takes, so that two servers'
-    /// changes to one team's submissions take turns. Taken first, before any row is read or
-    /// written, so that it is always taken in the same order as the writer's.
-    pub async fn lock_team(&mut self, team_pk: i64) -> Result<()> {
-        super::advisory_locks(&mut self.tx, self.dialect, [team_pk]).await
-    }
-
-    /// Makes a submission its team's entry for its model name (as `record.model` names it), and
-    /// no other of the team's submissions of that model name, version and split; or stops it
-    /// being the entry. The unique index `submissions_one_entry` (migration 0012) holds the
-    /// rule in the database: at most one marked row per team, version, split and name.
-    pub async fn set_entry(&mut self, record: &SubmissionRecord, entry: bool) -> Result<()> {
-        if entry {
-            sqlx::query(
-                "UPDATE submissions SET entry = 0, entry_key = NULL WHERE team_pk = $1 \
-                 AND version_pk = $2 AND split = $3 AND entry_key = $4 AND pk <> $5",
-            )
-            .bind(record.team_pk)
-            .bind(record.version_pk)
-            .bind(record.split.as_str())
-            .bind(&record.model.name)
-            .bind(record.pk)
-            .execute(&mut *self.tx)
-            .await?;
-            // Only a change is written: a no-op PATCH must not move the board's generation.
-            sqlx::query(
-                "UPDATE submissions SET entry = 1, entry_key = $1 WHERE pk = $2 \
-                 AND (entry <> 1 OR entry_key IS NULL OR entry_key <> $1)",
-            )
-            .bind(&record.model.name)
-            .bind(record.pk)
-            .execute(&mut *self.tx)
-            .await?;
-        } else {
-            sqlx::query(
-                "UPDATE submissions SET entry = 0, entry_key = NULL WHERE pk = $1 AND entry <> 0",
-            )
-            .bind(record.pk)
-            .execute(&mut *self.tx)
-            .await?;
-        }
         Ok(())
     }
 }
