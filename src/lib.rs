@@ -5,6 +5,10 @@
 //! in `chronograph-core`, the demo generator in `chronograph-demo` (docs/architecture.md).
 //! Arrows run one way: cli and server → http and grpc → service → store → error → core.
 
+// No function of the product over 80 lines (clippy.toml; issue 30): `-D warnings` in CI makes
+// this an error. Tests are exempt: a test reads best as one story.
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
+
 // The core and the demo, under the names the server's modules use for them.
 pub use chronograph_core::{bundle, domain, json, metrics, protocol, submission};
 pub use chronograph_demo as demo;

@@ -6,6 +6,10 @@
 //! Arrows run one way, each module importing only those below it:
 //! `submission` → `bundle` → `protocol`, `metrics`, `json` → `domain`.
 
+// No function of the product over 80 lines (clippy.toml; issue 30): `-D warnings` in CI makes
+// this an error. Tests are exempt: a test reads best as one story.
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
+
 /// Benchmark bundles: reading folders and archives, validating every record.
 pub mod bundle;
 /// The benchmark's own types: vocabularies, traces, items, predictions, scores.

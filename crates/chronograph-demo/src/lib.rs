@@ -8,6 +8,10 @@
 //! are disjoint by household. `write` lays the bundle out as docs/data.md § A benchmark bundle
 //! describes, with the baselines' predictions beside it in `baselines/`.
 
+// No function of the product over 80 lines (clippy.toml; issue 30): `-D warnings` in CI makes
+// this an error. Tests are exempt: a test reads best as one story.
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
+
 pub mod camera;
 pub mod render;
 pub mod templates;

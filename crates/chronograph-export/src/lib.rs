@@ -9,6 +9,10 @@
 //! carry their truth unless asked (`--eval-truth`, the publisher's own copy), and eval media
 //! are named by their content, as the server serves them.
 
+// No function of the product over 80 lines (clippy.toml; issue 30): `-D warnings` in CI makes
+// this an error. Tests are exempt: a test reads best as one story.
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
+
 pub mod hf;
 pub mod lmms;
 pub mod sft;

@@ -5,6 +5,10 @@
 //! reqwest client), the `chronograph` binary run on a temporary folder, the mixed load of
 //! docs/benchmarks.md (`load`) and the scoring workload (`workload`).
 
+// No function of the product over 80 lines (clippy.toml; issue 30): `-D warnings` in CI makes
+// this an error. Tests are exempt: a test reads best as one story.
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
+
 pub mod load;
 pub mod workload;
 

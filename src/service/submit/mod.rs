@@ -5,6 +5,7 @@
 mod dry_run;
 mod quotas;
 mod records;
+mod replies;
 #[cfg(test)]
 mod tests;
 
@@ -100,6 +101,18 @@ pub(super) fn request_hash(r: &SubmitRequest) -> String {
     hex::encode(Sha256::digest(text.as_bytes()))
 }
 
+/// `read_records` on the blocking pool: matching 10,000 records is milliseconds of CPU.
+async fn read_blocking(
+    set: &std::sync::Arc<metrics::ScoringSet>,
+    split: Split,
+    read: Vec<crate::submission::RecordRead>,
+) -> Result<Vec<(usize, crate::domain::PredictionBody)>> {
+    let set = set.clone();
+    tokio::task::spawn_blocking(move || Service::read_records(&set, split, read))
+        .await
+        .map_err(Error::internal)?
+}
+
 impl Service {
     /// Scores and stores a submission, in one transaction, before it is acknowledged.
     pub async fn submit(
@@ -144,10 +157,9 @@ impl Service {
         let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
         // On a version with challenge phases, an eval submission is made in the open one, under
         // its quotas; outside every window it is refused, naming the phases' dates.
-        let phase = if counted {
-            self.submission_phase(&version).await?
-        } else {
-            None
+        let phase = match counted {
+            true => self.submission_phase(&version).await?,
+            false => None,
         };
         let limits = self.eval_limits(phase.as_ref());
         if counted
@@ -162,12 +174,7 @@ impl Service {
 
         let set = self.scoring_set(&version).await?;
         let (records_json, read) = request.predictions.into_parts();
-        let bodies = {
-            let (set, split) = (set.clone(), request.split);
-            tokio::task::spawn_blocking(move || Self::read_records(&set, split, read))
-                .await
-                .map_err(Error::internal)??
-        };
+        let bodies = read_blocking(&set, request.split, read).await?;
         let digests = counted.then(|| answer_digests(&set, &bodies, request.coord_mode));
         if let Some(digests) = &digests
             && let Err(refused) = self.check_changed(team, &version, digests).await
@@ -237,38 +244,6 @@ impl Service {
             .inc();
         tracing::info!(submission = %record.id, team = %team.name, split = %record.split, "submission stored");
         Ok(Submitted::Created(self.reply(team, version, record).await?))
-    }
-
-    /// The first copy of a request sent with this Idempotency-Key, answered as a replay before
-    /// any scoring (the writer checks the key again inside the transaction, for retries that
-    /// race); a key used for another request is refused.
-    async fn earlier_copy(
-        &self,
-        team: &Team,
-        version: &BenchmarkVersion,
-        key: &str,
-        request_hash: &Option<String>,
-    ) -> Result<Option<Submitted>> {
-        // No control characters: a key is text a client chose, and PostgreSQL's text holds
-        // no NUL.
-        if key.is_empty() || key.len() > 200 || key.chars().any(char::is_control) {
-            return Err(Error::BadRequest(
-                "Idempotency-Key must be 1 to 200 characters, none of them a control character"
-                    .into(),
-            ));
-        }
-        match self
-            .inner
-            .store
-            .submission_by_key(team.pk, &scoped_key(version, key))
-            .await?
-        {
-            Some(first) if first.request_hash == *request_hash => Ok(Some(Submitted::Replayed(
-                self.reply(team, version, first).await?,
-            ))),
-            Some(first) => Err(crate::store::key_reused(key, &first.id)),
-            None => Ok(None),
-        }
     }
 
     /// Scores a submission's records (stopped if the client goes away) and packs them with
@@ -341,93 +316,5 @@ impl Service {
                 _ => None,
             },
         }
-    }
-
-    /// A refusal by a rule checked before scoring, unless the request is a retry whose first
-    /// copy was stored meanwhile: twelve parallel copies of one request with one key gave one
-    /// 201, seven replays and four 422s (the changed-answers rule read the first copy's answers
-    /// before its key was seen). A retry is a replay, never a refusal.
-    async fn replay_or(
-        &self,
-        team: &Team,
-        version: &BenchmarkVersion,
-        key: Option<&str>,
-        request_hash: &Option<String>,
-        refused: Error,
-    ) -> Result<Submitted> {
-        let Some(key) = key else {
-            return Err(refused);
-        };
-        match self
-            .inner
-            .store
-            .submission_by_key(team.pk, &scoped_key(version, key))
-            .await?
-        {
-            Some(first) if first.request_hash == *request_hash => {
-                Ok(Submitted::Replayed(self.reply(team, version, first).await?))
-            }
-            Some(first) => Err(crate::store::key_reused(key, &first.id)),
-            None => Err(refused),
-        }
-    }
-
-    /// The reply for a stored submission: its rank as of now, its page and the quota left.
-    async fn reply(
-        &self,
-        team: &Team,
-        version: &BenchmarkVersion,
-        record: crate::store::SubmissionRecord,
-    ) -> Result<SubmitReply> {
-        // An eval figure is as published now: over the public part while a phase over it
-        // runs, through its Ladder when it has one.
-        let view = match record.split {
-            Split::Eval => self.eval_view(version).await?,
-            Split::Sft | Split::Rl => Default::default(),
-        };
-        let set = self.scoring_set(version).await?;
-        let row = self.published_row(&set, &view, &record).await?;
-        let rank = if !record.public || record.hidden || view.board_hidden() {
-            None
-        } else if view.key() == super::phases::EvalView::default().key() {
-            self.rank_of(version, &record.id, record.split).await?
-        } else {
-            let board = self
-                .leaderboard(
-                    &BenchmarkRef {
-                        id: version.benchmark.clone(),
-                        version: Some(version.version.clone()),
-                    },
-                    record.split,
-                    super::BoardFilter::default(),
-                )
-                .await?;
-            board
-                .rows
-                .iter()
-                .find(|r| r.submission == record.id)
-                .and_then(|r| r.rank)
-        };
-        let phase = match (&view.phase, record.phase_pk) {
-            (Some(p), Some(pk)) if p.pk == pk => Some(p.clone()),
-            _ => None,
-        };
-        let quota = match &phase {
-            Some(p) => self.phase_quota(team, p).await?,
-            None => self
-                .quotas(team)
-                .await?
-                .into_iter()
-                .find(|q| q.split == record.split)
-                .ok_or_else(|| Error::internal("no quota entry for the split"))?,
-        };
-        Ok(SubmitReply {
-            page: format!("/#/submission/{}", record.id),
-            id: record.id,
-            row,
-            fingerprint: record.fingerprint,
-            rank,
-            quota,
-        })
     }
 }
