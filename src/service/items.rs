@@ -27,13 +27,13 @@ pub struct ItemsPage {
 /// callers that need one (prompts, the gRPC message) without either reading JSON itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ItemView {
-    shown: serde_json::Map<String, Value>,
+    shown: Value,
     split: Split,
 }
 
 impl ItemView {
     /// The view of an item as shown (`media::shown_item` builds it).
-    pub(super) fn new(shown: serde_json::Map<String, Value>, split: Split) -> ItemView {
+    pub(super) fn new(shown: Value, split: Split) -> ItemView {
         ItemView { shown, split }
     }
 
@@ -63,13 +63,12 @@ impl ItemView {
 
     /// The item as shown, typed: without its truth on the eval split.
     pub fn item(&self) -> Result<Item> {
-        Item::deserialize(serde::de::value::MapDeserializer::new(
-            self.shown.iter().map(|(k, v)| (k.as_str(), v)),
-        ))
-        .map_err(|e: serde_json::Error| Error::internal(format!("a stored item: {e}")))
+        Item::deserialize(&self.shown).map_err(|e| Error::internal(format!("a stored item: {e}")))
     }
 
-    fn text(&self, key: &str) -> &str {
+    /// A text field as stored (`""` when absent): the gRPC message carries `domain` and
+    /// `horizon` as the row holds them, as it always has.
+    pub fn text(&self, key: &str) -> &str {
         self.shown.get(key).and_then(Value::as_str).unwrap_or("")
     }
 }
@@ -82,7 +81,7 @@ impl Serialize for ItemView {
 
 impl<'de> Deserialize<'de> for ItemView {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        let shown = serde_json::Map::<String, Value>::deserialize(d)?;
+        let shown = Value::deserialize(d)?;
         let split = shown
             .get("split")
             .and_then(Value::as_str)
@@ -248,10 +247,7 @@ mod tests {
             "target": {"kind": "box2d", "min": [0.1, 0.2], "max": [0.5, 0.25]},
             "input": {"frames": ["0f3a.png", "aa01.png"], "goal": null, "image": ""}
         });
-        let Value::Object(map) = shown.clone() else {
-            unreachable!()
-        };
-        let view = ItemView::new(map, crate::domain::Split::Eval);
+        let view = ItemView::new(shown.clone(), crate::domain::Split::Eval);
         assert_eq!(
             serde_json::to_string(&view).unwrap(),
             serde_json::to_string(&shown).unwrap()

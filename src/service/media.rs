@@ -181,8 +181,5 @@ pub(crate) fn shown_item(row: ItemRow, names: &MediaNames) -> Result<super::Item
     if row.split == Split::Eval {
         crate::protocol::hide_media_paths(&mut item, &|p| names.name(p).map(str::to_string));
     }
-    match item {
-        Value::Object(shown) => Ok(super::ItemView::new(shown, row.split)),
-        _ => Err(Error::internal("a stored item is not a JSON object")),
-    }
+    Ok(super::ItemView::new(item, row.split))
 }

@@ -92,9 +92,6 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             .await
             .map_err(status)?;
         let mut stream = request.into_inner();
-        let header = first_header(&mut stream).await?;
-        let limit = (self.0.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
-        let predictions = read_predictions(&mut stream, limit).await?;
         let pb::SubmissionHeader {
             benchmark,
             split,
@@ -103,8 +100,11 @@ impl pb::submission_service_server::SubmissionService for Submissions {
             public,
             idempotency_key,
             version,
-        } = header;
+        } = first_header(&mut stream).await?;
+        // The benchmark is checked before any prediction is read, as it always was.
         let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
+        let limit = (self.0.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
+        let predictions = read_predictions(&mut stream, limit).await?;
         let request = SubmitRequest {
             split: parse("split", &split)?,
             model: model.map(model_info).unwrap_or_default(),

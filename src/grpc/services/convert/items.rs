@@ -139,9 +139,9 @@ pub(in crate::grpc::services) fn item_message(
     v: &crate::service::ItemView,
 ) -> Result<pb::Item, Status> {
     let (split, domain, horizon) = (
-        v.split().to_string(),
-        v.domain().map_err(status)?.to_string(),
-        v.horizon().map_err(status)?.to_string(),
+        v.text("split").to_string(),
+        v.text("domain").to_string(),
+        v.text("horizon").to_string(),
     );
     let item = v.item().map_err(status)?;
     let crate::domain::Item {
