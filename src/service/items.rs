@@ -233,7 +233,7 @@ impl Service {
 #[cfg(test)]
 mod tests {
     use super::ItemView;
-    use serde_json::{Value, json};
+    use serde_json::json;
 
     /// The bytes an item is served as are the bytes its JSON value was served as before the
     /// view was typed (keys in byte order, nested ones too), and the typed item is the one the
