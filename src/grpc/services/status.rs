@@ -7,7 +7,7 @@ use tonic::{Request, Status};
 use tonic_types::{ErrorDetails, FieldViolation, StatusExt};
 
 /// The longest status message listing a refusal's details.
-pub(super) const MAX_STATUS_BYTES: usize = 8 * 1024;
+pub(super) const MAX_STATUS_BYTES: usize = 4 * 1024;
 
 /// A domain error as a gRPC status. Internal causes go to the log only.
 pub fn status(e: Error) -> Status {
@@ -56,8 +56,11 @@ pub fn status(e: Error) -> Status {
 /// Invalid records as a status: each named in a google.rpc.BadRequest field violation (field
 /// `record.field`, e.g. `cgd-00012.answer`), and listed in the message as well for clients
 /// that read only the message. A status travels in headers, and clients drop them over
-/// 16 KiB (grpcio does): the message lists details while it fits in 8 KiB and the violations
-/// while they fit in `MAX_VIOLATION_BYTES`, and each then says how many more there are.
+/// 16 KiB (grpcio and hyper do). The details travel as a google.rpc.Status in
+/// `grpc-status-details-bin`, which holds the message a second time, base64 (4/3): so the
+/// message lists details while it fits in 4 KiB and the violations while they fit in
+/// `MAX_VIOLATION_BYTES`, and each then says how many more there are: at most
+/// 4 + (4 + 2) × 4/3 = 12 KiB of headers, with the code and the rest.
 fn invalid(message: String, details: &[crate::error::Detail]) -> Status {
     let mut text = shown_message(message);
     for (i, d) in details.iter().enumerate() {
@@ -72,7 +75,8 @@ fn invalid(message: String, details: &[crate::error::Detail]) -> Status {
     let (mut violations, mut bytes) = (Vec::new(), 0usize);
     for (i, d) in details.iter().enumerate() {
         let field = format!("{}.{}", d.record, d.field);
-        bytes += field.len() + d.message.len();
+        // Each violation costs its two texts and a few bytes of protobuf framing.
+        bytes += field.len() + d.message.len() + 8;
         if bytes > MAX_VIOLATION_BYTES {
             violations.push(FieldViolation::new(
                 "predictions",
@@ -90,7 +94,7 @@ fn invalid(message: String, details: &[crate::error::Detail]) -> Status {
 }
 
 /// The most bytes of field violations a status carries (base64 makes them 4/3 as many).
-pub(super) const MAX_VIOLATION_BYTES: usize = 3 * 1024;
+pub(super) const MAX_VIOLATION_BYTES: usize = 2 * 1024;
 
 /// The bearer token of a request's metadata, by the one parser HTTP uses too: a malformed
 /// `authorization` entry is UNAUTHENTICATED, never read as an anonymous call.
