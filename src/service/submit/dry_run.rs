@@ -31,16 +31,13 @@ impl Service {
         let quota = if request.split == Split::Eval {
             let phase = self.submission_phase(&version).await?;
             let day_start = time::OffsetDateTime::now_utc().replace_time(time::Time::MIDNIGHT);
-            let (today, total) = self
-                .inner
-                .store
-                .eval_counts(
-                    team.pk,
-                    &crate::store::timestamp(day_start),
-                    phase.as_ref().map(|p| p.pk),
-                )
-                .await?;
-            self.quota_error(team, today, total, &self.eval_limits(phase.as_ref()))?;
+            let limits = self.eval_limits(phase.as_ref());
+            if let Some(refused) = self
+                .quota_refusal(team, day_start, phase.as_ref(), &limits)
+                .await?
+            {
+                return Err(refused);
+            }
             match &phase {
                 Some(p) => self.phase_quota(team, p).await?,
                 None => quota,

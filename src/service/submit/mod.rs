@@ -270,7 +270,7 @@ impl Service {
     }
 
     /// The refusal of a counted submission by the quota as it stands now (before scoring).
-    async fn quota_refusal(
+    pub(super) async fn quota_refusal(
         &self,
         team: &Team,
         day_start: time::OffsetDateTime,
