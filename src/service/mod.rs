@@ -18,7 +18,6 @@ mod admin;
 mod auth;
 mod breakdowns;
 mod cache;
-mod digests;
 mod items;
 mod leaderboards;
 mod loading;

@@ -23,8 +23,8 @@ pub use location::Location;
 pub use packed::Packed;
 pub use phases::{NewPhase, Part, Phase};
 pub use submissions::{
-    ChangedCheck, NewSubmission, QuotaCheck, Rules, Stored, StoredScore, SubmissionRecord, WriteTx,
-    key_reused,
+    ChangedRule, IdempotencyKey, NewSubmission, QuotaRule, Refusal, Rules, Stored, StoredScore,
+    SubmissionRecord, WriteTx,
 };
 pub use teams::{Scope, Team};
 

@@ -28,23 +28,25 @@ macro_rules! select {
 
 // After `select!`, which they use.
 mod record;
+mod rules;
 mod write_tx;
 mod writer;
 pub(super) use record::RecordRow;
 pub use record::{NewSubmission, SubmissionRecord};
+pub use rules::{ChangedRule, IdempotencyKey, QuotaRule, Refusal, Rules};
 pub use write_tx::WriteTx;
-pub use writer::{ChangedCheck, QuotaCheck, Rules, Stored, Writer};
+pub use writer::{Stored, Writer};
 
 /// The submission a team made with an idempotency key (as stored), on the pool or inside the
 /// writer's transaction.
 async fn by_key(
     db: impl sqlx::AnyExecutor<'_>,
     team_pk: i64,
-    key: &str,
+    key: &IdempotencyKey,
 ) -> Result<Option<SubmissionRecord>> {
     sqlx::query_as::<_, RecordRow>(select!("WHERE s.team_pk = $1 AND s.idempotency_key = $2"))
         .bind(team_pk)
-        .bind(key)
+        .bind(key.stored())
         .fetch_optional(db)
         .await?
         .map(RecordRow::parse)
@@ -105,14 +107,6 @@ async fn eval_answer_digests(
     .await?)
 }
 
-/// The refusal of a request that reuses the Idempotency-Key `sent` (as the client sent it) of
-/// the stored submission `first`.
-pub fn key_reused(sent: &str, first: &str) -> Error {
-    Error::Conflict(format!(
-        "Idempotency-Key `{sent}` was used for another request ({first})"
-    ))
-}
-
 impl Store {
     /// Stores a submission once `rules` hold, through the writer (`writer`): with others that
     /// queued meanwhile, in one transaction; returns after the commit that stored it.
@@ -124,7 +118,7 @@ impl Store {
     pub async fn submission_by_key(
         &self,
         team_pk: i64,
-        key: &str,
+        key: &IdempotencyKey,
     ) -> Result<Option<SubmissionRecord>> {
         by_key(&self.pool, team_pk, key).await
     }

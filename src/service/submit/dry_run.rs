@@ -5,9 +5,9 @@
 use super::{DryRunReply, SubmitRequest, check_not_empty};
 use crate::domain::Split;
 use crate::error::{Error, Result};
-use crate::service::digests::answer_digests;
 use crate::service::{BenchmarkRef, Service};
 use crate::store::Team;
+use crate::submission::answer_digests;
 
 impl Service {
     /// Reads and checks a submission as `submit` would (model, records, quota, the eval rule

@@ -9,17 +9,16 @@ mod replies;
 #[cfg(test)]
 mod tests;
 
-use super::digests::answer_digests;
 use super::{BenchmarkRef, ModelInfo, Service};
 use crate::domain::{CoordMode, Row, Split};
 use crate::error::{Error, Result};
 use crate::metrics;
-use crate::store::{BenchmarkVersion, NewSubmission, Packed, Rules, Stored, Team};
+use crate::store::{BenchmarkVersion, IdempotencyKey, NewSubmission, Packed, Rules, Stored, Team};
 use crate::submission::Records;
+use crate::submission::answer_digests;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use quotas::changed_enough;
 pub use records::MAX_DETAILS;
 use records::check_not_empty;
 pub(super) use records::stored_scores;
@@ -81,8 +80,8 @@ pub(super) fn new_submission_id() -> Result<String> {
 /// index, the team), so that the same key sent to another benchmark or version is a new
 /// request, never a replay of a submission made against another. Keys stored before this
 /// scoping replay no more.
-pub(super) fn scoped_key(version: &BenchmarkVersion, key: &str) -> String {
-    format!("{}@{}\u{1f}{key}", version.benchmark, version.version)
+pub(super) fn scoped_key(version: &BenchmarkVersion, key: &str) -> IdempotencyKey {
+    IdempotencyKey::new(format!("{}@{}", version.benchmark, version.version), key)
 }
 
 /// The hash an idempotency key is bound to: the whole request, canonically. The object's keys
@@ -192,7 +191,7 @@ impl Service {
                 records_json,
             )
             .await?;
-        let rules = self.rules(team, counted, day_start, limits, &digests);
+        let rules = self.rules(counted, day_start, &limits, &digests);
         let stored = self
             .inner
             .store
@@ -218,7 +217,8 @@ impl Service {
                 rules,
             )
             .await?;
-        self.answer_stored(team, &version, stored).await
+        self.answer_stored(team, &version, stored, idempotency_key, &limits)
+            .await
     }
 
     /// The answer to what the writer did: a new submission counted and logged, or the first
@@ -228,12 +228,15 @@ impl Service {
         team: &Team,
         version: &BenchmarkVersion,
         stored: Stored,
+        key: Option<&str>,
+        limits: &quotas::EvalLimits,
     ) -> Result<Submitted> {
         let record = match stored {
             Stored::Created(record) => record,
             Stored::Replayed(first) => {
                 return Ok(Submitted::Replayed(self.reply(team, version, first).await?));
             }
+            Stored::Refused(refused) => return Err(self.refusal(team, limits, key, refused)),
         };
         self.inner
             .telemetry
@@ -293,28 +296,14 @@ impl Service {
     /// a counted one, and the rule on changed answers of an eval one.
     fn rules(
         &self,
-        team: &Team,
         counted: bool,
         day_start: time::OffsetDateTime,
-        limits: quotas::EvalLimits,
+        limits: &quotas::EvalLimits,
         digests: &Option<Vec<u8>>,
     ) -> Rules {
         Rules {
-            quota: counted.then(|| {
-                let (service, team, limits) = (self.clone(), team.clone(), limits.clone());
-                let check: crate::store::QuotaCheck =
-                    Box::new(move |today, total| service.quota_error(&team, today, total, &limits));
-                (crate::store::timestamp(day_start), check)
-            }),
-            changed: match (&digests, self.inner.config.quotas.eval_min_changed as usize) {
-                (Some(digests), min) if min > 0 => {
-                    let digests = digests.clone();
-                    let check: crate::store::ChangedCheck =
-                        Box::new(move |id, earlier| changed_enough(&digests, id, earlier, min));
-                    Some(check)
-                }
-                _ => None,
-            },
+            quota: counted.then(|| Service::quota_rule(day_start, limits)),
+            changed: digests.as_deref().and_then(|d| self.changed_rule(d)),
         }
     }
 }

@@ -2,26 +2,21 @@
 //! the configured ones), the refusals they give, and the check of a new submission's answers
 //! against the team's earlier ones.
 
-use super::super::digests::changed_answers;
 use crate::error::{Error, Result};
 use crate::service::Service;
-use crate::store::{BenchmarkVersion, Team};
+use crate::store::{BenchmarkVersion, ChangedRule, QuotaRule, Refusal, Team};
 
-/// Refuses an eval submission (its answer `digests`) that changes fewer than `min` answers of
-/// the team's earlier submission `id` (its digests `earlier`).
-pub(super) fn changed_enough(digests: &[u8], id: &str, earlier: &[u8], min: usize) -> Result<()> {
-    let changed = changed_answers(digests, earlier);
-    if changed < min {
-        return Err(Error::invalid(
-            format!(
-                "this evaluation submission changes {changed} answers of your submission \
-                 `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
-                 two submissions cannot single out items. Nothing was scored or counted."
-            ),
-            Vec::new(),
-        ));
-    }
-    Ok(())
+/// The refusal of an eval submission that changes only `changed` answers of the team's
+/// earlier submission `id`, where it must change `min`.
+pub(super) fn unchanged(id: &str, changed: usize, min: usize) -> Error {
+    Error::invalid(
+        format!(
+            "this evaluation submission changes {changed} answers of your submission \
+             `{id}`; one must change at least {min} (quotas.eval_min_changed), so that \
+             two submissions cannot single out items. Nothing was scored or counted."
+        ),
+        Vec::new(),
+    )
 }
 
 /// The eval quotas a submission is counted against: a phase's, or the configured ones.
@@ -43,19 +38,69 @@ impl Service {
         version: &BenchmarkVersion,
         digests: &[u8],
     ) -> Result<()> {
-        let min = self.inner.config.quotas.eval_min_changed as usize;
-        if min == 0 {
+        let Some(rule) = self.changed_rule(digests) else {
             return Ok(());
-        }
+        };
         for (id, earlier) in self
             .inner
             .store
             .eval_answer_digests(team.pk, version.pk)
             .await?
         {
-            changed_enough(digests, &id, &earlier, min)?;
+            if let Some(Refusal::Unchanged {
+                submission,
+                changed,
+            }) = rule.check(&id, &earlier)
+            {
+                return Err(unchanged(&submission, changed, rule.min));
+            }
         }
         Ok(())
+    }
+
+    /// The rule on changed answers for a new submission's answer `digests`; none when
+    /// `quotas.eval_min_changed` is 0.
+    pub(super) fn changed_rule(&self, digests: &[u8]) -> Option<ChangedRule> {
+        let min = self.inner.config.quotas.eval_min_changed as usize;
+        (min > 0).then(|| ChangedRule {
+            digests: digests.to_vec(),
+            min,
+        })
+    }
+
+    /// The quota rule the writer checks for a counted submission made on `day_start`'s day.
+    pub(super) fn quota_rule(day_start: time::OffsetDateTime, limits: &EvalLimits) -> QuotaRule {
+        QuotaRule {
+            day_start: crate::store::timestamp(day_start),
+            per_day: u64::from(limits.per_day),
+            total: u64::from(limits.total),
+        }
+    }
+
+    /// A rule's refusal in words, for `team` under `limits`, of a request sent with the
+    /// Idempotency-Key `key`.
+    pub(super) fn refusal(
+        &self,
+        team: &Team,
+        limits: &EvalLimits,
+        key: Option<&str>,
+        refused: Refusal,
+    ) -> Error {
+        match refused {
+            Refusal::KeyReused { first } => key_reused(key.unwrap_or_default(), &first),
+            Refusal::Quota { today, total } => self
+                .quota_error(team, today, total, limits)
+                .err()
+                .unwrap_or_else(|| Error::internal("a quota refusal within the quota")),
+            Refusal::Unchanged {
+                submission,
+                changed,
+            } => unchanged(
+                &submission,
+                changed,
+                self.inner.config.quotas.eval_min_changed as usize,
+            ),
+        }
     }
 
     /// The eval quotas in force: a phase's own, or the configured ones.
@@ -115,4 +160,12 @@ impl Service {
         }
         Ok(())
     }
+}
+
+/// The refusal of a request that reuses the Idempotency-Key `sent` (as the client sent it) of
+/// the stored submission `first`.
+pub(super) fn key_reused(sent: &str, first: &str) -> Error {
+    Error::Conflict(format!(
+        "Idempotency-Key `{sent}` was used for another request ({first})"
+    ))
 }

@@ -36,7 +36,7 @@ impl Service {
             Some(first) if first.request_hash == *request_hash => Ok(Some(Submitted::Replayed(
                 self.reply(team, version, first).await?,
             ))),
-            Some(first) => Err(crate::store::key_reused(key, &first.id)),
+            Some(first) => Err(super::quotas::key_reused(key, &first.id)),
             None => Ok(None),
         }
     }
@@ -65,7 +65,7 @@ impl Service {
             Some(first) if first.request_hash == *request_hash => {
                 Ok(Submitted::Replayed(self.reply(team, version, first).await?))
             }
-            Some(first) => Err(crate::store::key_reused(key, &first.id)),
+            Some(first) => Err(super::quotas::key_reused(key, &first.id)),
             None => Err(refused),
         }
     }

@@ -22,7 +22,7 @@ pub struct NewSubmission {
     pub row: Row,
     /// The predictions as submitted and every item's score of the split, packed.
     pub packed: Packed,
-    pub idempotency_key: Option<String>,
+    pub idempotency_key: Option<super::IdempotencyKey>,
     pub request_hash: Option<String>,
     /// For an eval submission: its answers by item id, hashed (`service::answer_digests`).
     pub answer_digests: Option<Vec<u8>>,

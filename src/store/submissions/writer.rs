@@ -1,7 +1,8 @@
 //! The one writer of submissions. Requests score their submissions on their own and hand the
 //! packed result to this task, which stores whatever has queued up meanwhile in one transaction
 //! (a group): each submission inside a savepoint, checked there against the rules that must hold
-//! across processes (the idempotency key, the quota, the changed-answers rule), then one commit,
+//! across processes (the idempotency key, the quota, the changed-answers rule: `rules`, data
+//! the service gives), then one commit,
 //! so a burst of submissions costs one fsync per group (`synchronous=FULL` kept). Each one is
 //! acknowledged only after the commit that stored it: a crash during a group loses only
 //! submissions nobody was told were stored. The transaction begins IMMEDIATE, so another
@@ -9,6 +10,7 @@
 //! insert.
 
 use super::super::Dialect;
+use super::rules::{IdempotencyKey, Refusal, Rules};
 use super::{NewSubmission, RecordRow, SubmissionRecord};
 use crate::error::{Error, Result};
 use sqlx::AnyPool;
@@ -17,22 +19,6 @@ use tokio::sync::{mpsc, oneshot};
 /// The most submissions one transaction stores.
 const MAX_GROUP: usize = 64;
 
-/// The check of a team's eval submission counts (made today, made in all).
-pub type QuotaCheck = Box<dyn Fn(u64, u64) -> Result<()> + Send + Sync>;
-/// The check of a new eval submission's answer digests against one earlier submission's
-/// (its id and digests).
-pub type ChangedCheck = Box<dyn Fn(&str, &[u8]) -> Result<()> + Send + Sync>;
-
-/// What a submission is checked against inside the transaction that stores it.
-#[derive(Default)]
-pub struct Rules {
-    /// The start of the UTC day (a stored timestamp) and the check of the team's eval counts
-    /// (of the submission's phase, when it has one).
-    pub quota: Option<(String, QuotaCheck)>,
-    /// The check against each of the team's earlier eval submissions of the version.
-    pub changed: Option<ChangedCheck>,
-}
-
 /// What the writer did with a submission.
 #[derive(Debug)]
 pub enum Stored {
@@ -40,6 +26,8 @@ pub enum Stored {
     Created(SubmissionRecord),
     /// Its idempotency key was used before by the same request: the submission stored then.
     Replayed(SubmissionRecord),
+    /// Not stored: a rule did not hold.
+    Refused(Refusal),
 }
 
 struct Pending {
@@ -213,21 +201,23 @@ async fn write_one(
     if let Some(key) = &s.idempotency_key
         && let Some(first) = super::by_key(&mut *tx, s.team_pk, key).await?
     {
-        return if first.request_hash == s.request_hash {
-            Ok(Stored::Replayed(first))
-        } else {
-            // The key as the client sent it: stored keys are scoped to their version.
-            let sent = key.rsplit('\u{1f}').next().unwrap_or(key);
-            Err(super::key_reused(sent, &first.id))
-        };
+        return Ok(match first.request_hash == s.request_hash {
+            true => Stored::Replayed(first),
+            false => Stored::Refused(Refusal::KeyReused { first: first.id }),
+        });
     }
-    if let Some((day_start, check)) = &rules.quota {
-        let (today, total) = super::eval_counts(&mut *tx, s.team_pk, day_start, s.phase_pk).await?;
-        check(today, total)?;
+    if let Some(quota) = &rules.quota {
+        let (today, total) =
+            super::eval_counts(&mut *tx, s.team_pk, &quota.day_start, s.phase_pk).await?;
+        if let Some(refused) = quota.check(today, total) {
+            return Ok(Stored::Refused(refused));
+        }
     }
-    if let Some(check) = &rules.changed {
+    if let Some(changed) = &rules.changed {
         for (id, digests) in super::eval_answer_digests(&mut *tx, s.team_pk, s.version_pk).await? {
-            check(&id, &digests)?;
+            if let Some(refused) = changed.check(&id, &digests) {
+                return Ok(Stored::Refused(refused));
+            }
         }
     }
     let pk: i64 = sqlx::query_scalar(
@@ -248,7 +238,7 @@ async fn write_one(
     .bind(&s.metrics)
     .bind(&s.fingerprint)
     .bind(serde_json::to_string(&s.row).map_err(Error::internal)?)
-    .bind(&s.idempotency_key)
+    .bind(s.idempotency_key.as_ref().map(IdempotencyKey::stored))
     .bind(&s.request_hash)
     .bind(&s.answer_digests)
     .bind(s.phase_pk)

@@ -10,7 +10,9 @@ use crate::metrics::ScoringSet;
 use serde_json::{Map, Value};
 use std::collections::HashMap;
 
+mod digests;
 mod records;
+pub use digests::{answer_digests, changed_answers};
 pub use records::{RecordRead, Records};
 
 /// A prediction and the line its record starts on.

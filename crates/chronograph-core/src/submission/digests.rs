@@ -24,7 +24,7 @@ fn stable_hash(bytes: &[u8]) -> u64 {
 /// moves Table 1's cells. Items are keyed by id, not by position, so that two submissions to
 /// two versions that share eval items compare on the items they share (docs/security.md,
 /// "Rules across versions"). Digests stored before this form compare as all changed.
-pub(super) fn answer_digests(
+pub fn answer_digests(
     set: &ScoringSet,
     bodies: &[(usize, PredictionBody)],
     coord_mode: CoordMode,
@@ -74,7 +74,7 @@ fn read(d: &[u8]) -> Option<Vec<(u64, u64)>> {
 
 /// How many items two digest lists answer differently: answered in one only, or with other
 /// answers. A list in the older form counts every item of the other as changed.
-pub(super) fn changed_answers(a: &[u8], b: &[u8]) -> usize {
+pub fn changed_answers(a: &[u8], b: &[u8]) -> usize {
     let (a, b) = match (read(a), read(b)) {
         (Some(a), Some(b)) => (a, b),
         (Some(a), None) => return a.len(),
