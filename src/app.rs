@@ -31,6 +31,12 @@ impl From<Error> for AppError {
     }
 }
 
+impl From<crate::store::StoreError> for AppError {
+    fn from(e: crate::store::StoreError) -> Self {
+        AppError::Service(e.into())
+    }
+}
+
 /// A server ready to serve: its database locked (SQLite, unless read-only), its store prepared
 /// and its two listeners bound.
 pub struct Application {

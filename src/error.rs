@@ -46,12 +46,11 @@ pub enum Error {
     /// idempotency key with another request, a team name taken (409).
     #[error("{0}")]
     Conflict(String),
-    /// The body is larger than `server.body_limit_mb` (413).
+    /// The request is over a stated limit: the body size (`server.body_limit_mb`), the
+    /// values it holds, the rollouts of a reward call or their text (HTTP 413, gRPC
+    /// RESOURCE_EXHAUSTED).
     #[error("{0}")]
-    TooLarge(String),
-    /// A route asked with a method it does not take (HTTP 405).
-    #[error("{0}")]
-    MethodNotAllowed(String),
+    LimitExceeded(String),
     /// Records of the request are invalid, each named (422).
     #[error("{}", invalid_text(message, details))]
     Invalid {
@@ -65,9 +64,6 @@ pub enum Error {
         message: String,
         retry_after: Option<u64>,
     },
-    /// A client did not send its request body within `server.body_timeout_s` (408).
-    #[error("{0}")]
-    Timeout(String),
     /// The database or the media root has no space left: nothing was stored, and the same
     /// request succeeds once an operator has made room (503).
     #[error("{0}")]
@@ -150,70 +146,8 @@ fn invalid_text(message: &str, details: &[Detail]) -> String {
     text
 }
 
-impl From<sqlx::Error> for Error {
-    fn from(e: sqlx::Error) -> Self {
-        // SQLITE_FULL (13) is the disk, not a bug: say so instead of `internal`.
-        let full = match &e {
-            sqlx::Error::Database(d) => d.code().as_deref() == Some("13"),
-            sqlx::Error::Io(io) => io.kind() == std::io::ErrorKind::StorageFull,
-            _ => false,
-        };
-        if full {
-            tracing::error!(cause = %e, "the database's disk is full");
-            return Error::StorageFull(STORAGE_FULL.into());
-        }
-        // PostgreSQL's text holds no NUL (SQLSTATE 22021, character_not_in_repertoire): a
-        // lookup or a record with one is the client's text, not a fault of the server.
-        if let sqlx::Error::Database(d) = &e
-            && d.code().as_deref() == Some("22021")
-        {
-            return Error::BadRequest(
-                "the request holds a NUL character (U+0000) in a name or id, which is not accepted"
-                    .into(),
-            );
-        }
-        Error::internal_while("database", e)
-    }
-}
-
 /// What a client is told when the disk is full (the path stays in the log).
 pub const STORAGE_FULL: &str =
     "storage full: the server has no space left to store this; nothing was stored, try again later";
 
-impl From<sqlx::migrate::MigrateError> for Error {
-    fn from(e: sqlx::migrate::MigrateError) -> Self {
-        Error::internal_while("database migration", e)
-    }
-}
-
 pub type Result<T, E = Error> = std::result::Result<T, E>;
-
-#[cfg(test)]
-mod tests {
-    use super::Error;
-    use sqlx::Connection;
-
-    /// A real SQLite database that runs out of room (`max_page_count`, as a full disk does)
-    /// is `storage full`, not `internal`.
-    #[tokio::test]
-    async fn a_full_database_is_storage_full() {
-        let mut db = sqlx::SqliteConnection::connect("sqlite::memory:")
-            .await
-            .unwrap();
-        sqlx::query("CREATE TABLE t (b BLOB)")
-            .execute(&mut db)
-            .await
-            .unwrap();
-        sqlx::query("PRAGMA max_page_count = 8")
-            .execute(&mut db)
-            .await
-            .unwrap();
-        let full = sqlx::query("INSERT INTO t VALUES (zeroblob(1000000))")
-            .execute(&mut db)
-            .await
-            .unwrap_err();
-        let e = Error::from(full);
-        assert!(matches!(e, Error::StorageFull(_)), "{e:?}");
-        assert!(e.to_string().starts_with("storage full"));
-    }
-}

@@ -158,6 +158,12 @@ async fn execute_async(config: Config, command: Command) -> Result<(), Failure> 
     }
 }
 
+impl From<crate::store::StoreError> for Failure {
+    fn from(e: crate::store::StoreError) -> Self {
+        Failure::from(Error::from(e))
+    }
+}
+
 impl From<Error> for Failure {
     fn from(e: Error) -> Self {
         match e {

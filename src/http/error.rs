@@ -27,71 +27,101 @@ pub fn status_of(e: &Error) -> (StatusCode, &'static str) {
         Error::Forbidden(_) => (StatusCode::FORBIDDEN, "forbidden"),
         Error::NotFound(_) => (StatusCode::NOT_FOUND, "not_found"),
         Error::Conflict(_) => (StatusCode::CONFLICT, "conflict"),
-        Error::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large"),
-        Error::MethodNotAllowed(_) => (StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed"),
+        Error::LimitExceeded(_) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large"),
         Error::Invalid { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "invalid"),
         Error::QuotaExceeded { .. } => (StatusCode::TOO_MANY_REQUESTS, "quota_exceeded"),
-        Error::Timeout(_) => (StatusCode::REQUEST_TIMEOUT, "timeout"),
         Error::StorageFull(_) => (StatusCode::SERVICE_UNAVAILABLE, "storage_full"),
         Error::Internal(_) => (StatusCode::INTERNAL_SERVER_ERROR, "internal"),
     }
 }
 
-/// An error as the API answers it.
-pub struct ApiError(pub Error);
+/// An error as the API answers it: a use case's, or one of HTTP's own, which no use case
+/// has (the service's errors are transport-neutral).
+pub enum ApiError {
+    /// What a use case answered.
+    Service(Error),
+    /// A known route asked with a method it does not take (405).
+    MethodNotAllowed(String),
+    /// The client did not send its body within `server.body_timeout_s` (408).
+    BodyTimeout(String),
+}
 
 impl From<Error> for ApiError {
     fn from(e: Error) -> Self {
-        ApiError(e)
+        ApiError::Service(e)
     }
 }
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let (status, code) = status_of(&self.0);
-        let (message, details): (String, &[Detail]) = match &self.0 {
-            Error::Internal(cause) => {
-                Error::log_internal(cause);
-                ("an internal error occurred; it has been logged".into(), &[])
+        let e = match self {
+            ApiError::Service(e) => e,
+            ApiError::MethodNotAllowed(m) => {
+                return own(StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed", m);
             }
-            Error::Invalid { message, details } => (shown_message(message.clone()), details),
-            other => (shown_message(other.to_string()), &[]),
+            ApiError::BodyTimeout(m) => return own(StatusCode::REQUEST_TIMEOUT, "timeout", m),
         };
-        let mut response = (
-            status,
-            Json(Body {
-                error: Inner {
-                    code,
-                    message,
-                    details,
-                },
-            }),
-        )
-            .into_response();
-        if let Error::QuotaExceeded {
-            retry_after: Some(seconds),
-            ..
-        } = &self.0
-        {
-            response
-                .headers_mut()
-                .insert(header::RETRY_AFTER, HeaderValue::from(*seconds));
-        }
-        // RFC 6750 § 3: a 401 says which scheme it wants.
-        if let Error::Unauthenticated = &self.0 {
-            response.headers_mut().insert(
-                header::WWW_AUTHENTICATE,
-                HeaderValue::from_static("Bearer realm=\"chronograph\""),
-            );
-        }
-        if let Error::StorageFull(m) = &self.0 {
-            tracing::error!("{m}");
-            response
-                .headers_mut()
-                .insert(header::RETRY_AFTER, HeaderValue::from(60u32));
-        }
-        response
+        service_response(e)
     }
+}
+
+/// One of HTTP's own errors in the one error shape.
+fn own(status: StatusCode, code: &'static str, message: String) -> Response {
+    let body = Body {
+        error: Inner {
+            code,
+            message: shown_message(message),
+            details: &[],
+        },
+    };
+    (status, Json(body)).into_response()
+}
+
+/// A use case's error: its status, the one error shape and the headers its kind asks for.
+fn service_response(e: Error) -> Response {
+    let (status, code) = status_of(&e);
+    let (message, details): (String, &[Detail]) = match &e {
+        Error::Internal(cause) => {
+            Error::log_internal(cause);
+            ("an internal error occurred; it has been logged".into(), &[])
+        }
+        Error::Invalid { message, details } => (shown_message(message.clone()), details),
+        other => (shown_message(other.to_string()), &[]),
+    };
+    let mut response = (
+        status,
+        Json(Body {
+            error: Inner {
+                code,
+                message,
+                details,
+            },
+        }),
+    )
+        .into_response();
+    if let Error::QuotaExceeded {
+        retry_after: Some(seconds),
+        ..
+    } = &e
+    {
+        response
+            .headers_mut()
+            .insert(header::RETRY_AFTER, HeaderValue::from(*seconds));
+    }
+    // RFC 6750 § 3: a 401 says which scheme it wants.
+    if let Error::Unauthenticated = &e {
+        response.headers_mut().insert(
+            header::WWW_AUTHENTICATE,
+            HeaderValue::from_static("Bearer realm=\"chronograph\""),
+        );
+    }
+    if let Error::StorageFull(m) = &e {
+        tracing::error!("{m}");
+        response
+            .headers_mut()
+            .insert(header::RETRY_AFTER, HeaderValue::from(60u32));
+    }
+    response
 }
 
 pub type ApiResult<T> = Result<T, ApiError>;
@@ -102,8 +132,8 @@ mod tests {
 
     #[tokio::test]
     async fn an_internal_error_tells_the_client_nothing() {
-        let response =
-            ApiError(Error::Internal("disk full at /var/lib/secret.db".into())).into_response();
+        let response = ApiError::Service(Error::Internal("disk full at /var/lib/secret.db".into()))
+            .into_response();
         assert_eq!(response.status(), StatusCode::INTERNAL_SERVER_ERROR);
         let body = axum::body::to_bytes(response.into_body(), 1 << 16)
             .await
@@ -121,8 +151,7 @@ mod tests {
             (Error::Forbidden(String::new()), 403),
             (Error::NotFound(String::new()), 404),
             (Error::Conflict(String::new()), 409),
-            (Error::TooLarge(String::new()), 413),
-            (Error::MethodNotAllowed(String::new()), 405),
+            (Error::LimitExceeded(String::new()), 413),
             (Error::invalid("", vec![]), 422),
             (
                 Error::QuotaExceeded {
@@ -131,7 +160,6 @@ mod tests {
                 },
                 429,
             ),
-            (Error::Timeout(String::new()), 408),
             (Error::StorageFull(String::new()), 503),
             (Error::internal(String::new()), 500),
         ];

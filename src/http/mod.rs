@@ -308,7 +308,7 @@ fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
         .map(String::as_str)
         .or_else(|| panic.downcast_ref::<&str>().copied())
         .unwrap_or("a panic");
-    ApiError(Error::internal(format!("panic in a handler: {cause}"))).into_response()
+    ApiError::Service(Error::internal(format!("panic in a handler: {cause}"))).into_response()
 }
 
 async fn not_found() -> ApiError {
@@ -317,7 +317,7 @@ async fn not_found() -> ApiError {
 
 /// A known route asked with a method it does not take: 405 in the one error shape.
 async fn method_not_allowed(method: axum::http::Method) -> ApiError {
-    Error::MethodNotAllowed(format!("this route does not take {method}")).into()
+    ApiError::MethodNotAllowed(format!("this route does not take {method}"))
 }
 
 #[utoipa::path(get, path = "/readyz", tag = "operations",

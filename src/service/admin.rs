@@ -10,11 +10,11 @@ impl Service {
     /// Creates a team; returns its token, which is not stored.
     pub async fn create_team(&self, name: &str) -> Result<(Team, String)> {
         self.writable()?;
-        self.inner.store.create_team(name).await
+        Ok(self.inner.store.create_team(name).await?)
     }
 
     pub async fn teams(&self) -> Result<Vec<Team>> {
-        self.inner.store.teams().await
+        Ok(self.inner.store.teams().await?)
     }
 
     /// Revokes a team's tokens of a scope and gives it a new one: how many were revoked, and
@@ -22,23 +22,24 @@ impl Service {
     pub async fn rotate_scoped_tokens(&self, name: &str, scope: Scope) -> Result<(u64, String)> {
         self.writable()?;
         if scope == Scope::Full {
-            return Err(Error::BadRequest(
-                "a team has one full token: `token rotate` replaces it".into(),
-            ));
+            return Err(full_token_refused());
         }
-        self.inner.store.rotate_scoped_tokens(name, scope).await
+        Ok(self.inner.store.rotate_scoped_tokens(name, scope).await?)
     }
 
     /// A new scoped token for a team (`token create TEAM --scope reward`).
     pub async fn create_scoped_token(&self, name: &str, scope: Scope) -> Result<String> {
         self.writable()?;
-        self.inner.store.create_scoped_token(name, scope).await
+        if scope == Scope::Full {
+            return Err(full_token_refused());
+        }
+        Ok(self.inner.store.create_scoped_token(name, scope).await?)
     }
 
     /// Gives a team a new token; the old one stops working at once.
     pub async fn rotate_token(&self, name: &str) -> Result<String> {
         self.writable()?;
-        self.inner.store.rotate_token(name).await
+        Ok(self.inner.store.rotate_token(name).await?)
     }
 
     /// Administrator flags: a baseline, or hidden from the leaderboard.
@@ -90,4 +91,9 @@ impl Service {
         }
         Ok(total)
     }
+}
+
+/// The refusal of a second full token: a team has one, replaced by `token rotate`.
+fn full_token_refused() -> Error {
+    Error::BadRequest("a team has one full token: `token rotate` replaces it".into())
 }

@@ -67,7 +67,8 @@ impl Service {
             Split::Sft | Split::Rl => Default::default(),
         };
         let key: BreakdownKey = (version.pk, split, by, view.key());
-        let generation = || self.inner.store.board_generation(version.pk, split);
+        let generation =
+            || async { Ok(self.inner.store.board_generation(version.pk, split).await?) };
         self.inner
             .breakdowns
             .get_or_compute(key, generation, || {

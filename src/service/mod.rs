@@ -139,7 +139,7 @@ impl Service {
 
     /// Writes a consistent copy of the database to `path` (`chronograph backup`).
     pub async fn backup(&self, path: &std::path::Path) -> Result<()> {
-        self.inner.store.backup(path).await
+        Ok(self.inner.store.backup(path).await?)
     }
 
     /// Closes the store's connections, so that the process exits with its database whole.

@@ -47,7 +47,7 @@ fn check_sizes(texts: &[String], field: &str, max_kb: usize) -> Result<()> {
         .position(|t| t.len() > max_kb.saturating_mul(1024))
     {
         None => Ok(()),
-        Some(i) => Err(Error::TooLarge(format!(
+        Some(i) => Err(Error::LimitExceeded(format!(
             "`{field}[{i}]` is {} KiB; each query and prompt may be at most {max_kb} KiB \
              (rewards.max_text_kb)",
             texts[i].len() / 1024
@@ -75,7 +75,7 @@ impl QueryBatch {
             ));
         }
         if query.len() > max_rollouts {
-            return Err(Error::TooLarge(format!(
+            return Err(Error::LimitExceeded(format!(
                 "{} queries in one request; at most {max_rollouts} (rewards.max_rollouts)",
                 query.len()
             )));

@@ -75,7 +75,7 @@ impl Service {
         }
         let limits = &self.inner.config.rewards;
         if rollouts.len() > limits.max_rollouts {
-            return Err(Error::TooLarge(format!(
+            return Err(Error::LimitExceeded(format!(
                 "{} rollouts in one request; at most {} (rewards.max_rollouts)",
                 rollouts.len(),
                 limits.max_rollouts
@@ -83,7 +83,7 @@ impl Service {
         }
         let max_bytes = limits.max_text_kb.saturating_mul(1024);
         if let Some(i) = rollouts.iter().position(|(_, c)| c.len() > max_bytes) {
-            return Err(Error::TooLarge(format!(
+            return Err(Error::LimitExceeded(format!(
                 "rollout {i}'s completion is {} KiB; each may be at most {} KiB \
                  (rewards.max_text_kb)",
                 rollouts[i].1.len() / 1024,

@@ -127,7 +127,13 @@ impl Service {
             .inner
             .store
             .team_submissions(team.pk, cursor, limit + 1)
-            .await?;
+            .await?
+            .ok_or_else(|| {
+                Error::BadRequest(format!(
+                    "query parameter `cursor`: `{}` is not a cursor this listing gave",
+                    cursor.unwrap_or_default()
+                ))
+            })?;
         let more = records.len() > limit as usize;
         records.truncate(limit as usize);
         let next_cursor = more.then(|| records.last().map(|r| r.id.clone())).flatten();

@@ -124,7 +124,7 @@ impl Service {
                  promoting another would open the current one's eval answers"
             )));
         }
-        self.inner.store.promote(benchmark, version).await
+        Ok(self.inner.store.promote(benchmark, version).await?)
     }
 }
 

@@ -2,7 +2,7 @@
 //! only then linked to the target's name, and SQLite's `PRAGMA integrity_check`.
 
 use super::{Dialect, Store};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use sqlx::Connection;
 use sqlx::any::AnyConnectOptions;
 use std::path::{Path, PathBuf};
@@ -21,13 +21,13 @@ impl Store {
             )));
         }
         if path.to_str().is_none() {
-            return Err(Error::BadRequest(format!(
+            return Err(Error::BadInput(format!(
                 "the backup path {} is not UTF-8",
                 path.display()
             )));
         }
         if self.dialect == Dialect::Postgres {
-            return Err(Error::BadRequest(
+            return Err(Error::BadInput(
                 "backup copies a SQLite database; back up a PostgreSQL database with its own \
                  tools (pg_dump, or continuous archiving)"
                     .into(),

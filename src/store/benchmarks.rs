@@ -4,7 +4,7 @@
 
 use super::{Store, now};
 use crate::domain::Split;
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use serde_json::Value;
 
 /// One imported version of a benchmark.

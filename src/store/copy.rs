@@ -4,7 +4,7 @@
 //! (tests/postgres.rs). Media files stay where `media.root` keeps them.
 
 use super::{Dialect, Store};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use sqlx::Row;
 use tokio_stream::StreamExt;
 

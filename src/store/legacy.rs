@@ -5,7 +5,7 @@
 use super::Store;
 use super::packed::Packed;
 use super::submissions::StoredScore;
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 /// Submissions a transaction of the conversion of migration 0008 converts.
 const CONVERT_BATCH: usize = 64;

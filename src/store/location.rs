@@ -1,7 +1,7 @@
 //! Where a store is (`database.url`, `database.path`): a SQLite file or a PostgreSQL URL, and
 //! how a location may be shown without the password it may carry.
 
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 /// Where a store is: a SQLite file, or a PostgreSQL database by its URL.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -19,7 +19,7 @@ impl Location {
         } else if let Some(path) = url.strip_prefix("sqlite://") {
             Ok(Location::Sqlite(path.into()))
         } else if url.contains("://") {
-            Err(Error::BadRequest(format!(
+            Err(Error::BadInput(format!(
                 "database `{}`: not a sqlite:// or postgres:// URL",
                 redact(url)
             )))

@@ -8,6 +8,7 @@
 mod backup;
 mod benchmarks;
 mod copy;
+pub mod error;
 mod legacy;
 mod location;
 mod open;
@@ -19,6 +20,7 @@ mod submissions;
 mod teams;
 
 pub use benchmarks::{BenchmarkVersion, ItemRow, ListedMedia, SampleFacts, StoredItem, split_item};
+pub use error::Error as StoreError;
 pub use location::Location;
 pub use packed::Packed;
 pub use phases::{NewPhase, Part, Phase};
@@ -28,7 +30,7 @@ pub use submissions::{
 };
 pub use teams::{Scope, Team};
 
-use crate::error::Result;
+use crate::store::error::Result;
 use sqlx::AnyPool;
 use sqlx::{Any, Transaction};
 

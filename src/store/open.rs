@@ -3,7 +3,7 @@
 //! converting what a store of an older schema holds.
 
 use super::{Dialect, Location, Store, submissions};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
 use sqlx::{Connection, Executor};
 use std::path::Path;

@@ -8,7 +8,7 @@
 
 use super::StoredScore;
 use crate::domain::{Components, ItemScore};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 /// The zstd level. On the 5.5 MB body of a full eval submission (`zstd -b1 -e3`), level 1
 /// packs at 600 MB/s to 532 KB, level 3 at 500 MB/s to 550 KB: 1 is both faster and smaller

@@ -5,7 +5,7 @@
 
 use super::submissions::{RecordRow, SubmissionRecord};
 use super::{Store, WriteTx};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 /// Which part of the eval split a phase's figures are over while it runs.
 #[derive(

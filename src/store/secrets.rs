@@ -2,7 +2,7 @@
 //! made once for every server of a database, and the flags that mark work a start must finish.
 
 use super::Store;
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 impl Store {
     /// The deployment secret `name`, if one was made.

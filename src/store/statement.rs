@@ -3,7 +3,7 @@
 //! `QueryBuilder<Any>` writes `?` placeholders, which PostgreSQL refuses; every query of the
 //! store is written with `$N`, which both databases accept.
 
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use sqlx::any::{AnyArguments, AnyRow};
 use sqlx::query::QueryAs;
 use sqlx::{Any, Arguments, Encode, FromRow, Type};

@@ -6,7 +6,7 @@
 use super::Store;
 use super::packed;
 use crate::domain::{CoordMode, ItemScore, Row, Split};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 /// One item's stored score.
 #[derive(Clone, Debug, PartialEq)]
@@ -216,28 +216,29 @@ impl Store {
     }
 
     /// A page of a team's submissions, newest first: `limit` of them made before the team's
-    /// submission `before` (from the newest when `None`). An id that is not the team's is a
-    /// bad cursor.
+    /// submission `before` (from the newest when `None`); `None` when `before` is not one of
+    /// the team's submissions.
     pub async fn team_submissions(
         &self,
         team_pk: i64,
         before: Option<&str>,
         limit: u32,
-    ) -> Result<Vec<SubmissionRecord>> {
+    ) -> Result<Option<Vec<SubmissionRecord>>> {
         let before_pk = match before {
             None => i64::MAX,
-            Some(id) => sqlx::query_scalar::<_, i64>(
-                "SELECT pk FROM submissions WHERE id = $1 AND team_pk = $2",
-            )
-            .bind(id)
-            .bind(team_pk)
-            .fetch_optional(&self.pool)
-            .await?
-            .ok_or_else(|| {
-                Error::BadRequest(format!(
-                    "query parameter `cursor`: `{id}` is not a cursor this listing gave"
-                ))
-            })?,
+            Some(id) => {
+                match sqlx::query_scalar::<_, i64>(
+                    "SELECT pk FROM submissions WHERE id = $1 AND team_pk = $2",
+                )
+                .bind(id)
+                .bind(team_pk)
+                .fetch_optional(&self.pool)
+                .await?
+                {
+                    Some(pk) => pk,
+                    None => return Ok(None),
+                }
+            }
         };
         let rows: Vec<RecordRow> = sqlx::query_as(select!(
             "WHERE s.team_pk = $1 AND s.pk < $2 ORDER BY s.pk DESC LIMIT $3"
@@ -247,7 +248,10 @@ impl Store {
         .bind(i64::from(limit))
         .fetch_all(&self.pool)
         .await?;
-        rows.into_iter().map(RecordRow::parse).collect()
+        rows.into_iter()
+            .map(RecordRow::parse)
+            .collect::<Result<_>>()
+            .map(Some)
     }
 
     /// The answer digests of a team's earlier eval submissions of a version (those that have

@@ -4,7 +4,7 @@
 //! (`team_tokens`): a `reward` token reaches the reward routes only.
 
 use super::{Store, now};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
 
@@ -92,7 +92,7 @@ pub fn check_team_name(name: &str) -> Result<()> {
     } else {
         Err(Error::invalid(
             "invalid team name",
-            vec![crate::error::Detail {
+            vec![crate::store::error::Detail {
                 record: name.to_string(),
                 field: "name".into(),
                 message: "1 to 64 letters, digits, spaces, `-`, `_` or `.`".into(),
@@ -157,8 +157,8 @@ impl Store {
     /// keep working.
     pub async fn create_scoped_token(&self, name: &str, scope: Scope) -> Result<String> {
         if scope == Scope::Full {
-            return Err(Error::BadRequest(
-                "a team has one full token: `token rotate` replaces it".into(),
+            return Err(Error::BadInput(
+                "a scoped token's scope must not be full".into(),
             ));
         }
         let token = new_token()?;

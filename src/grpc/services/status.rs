@@ -19,8 +19,7 @@ pub fn status(e: Error) -> Status {
         Error::Forbidden(m) => Status::permission_denied(shown_message(m)),
         Error::NotFound(m) => Status::not_found(shown_message(m)),
         Error::Conflict(m) => Status::already_exists(shown_message(m)),
-        Error::TooLarge(m) => Status::resource_exhausted(shown_message(m)),
-        Error::MethodNotAllowed(m) => Status::unimplemented(shown_message(m)),
+        Error::LimitExceeded(m) => Status::resource_exhausted(shown_message(m)),
         Error::Invalid { message, details } => invalid(message, &details),
         Error::QuotaExceeded {
             message,
@@ -41,7 +40,6 @@ pub fn status(e: Error) -> Status {
             }
             s
         }
-        Error::Timeout(m) => Status::deadline_exceeded(shown_message(m)),
         Error::StorageFull(m) => {
             tracing::error!("{m}");
             Status::resource_exhausted(shown_message(m))
@@ -119,10 +117,9 @@ mod tests {
             (Error::Forbidden("x".into()), tonic::Code::PermissionDenied),
             (Error::NotFound("x".into()), tonic::Code::NotFound),
             (Error::Conflict("x".into()), tonic::Code::AlreadyExists),
-            (Error::TooLarge("x".into()), tonic::Code::ResourceExhausted),
             (
-                Error::MethodNotAllowed("x".into()),
-                tonic::Code::Unimplemented,
+                Error::LimitExceeded("x".into()),
+                tonic::Code::ResourceExhausted,
             ),
             (Error::invalid("x", vec![]), tonic::Code::InvalidArgument),
             (
@@ -132,7 +129,6 @@ mod tests {
                 },
                 tonic::Code::ResourceExhausted,
             ),
-            (Error::Timeout("x".into()), tonic::Code::DeadlineExceeded),
             (
                 Error::StorageFull("x".into()),
                 tonic::Code::ResourceExhausted,

@@ -2,6 +2,7 @@
 //! byte is read), gunzipped when it says so, parsed as strict JSON or NDJSON off the async
 //! worker when it is large, and converted to the type a handler takes.
 
+use super::ApiError;
 use super::deadline::timed_out;
 use super::values::check_values;
 use super::words::in_json_words;
@@ -14,21 +15,22 @@ use std::io::Read;
 
 /// Reads a body of at most `limit` bytes, decompressing it if it is gzip-encoded (and then
 /// holding the decompressed size to the same limit, so that a small bomb cannot blow up).
-pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Vec<u8>, Error> {
-    let too_large = move || Error::TooLarge(format!("the body is larger than {} MiB", limit >> 20));
+pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Vec<u8>, ApiError> {
+    let too_large =
+        move || Error::LimitExceeded(format!("the body is larger than {} MiB", limit >> 20));
     // A declared length over the limit is refused at once, before a byte of the body is read.
     let declared = headers
         .get(header::CONTENT_LENGTH)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.trim().parse::<u64>().ok());
     if declared.is_some_and(|n| n > limit as u64) {
-        return Err(too_large());
+        return Err(too_large().into());
     }
     let raw = axum::body::to_bytes(body, limit)
         .await
         .map_err(|e| match timed_out(&e) {
-            Some(t) => Error::Timeout(t.to_string()),
-            None => too_large(),
+            Some(t) => ApiError::BodyTimeout(t.to_string()),
+            None => too_large().into(),
         })?;
     let encoding = headers
         .get(header::CONTENT_ENCODING)
@@ -51,10 +53,12 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
             Ok(out)
         })
         .await
-        .map_err(Error::internal)?,
+        .map_err(Error::internal)?
+        .map_err(ApiError::from),
         Some(other) => Err(Error::BadRequest(format!(
             "Content-Encoding `{other}` is not supported (use gzip or none)"
-        ))),
+        ))
+        .into()),
     }
 }
 
@@ -147,7 +151,7 @@ pub async fn typed_body<T: serde::de::DeserializeOwned + Send + 'static>(
     headers: &HeaderMap,
     body: Body,
     part: &'static str,
-) -> Result<T, Error> {
+) -> Result<T, ApiError> {
     let bytes = read_body(headers, body, body_limit(s)).await?;
-    parse_off_worker(bytes.len(), move || typed(json_body(&bytes)?, part)).await
+    Ok(parse_off_worker(bytes.len(), move || typed(json_body(&bytes)?, part)).await?)
 }

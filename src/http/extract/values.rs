@@ -34,7 +34,7 @@ pub(super) fn check_values(bytes: &[u8]) -> Result<(), Error> {
         }
     }
     if values > allowed {
-        return Err(Error::TooLarge(format!(
+        return Err(Error::LimitExceeded(format!(
             "the body holds about {values} JSON values in {} bytes; at most one value per \
              {BYTES_PER_VALUE} bytes is read",
             bytes.len()

@@ -108,8 +108,8 @@ impl Service {
         };
         let r = match self.inner.store.submission(id).await {
             Ok(r) => r,
-            Err(Error::NotFound(_)) => return Err(absent()),
-            Err(e) => return Err(e),
+            Err(crate::store::StoreError::NotFound(_)) => return Err(absent()),
+            Err(e) => return Err(e.into()),
         };
         if !r.public || r.hidden || r.version_pk != version.pk {
             return Err(absent());

@@ -118,7 +118,8 @@ impl Service {
             keyed,
             view: view.key(),
         };
-        let generation = || self.inner.store.board_generation(version.pk, split);
+        let generation =
+            || async { Ok(self.inner.store.board_generation(version.pk, split).await?) };
         self.inner
             .boards
             .get_or_compute(key, generation, || {

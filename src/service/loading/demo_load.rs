@@ -87,7 +87,7 @@ impl Service {
     async fn baseline_team(&self) -> Result<Team> {
         match self.inner.store.create_team(BASELINE_TEAM).await {
             Ok((team, _token)) => Ok(team),
-            Err(Error::Conflict(_)) => self
+            Err(crate::store::StoreError::Conflict(_)) => self
                 .inner
                 .store
                 .teams()
@@ -95,7 +95,7 @@ impl Service {
                 .into_iter()
                 .find(|t| t.name == BASELINE_TEAM)
                 .ok_or_else(|| Error::Internal("the baselines team vanished".into())),
-            Err(e) => Err(e),
+            Err(e) => Err(e.into()),
         }
     }
 

@@ -98,7 +98,7 @@ impl Service {
                 }
             });
         let imported = match copied {
-            Ok(media) => store.import(bundle, &media).await,
+            Ok(media) => store.import(bundle, &media).await.map_err(Error::from),
             Err(e) => Err(e),
         };
         // All or nothing: on failure the media this import copied go too, and only they.

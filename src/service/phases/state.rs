@@ -240,7 +240,7 @@ impl Service {
                 )));
             }
         }
-        tx.set_final(record.pk, selected).await
+        Ok(tx.set_final(record.pk, selected).await?)
     }
 
     /// The quota of a team in a phase: what it used today and in all, and what is left.

@@ -266,7 +266,9 @@ impl Service {
         // Packing is CPU work too (zstd): on the blocking pool.
         tokio::task::spawn_blocking(move || {
             let stored = stored_scores(&set, split, &scores);
-            Packed::new(&records_json, &stored).map(|p| (p, scores.row))
+            Packed::new(&records_json, &stored)
+                .map(|p| (p, scores.row))
+                .map_err(Error::from)
         })
         .await
         .map_err(Error::internal)?

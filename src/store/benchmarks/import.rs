@@ -6,7 +6,7 @@ use super::super::{Store, now};
 use super::{BenchmarkVersion, VersionRow, split_item};
 use crate::bundle::{Bundle, MediaFile};
 use crate::domain::Split;
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use serde_json::json;
 
 /// A sample or item that is eval on one side only: in the bundle and in another stored version.
@@ -87,18 +87,23 @@ async fn check_splits_across_versions(tx: &mut sqlx::AnyConnection, bundle: &Bun
         let found = clashes(&records, &rows);
         total += found.len();
         let room = 20usize.saturating_sub(errors.len());
-        errors.extend(found.into_iter().take(room).map(|c| crate::error::Detail {
-            record: c.id.to_string(),
-            field: "split".into(),
-            message: format!(
-                "is `{}` here but `{}` in version `{}` ({table}): \
+        errors.extend(
+            found
+                .into_iter()
+                .take(room)
+                .map(|c| crate::store::error::Detail {
+                    record: c.id.to_string(),
+                    field: "split".into(),
+                    message: format!(
+                        "is `{}` here but `{}` in version `{}` ({table}): \
                  an eval {} never becomes open in another version",
-                c.split,
-                c.was,
-                c.version,
-                &table[..table.len() - 1]
-            ),
-        }));
+                        c.split,
+                        c.was,
+                        c.version,
+                        &table[..table.len() - 1]
+                    ),
+                }),
+        );
     }
     if total == 0 {
         Ok(())
@@ -142,11 +147,11 @@ fn check_no_nul(bundle: &Bundle, media: &[MediaFile]) -> Result<()> {
             .iter()
             .map(|m| (m.path.as_str(), "path", m.path.as_str())),
     );
-    let errors: Vec<crate::error::Detail> = fields
+    let errors: Vec<crate::store::error::Detail> = fields
         .into_iter()
         .filter(|(_, _, text)| text.contains('\0'))
         .take(20)
-        .map(|(record, field, _)| crate::error::Detail {
+        .map(|(record, field, _)| crate::store::error::Detail {
             record: record.replace('\0', "\\u0000"),
             field: field.into(),
             message: "holds a NUL character (U+0000), which cannot be stored".into(),

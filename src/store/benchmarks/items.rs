@@ -5,7 +5,7 @@ use super::super::Store;
 use super::super::statement::Statement;
 use super::{ItemRow, json_of, parse};
 use crate::domain::{BenchItem, Category, Domain, Horizon, Item, ItemFilter, Setting, Split};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 

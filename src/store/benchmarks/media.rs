@@ -3,7 +3,7 @@
 
 use super::super::{Dialect, Store};
 use super::{ListedMedia, json_of};
-use crate::error::Result;
+use crate::store::error::Result;
 
 impl Store {
     /// Whether any stored media file is kept under `prefix/`.

@@ -4,7 +4,7 @@
 use super::super::Store;
 use super::SampleFacts;
 use crate::domain::Split;
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use std::collections::HashMap;
 
 impl Store {

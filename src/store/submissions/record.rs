@@ -3,7 +3,7 @@
 
 use super::super::packed::Packed;
 use crate::domain::{CoordMode, ModelInfo, Row, Split};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use serde_json::Value;
 
 /// A submission to store.

@@ -4,7 +4,7 @@
 use super::super::{Dialect, Store};
 use super::{RecordRow, SubmissionRecord};
 use crate::domain::ModelInfo;
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 
 /// One use case's reads and writes in one transaction (`Store::begin_write`): a submission's
 /// changes by its owner (PATCH) are read, checked and written under one write lock, so that

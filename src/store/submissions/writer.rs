@@ -12,7 +12,7 @@
 use super::super::Dialect;
 use super::rules::{IdempotencyKey, Refusal, Rules};
 use super::{NewSubmission, RecordRow, SubmissionRecord};
-use crate::error::{Error, Result};
+use crate::store::error::{Error, Result};
 use sqlx::AnyPool;
 use tokio::sync::{mpsc, oneshot};
 
