@@ -135,7 +135,7 @@ async fn bind(addr: &str) -> Result<(TcpListener, SocketAddr), AppError> {
 /// built-in demo on an empty database, telling the person at the terminal what it does.
 async fn load_beside(loader: Service, database: Location, addr: SocketAddr, grpc_addr: SocketAddr) {
     // Media copied by an import that was killed, which nothing refers to.
-    if !loader.config().server.read_only
+    if !loader.server().read_only
         && let Err(e) = loader.sweep_abandoned_media().await
     {
         tracing::error!(error = %e, "abandoned import media could not be swept");
@@ -145,7 +145,7 @@ async fn load_beside(loader: Service, database: Location, addr: SocketAddr, grpc
     if let Ok(missing) = loader.versions_missing_media().await
         && !missing.is_empty()
     {
-        let root = &loader.config().media.root;
+        let root = loader.media_root();
         tracing::error!(media_root = %root, versions = ?missing, "the media root lacks the media of imported benchmarks");
         say!(
             "warning: the media root `{root}` lacks the media of {}: their frames and \

@@ -8,6 +8,12 @@ use figment::providers::{Env, Format, Serialized, Toml};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+// The sections the service reads are its own (`service::settings` and its components); the
+// file's shape is unchanged, and `Config` converts into what the service is given.
+pub use crate::service::{
+    AdminConfig, DemoConfig, MediaConfig, QuotaConfig, RewardsConfig, ServerConfig, ServiceConfig,
+};
+
 /// The whole configuration.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -23,72 +29,6 @@ pub struct Config {
     /// The leaderboard's confidence intervals (docs/metrics.md § Aggregation).
     pub leaderboard: Bootstrap,
     pub demo: DemoConfig,
-}
-
-/// The built-in demo benchmark that `serve` loads on an empty database.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DemoConfig {
-    /// Load the demo benchmark and its baselines when the database holds no benchmark.
-    pub load: bool,
-    /// The generator's seed.
-    pub seed: u64,
-}
-
-impl Default for DemoConfig {
-    fn default() -> Self {
-        DemoConfig {
-            load: true,
-            seed: crate::demo::DEFAULT_SEED,
-        }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ServerConfig {
-    /// HTTP listener: API, page, media, metrics.
-    pub http_addr: String,
-    /// gRPC listener.
-    pub grpc_addr: String,
-    /// Largest request body, in MiB.
-    pub body_limit_mb: u64,
-    /// A read-only replica (docs/operations.md): serves items, leaderboards, scores and rewards
-    /// from its copy of the database, refuses every change (submissions, teams, imports) with
-    /// 403 / PERMISSION_DENIED, and never loads the demo.
-    pub read_only: bool,
-    /// Seconds a client has to send a request's headers, on a new connection and between the
-    /// requests of a kept-alive one (so it is the idle timeout too); then the connection closes.
-    pub header_timeout_s: u64,
-    /// Seconds a client has to send a whole request body, from its first byte (408 after).
-    pub body_timeout_s: u64,
-    /// The least rate a body must keep, in bytes per second, once its first
-    /// `body_rate_grace_s` seconds are over (each `body_min_rate_bytes_s` bytes received earn
-    /// one more second, as Apache's mod_reqtimeout `MinRate`); slower is a 408. 0: no minimum.
-    pub body_min_rate_bytes_s: u64,
-    pub body_rate_grace_s: u64,
-    /// Open connections per listener (HTTP and gRPC each); past it, new ones wait in the
-    /// kernel's backlog until one closes.
-    pub max_connections: usize,
-    /// Seconds shutdown waits for requests in flight before it closes what is left.
-    pub shutdown_grace_s: u64,
-}
-
-impl Default for ServerConfig {
-    fn default() -> Self {
-        ServerConfig {
-            http_addr: "127.0.0.1:8080".into(),
-            grpc_addr: "127.0.0.1:50051".into(),
-            body_limit_mb: 64,
-            read_only: false,
-            header_timeout_s: 15,
-            body_timeout_s: 300,
-            body_min_rate_bytes_s: 1024,
-            body_rate_grace_s: 10,
-            max_connections: 512,
-            shutdown_grace_s: 30,
-        }
-    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -123,79 +63,6 @@ impl DatabaseConfig {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct MediaConfig {
-    /// Where imported bundles' media are kept.
-    pub root: String,
-}
-
-impl Default for MediaConfig {
-    fn default() -> Self {
-        MediaConfig {
-            root: "media".into(),
-        }
-    }
-}
-
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct AdminConfig {
-    /// Bearer token for `/api/v1/admin`; empty disables admin over HTTP.
-    pub token: String,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct QuotaConfig {
-    pub eval_per_day: u32,
-    pub eval_total: u32,
-    /// The fewest answers an eval submission must change from each of the team's earlier ones
-    /// (0: no check). Fewer is a 422 before scoring, at no quota: a pair of submissions that
-    /// differ in one answer is the cheapest way to read one item's score (docs/security.md).
-    pub eval_min_changed: u32,
-    /// On the eval split, the fewest items a breakdown figure is shown over (baselines alone
-    /// have eval breakdowns): a predictable baseline's figure over a few items tells their
-    /// answers (docs/security.md).
-    pub eval_min_breakdown_items: u64,
-}
-
-impl Default for QuotaConfig {
-    fn default() -> Self {
-        QuotaConfig {
-            eval_per_day: 5,
-            eval_total: 100,
-            eval_min_changed: 20,
-            eval_min_breakdown_items: 20,
-        }
-    }
-}
-
-/// How `/get_reward` reads labels and queries.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardsConfig {
-    /// The benchmark (an id, or `id@version` to pin it) that a bare item id on `/get_reward`
-    /// belongs to. Empty: the one benchmark whose current version holds an item of that id.
-    pub default_benchmark: String,
-    /// The largest query or prompt on `/get_reward`, and the largest completion of a gRPC
-    /// `Score` rollout, in KiB.
-    pub max_text_kb: usize,
-    /// The most rollouts one reward request (a `/get_reward`, a `Score` call, one message of a
-    /// `ScoreStream`) may hold.
-    pub max_rollouts: usize,
-}
-
-impl Default for RewardsConfig {
-    fn default() -> Self {
-        RewardsConfig {
-            default_benchmark: String::new(),
-            max_text_kb: 1024,
-            max_rollouts: 4096,
-        }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
 pub struct LogConfig {
     /// `pretty` or `json`.
     pub format: String,
@@ -207,6 +74,34 @@ impl Default for LogConfig {
         LogConfig {
             format: "pretty".into(),
             level: "info".into(),
+        }
+    }
+}
+
+impl From<Config> for ServiceConfig {
+    /// The sections the service reads; the database's location and logging stay here.
+    fn from(config: Config) -> ServiceConfig {
+        let Config {
+            server,
+            database: _,
+            media,
+            admin,
+            quotas,
+            log: _,
+            rewards,
+            metrics,
+            leaderboard,
+            demo,
+        } = config;
+        ServiceConfig {
+            server,
+            media,
+            admin,
+            quotas,
+            rewards,
+            metrics,
+            leaderboard,
+            demo,
         }
     }
 }

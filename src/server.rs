@@ -39,7 +39,7 @@ pub async fn run(
             let _ = stopped.wait_for(|s| *s).await;
         }
     };
-    let limits = Limits::of(service.config());
+    let limits = Limits::of(service.server());
     let grpc_router = crate::grpc::router(service.clone())
         .await
         .map_err(std::io::Error::other)?;
@@ -76,11 +76,11 @@ struct Limits {
 }
 
 impl Limits {
-    fn of(config: &crate::config::Config) -> Limits {
+    fn of(server: &crate::service::ServerConfig) -> Limits {
         Limits {
-            header_timeout: Duration::from_secs(config.server.header_timeout_s),
-            max_connections: config.server.max_connections,
-            shutdown_grace: Duration::from_secs(config.server.shutdown_grace_s),
+            header_timeout: Duration::from_secs(server.header_timeout_s),
+            max_connections: server.max_connections,
+            shutdown_grace: Duration::from_secs(server.shutdown_grace_s),
         }
     }
 }

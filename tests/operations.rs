@@ -64,8 +64,8 @@ async fn backup_under_load_then_a_read_only_replica_serves_it() {
         // `backup` says so.
         return;
     }
-    let db = Path::new(&s.service.config().database.path).to_path_buf();
-    let media = Path::new(&s.service.config().media.root).to_path_buf();
+    let db = Path::new(&s.config.database.path).to_path_buf();
+    let media = Path::new(&s.config.media.root).to_path_buf();
 
     // Submissions keep arriving while the backup runs.
     let submitting = {

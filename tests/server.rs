@@ -1284,7 +1284,7 @@ async fn a_read_only_replica_never_makes_the_eval_key_and_serves_the_writers() {
     let id = body["id"].as_str().unwrap().to_string();
 
     // A replica over the same database, before the writer has made its key.
-    let mut config = s.service.config().clone();
+    let mut config = s.config.clone();
     config.server.read_only = true;
     let store = chronograph::store::Store::connect(&s.database)
         .await

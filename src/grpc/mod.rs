@@ -71,7 +71,7 @@ pub async fn router(
     };
     let reflection_v1 = reflection().build_v1()?;
     let reflection_v1alpha = reflection().build_v1alpha()?;
-    let limit = (service.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
+    let limit = (service.server().body_limit_mb as usize).saturating_mul(1 << 20);
     Ok(server(&service)
         .add_service(health_service)
         .add_service(reflection_v1)

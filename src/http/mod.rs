@@ -196,7 +196,7 @@ async fn body_deadline(
     if http_body::Body::is_end_stream(request.body()) {
         return next.run(request).await;
     }
-    let server = &s.config().server;
+    let server = s.server();
     let timeout = std::time::Duration::from_secs(server.body_timeout_s);
     let rate = extract::MinRate {
         bytes_per_s: server.body_min_rate_bytes_s,

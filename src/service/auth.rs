@@ -69,7 +69,7 @@ impl Service {
     /// Checks an administrator's bearer token against `admin.token` (in constant time).
     pub fn authorize_admin(&self, token: Option<&str>) -> Result<()> {
         use subtle::ConstantTimeEq;
-        let expected = self.inner.config.admin.token.as_bytes();
+        let expected = self.inner.admin.token.as_bytes();
         if expected.is_empty() {
             return Err(Error::Forbidden(
                 "administration over HTTP is disabled: set admin.token (the command line always works)".into(),

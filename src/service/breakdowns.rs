@@ -69,6 +69,7 @@ impl Service {
         let key: BreakdownKey = (version.pk, split, by, view.key());
         let generation = || self.inner.store.board_generation(version.pk, split);
         self.inner
+            .boards
             .breakdowns
             .get_or_compute(key, generation, || {
                 self.compute_breakdown(benchmark, &version, split, by, &view)
@@ -168,7 +169,7 @@ impl Service {
         facts: &HashMap<String, crate::store::SampleFacts>,
         items: &[(crate::domain::Cell, crate::store::StoredScore)],
     ) -> Plan {
-        let min = self.inner.config.quotas.eval_min_breakdown_items;
+        let min = self.inner.boards.min_breakdown_items;
         let source_of = |sample: &str| facts.get(sample).map_or("", |f| f.source.as_str());
         breakdown::plan(
             items.iter().filter_map(|(cell, s)| {
@@ -186,9 +187,12 @@ impl Service {
 
     /// The length of a submission's completions, read from its stored predictions once.
     async fn output_lengths(&self, submission_pk: i64) -> Result<Arc<OutputLengths>> {
-        if let Some(l) = self.inner.output_lengths.lock().await.get(&submission_pk) {
-            return Ok(l.clone());
-        }
+        let read = self.read_output_lengths(submission_pk);
+        self.inner.boards.output_lengths(submission_pk, read).await
+    }
+
+    /// `output_lengths`, read.
+    async fn read_output_lengths(&self, submission_pk: i64) -> Result<Arc<OutputLengths>> {
         let text = self.inner.store.submission_records(submission_pk).await?;
         let lengths = tokio::task::spawn_blocking(move || {
             let records =
@@ -201,12 +205,6 @@ impl Service {
         })
         .await
         .map_err(Error::internal)??;
-        let lengths = Arc::new(lengths);
-        self.inner
-            .output_lengths
-            .lock()
-            .await
-            .insert(submission_pk, lengths.clone());
-        Ok(lengths)
+        Ok(Arc::new(lengths))
     }
 }

@@ -1,26 +1,34 @@
 //! What leaderboards and breakdowns share: a value per key computed once per board
 //! generation (which changes with every change to a split's submissions, from any process),
 //! with one computation per stale key while the other requests for it wait and take its result.
+//! The values are kept in a bounded moka cache; its key-level lock makes the computations of
+//! one key run one after the other, so a waiter finds the value its predecessor just made.
 
-use crate::error::Result;
-use std::collections::HashMap;
+use crate::error::{Error, Result};
+use moka::future::Cache;
+use moka::ops::compute::{CompResult, Op};
 use std::future::Future;
 use std::hash::Hash;
 use std::sync::Arc;
-use tokio::sync::Mutex;
 
 /// Values by key, each with the generation it was computed at.
 pub(super) struct GenerationCache<K, V> {
-    values: Mutex<HashMap<K, (i64, Arc<V>)>>,
-    /// One lock per key, so that concurrent requests for a stale value compute it once.
-    locks: Mutex<HashMap<K, Arc<Mutex<()>>>>,
+    values: Cache<K, (i64, Arc<V>)>,
 }
 
-impl<K: Copy + Eq + Hash, V> GenerationCache<K, V> {
-    pub(super) fn new() -> Self {
+impl<K, V> GenerationCache<K, V>
+where
+    K: Copy + Eq + Hash + Send + Sync + 'static,
+    V: Send + Sync + 'static,
+{
+    /// A cache of at most `capacity` keys, the least recently used dropped first (every new
+    /// generation's value is admitted: a frequency-based policy could turn away the fresh one).
+    pub(super) fn new(capacity: u64) -> Self {
         GenerationCache {
-            values: Mutex::new(HashMap::new()),
-            locks: Mutex::new(HashMap::new()),
+            values: Cache::builder()
+                .max_capacity(capacity)
+                .eviction_policy(moka::policy::EvictionPolicy::lru())
+                .build(),
         }
     }
 
@@ -36,25 +44,31 @@ impl<K: Copy + Eq + Hash, V> GenerationCache<K, V> {
         G: Future<Output = Result<i64>>,
         C: Future<Output = Result<V>>,
     {
-        let cached = |generation: i64| async move {
-            self.values
-                .lock()
-                .await
-                .get(&key)
-                .filter(|(g, _)| *g == generation)
-                .map(|(_, v)| v.clone())
-        };
-        if let Some(v) = cached(generation().await?).await {
-            return Ok(v);
-        }
-        let lock = self.locks.lock().await.entry(key).or_default().clone();
-        let _computing = lock.lock().await;
         let now = generation().await?;
-        if let Some(v) = cached(now).await {
+        if let Some((g, v)) = self.values.get(&key).await
+            && g == now
+        {
             return Ok(v);
         }
-        let value = Arc::new(compute().await?);
-        self.values.lock().await.insert(key, (now, value.clone()));
-        Ok(value)
+        let computed = self
+            .values
+            .entry(key)
+            .and_try_compute_with(|cached| async move {
+                let now = generation().await?;
+                let op = match cached {
+                    Some(entry) if entry.value().0 == now => Op::Nop,
+                    _ => Op::Put((now, Arc::new(compute().await?))),
+                };
+                Ok::<_, Error>(op)
+            })
+            .await?;
+        match computed {
+            CompResult::Inserted(entry)
+            | CompResult::ReplacedWith(entry)
+            | CompResult::Unchanged(entry) => Ok(entry.into_value().1),
+            CompResult::StillNone(_) | CompResult::Removed(_) => Err(Error::internal(
+                "a cached value was neither kept nor computed",
+            )),
+        }
     }
 }

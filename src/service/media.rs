@@ -52,24 +52,14 @@ impl Service {
     /// The served names of a version's media, built on first use. Files imported before
     /// digests were kept are hashed here, once, and their digests stored.
     pub(crate) async fn media_names(&self, version: &BenchmarkVersion) -> Result<Arc<MediaNames>> {
-        // Every item page asks: a read lock, never held across an await.
-        let cached = || {
-            self.inner
-                .media_names
-                .read()
-                .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .get(&version.pk)
-                .cloned()
-        };
-        if let Some(names) = cached() {
-            return Ok(names);
-        }
-        let _building = self.inner.media_names_building.lock().await;
-        if let Some(names) = cached() {
-            return Ok(names);
-        }
+        let build = self.build_media_names(version);
+        self.inner.media.names(version.pk, build).await
+    }
+
+    /// `media_names`, built.
+    async fn build_media_names(&self, version: &BenchmarkVersion) -> Result<Arc<MediaNames>> {
         let listed = self.inner.store.listed_media(version.pk).await?;
-        let root = PathBuf::from(&self.inner.config.media.root);
+        let root = PathBuf::from(&self.inner.media.config.root);
         let mut names = MediaNames {
             frame_rates: (self.inner.store.sample_facts(version.pk).await?)
                 .into_iter()
@@ -105,13 +95,7 @@ impl Service {
             names.by_name.insert(name.clone(), file.stored_as);
             names.by_path.insert(file.path, name);
         }
-        let names = Arc::new(names);
-        self.inner
-            .media_names
-            .write()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .insert(version.pk, names.clone());
-        Ok(names)
+        Ok(Arc::new(names))
     }
 
     /// Where a media file is kept on disk, by the name prompts give it; a name no item of the
@@ -126,7 +110,7 @@ impl Service {
                 name.chars().take(100).collect::<String>()
             ))
         })?;
-        let file = PathBuf::from(&self.inner.config.media.root).join(stored_as);
+        let file = PathBuf::from(&self.inner.media.config.root).join(stored_as);
         // The database lists the file and the disk lacks it: the media root is not the one
         // the import wrote to, or was moved or lost. The server's fault, logged for the
         // operator (and counted as a 5xx), never a silent 404.
@@ -136,7 +120,7 @@ impl Service {
                 file.display(),
                 version.benchmark,
                 version.version,
-                self.inner.config.media.root
+                self.inner.media.config.root
             )));
         }
         Ok(file)
@@ -145,7 +129,7 @@ impl Service {
     /// The versions whose media the database lists but the media root lacks (checked by one
     /// file each), for a warning at start.
     pub async fn versions_missing_media(&self) -> Result<Vec<String>> {
-        let root = PathBuf::from(&self.inner.config.media.root);
+        let root = PathBuf::from(&self.inner.media.config.root);
         let mut missing = Vec::new();
         for (id, version, stored_as) in self.inner.store.one_media_file_per_version().await? {
             if !root.join(&stored_as).is_file() {

@@ -4,20 +4,19 @@
 //! here: eval truth is never returned, quotas and ownership are checked, scores are computed
 //! only by `metrics`.
 
-use crate::config::Config;
 use crate::domain::Split;
 use crate::error::{Error, Result};
 use crate::metrics::{ScoringSet, ScoringSetBuilder};
 use crate::store::Store;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::sync::Arc;
-use tokio::sync::Mutex;
 
 mod admin;
 mod auth;
 mod breakdowns;
 mod cache;
+mod components;
 mod items;
 mod leaderboards;
 mod loading;
@@ -28,6 +27,7 @@ mod prompts;
 mod queries;
 mod rewards;
 mod score;
+mod settings;
 mod submissions;
 mod submit;
 mod teams;
@@ -37,8 +37,8 @@ pub use auth::bearer_token;
 pub use crate::domain::ModelInfo;
 pub use crate::store::{BenchmarkVersion, Scope, Team};
 pub use breakdowns::{Breakdown, BreakdownRow};
+pub use components::{MediaConfig, QuotaConfig, RewardsConfig};
 pub use items::{DEFAULT_PAGE, ItemView, ItemsPage, MAX_PAGE};
-use leaderboards::BoardKey;
 pub use leaderboards::{BoardFilter, BoardRow, Comparison, FigureDelta, Leaderboard, RunFilter};
 pub use loading::SceneRule;
 pub use media::MediaNames;
@@ -49,6 +49,7 @@ pub use prompts::media_url;
 pub use queries::{QueryBatch, QueryRewards};
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
+pub use settings::{AdminConfig, DemoConfig, ServerConfig, ServiceConfig};
 pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView, SubmittedRecord};
 pub use submit::{DryRunReply, MAX_DETAILS, SubmitReply, SubmitRequest, Submitted};
 pub use teams::{
@@ -65,33 +66,28 @@ pub struct Service {
     inner: Arc<Inner>,
 }
 
+/// The façade's state: the store, the sections the façade reads itself, and the components,
+/// each with its own section and caches (`components`).
 struct Inner {
     store: Store,
-    config: Config,
-    /// Scoring sets by benchmark version, built on first use (versions never change): one
-    /// cell per version, so that the first load of one version (seconds, for a large one)
-    /// makes only the callers of that version wait, and it is loaded once however many ask.
-    sets: std::sync::Mutex<HashMap<i64, Arc<tokio::sync::OnceCell<Arc<ScoringSet>>>>>,
-    /// The served names of each version's media, built on first use.
-    media_names: std::sync::RwLock<HashMap<i64, Arc<MediaNames>>>,
-    /// Held while a version's media names are built, so that they are built once.
-    media_names_building: Mutex<()>,
-    /// Leaderboards by what they rank, at the board generation of their version and split.
-    boards: cache::GenerationCache<BoardKey, Leaderboard>,
-    /// Breakdowns (`breakdown`), likewise.
-    breakdowns: cache::GenerationCache<breakdowns::BreakdownKey, Breakdown>,
-    /// The output lengths of each submission read so far, by its key: its predictions never
-    /// change, so they are read once.
-    output_lengths: Mutex<HashMap<i64, Arc<crate::metrics::breakdown::OutputLengths>>>,
+    /// The transports' section, which they read through `Service::server`; the service reads
+    /// `read_only` of it.
+    server: ServerConfig,
+    admin: AdminConfig,
+    demo: DemoConfig,
+    /// Versions, their resolution and their scoring sets.
+    catalog: components::Catalog,
+    /// The media root and the served names of each version's media.
+    media: components::Media,
+    /// Leaderboards, breakdowns, output lengths and the phases' private parts.
+    boards: components::Boards,
+    /// The quotas.
+    submissions: components::Submissions,
+    /// The reward limits.
+    rewards: components::Rewards,
     telemetry: crate::telemetry::Telemetry,
     /// Set while the demo benchmark is being loaded: not ready yet.
     loading: std::sync::atomic::AtomicBool,
-    /// Benchmarks served their current version only (`versions::sealed`).
-    sealed: tokio::sync::OnceCell<std::collections::HashSet<String>>,
-    /// The key of the eval split's bootstrap resamples (`leaderboards::eval_bootstrap`).
-    eval_secret: tokio::sync::OnceCell<String>,
-    /// The private part of each phase's eval items, by version and phase (`phases`).
-    private_parts: Mutex<HashMap<(i64, i64), phases::PrivateMask>>,
 }
 
 /// A benchmark version and its item counts.
@@ -110,22 +106,26 @@ pub struct BenchmarkSummary {
 }
 
 impl Service {
-    pub fn new(store: Store, config: Config) -> Service {
+    /// The service over `store`, configured by `config` (the entry point's `Config` converts
+    /// into a `ServiceConfig`).
+    pub fn new(store: Store, config: impl Into<ServiceConfig>) -> Service {
+        let config = config.into();
         Service {
             inner: Arc::new(Inner {
                 store,
-                config,
-                sets: std::sync::Mutex::new(HashMap::new()),
-                media_names: std::sync::RwLock::new(HashMap::new()),
-                media_names_building: Mutex::new(()),
-                boards: cache::GenerationCache::new(),
-                breakdowns: cache::GenerationCache::new(),
-                output_lengths: Mutex::new(HashMap::new()),
+                catalog: components::Catalog::new(config.metrics),
+                media: components::Media::new(config.media),
+                boards: components::Boards::new(
+                    config.leaderboard,
+                    config.quotas.eval_min_breakdown_items,
+                ),
+                submissions: components::Submissions::new(config.quotas),
+                rewards: components::Rewards::new(config.rewards),
+                server: config.server,
+                admin: config.admin,
+                demo: config.demo,
                 telemetry: crate::telemetry::Telemetry::default(),
                 loading: std::sync::atomic::AtomicBool::new(false),
-                sealed: tokio::sync::OnceCell::new(),
-                eval_secret: tokio::sync::OnceCell::new(),
-                private_parts: Mutex::new(HashMap::new()),
             }),
         }
     }
@@ -147,14 +147,19 @@ impl Service {
         self.inner.store.close().await
     }
 
-    pub fn config(&self) -> &Config {
-        &self.inner.config
+    /// The `[server]` section, which the transports and the accept loop are bounded by.
+    pub fn server(&self) -> &ServerConfig {
+        &self.inner.server
     }
 
-    /// The metrics the transports record into and `/metrics` renders.
+    /// Where imported bundles' media are kept (`media.root`).
+    pub fn media_root(&self) -> &str {
+        &self.inner.media.config.root
+    }
+
     /// Refuses a change on a read-only replica (`server.read_only`).
     pub fn writable(&self) -> Result<()> {
-        if self.inner.config.server.read_only {
+        if self.inner.server.read_only {
             Err(Error::Forbidden(
                 "this server is a read-only replica (server.read_only): send submissions and \
                  other changes to the writer"
@@ -165,31 +170,24 @@ impl Service {
         }
     }
 
+    /// The metrics the transports record into and `/metrics` renders.
     pub fn telemetry(&self) -> &crate::telemetry::Telemetry {
         &self.inner.telemetry
     }
 
     /// The scoring set of a version, built on first use.
     pub async fn scoring_set(&self, version: &BenchmarkVersion) -> Result<Arc<ScoringSet>> {
-        let cell = self
-            .inner
-            .sets
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .entry(version.pk)
-            .or_default()
-            .clone();
-        // A load that fails leaves the cell empty: the next caller tries again.
-        cell.get_or_try_init(|| self.load_scoring_set(version.pk))
+        self.inner
+            .catalog
+            .scoring_set(version.pk, self.load_scoring_set(version.pk))
             .await
-            .cloned()
     }
 
     async fn load_scoring_set(&self, version_pk: i64) -> Result<Arc<ScoringSet>> {
         // A page of rows at a time is parsed and prepared on a blocking thread, so that
         // neither every row nor every parsed item is ever held, only the set being built.
         const PAGE: i64 = 512;
-        let mut builder = ScoringSetBuilder::new(self.inner.config.metrics.clone());
+        let mut builder = ScoringSetBuilder::new(self.inner.catalog.metrics.clone());
         let mut after = -1;
         loop {
             let page = self
@@ -242,7 +240,7 @@ impl Service {
         }
         // With a benchmark stored, the demo is pending only while its flag is set: read the
         // flag alone rather than `demo_pending`, which would list the versions again.
-        let demo_may_load = self.inner.config.demo.load && !self.inner.config.server.read_only;
+        let demo_may_load = self.inner.demo.load && !self.inner.server.read_only;
         !demo_may_load || self.demo_flag_clear().await
     }
 }

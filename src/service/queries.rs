@@ -111,7 +111,7 @@ impl Service {
     /// Rewards of decoded queries: checked, their completions located (CPU work, on the
     /// blocking pool), then scored as labelled rollouts.
     pub async fn query_rewards(&self, team: &Team, batch: QueryBatch) -> Result<QueryRewards> {
-        let rewards = &self.inner.config.rewards;
+        let rewards = &self.inner.rewards.config;
         batch.check(rewards.max_rollouts, rewards.max_text_kb)?;
         let n = batch.query.len();
         let (labelled, unlocated) = tokio::task::spawn_blocking(move || batch.locate())

@@ -73,7 +73,7 @@ impl Service {
                 )
             })?;
         }
-        let limits = &self.inner.config.rewards;
+        let limits = &self.inner.rewards.config;
         if rollouts.len() > limits.max_rollouts {
             return Err(Error::TooLarge(format!(
                 "{} rollouts in one request; at most {} (rewards.max_rollouts)",
@@ -145,7 +145,7 @@ impl Service {
         if versions.is_empty() {
             return Err(Error::NotFound("no benchmark is imported".into()));
         }
-        let default = match self.inner.config.rewards.default_benchmark.as_str() {
+        let default = match self.inner.rewards.config.default_benchmark.as_str() {
             "" => None,
             text => Some(BenchmarkRef::parse(text, None)?),
         };

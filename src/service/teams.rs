@@ -80,7 +80,7 @@ impl Service {
             .team_split_counts(team.pk, &crate::store::timestamp(day_start))
             .await?;
         let resets_at = crate::store::timestamp(day_start + time::Duration::DAY);
-        let quotas = &self.inner.config.quotas;
+        let quotas = &self.inner.submissions.quotas;
         Ok(Split::ALL
             .iter()
             .map(|&split| {

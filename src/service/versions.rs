@@ -103,6 +103,7 @@ impl Service {
     /// disagreements, so the set never grows).
     async fn sealed(&self) -> Result<&std::collections::HashSet<String>> {
         self.inner
+            .catalog
             .sealed
             .get_or_try_init(|| async {
                 let found = self.inner.store.benchmarks_with_split_conflicts().await?;

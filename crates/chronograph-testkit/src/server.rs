@@ -16,6 +16,8 @@ pub struct TestServer {
     pub grpc: String,
     pub client: reqwest::Client,
     pub service: Service,
+    /// The configuration it was started with (after `tune`).
+    pub config: Config,
     pub dir: tempfile::TempDir,
     pub tokens: Vec<String>,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
@@ -64,7 +66,7 @@ impl TestServer {
         for i in 0..teams {
             tokens.push(store.create_team(&format!("team-{i}")).await.unwrap().1);
         }
-        let service = Service::new(store, config);
+        let service = Service::new(store, config.clone());
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let grpc = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let base = format!("http://{}", listener.local_addr().unwrap());
@@ -84,6 +86,7 @@ impl TestServer {
             grpc: grpc_base,
             client: reqwest::Client::new(),
             service,
+            config,
             dir,
             tokens,
             stop: Some(stop),

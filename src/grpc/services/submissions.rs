@@ -103,7 +103,7 @@ impl pb::submission_service_server::SubmissionService for Submissions {
         } = first_header(&mut stream).await?;
         // The benchmark is checked before any prediction is read, as it always was.
         let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        let limit = (self.0.config().server.body_limit_mb as usize).saturating_mul(1 << 20);
+        let limit = (self.0.server().body_limit_mb as usize).saturating_mul(1 << 20);
         let predictions = read_predictions(&mut stream, limit).await?;
         let request = SubmitRequest {
             split: parse("split", &split)?,

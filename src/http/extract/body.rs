@@ -138,7 +138,7 @@ pub fn typed<T: serde::de::DeserializeOwned>(value: Value, part: &str) -> Result
 
 /// The largest body a request may have, `server.body_limit_mb`.
 pub fn body_limit(s: &Service) -> usize {
-    (s.config().server.body_limit_mb as usize).saturating_mul(1 << 20)
+    (s.server().body_limit_mb as usize).saturating_mul(1 << 20)
 }
 
 /// A JSON body read within the limit and converted to `T`; `part` names it in errors.

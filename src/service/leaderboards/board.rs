@@ -38,7 +38,7 @@ impl Service {
         view: &EvalView,
     ) -> Result<Leaderboard> {
         let set = self.scoring_set(version).await?;
-        let bootstrap = self.inner.config.leaderboard;
+        let bootstrap = self.inner.boards.bootstrap;
         let secret = match split {
             Split::Eval => Some(self.eval_secret().await?),
             Split::Sft | Split::Rl => None,

@@ -64,7 +64,7 @@ impl Service {
         let xb = self
             .board_items(&set, &sides[1], BoardFilter::default(), &view)
             .await?;
-        let bootstrap = self.inner.config.leaderboard;
+        let bootstrap = self.inner.boards.bootstrap;
         let secret = match split {
             Split::Eval => Some(self.eval_secret().await?.ok_or_else(|| {
                 Error::Forbidden(

@@ -121,6 +121,7 @@ impl Service {
         let generation = || self.inner.store.board_generation(version.pk, split);
         self.inner
             .boards
+            .leaderboards
             .get_or_compute(key, generation, || {
                 self.compute_board(&version, split, filter, &view)
             })

@@ -16,17 +16,17 @@ impl Service {
     /// replica whose copy was taken before the writer made one: it never writes, and serves no
     /// eval intervals rather than resamples of its own.
     pub(in crate::service) async fn eval_secret(&self) -> Result<Option<String>> {
-        if let Some(secret) = self.inner.eval_secret.get() {
+        if let Some(secret) = self.inner.boards.eval_secret.get() {
             return Ok(Some(secret.clone()));
         }
         let store = &self.inner.store;
-        let secret = if self.inner.config.server.read_only {
+        let secret = if self.inner.server.read_only {
             store.deployment_secret(EVAL_SECRET).await?
         } else {
             Some(store.make_deployment_secret(EVAL_SECRET).await?)
         };
         if let Some(secret) = &secret {
-            let _ = self.inner.eval_secret.set(secret.clone());
+            let _ = self.inner.boards.eval_secret.set(secret.clone());
         }
         Ok(secret)
     }
@@ -34,7 +34,7 @@ impl Service {
     /// What a writing server makes before it serves: the eval resamples' key, so that a backup
     /// taken from then on carries it to the replicas.
     pub async fn prepare(&self) -> Result<()> {
-        if !self.inner.config.server.read_only {
+        if !self.inner.server.read_only {
             self.eval_secret().await?;
         }
         Ok(())

@@ -12,7 +12,7 @@ impl Service {
     /// folder whose lock file no process holds and that no media row refers to. Returns how
     /// many it removed. Imports in progress hold their locks, so they are never touched.
     pub async fn sweep_abandoned_media(&self) -> Result<usize> {
-        let root = Path::new(&self.inner.config.media.root);
+        let root = Path::new(&self.inner.media.config.root);
         let mut removed = 0;
         // Each claim's lock is held from the check to the removal, so the importer cannot be
         // back in between (a lock file, once free, never becomes an importer's again).

@@ -21,7 +21,7 @@ impl Service {
         // idempotency key, so a second run replays it.
         self.inner.store.set_flag(DEMO_LOADING).await?;
         let staging = Staging(
-            Path::new(&self.inner.config.media.root)
+            Path::new(&self.inner.media.config.root)
                 .join(format!(".demo-staging-{}", std::process::id())),
         );
         let (generated, loaded) = generate_demo(seed, staging.0.clone()).await?;

@@ -78,7 +78,7 @@ impl Service {
         }
         self.sweep_abandoned_media().await?;
         let claim = MediaClaim::new(
-            Path::new(&self.inner.config.media.root),
+            Path::new(&self.inner.media.config.root),
             &bundle.info.id,
             &bundle.info.version,
         )?;
@@ -91,7 +91,7 @@ impl Service {
                     Error::StorageFull(format!(
                         "storage full: no space left under the media root {} to copy the \
                          bundle's media; nothing was imported",
-                        self.inner.config.media.root
+                        self.inner.media.config.root
                     ))
                 } else {
                     Error::internal_while("copying the media", e)
@@ -113,7 +113,7 @@ impl Service {
             return Ok(false);
         }
         self.inner.loading.store(true, Ordering::SeqCst);
-        let loaded = self.load_demo(self.inner.config.demo.seed).await;
+        let loaded = self.load_demo(self.inner.demo.seed).await;
         self.inner.loading.store(false, Ordering::SeqCst);
         loaded.map(|()| true)
     }
@@ -122,8 +122,8 @@ impl Service {
     /// and the database holds no benchmark yet, or a demo load was cut short (a server stopped
     /// while it ran left the benchmark without its baselines, and no later start finished it).
     pub async fn demo_pending(&self) -> Result<bool> {
-        Ok(self.inner.config.demo.load
-            && !self.inner.config.server.read_only
+        Ok(self.inner.demo.load
+            && !self.inner.server.read_only
             && (self.inner.store.versions().await?.is_empty()
                 || self
                     .inner

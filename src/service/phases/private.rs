@@ -142,12 +142,21 @@ impl Service {
         version: &BenchmarkVersion,
         phase: &Phase,
     ) -> Result<PrivateMask> {
-        let key = (version.pk, phase.pk);
+        let build = self.build_private_mask(version, phase);
+        self.inner
+            .boards
+            .private_part(version.pk, phase.pk, build)
+            .await
+    }
+
+    /// `private_mask`, built.
+    async fn build_private_mask(
+        &self,
+        version: &BenchmarkVersion,
+        phase: &Phase,
+    ) -> Result<PrivateMask> {
         let fraction = phase.private_fraction;
         let phase_key = format!("{}\0{}", version.version, phase.name);
-        if let Some(mask) = self.inner.private_parts.lock().await.get(&key) {
-            return Ok(mask.clone());
-        }
         let secret = self.eval_secret().await?.ok_or_else(|| {
             Error::Forbidden(
                 "this read-only replica's copy of the database has no key for the eval split's \
@@ -165,11 +174,6 @@ impl Service {
         })
         .await
         .map_err(Error::internal)?;
-        self.inner
-            .private_parts
-            .lock()
-            .await
-            .insert(key, mask.clone());
         Ok(mask)
     }
 

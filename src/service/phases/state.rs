@@ -24,7 +24,7 @@ pub(super) fn state_at(p: &Phase, now: &str) -> PhaseState {
 impl Service {
     /// A stored phase as anyone may see it at `now`, with the quotas it falls back to.
     pub(super) fn phase_view(&self, version: &BenchmarkVersion, p: &Phase, now: &str) -> PhaseView {
-        let quotas = &self.inner.config.quotas;
+        let quotas = &self.inner.submissions.quotas;
         let state = state_at(p, now);
         PhaseView {
             benchmark: version.benchmark.clone(),
@@ -256,7 +256,7 @@ impl Service {
             .store
             .eval_counts(team.pk, &crate::store::timestamp(day_start), Some(phase.pk))
             .await?;
-        let quotas = &self.inner.config.quotas;
+        let quotas = &self.inner.submissions.quotas;
         let (per_day, total) = (
             phase.eval_per_day.unwrap_or(quotas.eval_per_day),
             phase.eval_total.unwrap_or(quotas.eval_total),

@@ -61,7 +61,7 @@ impl Service {
     /// The rule on changed answers for a new submission's answer `digests`; none when
     /// `quotas.eval_min_changed` is 0.
     pub(super) fn changed_rule(&self, digests: &[u8]) -> Option<ChangedRule> {
-        let min = self.inner.config.quotas.eval_min_changed as usize;
+        let min = self.inner.submissions.quotas.eval_min_changed as usize;
         (min > 0).then(|| ChangedRule {
             digests: digests.to_vec(),
             min,
@@ -98,7 +98,7 @@ impl Service {
             } => unchanged(
                 &submission,
                 changed,
-                self.inner.config.quotas.eval_min_changed as usize,
+                self.inner.submissions.quotas.eval_min_changed as usize,
             ),
         }
     }
@@ -108,7 +108,7 @@ impl Service {
         &self,
         phase: Option<&crate::store::Phase>,
     ) -> EvalLimits {
-        let quotas = &self.inner.config.quotas;
+        let quotas = &self.inner.submissions.quotas;
         EvalLimits {
             per_day: phase
                 .and_then(|p| p.eval_per_day)
