@@ -122,6 +122,7 @@ impl Service {
             || async { Ok(self.inner.store.board_generation(version.pk, split).await?) };
         self.inner
             .boards
+            .leaderboards
             .get_or_compute(key, generation, || {
                 self.compute_board(&version, split, filter, &view)
             })
