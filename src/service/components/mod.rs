@@ -47,10 +47,10 @@ pub(super) fn unshared(e: Arc<Error>) -> Error {
             message: message.clone(),
             retry_after: *retry_after,
         },
+        Error::LimitExceeded(m) => Error::LimitExceeded(m.clone()),
         Error::StorageFull(m) => Error::StorageFull(m.clone()),
-        // An internal error, or a kind no load returns (the HTTP-shaped ones): its text and
-        // chain of sources are kept for the log.
-        _ => Error::Internal(Box::new(SharedCause(e))),
+        // An internal error: its text and chain of sources are kept for the log.
+        Error::Internal(_) => Error::Internal(Box::new(SharedCause(e))),
     }
 }
 
