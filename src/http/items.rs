@@ -1,12 +1,10 @@
 //! Benchmarks and their items over HTTP: listings, one item, its prompt, its media.
 
 use super::error::ApiResult;
-use super::extract::{Params, Path};
+use super::extract::{Params, Path, Query};
 use super::{benchmark, openapi};
-use crate::domain::ItemFilter;
-use crate::domain::{CoordMode, Split};
 use crate::error::Error;
-use crate::service::Service;
+use crate::service::{ItemQuery, PromptQuery, Service};
 use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
@@ -23,40 +21,16 @@ pub(super) async fn benchmarks(State(s): State<Service>, params: Params) -> ApiR
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items", tag = "benchmarks",
-    params(("b" = String, Path, description = "Benchmark id"),
-        ("split" = Option<Split>, Query), ("setting" = Option<crate::domain::Setting>, Query),
-        ("category" = Option<crate::domain::Category>, Query), ("domain" = Option<crate::domain::Domain>, Query),
-        ("horizon" = Option<crate::domain::Horizon>, Query),
-        ("cursor" = Option<String>, Query, description = "`next_cursor` of the previous page"),
-        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path, description = "Benchmark id"), ItemQuery),
     responses((status = 200, description = "A page of items; eval items carry no answer, target or reference", body = crate::service::ItemsPage),
         (status = 400, description = "A bad parameter or cursor", body = openapi::ErrorBody),
         (status = 404, description = "No such benchmark", body = openapi::ErrorBody)))]
 pub(super) async fn items(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<ItemQuery>,
 ) -> ApiResult<Json<crate::service::ItemsPage>> {
-    params.only(&[
-        "split", "setting", "category", "domain", "horizon", "cursor", "limit", "version",
-    ])?;
-    let filter = ItemFilter {
-        split: params.parse("split")?,
-        setting: params.parse("setting")?,
-        category: params.parse("category")?,
-        domain: params.parse("domain")?,
-        horizon: params.parse("horizon")?,
-    };
-    Ok(Json(
-        s.items(
-            &benchmark(&b, &params)?,
-            &filter,
-            params.get("cursor"),
-            params.parse("limit")?,
-        )
-        .await?,
-    ))
+    Ok(Json(s.items(&query.benchmark(&b)?, &query).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}", tag = "benchmarks",
@@ -75,27 +49,16 @@ pub(super) async fn item(
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
-    params(("b" = String, Path), ("id" = String, Path),
-        ("style" = Option<crate::protocol::Style>, Query, description = "direct (default), think, graph or blind (no media)"),
-        ("coord_mode" = Option<CoordMode>, Query, description = "norm01 (default), rel1000 or pixels: the convention a grounding prompt asks for"),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), ("id" = String, Path), PromptQuery),
     responses((status = 200, description = "The item's prompt and its media, in order", body = crate::protocol::Prompt),
         (status = 400, description = "A bad style or coord_mode", body = openapi::ErrorBody),
         (status = 404, description = "No such benchmark or item", body = openapi::ErrorBody)))]
 pub(super) async fn prompt(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
-    params: Params,
+    Query(query): Query<PromptQuery>,
 ) -> ApiResult<Json<crate::protocol::Prompt>> {
-    params.only(&["style", "coord_mode", "version"])?;
-    let style = params
-        .parse("style")?
-        .unwrap_or(crate::protocol::Style::Direct);
-    let coord_mode = params.parse("coord_mode")?.unwrap_or(CoordMode::Norm01);
-    Ok(Json(
-        s.prompt(&benchmark(&b, &params)?, &id, style, coord_mode)
-            .await?,
-    ))
+    Ok(Json(s.prompt(&query.benchmark(&b)?, &id, &query).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",

@@ -2,15 +2,17 @@
 //! breakdowns by source, template, domain, horizon or grounding target.
 
 use super::error::ApiResult;
-use super::extract::{Params, Path};
+use super::extract::{Params, Path, Query};
 use super::{benchmark, openapi};
-use crate::domain::Split;
 use crate::error::Error;
-use crate::service::{BoardFilter, RunFilter, Service};
+use crate::service::{BoardQuery, BreakdownQuery, Service, from_text};
 use axum::Json;
 use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use utoipa::IntoParams;
+use utoipa::openapi::path::{Parameter, ParameterIn};
 
 /// The leaderboard's text formats: `?format=` on the JSON route, and a route of its own each
 /// (`leaderboard.csv`, `.md`, `.tex`) whose one 200 body is that text, which a generated
@@ -43,52 +45,58 @@ impl BoardText {
     }
 }
 
-/// The query parameters of every leaderboard route, `format` aside.
-const BOARD_PARAMS: [&str; 8] = [
-    "split",
-    "domain",
-    "horizon",
-    "version",
-    "prompt_style",
-    "frames_protocol",
-    "reasoning_effort",
-    "base_model",
-];
+/// `?format=` of the leaderboard route: JSON, or one of the text formats.
+struct BoardShape(Option<BoardText>);
 
-/// The board the query asks for: split, filters, run conditions and version.
-async fn board_of(
-    s: &Service,
-    b: &str,
-    params: &Params,
-) -> ApiResult<std::sync::Arc<crate::service::Leaderboard>> {
-    let split = params.parse("split")?.unwrap_or(Split::Eval);
-    let filter = BoardFilter {
-        domain: params.parse("domain")?,
-        horizon: params.parse("horizon")?,
-    };
-    let runs = RunFilter {
-        prompt_style: params.get("prompt_style").map(str::to_string),
-        frames_protocol: params.get("frames_protocol").map(str::to_string),
-        reasoning_effort: params.get("reasoning_effort").map(str::to_string),
-        base_model: params.get("base_model").map(str::to_string),
-    };
-    let board = s.leaderboard(&benchmark(b, params)?, split, filter).await?;
-    Ok(if runs.is_empty() {
-        board
-    } else {
-        std::sync::Arc::new(board.narrowed(&runs))
-    })
+impl std::str::FromStr for BoardShape {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(BoardShape(match s {
+            "json" => None,
+            "csv" => Some(BoardText::Csv),
+            "md" => Some(BoardText::Markdown),
+            "latex" => Some(BoardText::Latex),
+            other => {
+                return Err(format!(
+                    "`{}` is not one of `json`, `csv`, `md`, `latex`",
+                    other.chars().take(40).collect::<String>()
+                ));
+            }
+        }))
+    }
+}
+
+/// The format parameter of the leaderboard route.
+#[derive(Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+struct BoardFormat {
+    /// json (default), csv, md or latex. A generated client reads the text formats from the operations of their own, `leaderboard.csv`, `leaderboard.md` and `leaderboard.tex`: the same bytes
+    #[serde(default, deserialize_with = "from_text")]
+    #[param(value_type = Option<String>)]
+    format: Option<BoardShape>,
+}
+
+/// The query of the leaderboard route: the board's, then its format (the route lists them in
+/// that order in its errors).
+#[derive(Deserialize)]
+pub(super) struct BoardPage {
+    #[serde(flatten)]
+    board: BoardQuery,
+    #[serde(flatten)]
+    format: BoardFormat,
+}
+
+impl IntoParams for BoardPage {
+    fn into_params(parameter_in: impl Fn() -> Option<ParameterIn>) -> Vec<Parameter> {
+        let mut params = BoardQuery::into_params(&parameter_in);
+        params.extend(BoardFormat::into_params(parameter_in));
+        params
+    }
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard", tag = "leaderboard",
-    params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
-        ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
-        ("format" = Option<String>, Query, description = "json (default), csv, md or latex. A generated client reads the text formats from the operations of their own, `leaderboard.csv`, `leaderboard.md` and `leaderboard.tex`: the same bytes"),
-        ("prompt_style" = Option<String>, Query, description = "Only submissions whose model info has this prompt_style (baselines stay)"),
-        ("frames_protocol" = Option<String>, Query, description = "Only this frames_protocol (baselines stay)"),
-        ("reasoning_effort" = Option<String>, Query, description = "Only this reasoning_effort (baselines stay)"),
-        ("base_model" = Option<String>, Query, description = "Only this base_model (baselines stay)"),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), BoardPage),
     responses((status = 200, description = "Public rows ranked by overall, with 95% CIs: JSON, or the text `format` names",
             content((crate::service::Leaderboard = "application/json"), (String = "text/csv"),
                 (String = "text/markdown"), (String = "application/x-latex"))),
@@ -96,26 +104,10 @@ async fn board_of(
 pub(super) async fn leaderboard(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<BoardPage>,
 ) -> ApiResult<Response> {
-    let mut allowed = BOARD_PARAMS.to_vec();
-    allowed.push("format");
-    params.only(&allowed)?;
-    let text = match params.get("format").unwrap_or("json") {
-        "json" => None,
-        "csv" => Some(BoardText::Csv),
-        "md" => Some(BoardText::Markdown),
-        "latex" => Some(BoardText::Latex),
-        other => {
-            return Err(Error::BadRequest(format!(
-                "query parameter `format`: `{}` is not one of `json`, `csv`, `md`, `latex`",
-                other.chars().take(40).collect::<String>()
-            ))
-            .into());
-        }
-    };
-    let board = board_of(&s, &b, &params).await?;
-    let Some(text) = text else {
+    let board = s.board(&query.board.benchmark(&b)?, &query.board).await?;
+    let Some(BoardShape(Some(text))) = query.format.format else {
         return Ok(Json(&*board).into_response());
     };
     Ok((
@@ -126,9 +118,13 @@ pub(super) async fn leaderboard(
 }
 
 /// One text form of the board, on its own route.
-async fn board_text(s: Service, b: String, params: Params, text: BoardText) -> ApiResult<Response> {
-    params.only(&BOARD_PARAMS)?;
-    let board = board_of(&s, &b, &params).await?;
+async fn board_text(
+    s: Service,
+    b: String,
+    query: BoardQuery,
+    text: BoardText,
+) -> ApiResult<Response> {
+    let board = s.board(&query.benchmark(&b)?, &query).await?;
     Ok((
         [(header::CONTENT_TYPE, text.content_type(true))],
         text.render(&board),
@@ -137,51 +133,39 @@ async fn board_text(s: Service, b: String, params: Params, text: BoardText) -> A
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.csv", tag = "leaderboard",
-    params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
-        ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
-        ("prompt_style" = Option<String>, Query), ("frames_protocol" = Option<String>, Query),
-        ("reasoning_effort" = Option<String>, Query), ("base_model" = Option<String>, Query),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), BoardQuery),
     responses((status = 200, description = "The leaderboard as CSV: the bytes of `leaderboard?format=csv`", content((String = "text/csv"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn leaderboard_csv(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<BoardQuery>,
 ) -> ApiResult<Response> {
-    board_text(s, b, params, BoardText::Csv).await
+    board_text(s, b, query, BoardText::Csv).await
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.md", tag = "leaderboard",
-    params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
-        ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
-        ("prompt_style" = Option<String>, Query), ("frames_protocol" = Option<String>, Query),
-        ("reasoning_effort" = Option<String>, Query), ("base_model" = Option<String>, Query),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), BoardQuery),
     responses((status = 200, description = "The leaderboard as a Markdown table: the bytes of `leaderboard?format=md`", content((String = "text/markdown"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn leaderboard_md(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<BoardQuery>,
 ) -> ApiResult<Response> {
-    board_text(s, b, params, BoardText::Markdown).await
+    board_text(s, b, query, BoardText::Markdown).await
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.tex", tag = "leaderboard",
-    params(("b" = String, Path), ("split" = Option<Split>, Query, description = "default eval"),
-        ("domain" = Option<crate::domain::Domain>, Query), ("horizon" = Option<crate::domain::Horizon>, Query),
-        ("prompt_style" = Option<String>, Query), ("frames_protocol" = Option<String>, Query),
-        ("reasoning_effort" = Option<String>, Query), ("base_model" = Option<String>, Query),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), BoardQuery),
     responses((status = 200, description = "The leaderboard as a LaTeX table: the bytes of `leaderboard?format=latex`, as text/x-tex", content((String = "text/x-tex"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn leaderboard_tex(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<BoardQuery>,
 ) -> ApiResult<Response> {
-    board_text(s, b, params, BoardText::Latex).await
+    board_text(s, b, query, BoardText::Latex).await
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/compare", tag = "leaderboard",
@@ -202,31 +186,74 @@ pub(super) async fn compare(
     Ok(Json(comparison))
 }
 
+/// `?format=` of the breakdown route: JSON, or CSV when true.
+struct BreakdownShape(bool);
+
+impl std::str::FromStr for BreakdownShape {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "json" => Ok(BreakdownShape(false)),
+            "csv" => Ok(BreakdownShape(true)),
+            other => Err(format!(
+                "`{}` is not one of `json`, `csv`",
+                other.chars().take(40).collect::<String>()
+            )),
+        }
+    }
+}
+
+/// The format parameter of the breakdown route.
+#[derive(Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+struct BreakdownFormat {
+    /// json (default) or csv (a line per row and group). A generated client reads the CSV from the operation of its own, `breakdown.csv`: the same bytes
+    #[serde(default, deserialize_with = "from_text")]
+    #[param(value_type = Option<String>)]
+    format: Option<BreakdownShape>,
+}
+
+/// The query of the breakdown route: the breakdown's, its format before the version (the
+/// route lists them in that order in its errors).
+#[derive(Deserialize)]
+pub(super) struct BreakdownPage {
+    #[serde(flatten)]
+    breakdown: BreakdownQuery,
+    #[serde(flatten)]
+    format: BreakdownFormat,
+}
+
+impl IntoParams for BreakdownPage {
+    fn into_params(parameter_in: impl Fn() -> Option<ParameterIn>) -> Vec<Parameter> {
+        let mut params = BreakdownQuery::into_params(&parameter_in);
+        let at = params
+            .iter()
+            .position(|p| p.name == "version")
+            .unwrap_or(params.len());
+        for (i, p) in BreakdownFormat::into_params(parameter_in)
+            .into_iter()
+            .enumerate()
+        {
+            params.insert(at + i, p);
+        }
+        params
+    }
+}
+
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/breakdown", tag = "leaderboard",
-    params(("b" = String, Path),
-        ("by" = crate::metrics::breakdown::Facet, Query, description = "source, template, domain, horizon or grounding (2D and 3D targets apart)"),
-        ("split" = Option<Split>, Query, description = "default eval"),
-        ("format" = Option<String>, Query, description = "json (default) or csv (a line per row and group). A generated client reads the CSV from the operation of its own, `breakdown.csv`: the same bytes"),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), BreakdownPage),
     responses((status = 200, description = "The leaderboard's rows with their figures per group (withheld for teams on eval) and the length of their completions",
             content((crate::service::Breakdown = "application/json"), (String = "text/csv"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn breakdown(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<BreakdownPage>,
 ) -> ApiResult<Response> {
-    params.only(&["by", "split", "format", "version"])?;
-    let format = params.get("format").unwrap_or("json");
-    if !matches!(format, "json" | "csv") {
-        return Err(Error::BadRequest(format!(
-            "query parameter `format`: `{}` is not one of `json`, `csv`",
-            format.chars().take(40).collect::<String>()
-        ))
-        .into());
-    }
-    let breakdown = breakdown_of(&s, &b, &params).await?;
-    if format == "csv" {
+    let asked = &query.breakdown;
+    let breakdown = s.breakdown(&asked.benchmark(&b)?, asked).await?;
+    if let Some(BreakdownShape(true)) = query.format.format {
         let text = crate::report::breakdown_csv(&breakdown);
         return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], text).into_response());
     }
@@ -234,36 +261,15 @@ pub(super) async fn breakdown(
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/breakdown.csv", tag = "leaderboard",
-    params(("b" = String, Path),
-        ("by" = crate::metrics::breakdown::Facet, Query, description = "source, template, domain, horizon or grounding (2D and 3D targets apart)"),
-        ("split" = Option<Split>, Query, description = "default eval"),
-        ("version" = Option<String>, Query, description = "The benchmark version; default the current one")),
+    params(("b" = String, Path), BreakdownQuery),
     responses((status = 200, description = "The breakdown as CSV: the bytes of `breakdown?format=csv`", content((String = "text/csv"))),
         (status = 400, body = openapi::ErrorBody), (status = 404, body = openapi::ErrorBody)))]
 pub(super) async fn breakdown_csv(
     State(s): State<Service>,
     Path(b): Path<String>,
-    params: Params,
+    Query(query): Query<BreakdownQuery>,
 ) -> ApiResult<Response> {
-    params.only(&["by", "split", "version"])?;
-    let breakdown = breakdown_of(&s, &b, &params).await?;
+    let breakdown = s.breakdown(&query.benchmark(&b)?, &query).await?;
     let text = crate::report::breakdown_csv(&breakdown);
     Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], text).into_response())
-}
-
-/// The breakdown the query asks for: its facet (required), split and version.
-async fn breakdown_of(
-    s: &Service,
-    b: &str,
-    params: &Params,
-) -> ApiResult<std::sync::Arc<crate::service::Breakdown>> {
-    let Some(by) = params.parse("by")? else {
-        return Err(Error::BadRequest(
-            "query parameter `by` is required: source, template, domain, horizon or grounding"
-                .into(),
-        )
-        .into());
-    };
-    let split = params.parse("split")?.unwrap_or(Split::Eval);
-    Ok(s.breakdown(&benchmark(b, params)?, split, by).await?)
 }

@@ -8,7 +8,7 @@
 //! (`breakdown::plan`; docs/security.md, "Breakdowns: withheld jointly"). Output lengths are shown for every row: they are
 //! the submission's own text, and say nothing of the truth.
 
-use super::{BenchmarkRef, BoardFilter, ModelInfo, Service};
+use super::{BenchmarkRef, BoardFilter, BreakdownQuery, ModelInfo, Service};
 use crate::domain::{Row, Split};
 use crate::error::{Error, Result};
 use crate::metrics::ScoringSet;
@@ -54,13 +54,13 @@ pub struct Breakdown {
 pub(super) type BreakdownKey = (i64, Split, Facet, (Option<i64>, bool, bool));
 
 impl Service {
-    /// The breakdown of a split's leaderboard by `by`.
+    /// The breakdown of a split's leaderboard by the facet asked for.
     pub async fn breakdown(
         &self,
         benchmark: &BenchmarkRef,
-        split: Split,
-        by: Facet,
+        query: &BreakdownQuery,
     ) -> Result<Arc<Breakdown>> {
+        let (by, split) = (query.by()?, query.split());
         let version = self.resolve(benchmark).await?;
         let view = match split {
             Split::Eval => self.eval_view(&version).await?,

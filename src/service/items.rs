@@ -1,7 +1,7 @@
 //! Listing benchmarks and their items: summaries, pages of items with their cursors, one
 //! item. Items of the eval split are shown without their truth (`media::shown_item`).
 
-use super::{BenchmarkRef, BenchmarkSummary, OPEN_SPLITS, Service, media};
+use super::{BenchmarkRef, BenchmarkSummary, ItemQuery, OPEN_SPLITS, Service, media};
 use crate::domain::{Domain, Horizon, Item, ItemFilter, Split};
 use crate::error::{Error, Result};
 use crate::store::BenchmarkVersion;
@@ -148,21 +148,16 @@ impl Service {
     }
 
     /// A page of items, eval items without their truth.
-    pub async fn items(
-        &self,
-        benchmark: &BenchmarkRef,
-        filter: &ItemFilter,
-        cursor: Option<&str>,
-        limit: Option<u32>,
-    ) -> Result<ItemsPage> {
-        let limit = limit.unwrap_or(DEFAULT_PAGE);
+    pub async fn items(&self, benchmark: &BenchmarkRef, query: &ItemQuery) -> Result<ItemsPage> {
+        let limit = query.limit();
         if limit == 0 || limit > MAX_PAGE {
             return Err(Error::BadRequest(format!(
                 "limit must be 1 to {MAX_PAGE}, not {limit}"
             )));
         }
         let version = self.resolve(benchmark).await?;
-        self.items_page(&version, filter, cursor, limit).await
+        self.items_page(&version, &query.filter(), query.cursor.as_deref(), limit)
+            .await
     }
 
     /// A page of a resolved version's items. A cursor names its version, so that paging

@@ -26,6 +26,7 @@ mod model;
 mod phases;
 mod prompts;
 mod queries;
+mod requests;
 mod rewards;
 mod score;
 mod submissions;
@@ -47,6 +48,7 @@ pub use phases::{
 };
 pub use prompts::media_url;
 pub use queries::{QueryBatch, QueryRewards};
+pub use requests::{BoardQuery, BreakdownQuery, ItemQuery, PromptQuery, from_text};
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
 pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView, SubmittedRecord};

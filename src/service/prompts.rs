@@ -2,7 +2,7 @@
 //! from the public item. A grounding item's 2D or 3D comes from the scoring set, which knows the
 //! target of every split; nothing else of the truth reaches the text.
 
-use super::{BenchmarkRef, MediaNames, Service};
+use super::{BenchmarkRef, MediaNames, PromptQuery, Service};
 use crate::domain::CoordMode;
 use crate::error::{Error, Result};
 use crate::metrics::{AnswerKey, ScoringSet};
@@ -15,19 +15,12 @@ impl Service {
         &self,
         benchmark: &BenchmarkRef,
         id: &str,
-        style: Style,
-        coord_mode: CoordMode,
+        query: &PromptQuery,
     ) -> Result<Prompt> {
         let version = self.resolve(benchmark).await?;
         let item = self.item_of(&version, id).await?;
         let mut prompts = self
-            .prompts(
-                benchmark,
-                &version,
-                std::slice::from_ref(&item),
-                style,
-                coord_mode,
-            )
+            .prompts(benchmark, &version, std::slice::from_ref(&item), query)
             .await?;
         prompts
             .pop()
@@ -41,11 +34,11 @@ impl Service {
         benchmark: &BenchmarkRef,
         version: &BenchmarkVersion,
         items: &[super::ItemView],
-        style: Style,
-        coord_mode: CoordMode,
+        query: &PromptQuery,
     ) -> Result<Vec<Prompt>> {
         let set = self.scoring_set(version).await?;
         let names = self.media_names(version).await?;
+        let (style, coord_mode) = (query.style(), query.coord_mode());
         items
             .iter()
             .map(|v| render_public(v, &set, &names, benchmark, style, coord_mode))

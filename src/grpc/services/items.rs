@@ -1,8 +1,7 @@
 //! `BenchmarkService`: benchmarks, items (streamed) and prompts.
 
-use super::convert::{benchmark_ref, item_message, optional, prompt_message, prompt_request};
+use super::convert::{ItemAsked, ItemsAsked, item_message, prompt_message};
 use super::status::status;
-use crate::domain::ItemFilter;
 use crate::grpc::pb;
 use crate::service::Service;
 use std::pin::Pin;
@@ -58,34 +57,23 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
         &self,
         request: Request<pb::ListItemsRequest>,
     ) -> Result<Response<ItemStream>, Status> {
-        let pb::ListItemsRequest {
+        let ItemsAsked {
             benchmark,
-            split,
-            setting,
-            category,
-            domain,
-            horizon,
-            prompt_style,
-            coord_mode,
-            version,
-        } = request.into_inner();
-        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        let asked = prompt_request(prompt_style, coord_mode)?;
-        let filter = ItemFilter {
-            split: optional("split", split)?,
-            setting: optional("setting", setting)?,
-            category: optional("category", category)?,
-            domain: optional("domain", domain)?,
-            horizon: optional("horizon", horizon)?,
-        };
+            items,
+            prompt,
+        } = request.into_inner().try_into()?;
         // Resolved once: the items and their prompts are of one version, whatever a promote
         // does meanwhile.
         let version = self.0.resolve(&benchmark).await.map_err(status)?;
-        let items = self.0.all_items(&version, &filter).await.map_err(status)?;
-        let prompts = match asked {
-            Some((style, mode)) => Some(
+        let items = self
+            .0
+            .all_items(&version, &items.filter())
+            .await
+            .map_err(status)?;
+        let prompts = match prompt {
+            Some(query) => Some(
                 self.0
-                    .prompts(&benchmark, &version, &items, style, mode)
+                    .prompts(&benchmark, &version, &items, &query)
                     .await
                     .map_err(status)?,
             ),
@@ -110,28 +98,18 @@ impl pb::benchmark_service_server::BenchmarkService for Benchmarks {
         &self,
         request: Request<pb::GetItemRequest>,
     ) -> Result<Response<pb::Item>, Status> {
-        let pb::GetItemRequest {
+        let ItemAsked {
             benchmark,
             id,
-            prompt_style,
-            coord_mode,
-            version,
-        } = request.into_inner();
-        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        let asked = prompt_request(prompt_style, coord_mode)?;
+            prompt,
+        } = request.into_inner().try_into()?;
         let version = self.0.resolve(&benchmark).await.map_err(status)?;
         let item = self.0.item_of(&version, &id).await.map_err(status)?;
         // The prompt is rendered from the item just read, not fetched a second time.
-        let prompt = match asked {
-            Some((style, mode)) => self
+        let prompt = match prompt {
+            Some(query) => self
                 .0
-                .prompts(
-                    &benchmark,
-                    &version,
-                    std::slice::from_ref(&item),
-                    style,
-                    mode,
-                )
+                .prompts(&benchmark, &version, std::slice::from_ref(&item), &query)
                 .await
                 .map_err(status)?
                 .pop(),

@@ -1,12 +1,11 @@
 //! `LeaderboardService`: a version's leaderboard of a split, with its filters, and its
 //! breakdowns.
 
-use super::convert::{benchmark_ref, model_message, optional, parse, row_message};
+use super::convert::{BoardAsked, BreakdownAsked, model_message, row_message};
 use super::status::status;
-use crate::domain::Split;
 use crate::grpc::pb;
 use crate::metrics::breakdown::{LengthStats, OutputLengths};
-use crate::service::{BoardFilter, Service};
+use crate::service::Service;
 use tonic::{Request, Response, Status};
 
 /// `LeaderboardService`.
@@ -19,24 +18,8 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
         &self,
         request: Request<pb::GetLeaderboardRequest>,
     ) -> Result<Response<pb::Leaderboard>, Status> {
-        let pb::GetLeaderboardRequest {
-            benchmark,
-            split,
-            domain,
-            horizon,
-            version,
-        } = request.into_inner();
-        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
-        let filter = BoardFilter {
-            domain: optional("domain", domain)?,
-            horizon: optional("horizon", horizon)?,
-        };
-        let board = self
-            .0
-            .leaderboard(&benchmark, split, filter)
-            .await
-            .map_err(status)?;
+        let BoardAsked { benchmark, board } = request.into_inner().try_into()?;
+        let board = self.0.board(&benchmark, &board).await.map_err(status)?;
         let crate::service::Leaderboard {
             benchmark,
             version,
@@ -90,23 +73,13 @@ impl pb::leaderboard_service_server::LeaderboardService for Leaderboards {
         &self,
         request: Request<pb::GetBreakdownRequest>,
     ) -> Result<Response<pb::Breakdown>, Status> {
-        let pb::GetBreakdownRequest {
+        let BreakdownAsked {
             benchmark,
-            by,
-            split,
-            version,
-        } = request.into_inner();
-        let benchmark = benchmark_ref(&benchmark, version.as_deref())?;
-        if by.is_empty() {
-            return Err(Status::invalid_argument(
-                "by is required: source, template, domain, horizon or grounding",
-            ));
-        }
-        let by = parse("by", &by)?;
-        let split: Split = optional("split", split)?.unwrap_or(Split::Eval);
+            breakdown,
+        } = request.into_inner().try_into()?;
         let breakdown = self
             .0
-            .breakdown(&benchmark, split, by)
+            .breakdown(&benchmark, &breakdown)
             .await
             .map_err(status)?;
         let crate::service::Breakdown {

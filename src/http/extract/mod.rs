@@ -14,7 +14,7 @@ pub use body::{
     typed_body,
 };
 pub use deadline::{BodyTimeout, Deadline, MinRate};
-pub use query::Params;
+pub use query::{Params, Query};
 pub use values::BYTES_PER_VALUE;
 pub use words::in_json_words;
 

@@ -11,7 +11,7 @@ pub(super) use resamples::at_display_precision;
 pub use runs::RunFilter;
 
 use super::phases::EvalView;
-use super::{BenchmarkRef, ModelInfo, Service};
+use super::{BenchmarkRef, BoardQuery, ModelInfo, Service};
 use crate::domain::{Cell, Domain, Horizon, Row, Split};
 use crate::error::Result;
 use crate::metrics::ScoringSet;
@@ -94,6 +94,25 @@ impl Service {
                 keep.then_some((item.cell, s))
             })
             .collect())
+    }
+
+    /// The leaderboard a query asks for: its split's board, of its filter, narrowed to its run
+    /// conditions (if any) and ranked again among the rows kept.
+    pub async fn board(
+        &self,
+        benchmark: &BenchmarkRef,
+        query: &BoardQuery,
+    ) -> Result<Arc<Leaderboard>> {
+        let runs = query.runs();
+        let board = self
+            .leaderboard(benchmark, query.split(), query.filter())
+            .await?;
+        // The unnarrowed board is the cached one itself, not a copy.
+        Ok(if runs.is_empty() {
+            board
+        } else {
+            Arc::new(board.narrowed(&runs))
+        })
     }
 
     /// The leaderboard: public rows of the parameters in force, ranked by `overall`, with CIs.

@@ -2,7 +2,6 @@
 //! content, built from and into the service's typed values without JSON in between.
 
 use super::status;
-use crate::error::Error;
 use crate::grpc::pb;
 use serde_json::Value;
 use tonic::Status;
@@ -75,33 +74,6 @@ pub(in crate::grpc::services) fn trace_message(t: crate::domain::Trace) -> pb::T
                 }
             })
             .collect(),
-    }
-}
-
-/// The prompt a request asks for: a style (and a coordinate convention, norm01 by default), or
-/// none. A coord_mode without a style is refused, as it would be silently ignored.
-pub(in crate::grpc::services) fn prompt_request(
-    style: Option<String>,
-    coord_mode: Option<String>,
-) -> Result<Option<(crate::protocol::Style, crate::domain::CoordMode)>, Status> {
-    match (style, coord_mode) {
-        (None, None) => Ok(None),
-        (None, Some(_)) => Err(status(Error::BadRequest(
-            "coord_mode is given without prompt_style; name a style (direct, think, graph or blind)"
-                .into(),
-        ))),
-        (Some(style), mode) => {
-            let style = style
-                .parse()
-                .map_err(|e: String| status(Error::BadRequest(format!("prompt_style: {e}"))))?;
-            let mode = match mode {
-                Some(m) => m
-                    .parse()
-                    .map_err(|e| status(Error::BadRequest(format!("coord_mode: {e}"))))?,
-                None => crate::domain::CoordMode::Norm01,
-            };
-            Ok(Some((style, mode)))
-        }
     }
 }
 

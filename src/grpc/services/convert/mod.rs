@@ -1,9 +1,12 @@
 //! Conversions between protobuf messages and the service's types. Messages are destructured
 //! without `..`, so a new field breaks the build until it is handled here. Items, prompts,
-//! traces and predictions are in `items`; parameters, rows, scores and models here.
+//! traces and predictions are in `items`; the read requests in `requests`; parameters, rows,
+//! scores and models here.
 
 mod items;
-pub(super) use items::{item_message, prediction, prompt_message, prompt_request};
+mod requests;
+pub(super) use items::{item_message, prediction, prompt_message};
+pub(super) use requests::{BoardAsked, BreakdownAsked, ItemAsked, ItemsAsked};
 
 use super::status::status;
 use crate::domain::{CellCounts, CoordMode, ItemScore, Row};
