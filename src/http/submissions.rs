@@ -30,8 +30,9 @@ pub(super) struct SubmissionMeta {
     public: bool,
 }
 
+/// A submission's convention when it names none: the service's default.
 pub(super) fn norm01() -> CoordMode {
-    CoordMode::Norm01
+    crate::service::DEFAULT_COORD_MODE
 }
 
 pub(super) fn is_ndjson(headers: &HeaderMap) -> bool {

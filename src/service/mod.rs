@@ -48,7 +48,9 @@ pub use phases::{
 };
 pub use prompts::media_url;
 pub use queries::{QueryBatch, QueryRewards};
-pub use requests::{BoardQuery, BreakdownQuery, ItemQuery, PromptQuery, from_text};
+pub use requests::{
+    BoardQuery, BreakdownQuery, DEFAULT_COORD_MODE, ItemQuery, PromptQuery, from_text,
+};
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
 pub use submissions::{SubmissionItem, SubmissionPatch, SubmissionView, SubmittedRecord};

@@ -12,6 +12,14 @@ use crate::metrics::breakdown::Facet;
 use crate::protocol::Style;
 use serde::Deserialize;
 
+/// The coordinate convention of a request that names none: of a prompt, a submission, a
+/// batch of rewards.
+pub const DEFAULT_COORD_MODE: CoordMode = CoordMode::Norm01;
+
+/// The split a leaderboard or a breakdown is of when a request names none: the one the
+/// benchmark ranks by.
+const DEFAULT_BOARD_SPLIT: Split = Split::Eval;
+
 /// A value read with its type's `FromStr`, so that a bad one is refused in that type's words
 /// (a vocabulary's "one of …", the standard library's for a number) and the transport can
 /// name the parameter it came in.
@@ -110,7 +118,7 @@ impl PromptQuery {
 
     /// The coordinate convention asked for, `norm01` when none is.
     pub fn coord_mode(&self) -> CoordMode {
-        self.coord_mode.unwrap_or(CoordMode::Norm01)
+        self.coord_mode.unwrap_or(DEFAULT_COORD_MODE)
     }
 
     /// The benchmark `id` of the version asked for.
@@ -154,7 +162,7 @@ pub struct BoardQuery {
 impl BoardQuery {
     /// The split asked for, eval when none is.
     pub fn split(&self) -> Split {
-        self.split.unwrap_or(Split::Eval)
+        self.split.unwrap_or(DEFAULT_BOARD_SPLIT)
     }
 
     /// The part of the split ranked.
@@ -212,7 +220,7 @@ impl BreakdownQuery {
 
     /// The split asked for, eval when none is.
     pub fn split(&self) -> Split {
-        self.split.unwrap_or(Split::Eval)
+        self.split.unwrap_or(DEFAULT_BOARD_SPLIT)
     }
 
     /// The benchmark `id` of the version asked for.

@@ -1,5 +1,6 @@
 //! What handlers take from a request, refused in the one error shape: the bearer token, query
-//! parameters (unknown ones refused, so a typo is not silently ignored), and bodies read within
+//! parameters (unknown ones refused, so a typo is not silently ignored; a use case's request
+//! type read whole by `Query<T>`), and bodies read within
 //! the size limit and deadline, gunzipped when they say so, and parsed as strict JSON or NDJSON;
 //! path parameters read in the same shape.
 

@@ -39,8 +39,9 @@ pub(super) fn benchmark_ref(
 }
 
 pub(super) fn coord_mode(value: &str) -> Result<CoordMode, Status> {
+    // An empty field is the message's default: none named.
     if value.is_empty() {
-        Ok(CoordMode::Norm01)
+        Ok(crate::service::DEFAULT_COORD_MODE)
     } else {
         parse("coord_mode", value)
     }
