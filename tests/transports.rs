@@ -347,3 +347,211 @@ async fn an_idempotency_key_is_one_header_of_1_to_200_characters() {
     assert_eq!(send(&["k-1"]).await.unwrap().status(), 200);
     s.stop().await;
 }
+
+/// The items of a split read through every page of the HTTP listing.
+async fn http_items(s: &TestServer, query: &str) -> Vec<Value> {
+    let mut out = Vec::new();
+    let mut cursor: Option<String> = None;
+    loop {
+        let after = cursor.map(|c| format!("&cursor={c}")).unwrap_or_default();
+        let (status, page) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/items?{query}&limit=500{after}"
+            ))
+            .await;
+        assert_eq!(status, 200, "{page}");
+        out.extend(page["items"].as_array().unwrap().iter().cloned());
+        match page["next_cursor"].as_str() {
+            Some(c) => cursor = Some(c.to_string()),
+            None => return out,
+        }
+    }
+}
+
+async fn benchmarks_client(
+    s: &TestServer,
+) -> pb::benchmark_service_client::BenchmarkServiceClient<Channel> {
+    pb::benchmark_service_client::BenchmarkServiceClient::connect(s.grpc.clone())
+        .await
+        .unwrap()
+}
+
+async fn boards_client(
+    s: &TestServer,
+) -> pb::leaderboard_service_client::LeaderboardServiceClient<Channel> {
+    pb::leaderboard_service_client::LeaderboardServiceClient::connect(s.grpc.clone())
+        .await
+        .unwrap()
+}
+
+#[tokio::test]
+async fn items_and_their_prompts_are_the_same_over_both_transports() {
+    let s = case101().await;
+    let mut grpc = benchmarks_client(&s).await;
+    // A filter, and a prompt with the default coordinate convention.
+    let http = http_items(&s, "split=sft&horizon=short").await;
+    let mut stream = grpc
+        .list_items(pb::ListItemsRequest {
+            benchmark: "cgtest".into(),
+            split: Some("sft".into()),
+            horizon: Some("short".into()),
+            prompt_style: Some("think".into()),
+            ..Default::default()
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let mut streamed = Vec::new();
+    while let Some(item) = stream.message().await.unwrap() {
+        streamed.push(item);
+    }
+    assert!(!http.is_empty());
+    let ids = |v: &[Value]| -> Vec<String> {
+        v.iter()
+            .map(|i| i["id"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(
+        ids(&http),
+        streamed.iter().map(|i| i.id.clone()).collect::<Vec<_>>()
+    );
+    for item in streamed.iter().take(5) {
+        let (status, prompt) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/items/{}/prompt?style=think",
+                item.id
+            ))
+            .await;
+        assert_eq!(status, 200, "{prompt}");
+        let sent = item.prompt.as_ref().unwrap();
+        assert_eq!(sent.text, prompt["text"].as_str().unwrap(), "{}", item.id);
+        assert_eq!(sent.style, "think");
+        assert_eq!(sent.coord_mode, prompt["coord_mode"].as_str().unwrap());
+        assert_eq!(sent.coord_mode, "norm01");
+    }
+    // One item with a convention named, over both.
+    let id = streamed[0].id.clone();
+    let one = grpc
+        .get_item(pb::GetItemRequest {
+            benchmark: "cgtest".into(),
+            id: id.clone(),
+            prompt_style: Some("direct".into()),
+            coord_mode: Some("pixels".into()),
+            version: None,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let (_, prompt) = s
+        .get(&format!(
+            "/api/v1/benchmarks/cgtest/items/{id}/prompt?coord_mode=pixels"
+        ))
+        .await;
+    let sent = one.prompt.unwrap();
+    assert_eq!(sent.text, prompt["text"].as_str().unwrap());
+    assert_eq!(
+        (sent.style.as_str(), sent.coord_mode.as_str()),
+        ("direct", "pixels")
+    );
+    // A bad value is refused over both, naming the field.
+    let (status, body) = s.get("/api/v1/benchmarks/cgtest/items?split=nope").await;
+    assert_eq!(status, 400);
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .starts_with("query parameter `split`: "),
+        "{body}"
+    );
+    let refused = grpc
+        .list_items(pb::ListItemsRequest {
+            benchmark: "cgtest".into(),
+            split: Some("nope".into()),
+            ..Default::default()
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::InvalidArgument);
+    assert!(
+        refused.message().starts_with("split: "),
+        "{}",
+        refused.message()
+    );
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn a_leaderboard_and_its_breakdown_are_the_same_over_both_transports() {
+    let s = case101().await;
+    submit(&s, &s.tokens[0], true, "Model A").await;
+    submit(&s, &s.tokens[1], true, "Model B").await;
+    let mut grpc = boards_client(&s).await;
+    // The split's default is eval over both; sft with a filter is the same board over both.
+    for (query, split, horizon) in [
+        ("", None, None),
+        ("split=sft&horizon=short", Some("sft"), Some("short")),
+    ] {
+        let (status, http) = s
+            .get(&format!("/api/v1/benchmarks/cgtest/leaderboard?{query}"))
+            .await;
+        assert_eq!(status, 200, "{http}");
+        let board = grpc
+            .get_leaderboard(pb::GetLeaderboardRequest {
+                benchmark: "cgtest".into(),
+                split: split.map(str::to_string),
+                horizon: horizon.map(str::to_string),
+                ..Default::default()
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        assert_eq!(board.split, http["split"].as_str().unwrap(), "{query}");
+        assert_eq!(board.fingerprint, http["fingerprint"].as_str().unwrap());
+        let rows = http["rows"].as_array().unwrap();
+        assert_eq!(board.rows.len(), rows.len(), "{query}");
+        for (sent, row) in board.rows.iter().zip(rows) {
+            assert_eq!(sent.submission, row["submission"].as_str().unwrap());
+            assert_eq!(
+                sent.row.as_ref().unwrap().overall,
+                row["row"]["overall"].as_f64(),
+                "{query}"
+            );
+        }
+    }
+    // A breakdown: the split's default is eval over both.
+    let (status, http) = s.get("/api/v1/benchmarks/cgtest/breakdown?by=domain").await;
+    assert_eq!(status, 200, "{http}");
+    let reply = grpc
+        .get_breakdown(pb::GetBreakdownRequest {
+            benchmark: "cgtest".into(),
+            by: "domain".into(),
+            split: None,
+            version: None,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(
+        (reply.split.as_str(), reply.by.as_str()),
+        ("eval", "domain")
+    );
+    assert_eq!(reply.split, http["split"].as_str().unwrap());
+    assert_eq!(reply.fingerprint, http["fingerprint"].as_str().unwrap());
+    assert_eq!(reply.rows.len(), http["rows"].as_array().unwrap().len());
+    // The facet is required over both.
+    let (status, body) = s.get("/api/v1/benchmarks/cgtest/breakdown").await;
+    assert_eq!(status, 400);
+    assert_eq!(
+        body["error"]["message"],
+        "query parameter `by` is required: source, template, domain, horizon or grounding"
+    );
+    let refused = grpc
+        .get_breakdown(pb::GetBreakdownRequest {
+            benchmark: "cgtest".into(),
+            ..Default::default()
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::InvalidArgument);
+    s.stop().await;
+}
