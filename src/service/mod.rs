@@ -25,6 +25,7 @@ mod model;
 mod phases;
 mod prompts;
 mod queries;
+mod requests;
 mod rewards;
 mod score;
 mod settings;
@@ -47,6 +48,9 @@ pub use phases::{
 };
 pub use prompts::media_url;
 pub use queries::{QueryBatch, QueryRewards};
+pub use requests::{
+    BoardQuery, BreakdownQuery, DEFAULT_COORD_MODE, ItemQuery, PromptQuery, from_text,
+};
 pub use rewards::{LabelledReply, RewardReply, VersionUsed};
 pub use score::ScoreReply;
 pub use settings::{AdminConfig, DemoConfig, ServerConfig, ServiceConfig};

@@ -1,9 +1,12 @@
 //! Conversions between protobuf messages and the service's types. Messages are destructured
 //! without `..`, so a new field breaks the build until it is handled here. Items, prompts,
-//! traces and predictions are in `items`; parameters, rows, scores and models here.
+//! traces and predictions are in `items`; the read requests in `requests`; parameters, rows,
+//! scores and models here.
 
 mod items;
-pub(super) use items::{item_message, prediction, prompt_message, prompt_request};
+mod requests;
+pub(super) use items::{item_message, prediction, prompt_message};
+pub(super) use requests::{BoardAsked, BreakdownAsked, ItemAsked, ItemsAsked};
 
 use super::status::status;
 use crate::domain::{CellCounts, CoordMode, ItemScore, Row};
@@ -36,8 +39,9 @@ pub(super) fn benchmark_ref(
 }
 
 pub(super) fn coord_mode(value: &str) -> Result<CoordMode, Status> {
+    // An empty field is the message's default: none named.
     if value.is_empty() {
-        Ok(CoordMode::Norm01)
+        Ok(crate::service::DEFAULT_COORD_MODE)
     } else {
         parse("coord_mode", value)
     }
