@@ -62,7 +62,7 @@ impl Application {
             Location::Sqlite(path) if !config.server.read_only => Some(serve_lock(path)?),
             Location::Sqlite(_) | Location::Postgres(_) => None,
         };
-        let store = Store::connect(&database).await?;
+        let store = Store::connect_with_progress(&database, &tell_progress).await?;
         let service = Service::new(store, config.clone());
         service.prepare().await?;
         let (http, http_addr) = bind(&config.server.http_addr).await?;
@@ -235,5 +235,15 @@ fn serve_lock(database: &Path) -> Result<std::fs::File, AppError> {
         Err(std::fs::TryLockError::Error(e)) => {
             Err(AppError::Failed(format!("cannot lock {path}: {e}")))
         }
+    }
+}
+
+/// Tells the terminal how a conversion of older stored data goes, as the commands that open a
+/// store show it: a line before it starts (a large database takes a while, and nothing listens
+/// meanwhile), then a line every 1,024 submissions and at the end.
+pub fn tell_progress(p: crate::store::migration::Progress) {
+    match p.done {
+        0 => say!("converting {} {} ...", p.total, p.what),
+        done => say!("  {done} of {} converted", p.total),
     }
 }

@@ -171,8 +171,8 @@ pub(super) async fn migrate_store(
             path.display()
         )));
     }
-    let source = Store::connect(&from).await?;
-    let target = Store::connect(&to).await?;
+    let source = Store::connect_with_progress(&from, &crate::app::tell_progress).await?;
+    let target = Store::connect_with_progress(&to, &crate::app::tell_progress).await?;
     let bar = indicatif::ProgressBar::new_spinner();
     let copied = source
         .copy_into(&target, |table, rows| {

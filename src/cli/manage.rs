@@ -17,7 +17,8 @@ pub(super) fn location(config: &Config) -> Result<Location, Failure> {
 }
 
 pub(super) async fn open_service(config: &Config) -> Result<Service, Failure> {
-    let store = Store::connect(&location(config)?).await?;
+    let store =
+        Store::connect_with_progress(&location(config)?, &crate::app::tell_progress).await?;
     Ok(Service::new(store, config.clone()))
 }
 

@@ -163,9 +163,9 @@ pub(super) fn prompt(
         .cloned()
         .collect();
     let digests = crate::bundle::media_digests(path, &bundle, &wanted)?;
-    let names: std::collections::HashMap<&str, String> = digests
+    let names: std::collections::HashMap<String, String> = digests
         .iter()
-        .map(|(p, d)| (p.as_str(), crate::protocol::media_name(d, p)))
+        .map(|(p, d)| (p.clone(), crate::protocol::media_name(d, p)))
         .collect();
     let item = if found.split == crate::domain::Split::Eval {
         // As the server shows it: an evaluation item's paths are its media's names.
@@ -177,32 +177,21 @@ pub(super) fn prompt(
     } else {
         found.item.clone()
     };
-    let served = |p: &str| {
-        names
-            .get(p)
-            .or_else(|| names.values().find(|n| n.as_str() == p))
-            .cloned()
-    };
-    let benchmark = bundle.info.id.clone();
-    let url = |p: &str| {
-        served(p).map_or_else(String::new, |name| {
-            crate::service::media_url(&benchmark, None, &name)
-        })
-    };
-    let prompt = crate::protocol::render(
+    let frame_rates = bundle
+        .samples
+        .iter()
+        .filter_map(|s| Some((s.id.clone(), s.media.as_ref()?.fps?)))
+        .collect();
+    let prompt = crate::service::render_item(
         &item,
-        style,
-        coord_mode,
-        crate::protocol::Context {
-            domain: found.domain,
-            dims: found.item.target.as_ref().map(crate::protocol::Dims::of),
-            fps: bundle
-                .samples
-                .iter()
-                .find(|s| s.id == found.item.sample)
-                .and_then(|s| s.media.as_ref()?.fps),
-            media_url: &url,
+        found.domain,
+        found.item.target.as_ref().map(crate::protocol::Dims::of),
+        &crate::service::MediaNames::of_bundle(names, frame_rates),
+        &crate::service::BenchmarkRef {
+            id: bundle.info.id.clone(),
+            version: None,
         },
+        (style, coord_mode),
     );
     let text = if json {
         serde_json::to_string_pretty(&prompt).map_err(|e| Failure::Failed(e.to_string()))?

@@ -27,6 +27,20 @@ pub struct MediaNames {
 }
 
 impl MediaNames {
+    /// The names of media files not stored by a server: each bundle path with its served name
+    /// (`protocol::media_name`), and the samples' frame rates; what `prompt --bundle` renders
+    /// with, so that it shows what the server would serve.
+    pub fn of_bundle(names: HashMap<String, String>, frame_rates: HashMap<String, f64>) -> Self {
+        MediaNames {
+            by_name: names
+                .iter()
+                .map(|(path, name)| (name.clone(), path.clone()))
+                .collect(),
+            by_path: names,
+            frame_rates,
+        }
+    }
+
     /// The name a listed file is served under.
     pub fn name(&self, path: &str) -> Option<&str> {
         self.by_path.get(path).map(String::as_str)

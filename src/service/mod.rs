@@ -46,7 +46,7 @@ pub use media::MediaNames;
 pub use phases::{
     FinalRanking, FinalRow, PhaseChange, PhaseSpec, PhaseState, PhaseView, TeamPhase,
 };
-pub use prompts::media_url;
+pub use prompts::{media_url, render_item};
 pub use queries::{QueryBatch, QueryRewards};
 pub use requests::{
     BoardQuery, BreakdownQuery, DEFAULT_COORD_MODE, ItemQuery, PromptQuery, from_text,

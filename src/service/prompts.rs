@@ -83,20 +83,40 @@ fn render_public(
     coord_mode: CoordMode,
 ) -> Result<Prompt> {
     let item = v.item()?;
-    let domain = v.domain()?;
     let dims = set
         .position(&item.id)
         .and_then(|pos| match &set.items[pos].key {
             AnswerKey::Grounding { target, .. } => Some(Dims::of(target)),
             AnswerKey::Choice { .. } => None,
         });
+    Ok(render_item(
+        &item,
+        v.domain()?,
+        dims,
+        names,
+        benchmark,
+        (style, coord_mode),
+    ))
+}
+
+/// An item's prompt as the server serves it: the public `item`, its grounding target's `dims`,
+/// its media by their served `names` and URLs. The one rendering of a served prompt, which
+/// `prompt --bundle` calls too.
+pub fn render_item(
+    item: &crate::domain::Item,
+    domain: crate::domain::Domain,
+    dims: Option<Dims>,
+    names: &MediaNames,
+    benchmark: &BenchmarkRef,
+    (style, coord_mode): (Style, CoordMode),
+) -> Prompt {
     let url = |p: &str| {
         names.served(p).map_or_else(String::new, |name| {
             media_url(&benchmark.id, benchmark.version.as_deref(), name)
         })
     };
-    Ok(protocol::render(
-        &item,
+    protocol::render(
+        item,
         style,
         coord_mode,
         protocol::Context {
@@ -105,7 +125,7 @@ fn render_public(
             fps: names.frame_rate(&item.sample),
             media_url: &url,
         },
-    ))
+    )
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! tried once before a pool is made), bringing the schema up to date by the migrations, and
 //! converting what a store of an older schema holds.
 
+use super::migration::OnProgress;
 use super::{Dialect, Location, Store, submissions};
 use crate::store::error::{Error, Result};
 use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
@@ -60,9 +61,18 @@ impl Store {
     /// Opens the store at `location` (creating a SQLite file if need be) and brings its schema
     /// up to date.
     pub async fn connect(location: &Location) -> Result<Store> {
+        Store::connect_with_progress(location, &super::migration::log_progress).await
+    }
+
+    /// `connect`, telling `progress` how a conversion of older stored data goes (a large
+    /// database takes a while to convert, and a person at a terminal wants to know).
+    pub async fn connect_with_progress(
+        location: &Location,
+        progress: OnProgress<'_>,
+    ) -> Result<Store> {
         sqlx::any::install_default_drivers();
         match location {
-            Location::Sqlite(path) => connect_sqlite(location, path).await,
+            Location::Sqlite(path) => connect_sqlite(location, path, progress).await,
             Location::Postgres(url) => connect_postgres(location, url).await,
         }
     }
@@ -105,7 +115,11 @@ async fn migration_lock(path: &Path) -> Result<Option<std::fs::File>> {
 
 /// Opens the SQLite file at `path` (`location`), migrates it and converts what an older schema
 /// left (migration 0008).
-async fn connect_sqlite(location: &Location, path: &Path) -> Result<Store> {
+async fn connect_sqlite(
+    location: &Location,
+    path: &Path,
+    progress: OnProgress<'_>,
+) -> Result<Store> {
     let cannot = |e: sqlx::Error| {
         Error::internal(format!(
             "cannot open the database {}: {e}",
@@ -152,7 +166,7 @@ async fn connect_sqlite(location: &Location, path: &Path) -> Result<Store> {
         pool,
         dialect: Dialect::Sqlite,
     };
-    let converted = store.convert_legacy().await?;
+    let converted = store.convert_legacy(progress).await?;
     if converted > 0 {
         tracing::info!(
             converted,

@@ -2,10 +2,14 @@
 //! and a `submission_predictions` record) are rewritten in the packed form (`store::packed`)
 //! when a SQLite store of that schema is first opened.
 
-use super::Store;
-use super::packed::Packed;
-use super::submissions::StoredScore;
+use super::{OnProgress, Progress};
+use crate::store::Store;
 use crate::store::error::{Error, Result};
+use crate::store::packed::Packed;
+use crate::store::submissions::StoredScore;
+
+/// What this conversion converts, as its progress names it.
+const WHAT: &str = "stored submissions to the packed form (migration 0008)";
 
 /// Submissions a transaction of the conversion of migration 0008 converts.
 const CONVERT_BATCH: usize = 64;
@@ -14,8 +18,9 @@ impl Store {
     /// Converts the submissions stored before migration 0008 (an `item_scores` row per item and
     /// their `submission_predictions` record) into the packed form, one transaction per
     /// submission, deleting the old rows; returns how many it converted. A conversion cut short
-    /// resumes at the next call: a submission is converted or not at all.
-    pub(super) async fn convert_legacy(&self) -> Result<usize> {
+    /// resumes at the next call: a submission is converted or not at all. Its progress goes to
+    /// `progress`, before the first batch and every 1,024 submissions.
+    pub(in crate::store) async fn convert_legacy(&self, progress: OnProgress<'_>) -> Result<usize> {
         let pks: Vec<i64> = sqlx::query_scalar(
             "SELECT s.pk FROM submissions s WHERE NOT EXISTS \
              (SELECT 1 FROM submission_data d WHERE d.submission_pk = s.pk) ORDER BY s.pk",
@@ -25,11 +30,15 @@ impl Store {
         if pks.is_empty() {
             return Ok(0);
         }
-        // Said before it starts: a large database takes a while, and nothing listens meanwhile.
-        say!(
-            "converting {} stored submissions to the packed form (migration 0008) ...",
-            pks.len()
-        );
+        // Told before it starts: a large database takes a while, and nothing listens meanwhile.
+        let told = |done| {
+            progress(Progress {
+                what: WHAT,
+                done,
+                total: pks.len(),
+            })
+        };
+        told(0);
         let mut splits = std::collections::HashMap::new();
         // CONVERT_BATCH submissions a transaction: one fsync per batch, not per submission.
         for (done, batch) in pks.chunks(CONVERT_BATCH).enumerate() {
@@ -40,7 +49,7 @@ impl Store {
             tx.commit().await?;
             let converted = ((done + 1) * CONVERT_BATCH).min(pks.len());
             if converted.is_multiple_of(CONVERT_BATCH * 16) || converted == pks.len() {
-                say!("  {converted} of {} converted", pks.len());
+                told(converted);
             }
         }
         Ok(pks.len())
