@@ -176,7 +176,7 @@ impl Service {
             let order: Vec<usize> = group.iter().map(|(i, _, _)| *i).collect();
             let rollouts = group.into_iter().map(|(_, item, c)| (item, c)).collect();
             let reply = self
-                .rewards(team, &benchmark, rollouts, None, CoordMode::Norm01)
+                .rewards(team, &benchmark, rollouts, None, super::DEFAULT_COORD_MODE)
                 .await?;
             if let Some(other) = used.get(&reply.used.benchmark)
                 && other.version != reply.used.version
