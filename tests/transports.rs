@@ -4,7 +4,9 @@
 //! submission's change by its owner as one transaction (it lands whole or not at all). And what
 //! a client sends cannot steer the answer: two `Authorization` headers are refused rather than
 //! one chosen, an error quotes the request within bounds, a model's text holds no control
-//! characters, an Idempotency-Key is one header.
+//! characters, an Idempotency-Key is one header. And each use case both offer answers the same
+//! over both: items and prompts, leaderboards and breakdowns, the benchmarks, a team and its
+//! submissions.
 
 use chronograph_testkit as common;
 
@@ -554,4 +556,121 @@ async fn a_leaderboard_and_its_breakdown_are_the_same_over_both_transports() {
         .unwrap_err();
     assert_eq!(refused.code(), Code::InvalidArgument);
     s.stop().await;
+}
+
+/// `message` with the bearer `token` in its metadata.
+fn authed<T>(message: T, token: &str) -> tonic::Request<T> {
+    let mut r = tonic::Request::new(message);
+    r.metadata_mut().insert(
+        "authorization",
+        MetadataValue::try_from(format!("Bearer {token}")).unwrap(),
+    );
+    r
+}
+
+#[tokio::test]
+async fn the_benchmarks_a_team_and_its_submissions_are_the_same_over_both_transports() {
+    let s = case101().await;
+    let token = s.tokens[0].clone();
+    let first = submit(&s, &token, false, "Model A").await;
+    let second = submit(&s, &token, true, "Model B").await;
+
+    // The benchmarks: ids, versions, item counts by split.
+    let (status, http) = s.get("/api/v1/benchmarks").await;
+    assert_eq!(status, 200, "{http}");
+    let grpc = benchmarks_client(&s)
+        .await
+        .list_benchmarks(pb::ListBenchmarksRequest::default())
+        .await
+        .unwrap()
+        .into_inner();
+    let http_list = http["benchmarks"].as_array().unwrap();
+    assert_eq!(http_list.len(), grpc.benchmarks.len());
+    for (h, g) in http_list.iter().zip(&grpc.benchmarks) {
+        assert_eq!(h["id"], g.id.as_str());
+        assert_eq!(h["version"], g.version.as_str());
+        assert_eq!(h["current"], g.current);
+        for (split, count) in &g.splits {
+            assert_eq!(h["splits"][split], *count, "{split}");
+        }
+    }
+
+    // The team: its quota per split, as used by the two submissions.
+    let (status, me) = s.get_as("/api/v1/teams/me", &token).await;
+    assert_eq!(status, 200, "{me}");
+    let team = submissions(&s)
+        .await
+        .get_team(authed(pb::GetTeamRequest {}, &token))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(me["team"], team.team.as_str());
+    let quotas = me["quotas"].as_array().unwrap();
+    assert_eq!(quotas.len(), team.quotas.len());
+    for (h, g) in quotas.iter().zip(&team.quotas) {
+        assert_eq!(h["split"], g.split.as_str());
+        assert_eq!(h["used_today"], g.used_today);
+        assert_eq!(h["used_total"], g.used_total);
+        assert_eq!(h["left_today"].as_u64(), g.left_today);
+    }
+
+    // Its submissions, newest first, one page of one and the next.
+    let (status, page) = s
+        .get_as("/api/v1/submissions?team=me&limit=1", &token)
+        .await;
+    assert_eq!(status, 200, "{page}");
+    let grpc_page = submissions(&s)
+        .await
+        .list_submissions(authed(
+            pb::ListSubmissionsRequest {
+                cursor: None,
+                limit: Some(1),
+            },
+            &token,
+        ))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(page["submissions"][0]["id"], second.as_str());
+    assert_eq!(grpc_page.submissions[0].id, second);
+    assert_eq!(page["next_cursor"], second.as_str());
+    assert_eq!(grpc_page.next_cursor.as_deref(), Some(second.as_str()));
+    let (_, next) = s
+        .get_as(
+            &format!("/api/v1/submissions?team=me&limit=1&cursor={second}"),
+            &token,
+        )
+        .await;
+    let grpc_next = submissions(&s)
+        .await
+        .list_submissions(authed(
+            pb::ListSubmissionsRequest {
+                cursor: Some(second.clone()),
+                limit: Some(1),
+            },
+            &token,
+        ))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(next["submissions"][0]["id"], first.as_str());
+    assert_eq!(grpc_next.submissions[0].id, first);
+    // A cursor that is not one of the team's is refused alike.
+    let (status, bad) = s
+        .get_as("/api/v1/submissions?team=me&cursor=sub_nope", &token)
+        .await;
+    assert_eq!(status, 400, "{bad}");
+    let refused = submissions(&s)
+        .await
+        .list_submissions(authed(
+            pb::ListSubmissionsRequest {
+                cursor: Some("sub_nope".into()),
+                limit: None,
+            },
+            &token,
+        ))
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::InvalidArgument);
+    assert_eq!(bad["error"]["message"], refused.message());
 }
