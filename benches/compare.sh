@@ -41,7 +41,9 @@ serve() { # dir [bundle]: a fresh database (the demo when no bundle), the server
          CHRONOGRAPH__SERVER__HTTP_ADDR=127.0.0.1:18190 CHRONOGRAPH__SERVER__GRPC_ADDR=127.0.0.1:18191
   [ $# -gt 1 ] && C import "$2" >/dev/null
   TOKENS=""; for t in 1 2 3 4; do TOKENS="$TOKENS $(C team create load-$t)"; done
-  C serve >"$d/serve.out" 2>&1 &
+  # The binary itself in the background (not the function C, whose subshell a kill would
+  # leave the server running under).
+  "$T/$B/chronograph" --config "$ROOT/config.toml" serve >"$d/serve.out" 2>&1 &
   PID=$!
   until curl -sf 127.0.0.1:18190/readyz >/dev/null; do sleep 0.3; done
 }
@@ -67,7 +69,7 @@ for round in $(seq "$ROUNDS"); do
     "$T/after/mixed_load" http://127.0.0.1:18190 http://127.0.0.1:18191 200 20 $TOKENS | tail -12
     stop
     serve /tmp/cg-compare-$B $W/eval/bundle
-X
+    export TOKEN=$(echo $TOKENS | cut -d" " -f1)
     echo "-- POST a full eval submission (1,811 predictions, 5.4 MB), one client, 20 s"
     wrk -t1 -c1 -d20s --latency -s /tmp/cg-compare-post.lua http://127.0.0.1:18190/api/v1/benchmarks/workload/submissions | grep -E "50%|99%|Requests/sec|Non-2xx"
     echo "-- GET the leaderboard, 64 connections, 20 s"
