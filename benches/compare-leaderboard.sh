@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The cached leaderboard alone, before and after, three alternating 10 s runs of wrk (64
-# connections) on boards of 1 row each; after benches/compare.sh REV build and one run of it
+# connections) on boards of what 8 s of eval POSTs stored (some 60 rows); after benches/compare.sh REV build and one run of it
 # (which writes the workload and the wrk script). docs/benchmarks.md § Side by side.
 T=/work/main/target/compare; ROOT=/work/main; W=/tmp/cg-compare-workload
 export CHRONOGRAPH__LOG__LEVEL=warn CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED=0 CHRONOGRAPH__QUOTAS__EVAL_PER_DAY=100000 CHRONOGRAPH__QUOTAS__EVAL_TOTAL=100000
