@@ -138,7 +138,7 @@ struct While {
 }
 
 /// The text of an `Invalid` error: its message and a line per detail.
-fn invalid_text(message: &str, details: &[Detail]) -> String {
+pub(crate) fn invalid_text(message: &str, details: &[Detail]) -> String {
     let mut text = message.to_string();
     for d in details {
         text.push_str(&format!("\n  {}: {}: {}", d.record, d.field, d.message));

@@ -20,8 +20,9 @@ pub enum Error {
     /// a request it cannot carry out as asked.
     #[error("{0}")]
     BadInput(String),
-    /// Records of an import or a write are invalid, each named.
-    #[error("{message}")]
+    /// Records of an import or a write are invalid, each named (in `Display` too, as the
+    /// service's error shows them).
+    #[error("{}", crate::error::invalid_text(message, details))]
     Invalid {
         message: String,
         details: Vec<Detail>,
