@@ -101,10 +101,7 @@ impl Error {
 
     /// An internal error with what was being done, keeping the cause as its source.
     pub fn internal_while(doing: &'static str, cause: impl Into<Cause>) -> Error {
-        Error::Internal(Box::new(While {
-            doing,
-            cause: cause.into(),
-        }))
+        Error::Internal(while_doing(doing, cause))
     }
 
     pub fn invalid(message: impl Into<String>, details: Vec<Detail>) -> Error {
@@ -135,6 +132,15 @@ struct While {
     doing: &'static str,
     #[source]
     cause: Cause,
+}
+
+/// A cause with what was being done when it happened, the cause kept as its source: the
+/// internal errors of the service and of the store both read so in the log.
+pub(crate) fn while_doing(doing: &'static str, cause: impl Into<Cause>) -> Cause {
+    Box::new(While {
+        doing,
+        cause: cause.into(),
+    })
 }
 
 /// The text of an `Invalid` error: its message and a line per detail.

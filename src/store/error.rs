@@ -45,10 +45,7 @@ impl Error {
 
     /// A fault with what was being done, keeping the cause as its source.
     pub fn internal_while(doing: &'static str, cause: impl Into<Cause>) -> Error {
-        match crate::error::Error::internal_while(doing, cause) {
-            crate::error::Error::Internal(cause) => Error::Internal(cause),
-            other => Error::internal(other.to_string()),
-        }
+        Error::Internal(crate::error::while_doing(doing, cause))
     }
 
     pub fn invalid(message: impl Into<String>, details: Vec<Detail>) -> Error {

@@ -5,7 +5,6 @@
 //! breakdowns by the board generation they were computed at, output lengths and private parts
 //! once (a submission's predictions and a phase's private part never change).
 
-use super::unshared;
 use crate::error::Result;
 use crate::metrics::bootstrap::Bootstrap;
 use crate::metrics::breakdown::OutputLengths;
@@ -67,10 +66,7 @@ impl Boards {
         submission_pk: i64,
         read: impl Future<Output = Result<Arc<OutputLengths>>>,
     ) -> Result<Arc<OutputLengths>> {
-        self.output_lengths
-            .try_get_with(submission_pk, read)
-            .await
-            .map_err(unshared)
+        super::cached(&self.output_lengths, submission_pk, read).await
     }
 
     /// The private part of a phase of a version: the cached one, or the one `build` makes.
@@ -80,9 +76,6 @@ impl Boards {
         phase_pk: i64,
         build: impl Future<Output = Result<PrivateMask>>,
     ) -> Result<PrivateMask> {
-        self.private_parts
-            .try_get_with((version_pk, phase_pk), build)
-            .await
-            .map_err(unshared)
+        super::cached(&self.private_parts, (version_pk, phase_pk), build).await
     }
 }

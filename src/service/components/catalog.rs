@@ -2,7 +2,6 @@
 //! (`[metrics]`), the scoring set of each version (built on first use: versions never change)
 //! and the benchmarks sealed to their current version (found once per process).
 
-use super::unshared;
 use crate::error::Result;
 use crate::metrics::ScoringSet;
 use crate::metrics::params::MetricParams;
@@ -41,10 +40,7 @@ impl Catalog {
         version_pk: i64,
         load: impl Future<Output = Result<Arc<ScoringSet>>>,
     ) -> Result<Arc<ScoringSet>> {
-        self.sets
-            .try_get_with(version_pk, load)
-            .await
-            .map_err(unshared)
+        super::cached(&self.sets, version_pk, load).await
     }
 }
 

@@ -1,7 +1,6 @@
 //! Media: where imported bundles' media are kept (`[media]`) and the served names of each
 //! version's files (`service::media::MediaNames`), built on first use.
 
-use super::unshared;
 use crate::error::Result;
 use crate::service::MediaNames;
 use moka::future::Cache;
@@ -50,9 +49,6 @@ impl Media {
         version_pk: i64,
         build: impl Future<Output = Result<Arc<MediaNames>>>,
     ) -> Result<Arc<MediaNames>> {
-        self.names
-            .try_get_with(version_pk, build)
-            .await
-            .map_err(unshared)
+        super::cached(&self.names, version_pk, build).await
     }
 }

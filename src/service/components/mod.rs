@@ -25,6 +25,21 @@ pub(super) use submissions::Submissions;
 use crate::error::Error;
 use std::sync::Arc;
 
+/// The value of `key` in `cache`: the cached one, or the one `load` makes, made once however
+/// many callers miss at once (moka's `try_get_with`); a failed load is not kept, and each
+/// waiter gets its error with its kind (`unshared`).
+pub(super) async fn cached<K, V>(
+    cache: &moka::future::Cache<K, V>,
+    key: K,
+    load: impl std::future::Future<Output = crate::error::Result<V>>,
+) -> crate::error::Result<V>
+where
+    K: std::hash::Hash + Eq + Send + Sync + 'static,
+    V: Clone + Send + Sync + 'static,
+{
+    cache.try_get_with(key, load).await.map_err(unshared)
+}
+
 /// A load's error as one of its waiters gets it: moka hands each waiter the same `Arc`, and the
 /// transports map an `Error` by its kind, so the kind is kept (a `NotFound` stays a 404). The
 /// last holder takes the error itself; the others get a copy, an internal error's cause shared.
