@@ -89,17 +89,45 @@ fn a_team_made_on_a_full_disk_is_refused_not_given_a_token() {
         &["import", "--allow-shared-scenes", bundle.to_str().unwrap()],
     );
     assert!(out.status.success(), "{}", text(&out));
-    // Room to open the database, not to commit a new team (a page of the table, one of its
-    // index, and their WAL frames).
-    fs.leave_free(40);
-    let out = on(&db, &["team", "create", "late"]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
-    assert!(out.stdout.is_empty(), "a token was printed: {out:?}");
-    assert!(text(&out).contains("storage full"), "{}", text(&out));
-    fs.free_all();
-    let out = on(&db, &["team", "list"]);
-    assert!(out.status.success(), "{}", text(&out));
-    assert!(!String::from_utf8_lossy(&out.stdout).contains("late"));
+    // How many KiB a commit of a new team needs depends on the WAL and the pages SQLite touches,
+    // so the test does not guess one figure: it tries a range of free space, from too little to
+    // open the database to enough, and holds the rule at each: a token is printed exactly when
+    // the team was stored, and a refusal says `storage full`. (One fixed 40 KiB was enough to
+    // commit on one run and too little on another.)
+    let mut refused = 0;
+    for free in [0, 4, 8, 12, 16, 24, 32, 40, 48, 64, 96, 128] {
+        let name = format!("late-{free}");
+        fs.leave_free(free);
+        let out = on(&db, &["team", "create", &name]);
+        fs.free_all();
+        let list = on(&db, &["team", "list"]);
+        assert!(list.status.success(), "{}", text(&list));
+        let stored = String::from_utf8_lossy(&list.stdout).contains(&name);
+        let printed = !out.stdout.is_empty();
+        assert_eq!(
+            printed,
+            stored,
+            "{free} KiB free: a token printed ({printed}) for a team stored ({stored}): {}",
+            text(&out)
+        );
+        if out.status.success() {
+            assert!(stored, "{free} KiB free: exit 0 without the team stored");
+        } else {
+            refused += 1;
+            assert_eq!(
+                out.status.code(),
+                Some(1),
+                "{free} KiB free: {}",
+                text(&out)
+            );
+            assert!(
+                text(&out).contains("storage full"),
+                "{free} KiB free: {}",
+                text(&out)
+            );
+        }
+    }
+    assert!(refused > 0, "no amount of free space refused the team");
     // With room, the same command works.
     assert!(on(&db, &["team", "create", "late"]).status.success());
 }

@@ -29,8 +29,14 @@ fn sqlite_cannot_open(location: &Location, path: &Path, e: sqlx::Error) -> Error
         _ => None,
     };
     // SQLITE_FULL, and SQLITE_IOERR_SHMSIZE (4874): the -shm file cannot grow on a full disk.
+    // That is the disk, not a fault: worded and kinded as every other full disk is.
     if matches!(code.as_deref(), Some("13" | "4874")) {
-        text.push_str(" (the disk is full: make room and run it again)");
+        tracing::error!(cause = %e, "the database's disk is full");
+        return Error::StorageFull(format!(
+            "storage full: no space left on the disk of the database {} to open it; nothing \
+             was stored, make room and run it again",
+            location.shown()
+        ));
     }
     if code.as_deref() == Some("14") {
         let folder = match path.parent() {
