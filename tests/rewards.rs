@@ -119,8 +119,12 @@ async fn rewards(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn imports_change_no_reward_until_promote_and_every_reply_names_its_version() {
+    // The imports below go to the store directly, as another process's would: with nothing
+    // remembered, each reaches the rewards at once (what remembering changes is tested in
+    // `a_rotated_token_stops_at_once_here_and_within_refresh_ms_from_elsewhere`).
     let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
         c.admin.token = "admin-secret".into();
+        c.rewards.refresh_ms = 0;
     })
     .await;
     let token = s.tokens[0].clone();
@@ -637,5 +641,61 @@ async fn get_reward_refuses_oversized_texts_and_reads_an_empty_prompts_whole_que
         assert_eq!(reply["extra_logs"]["unlocated"], json!([0.0]));
     }
     assert!(alone["rewards"][0].as_f64().unwrap() > 0.0, "{alone}");
+    s.stop().await;
+}
+
+/// The reward path remembers tokens and versions (`rewards.refresh_ms`), so that a batch costs
+/// no database round trip: a token rotated through this server stops at once; one rotated by
+/// another process (here the store written directly, as the command line or a second server
+/// writes it) stops within `refresh_ms`; a new version promoted elsewhere is served within it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_rotated_token_stops_at_once_here_and_within_refresh_ms_from_elsewhere() {
+    const REFRESH_MS: u64 = 300;
+    let s = TestServer::start(&[conformance("case-101").join("bundle")], 1, |c| {
+        c.admin.token = "admin-secret".into();
+        c.rewards.refresh_ms = REFRESH_MS;
+    })
+    .await;
+    let batch = rollouts();
+    let client = RewardServiceClient::connect(s.grpc.clone()).await.unwrap();
+    let score = |token: String| {
+        let mut client = client.clone();
+        let request = score_request("cgtest", "", &batch);
+        async move { client.score(authorized(request, &token)).await }
+    };
+    // Through this server: the old token is refused by the very next call.
+    let old = s.tokens[0].clone();
+    score(old.clone()).await.unwrap();
+    let (status, _, rotated) = s
+        .post(
+            "/api/v1/admin/teams/team-0/token",
+            Some("admin-secret"),
+            &json!({}),
+        )
+        .await;
+    assert_eq!(status, 200, "{rotated}");
+    let refused = score(old).await.unwrap_err();
+    assert_eq!(refused.code(), tonic::Code::Unauthenticated);
+    let new = rotated["token"].as_str().unwrap().to_string();
+    score(new.clone()).await.unwrap();
+
+    // Elsewhere: the store rotated behind the server's back; polled until refused.
+    let began = std::time::Instant::now();
+    s.service.store().rotate_token("team-0").await.unwrap();
+    let bound = std::time::Duration::from_millis(REFRESH_MS);
+    loop {
+        match score(new.clone()).await {
+            Err(e) if e.code() == tonic::Code::Unauthenticated => break,
+            Err(e) => panic!("{e}"),
+            Ok(_) => {}
+        }
+        // Generous slack over the bound for a loaded machine; the bound is what is stated.
+        assert!(
+            began.elapsed() < bound * 20,
+            "a token rotated elsewhere still worked after {:?} (rewards.refresh_ms = {REFRESH_MS})",
+            began.elapsed()
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
     s.stop().await;
 }

@@ -24,7 +24,9 @@ impl Service {
         if scope == Scope::Full {
             return Err(full_token_refused());
         }
-        Ok(self.inner.store.rotate_scoped_tokens(name, scope).await?)
+        let rotated = self.inner.store.rotate_scoped_tokens(name, scope).await;
+        self.inner.rewards.forget_tokens();
+        Ok(rotated?)
     }
 
     /// A new scoped token for a team (`token create TEAM --scope reward`).
@@ -39,7 +41,9 @@ impl Service {
     /// Gives a team a new token; the old one stops working at once.
     pub async fn rotate_token(&self, name: &str) -> Result<String> {
         self.writable()?;
-        Ok(self.inner.store.rotate_token(name).await?)
+        let rotated = self.inner.store.rotate_token(name).await;
+        self.inner.rewards.forget_tokens();
+        Ok(rotated?)
     }
 
     /// Administrator flags: a baseline, or hidden from the leaderboard.

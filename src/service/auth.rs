@@ -45,7 +45,7 @@ impl Service {
     /// is refused here, so a route reaches a reward token only by asking for it
     /// (`authenticate_reward`).
     pub async fn authenticate(&self, token: Option<&str>) -> Result<Team> {
-        let team = self.authenticate_reward(token).await?;
+        let team = self.team_of(token).await?;
         match team.scope {
             Scope::Full => Ok(team),
             Scope::Reward => Err(Error::Forbidden(
@@ -56,8 +56,21 @@ impl Service {
         }
     }
 
-    /// The team of a token of any scope: for the reward routes only.
+    /// The team of a token of any scope: for the reward routes only, which remember it for
+    /// `rewards.refresh_ms` (components::rewards says how a change reaches them).
     pub async fn authenticate_reward(&self, token: Option<&str>) -> Result<Team> {
+        let token = token.ok_or(Error::Unauthenticated)?;
+        self.inner
+            .rewards
+            .team(token, async {
+                Ok(self.inner.store.team_by_token(token).await?)
+            })
+            .await?
+            .ok_or(Error::Unauthenticated)
+    }
+
+    /// The team of a token of any scope, read from the database.
+    async fn team_of(&self, token: Option<&str>) -> Result<Team> {
         let token = token.ok_or(Error::Unauthenticated)?;
         self.inner
             .store

@@ -90,7 +90,11 @@ impl Service {
                 limits.max_text_kb
             )));
         }
-        let version = self.resolve(benchmark).await?;
+        let version = self
+            .inner
+            .rewards
+            .version(benchmark, self.resolve(benchmark))
+            .await?;
         let set = self.scoring_set(&version).await?;
         let mut positions = Vec::with_capacity(rollouts.len());
         for (item, _) in &rollouts {
@@ -141,7 +145,11 @@ impl Service {
         team: &Team,
         labelled: Vec<(String, String)>,
     ) -> Result<LabelledReply> {
-        let versions = self.inner.store.versions().await?;
+        let versions = self
+            .inner
+            .rewards
+            .all_versions(async { Ok(self.inner.store.versions().await?) })
+            .await?;
         if versions.is_empty() {
             return Err(Error::NotFound("no benchmark is imported".into()));
         }

@@ -116,7 +116,8 @@ impl Service {
     }
 
     /// Makes a version current: every request that names no version is served it from the
-    /// next request on, in every process on the database.
+    /// next request on, in every process on the database (rewards in other processes within
+    /// `rewards.refresh_ms`).
     pub async fn promote(&self, benchmark: &str, version: &str) -> Result<BenchmarkVersion> {
         self.writable()?;
         if self.sealed().await?.contains(benchmark) {
@@ -125,7 +126,9 @@ impl Service {
                  promoting another would open the current one's eval answers"
             )));
         }
-        Ok(self.inner.store.promote(benchmark, version).await?)
+        let promoted = self.inner.store.promote(benchmark, version).await;
+        self.inner.rewards.forget_versions();
+        Ok(promoted?)
     }
 }
 

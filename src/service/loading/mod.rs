@@ -103,6 +103,8 @@ impl Service {
         };
         // All or nothing: on failure the media this import copied go too, and only they.
         claim.release(imported.is_ok());
+        // A new version may be the current one now.
+        self.inner.rewards.forget_versions();
         imported
     }
 
