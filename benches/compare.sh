@@ -13,7 +13,18 @@ REV=${1:?usage: benches/compare.sh REV build|run [ROUNDS]}
 T=$ROOT/target/compare
 BINS="--bin chronograph --example mixed_load --example reward_load --example workload"
 build() { # source-dir name
+  # Cargo names a workspace's units by their place in the workspace, not by the folder it is
+  # in, so both trees share fingerprints here, and a tree whose files are older than the other
+  # build's fingerprints is taken as built already: the second build silently keeps the first
+  # one's binaries (it happened once, when the tree was edited before REV was built). Touching
+  # the tree's sources makes cargo compile it.
+  find "$1/src" "$1"/crates/*/src "$1/examples" "$1/benches" "$1/proto" -type f -exec touch {} +
   (cd "$1" && CARGO_TARGET_DIR=$T cargo build -q --release $BINS) || exit 1
+  # And check it: each build's binary must be its own.
+  if [ -n "$(git -C "$1" rev-parse HEAD 2>/dev/null)" ] && [ "$2" = after ] &&
+     cmp -s "$T/release/chronograph" "$T/before/chronograph"; then
+    echo "the two builds are the same binary: nothing was compiled for $1" >&2; exit 1
+  fi
   mkdir -p "$T/$2"
   cp "$T/release/chronograph" "$T/$2/"
   for e in mixed_load reward_load workload; do cp "$T/release/examples/$e" "$T/$2/"; done

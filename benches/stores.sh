@@ -4,16 +4,24 @@
 #   cargo build --release --bin chronograph --example mixed_load --example reward_load --example workload
 #   target/release/examples/workload /tmp/rlw rl
 # Usage: CHRONOGRAPH_BENCH_POSTGRES=postgres://USER@HOST:PORT benches/stores.sh [rewards|rush]
+# CHRONOGRAPH_BENCH_BIN=DIR runs another build: DIR holds chronograph, mixed_load and
+# reward_load side by side (target/compare/before, as benches/compare.sh builds them). The
+# servers run on the built-in defaults (from /tmp, where no config.toml is), which equal the
+# shipped config.toml's, so that a build that does not know a newer key runs too.
 # The PostgreSQL user must be able to create databases (ms_*, mr_*, dropped and made again).
 # Two servers run on the same machine as one, each with half the clients: on one 2-core
 # machine this measures what sharing costs, not what a second machine adds.
 set -u
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-R=$ROOT/target/release
+R=${CHRONOGRAPH_BENCH_BIN:-$ROOT/target/release}
+L=$R/examples
+[ -n "${CHRONOGRAPH_BENCH_BIN:-}" ] && L=$R
+R=$(realpath "$R"); L=$(realpath "$L")
+cd /tmp || exit 1
 PG=${CHRONOGRAPH_BENCH_POSTGRES:?set CHRONOGRAPH_BENCH_POSTGRES=postgres://USER@HOST:PORT}
 PGHOSTPORT=${PG#postgres://}; PGUSERNAME=${PGHOSTPORT%@*}; PGHOSTPORT=${PGHOSTPORT#*@}
 PGH=${PGHOSTPORT%:*}; PGP=${PGHOSTPORT#*:}
-out=/tmp/stores.log
+out=${CHRONOGRAPH_BENCH_OUT:-/tmp/stores.log}
 : > $out
 common() {
   export CHRONOGRAPH__LOG__LEVEL=warn CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED=0
@@ -21,13 +29,13 @@ common() {
 serve() { # dir url http grpc
   CHRONOGRAPH__DATABASE__PATH=$1/cg.db CHRONOGRAPH__DATABASE__URL=$2 CHRONOGRAPH__MEDIA__ROOT=$1/media \
   CHRONOGRAPH__SERVER__HTTP_ADDR=127.0.0.1:$3 CHRONOGRAPH__SERVER__GRPC_ADDR=127.0.0.1:$4 \
-  $R/chronograph --config $ROOT/config.toml serve > $1/serve-$3.out 2> $1/serve-$3.err &
+  $R/chronograph serve > $1/serve-$3.out 2> $1/serve-$3.err &
   echo $!
 }
 cli() { # dir url args...
   local d=$1 u=$2; shift 2
   CHRONOGRAPH__DATABASE__PATH=$d/cg.db CHRONOGRAPH__DATABASE__URL=$u CHRONOGRAPH__MEDIA__ROOT=$d/media \
-  $R/chronograph --config $ROOT/config.toml "$@"
+  $R/chronograph "$@"
 }
 ready() { until curl -sf 127.0.0.1:$1/readyz >/dev/null; do sleep 0.5; done; }
 common
@@ -44,11 +52,11 @@ rush() { # name url nservers
   if [ $n = 2 ]; then p2=$(serve $d "$url" 18290 18291); ready 18290; pids="$p1 $p2"; fi
   echo "== rush $name ($n servers)" >> $out
   if [ $n = 1 ]; then
-    $R/examples/mixed_load http://127.0.0.1:18190 http://127.0.0.1:18191 200 20 $toks >> $out 2>&1
+    $L/mixed_load http://127.0.0.1:18190 http://127.0.0.1:18191 200 20 $toks >> $out 2>&1
   else
-    $R/examples/mixed_load http://127.0.0.1:18190 http://127.0.0.1:18191 100 20 $toks > $d/a.log 2>&1 &
+    $L/mixed_load http://127.0.0.1:18190 http://127.0.0.1:18191 100 20 $toks > $d/a.log 2>&1 &
     a=$!
-    $R/examples/mixed_load http://127.0.0.1:18290 http://127.0.0.1:18291 100 20 $toks > $d/b.log 2>&1
+    $L/mixed_load http://127.0.0.1:18290 http://127.0.0.1:18291 100 20 $toks > $d/b.log 2>&1
     wait $a; cat $d/a.log $d/b.log >> $out
   fi
   kill $pids; wait $pids 2>/dev/null
@@ -68,11 +76,11 @@ rewards() { # name url nservers
   for spec in "64 1 10" "512 2 10 stream"; do
     echo "== rewards $name ($n servers) $spec" >> $out
     if [ $n = 1 ]; then
-      $R/examples/reward_load http://127.0.0.1:18391 $tok /tmp/rlw/predictions.jsonl $spec >> $out 2>&1
+      $L/reward_load http://127.0.0.1:18391 $tok /tmp/rlw/predictions.jsonl $spec >> $out 2>&1
     else
-      $R/examples/reward_load http://127.0.0.1:18391 $tok /tmp/rlw/predictions.jsonl $spec > $d/a.log 2>&1 &
+      $L/reward_load http://127.0.0.1:18391 $tok /tmp/rlw/predictions.jsonl $spec > $d/a.log 2>&1 &
       a=$!
-      $R/examples/reward_load http://127.0.0.1:18491 $tok /tmp/rlw/predictions.jsonl $spec > $d/b.log 2>&1
+      $L/reward_load http://127.0.0.1:18491 $tok /tmp/rlw/predictions.jsonl $spec > $d/b.log 2>&1
       wait $a; cat $d/a.log $d/b.log >> $out
     fi
   done
