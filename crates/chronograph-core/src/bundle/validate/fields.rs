@@ -67,9 +67,13 @@ impl Check<'_> {
     /// A string whose `key` (docs/metrics.md § Text comparison) is not empty, so that scoring keeps
     /// it.
     pub(super) fn keyed(&mut self, obj: &Map<String, Value>, path: &str, name: &str) {
-        if let Some(s) = self.string(obj, path, name, true)
-            && key(s).is_empty()
-        {
+        let Some(s) = self.string(obj, path, name, true) else {
+            return;
+        };
+        if self.keyed.contains(s) {
+            return;
+        }
+        if key(s).is_empty() {
             self.err(
                 join(path, name),
                 format!(
@@ -77,6 +81,8 @@ impl Check<'_> {
                     serde_json::to_string(s).unwrap_or_default()
                 ),
             );
+        } else {
+            self.keyed.insert(s.into());
         }
     }
 

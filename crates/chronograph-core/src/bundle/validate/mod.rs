@@ -3,12 +3,12 @@
 //! media paths inside the bundle, and reference traces well-formed down to every string's `key`.
 
 mod fields;
+mod records;
 mod rules;
 use super::{Bundle, RawBundle};
 use crate::domain::{BenchItem, BenchmarkInfo, Item, Sample};
-use crate::json::{JsonError, RECORD, json_lines, parse_json};
-use serde::de::DeserializeOwned;
-use serde_json::Value;
+use crate::json::{JsonError, RECORD, parse_json};
+use records::{KeyedMemo, records};
 use std::collections::{HashMap, HashSet};
 use std::fmt;
 
@@ -68,6 +68,9 @@ struct Check<'e> {
     file: &'static str,
     line: usize,
     errors: &'e mut Vec<FieldError>,
+    /// The strings of this run already found to have a scoring key: a sample's questions
+    /// repeat its trace, and tokenizing is most of what checking a trace costs.
+    keyed: &'e mut KeyedMemo,
 }
 
 fn join(path: &str, name: &str) -> String {
@@ -121,48 +124,6 @@ pub fn check_media_path(p: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// Parses and checks every record of one JSON Lines file, then converts the valid ones.
-/// Also returns the ids of the records that were refused, so that references to them are not
-/// reported a second time.
-fn records<T: DeserializeOwned>(
-    file: &'static str,
-    text: &str,
-    errors: &mut Vec<FieldError>,
-    check: impl Fn(&mut Check<'_>, &Value),
-) -> (Vec<(usize, T)>, HashSet<String>) {
-    let mut out = Vec::new();
-    let mut refused = HashSet::new();
-    for (line, raw) in json_lines(text) {
-        let value = match parse_json(raw) {
-            Ok(v) => v,
-            Err(e) => {
-                errors.push(e.on_line(file, line));
-                continue;
-            }
-        };
-        let before = errors.len();
-        check(
-            &mut Check {
-                file,
-                line,
-                errors: &mut *errors,
-            },
-            &value,
-        );
-        if errors.len() > before {
-            if let Some(id) = value.get("id").and_then(Value::as_str) {
-                refused.insert(id.to_string());
-            }
-            continue;
-        }
-        match serde_json::from_value::<T>(value) {
-            Ok(record) => out.push((line, record)),
-            Err(e) => errors.push(FieldError::new(file, line, RECORD, e.to_string())),
-        }
-    }
-    (out, refused)
-}
-
 /// Validates a whole bundle: every error of every file, or the typed bundle.
 pub fn validate(raw: RawBundle) -> Result<Bundle, Vec<FieldError>> {
     let mut errors = Vec::new();
@@ -174,8 +135,9 @@ pub fn validate(raw: RawBundle) -> Result<Bundle, Vec<FieldError>> {
     let sample_lines = sample_lines(&samples, &mut errors);
     let (items, _): (Vec<(usize, Item)>, _) =
         records("items.jsonl", &raw.items, &mut errors, |c, v| c.item(v));
-    let bench_items = bench_items(&items, &sample_lines, &refused_samples, &mut errors);
-    if items.is_empty() && errors.is_empty() {
+    let no_items = items.is_empty();
+    let bench_items = bench_items(items, &sample_lines, &refused_samples, &mut errors);
+    if no_items && errors.is_empty() {
         errors.push(FieldError::new(
             "items.jsonl",
             1,
@@ -217,6 +179,7 @@ fn benchmark_info(text: &str, errors: &mut Vec<FieldError>) -> Option<BenchmarkI
         file: "benchmark.json",
         line: 1,
         errors: &mut *errors,
+        keyed: &mut KeyedMemo::default(),
     }
     .benchmark(&v);
     if errors.len() != before {
@@ -251,14 +214,15 @@ fn sample_lines<'s>(
 /// The items with their sample's split, domain and horizon; a repeated id or an unknown
 /// sample is an error (unless that sample was refused: its own errors are listed).
 fn bench_items(
-    items: &[(usize, Item)],
+    items: Vec<(usize, Item)>,
     sample_lines: &HashMap<&str, (usize, &Sample)>,
     refused_samples: &HashSet<String>,
     errors: &mut Vec<FieldError>,
 ) -> Vec<BenchItem> {
-    let mut item_lines: HashMap<&str, usize> = HashMap::new();
-    let mut bench_items = Vec::with_capacity(items.len());
-    for (line, item) in items {
+    // Decided on borrowed ids first, so that the items are then moved, not cloned.
+    let mut item_lines: HashMap<&str, usize> = HashMap::with_capacity(items.len());
+    let mut kept = Vec::with_capacity(items.len());
+    for (line, item) in &items {
         if let Some(first) = item_lines.get(item.id.as_str()) {
             errors.push(FieldError::new(
                 "items.jsonl",
@@ -266,25 +230,37 @@ fn bench_items(
                 "id",
                 format!("`{}` was already used on line {first}", item.id),
             ));
+            kept.push(None);
             continue;
         }
         item_lines.insert(&item.id, *line);
         match sample_lines.get(item.sample.as_str()) {
             // The sample's own errors are already listed.
-            None if refused_samples.contains(&item.sample) => {}
-            None => errors.push(FieldError::new(
-                "items.jsonl",
-                *line,
-                "sample",
-                format!("`{}` is not a sample of samples.jsonl", item.sample),
-            )),
-            Some((_, s)) => bench_items.push(BenchItem {
-                item: item.clone(),
-                split: s.split,
-                domain: s.domain,
-                horizon: s.horizon,
-            }),
+            None if refused_samples.contains(&item.sample) => kept.push(None),
+            None => {
+                errors.push(FieldError::new(
+                    "items.jsonl",
+                    *line,
+                    "sample",
+                    format!("`{}` is not a sample of samples.jsonl", item.sample),
+                ));
+                kept.push(None);
+            }
+            Some((_, s)) => kept.push(Some((s.split, s.domain, s.horizon))),
         }
     }
-    bench_items
+    drop(item_lines);
+    items
+        .into_iter()
+        .zip(kept)
+        .filter_map(|((_, item), sample)| {
+            let (split, domain, horizon) = sample?;
+            Some(BenchItem {
+                item,
+                split,
+                domain,
+                horizon,
+            })
+        })
+        .collect()
 }
