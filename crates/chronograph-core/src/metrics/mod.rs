@@ -17,6 +17,7 @@ pub mod reward;
 pub mod text;
 
 mod batch;
+mod prepare;
 mod scorer;
 use crate::domain::{BenchItem, Cell, Domain, Evidence, Horizon, Letter, Split, Target, Trace};
 use answer::Choices;
@@ -143,6 +144,18 @@ pub struct ScoringSetBuilder {
 /// Hashes what is written to it.
 struct DigestWriter(sha2::Sha256);
 
+/// An item's reference trace, if it has one.
+fn trace_of(b: &BenchItem) -> Option<&Trace> {
+    b.item.reference.as_ref().and_then(|r| r.trace.as_ref())
+}
+
+/// The SHA-256 of a trace's JSON: equal traces share one reference graph.
+fn trace_digest(t: &Trace) -> [u8; 32] {
+    let mut digest = DigestWriter(sha2::Sha256::default());
+    serde_json::to_writer(&mut digest, t).expect("traces serialize");
+    sha2::Digest::finalize(digest.0).into()
+}
+
 impl std::io::Write for DigestWriter {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
         sha2::Digest::update(&mut self.0, buf);
@@ -166,6 +179,24 @@ impl ScoringSetBuilder {
 
     /// Prepares one validated item (of a bundle that passed `bundle::validate`).
     pub fn push(&mut self, b: &BenchItem) {
+        let lexicon = &mut self.lexicon;
+        let graph = trace_of(b).map(|t| {
+            self.graphs
+                .entry(trace_digest(t))
+                .or_insert_with(|| {
+                    Arc::new(RefGraph::new(
+                        prepare_trace(t, lexicon),
+                        self.params.motion_min,
+                    ))
+                })
+                .clone()
+        });
+        self.push_with(b, graph);
+    }
+
+    /// Prepares one item whose reference graph is made already (or is made later and set in
+    /// its place): its answer key, and its evidence interned after its trace's strings.
+    fn push_with(&mut self, b: &BenchItem, graph: Option<Arc<RefGraph>>) {
         let item = &b.item;
         let key = match (&item.target, &item.choices, item.answer) {
             (Some(target), _, _) => AnswerKey::Grounding {
@@ -179,20 +210,6 @@ impl ScoringSetBuilder {
             _ => unreachable!("validated items have choices and an answer, or a target"),
         };
         let reference = item.reference.as_ref();
-        let lexicon = &mut self.lexicon;
-        let graph = reference.and_then(|r| r.trace.as_ref()).map(|t| {
-            let mut digest = DigestWriter(sha2::Sha256::default());
-            serde_json::to_writer(&mut digest, t).expect("traces serialize");
-            self.graphs
-                .entry(sha2::Digest::finalize(digest.0).into())
-                .or_insert_with(|| {
-                    Arc::new(RefGraph::new(
-                        prepare_trace(t, lexicon),
-                        self.params.motion_min,
-                    ))
-                })
-                .clone()
-        });
         self.items.push(ScoringItem {
             id: item.id.clone(),
             sample: item.sample.clone(),
@@ -238,11 +255,8 @@ impl ScoringSetBuilder {
 impl ScoringSet {
     /// Prepares validated items (a bundle that passed `bundle::validate`).
     pub fn new<'a>(items: impl IntoIterator<Item = &'a BenchItem>, params: MetricParams) -> Self {
-        let mut builder = ScoringSetBuilder::new(params);
-        for b in items {
-            builder.push(b);
-        }
-        builder.finish()
+        let items: Vec<&BenchItem> = items.into_iter().collect();
+        prepare::prepare(&items, params)
     }
 
     pub fn position(&self, id: &str) -> Option<usize> {
