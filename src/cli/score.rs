@@ -16,15 +16,28 @@ use std::io::Write;
 use std::path::Path;
 
 pub(super) fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
-    let bundle = load_bundle(&args.bundle)?;
     let file_name = args.predictions.file_name().map_or_else(
         || "predictions".to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let text = read_text(&args.predictions, &file_name)?;
+    // The bundle (read, validated, prepared for scoring) and the predictions (read, parsed)
+    // are independent: each on its own core. Their failures are reported in the order of
+    // doing one after the other: the bundle's, then the predictions file's.
+    let (loaded, read) = rayon::join(
+        || {
+            load_bundle(&args.bundle).map(|bundle| {
+                let set = ScoringSet::new(&bundle.items, config.metrics.clone());
+                (bundle, set)
+            })
+        },
+        || {
+            read_text(&args.predictions, &file_name)
+                .map(|text| submission::read_predictions(&file_name, &text))
+        },
+    );
+    let (bundle, set) = loaded?;
     let refused = |errors| Failure::Refused("the predictions are invalid".into(), errors);
-    let records = submission::read_predictions(&file_name, &text).map_err(refused)?;
-    let set = ScoringSet::new(&bundle.items, config.metrics.clone());
+    let records = read?.map_err(refused)?;
     let by_item =
         submission::match_records(&file_name, &records, &set, args.split).map_err(refused)?;
     let predictions: HashMap<usize, &PredictionBody> = by_item
@@ -81,7 +94,11 @@ pub(super) fn score(config: &Config, args: ScoreArgs) -> Result<(), Failure> {
         groups: args.by.zip(groups),
         lengths,
     };
-    print_out(|out| scored.print(out, &bundle.info))
+    let printed = print_out(|out| scored.print(out, &bundle.info));
+    // The process ends once this returns: freeing the bundle, the scoring set and the
+    // predictions piece by piece would only cost time (a tenth of the command's).
+    std::mem::forget((bundle, set, records));
+    printed
 }
 
 /// The predictions file as text; a file that is not UTF-8 is refused at the line where it
