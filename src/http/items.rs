@@ -2,7 +2,7 @@
 
 use super::error::ApiResult;
 use super::extract::{Params, Path, Query};
-use super::{benchmark, openapi};
+use super::{JsonBody, benchmark, openapi};
 use crate::error::Error;
 use crate::service::{ItemQuery, PromptQuery, Service};
 use axum::Json;
@@ -29,8 +29,8 @@ pub(super) async fn items(
     State(s): State<Service>,
     Path(b): Path<String>,
     Query(query): Query<ItemQuery>,
-) -> ApiResult<Json<crate::service::ItemsPage>> {
-    Ok(Json(s.items(&query.benchmark(&b)?, &query).await?))
+) -> ApiResult<JsonBody> {
+    Ok(JsonBody(s.items_json(&query.benchmark(&b)?, &query).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}", tag = "benchmarks",
@@ -43,9 +43,9 @@ pub(super) async fn item(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
     params: Params,
-) -> ApiResult<Json<crate::service::ItemView>> {
+) -> ApiResult<JsonBody> {
     params.only(&["version"])?;
-    Ok(Json(s.item(&benchmark(&b, &params)?, &id).await?))
+    Ok(JsonBody(s.item_json(&benchmark(&b, &params)?, &id).await?))
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/items/{id}/prompt", tag = "benchmarks",
@@ -57,8 +57,10 @@ pub(super) async fn prompt(
     State(s): State<Service>,
     Path((b, id)): Path<(String, String)>,
     Query(query): Query<PromptQuery>,
-) -> ApiResult<Json<crate::protocol::Prompt>> {
-    Ok(Json(s.prompt(&query.benchmark(&b)?, &id, &query).await?))
+) -> ApiResult<JsonBody> {
+    Ok(JsonBody(
+        s.prompt_json(&query.benchmark(&b)?, &id, &query).await?,
+    ))
 }
 
 #[utoipa::path(get, path = "/api/v1/media/{b}/{path}", tag = "benchmarks",

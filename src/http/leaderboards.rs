@@ -3,7 +3,7 @@
 
 use super::error::ApiResult;
 use super::extract::{Params, Path, Query};
-use super::{benchmark, openapi};
+use super::{JsonBody, benchmark, openapi};
 use crate::error::Error;
 use crate::service::{BoardQuery, BreakdownQuery, Service, from_text};
 use axum::Json;
@@ -31,6 +31,24 @@ impl BoardText {
             BoardText::Markdown => crate::report::board_markdown(board),
             BoardText::Latex => crate::report::board_latex(board),
         }
+    }
+
+    /// Its word in `?format=`, which names its body among the service's kept ones.
+    fn form(self) -> &'static str {
+        match self {
+            BoardText::Csv => "csv",
+            BoardText::Markdown => "md",
+            BoardText::Latex => "latex",
+        }
+    }
+
+    /// The board's body in this form, written once per board generation by the service.
+    async fn body(self, s: &Service, b: &str, query: &BoardQuery) -> ApiResult<bytes::Bytes> {
+        let render = |board: &crate::service::Leaderboard| Ok(self.render(board).into());
+        Ok(
+            s.board_body(&query.benchmark(b)?, query, self.form(), render)
+                .await?,
+        )
     }
 
     /// The content type of the route of its own (LaTeX as `text/x-tex`, which generators read
@@ -106,15 +124,18 @@ pub(super) async fn leaderboard(
     Path(b): Path<String>,
     Query(query): Query<BoardPage>,
 ) -> ApiResult<Response> {
-    let board = s.board(&query.board.benchmark(&b)?, &query.board).await?;
     let Some(BoardShape(Some(text))) = query.format.format else {
-        return Ok(Json(&*board).into_response());
+        let benchmark = query.board.benchmark(&b)?;
+        let json = |board: &crate::service::Leaderboard| {
+            serde_json::to_vec(board)
+                .map(bytes::Bytes::from)
+                .map_err(|e| Error::internal(format!("encoding a leaderboard: {e}")))
+        };
+        let body = s.board_body(&benchmark, &query.board, "json", json).await?;
+        return Ok(JsonBody(body).into_response());
     };
-    Ok((
-        [(header::CONTENT_TYPE, text.content_type(false))],
-        text.render(&board),
-    )
-        .into_response())
+    let body = text.body(&s, &b, &query.board).await?;
+    Ok(([(header::CONTENT_TYPE, text.content_type(false))], body).into_response())
 }
 
 /// One text form of the board, on its own route.
@@ -124,12 +145,8 @@ async fn board_text(
     query: BoardQuery,
     text: BoardText,
 ) -> ApiResult<Response> {
-    let board = s.board(&query.benchmark(&b)?, &query).await?;
-    Ok((
-        [(header::CONTENT_TYPE, text.content_type(true))],
-        text.render(&board),
-    )
-        .into_response())
+    let body = text.body(&s, &b, &query).await?;
+    Ok(([(header::CONTENT_TYPE, text.content_type(true))], body).into_response())
 }
 
 #[utoipa::path(get, path = "/api/v1/benchmarks/{b}/leaderboard.csv", tag = "leaderboard",

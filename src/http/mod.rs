@@ -335,6 +335,23 @@ async fn readyz(State(s): State<Service>) -> Response {
     }
 }
 
+/// A JSON body the service encoded (and keeps): served as axum's `Json` serves a value, with
+/// the same `Content-Type`, without encoding it again.
+pub(super) struct JsonBody(pub(super) bytes::Bytes);
+
+impl IntoResponse for JsonBody {
+    fn into_response(self) -> Response {
+        (
+            [(
+                header::CONTENT_TYPE,
+                axum::http::HeaderValue::from_static("application/json"),
+            )],
+            self.0,
+        )
+            .into_response()
+    }
+}
+
 /// The benchmark of a route: its path segment (`id` or `id@version`) and `?version=`.
 pub(super) fn benchmark(b: &str, params: &Params) -> Result<BenchmarkRef, Error> {
     BenchmarkRef::parse(b, params.get("version"))

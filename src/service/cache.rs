@@ -18,7 +18,7 @@ pub(super) struct GenerationCache<K, V> {
 
 impl<K, V> GenerationCache<K, V>
 where
-    K: Copy + Eq + Hash + Send + Sync + 'static,
+    K: Clone + Eq + Hash + Send + Sync + 'static,
     V: Send + Sync + 'static,
 {
     /// A cache of at most `capacity` keys, the least recently used dropped first (every new

@@ -1,10 +1,14 @@
 //! Listing benchmarks and their items: summaries, pages of items with their cursors, one
-//! item. Items of the eval split are shown without their truth (`media::shown_item`).
+//! item. Items of the eval split are shown without their truth (`media::shown_item`). Pages
+//! and items are also served as their encoded JSON, kept per version (`Catalog::body`): the
+//! same bytes for every caller.
 
 use super::{BenchmarkRef, BenchmarkSummary, ItemQuery, OPEN_SPLITS, Service, media};
-use crate::domain::{Domain, Horizon, Item, ItemFilter, Split};
+use crate::domain::{Category, CoordMode, Domain, Horizon, Item, ItemFilter, Setting, Split};
 use crate::error::{Error, Result};
+use crate::protocol::Style;
 use crate::store::BenchmarkVersion;
+use bytes::Bytes;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -118,6 +122,81 @@ pub(super) fn parse_cursor(cursor: &str, version_pk: i64) -> Result<i64> {
     Ok(pos)
 }
 
+/// An item filter's fields, as a key (`ItemFilter` itself is not `Hash`).
+type FilterKey = (
+    Option<Split>,
+    Option<Setting>,
+    Option<Category>,
+    Option<Domain>,
+    Option<Horizon>,
+);
+
+/// What an encoded body of a version is determined by (the version by its key, so that a
+/// promote, which changes the version an unpinned request resolves to, is another key).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub(in crate::service) enum BodyKey {
+    /// A page of items: the filter's fields, the position it continues after, its length.
+    Page {
+        version_pk: i64,
+        filter: FilterKey,
+        after: Option<i64>,
+        limit: u32,
+    },
+    /// One item.
+    Item { version_pk: i64, id: String },
+    /// One item's prompt: its media URLs name the benchmark and the pin as the request gave
+    /// them.
+    Prompt {
+        version_pk: i64,
+        benchmark: (String, Option<String>),
+        id: String,
+        style: Style,
+        coord_mode: CoordMode,
+    },
+}
+
+impl BodyKey {
+    /// The key of a page of items.
+    pub(in crate::service) fn page(
+        version_pk: i64,
+        filter: &ItemFilter,
+        after: Option<i64>,
+        limit: u32,
+    ) -> BodyKey {
+        let ItemFilter {
+            split,
+            setting,
+            category,
+            domain,
+            horizon,
+        } = *filter;
+        BodyKey::Page {
+            version_pk,
+            filter: (split, setting, category, domain, horizon),
+            after,
+            limit,
+        }
+    }
+}
+
+/// The page size a query asks for, if it is one this server gives.
+fn page_limit(query: &ItemQuery) -> Result<u32> {
+    let limit = query.limit();
+    if limit == 0 || limit > MAX_PAGE {
+        return Err(Error::BadRequest(format!(
+            "limit must be 1 to {MAX_PAGE}, not {limit}"
+        )));
+    }
+    Ok(limit)
+}
+
+/// A reply's JSON body as axum's `Json` writes it (compact, serde_json's own order).
+pub(super) fn encoded(value: &impl Serialize) -> Result<Bytes> {
+    serde_json::to_vec(value)
+        .map(Bytes::from)
+        .map_err(|e| Error::internal(format!("encoding a reply: {e}")))
+}
+
 /// The largest page of items.
 pub const MAX_PAGE: u32 = 500;
 
@@ -149,15 +228,35 @@ impl Service {
 
     /// A page of items, eval items without their truth.
     pub async fn items(&self, benchmark: &BenchmarkRef, query: &ItemQuery) -> Result<ItemsPage> {
-        let limit = query.limit();
-        if limit == 0 || limit > MAX_PAGE {
-            return Err(Error::BadRequest(format!(
-                "limit must be 1 to {MAX_PAGE}, not {limit}"
-            )));
-        }
+        let limit = page_limit(query)?;
         let version = self.resolve(benchmark).await?;
         self.items_page(&version, &query.filter(), query.cursor.as_deref(), limit)
             .await
+    }
+
+    /// `items`, as the JSON the HTTP API serves: encoded once per version, filter, cursor and
+    /// limit, and the same bytes afterwards (a version's items never change). The checks run
+    /// in `items`' order, so a bad request is refused in the same words.
+    pub async fn items_json(&self, benchmark: &BenchmarkRef, query: &ItemQuery) -> Result<Bytes> {
+        let limit = page_limit(query)?;
+        let version = self.resolve(benchmark).await?;
+        let cursor = query.cursor.as_deref();
+        let after = cursor.map(|c| parse_cursor(c, version.pk)).transpose()?;
+        let filter = query.filter();
+        let key = BodyKey::page(version.pk, &filter, after, limit);
+        let encode = async { encoded(&self.items_page(&version, &filter, cursor, limit).await?) };
+        self.inner.catalog.body(key, encode).await
+    }
+
+    /// `item`, as the JSON the HTTP API serves, encoded once per version and id.
+    pub async fn item_json(&self, benchmark: &BenchmarkRef, id: &str) -> Result<Bytes> {
+        let version = self.resolve(benchmark).await?;
+        let key = BodyKey::Item {
+            version_pk: version.pk,
+            id: id.to_owned(),
+        };
+        let encode = async { encoded(&self.item_of(&version, id).await?) };
+        self.inner.catalog.body(key, encode).await
     }
 
     /// A page of a resolved version's items. A cursor names its version, so that paging

@@ -1,13 +1,17 @@
 //! The protocol use case (docs/protocol.md): an item's prompt in a style and its media, rendered
 //! from the public item. A grounding item's 2D or 3D comes from the scoring set, which knows the
-//! target of every split; nothing else of the truth reaches the text.
+//! target of every split; nothing else of the truth reaches the text. A prompt is also served
+//! as its encoded JSON, kept per version, benchmark pin, item, style and coordinate mode
+//! (`Catalog::body`): the same bytes for every caller.
 
 use super::{BenchmarkRef, MediaNames, PromptQuery, Service};
 use crate::domain::CoordMode;
 use crate::error::{Error, Result};
 use crate::metrics::{AnswerKey, ScoringSet};
 use crate::protocol::{self, Dims, Prompt, Style};
+use crate::service::items::{BodyKey, encoded};
 use crate::store::BenchmarkVersion;
+use bytes::Bytes;
 
 impl Service {
     /// One item's prompt.
@@ -18,9 +22,39 @@ impl Service {
         query: &PromptQuery,
     ) -> Result<Prompt> {
         let version = self.resolve(benchmark).await?;
-        let item = self.item_of(&version, id).await?;
+        self.prompt_of(benchmark, &version, id, query).await
+    }
+
+    /// `prompt`, as the JSON the HTTP API serves, encoded once per what determines it.
+    pub async fn prompt_json(
+        &self,
+        benchmark: &BenchmarkRef,
+        id: &str,
+        query: &PromptQuery,
+    ) -> Result<Bytes> {
+        let version = self.resolve(benchmark).await?;
+        let key = BodyKey::Prompt {
+            version_pk: version.pk,
+            benchmark: (benchmark.id.clone(), benchmark.version.clone()),
+            id: id.to_owned(),
+            style: query.style(),
+            coord_mode: query.coord_mode(),
+        };
+        let encode = async { encoded(&self.prompt_of(benchmark, &version, id, query).await?) };
+        self.inner.catalog.body(key, encode).await
+    }
+
+    /// One item's prompt, of a resolved version.
+    async fn prompt_of(
+        &self,
+        benchmark: &BenchmarkRef,
+        version: &BenchmarkVersion,
+        id: &str,
+        query: &PromptQuery,
+    ) -> Result<Prompt> {
+        let item = self.item_of(version, id).await?;
         let mut prompts = self
-            .prompts(benchmark, &version, std::slice::from_ref(&item), query)
+            .prompts(benchmark, version, std::slice::from_ref(&item), query)
             .await?;
         prompts
             .pop()

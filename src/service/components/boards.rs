@@ -10,9 +10,10 @@ use crate::metrics::bootstrap::Bootstrap;
 use crate::metrics::breakdown::OutputLengths;
 use crate::service::breakdowns::BreakdownKey;
 use crate::service::cache::GenerationCache;
-use crate::service::leaderboards::BoardKey;
+use crate::service::leaderboards::{BoardBodyKey, BoardKey};
 use crate::service::phases::PrivateMask;
 use crate::service::{Breakdown, Leaderboard};
+use bytes::Bytes;
 use moka::future::Cache;
 use std::future::Future;
 use std::sync::Arc;
@@ -20,6 +21,9 @@ use std::sync::Arc;
 /// Leaderboards kept at once: a key is a version, a split, a filter and the phase's view, and
 /// a deployment's page and clients ask for a few hundred of them.
 const LEADERBOARDS: u64 = 512;
+/// Leaderboard bodies kept at once: a board in each of its forms (JSON and three texts) and
+/// run conditions; a body is a few KiB to a few hundred.
+const BOARD_BODIES: u64 = 1024;
 /// Breakdowns kept at once: a key is a version, a split, a facet and the view, fewer than the
 /// leaderboards' filters.
 const BREAKDOWNS: u64 = 256;
@@ -37,6 +41,9 @@ pub(in crate::service) struct Boards {
     pub(in crate::service) min_breakdown_items: u64,
     /// Leaderboards by what they rank, at the board generation of their version and split.
     pub(in crate::service) leaderboards: GenerationCache<BoardKey, Leaderboard>,
+    /// Leaderboards' encoded bodies (`board_body`), likewise: a request for a board that did
+    /// not change is its bytes, neither ranked again nor written again.
+    pub(in crate::service) bodies: GenerationCache<BoardBodyKey, Bytes>,
     /// Breakdowns (`breakdown`), likewise.
     pub(in crate::service) breakdowns: GenerationCache<BreakdownKey, Breakdown>,
     /// The output lengths of each submission read so far, by its key.
@@ -53,6 +60,7 @@ impl Boards {
             bootstrap,
             min_breakdown_items,
             leaderboards: GenerationCache::new(LEADERBOARDS),
+            bodies: GenerationCache::new(BOARD_BODIES),
             breakdowns: GenerationCache::new(BREAKDOWNS),
             output_lengths: Cache::builder().max_capacity(OUTPUT_LENGTHS).build(),
             private_parts: Cache::builder().max_capacity(PRIVATE_PARTS).build(),

@@ -1,10 +1,14 @@
 //! The catalog: what the benchmarks' versions are scored with. It owns the metric parameters
 //! (`[metrics]`), the scoring set of each version (built on first use: versions never change)
-//! and the benchmarks sealed to their current version (found once per process).
+//! and the benchmarks sealed to their current version (found once per process), and the
+//! encoded bodies of what a version serves the same to every caller: pages of items, items and
+//! prompts (a version's items never change, and none of these depends on who asks).
 
 use crate::error::Result;
 use crate::metrics::ScoringSet;
 use crate::metrics::params::MetricParams;
+use crate::service::items::BodyKey;
+use bytes::Bytes;
 use moka::future::Cache;
 use std::collections::HashSet;
 use std::future::Future;
@@ -14,6 +18,10 @@ use std::sync::Arc;
 /// of its version prepared for scoring, so a few.
 const SCORING_SETS: u64 = 8;
 
+/// Bytes of encoded bodies kept at once: a page of 50 demo items is ~40 KiB, an item or a
+/// prompt ~1 KiB, so this holds every page, item and prompt of a few versions.
+const BODY_BYTES: u64 = 64 << 20;
+
 pub(in crate::service) struct Catalog {
     /// The parameters every scoring set is built with.
     pub(in crate::service) metrics: MetricParams,
@@ -22,6 +30,8 @@ pub(in crate::service) struct Catalog {
     sets: Cache<i64, Arc<ScoringSet>>,
     /// Benchmarks served their current version only (`versions::sealed`).
     pub(in crate::service) sealed: tokio::sync::OnceCell<HashSet<String>>,
+    /// Encoded bodies by what determines them, bounded by their bytes.
+    bodies: Cache<BodyKey, Bytes>,
 }
 
 impl Catalog {
@@ -30,7 +40,21 @@ impl Catalog {
             metrics,
             sets: Cache::builder().max_capacity(SCORING_SETS).build(),
             sealed: tokio::sync::OnceCell::new(),
+            bodies: Cache::builder()
+                .max_capacity(BODY_BYTES)
+                .weigher(|_, body: &Bytes| u32::try_from(body.len()).unwrap_or(u32::MAX))
+                .build(),
         }
+    }
+
+    /// The encoded body of `key`: the cached one, or the one `encode` makes (once however many
+    /// ask). A failed one is not kept: its error goes to the caller as it would uncached.
+    pub(in crate::service) async fn body(
+        &self,
+        key: BodyKey,
+        encode: impl Future<Output = Result<Bytes>>,
+    ) -> Result<Bytes> {
+        super::cached(&self.bodies, key, encode).await
     }
 
     /// The scoring set of `version_pk`: the cached one, or the one `load` builds. A load that

@@ -1,5 +1,7 @@
 //! Leaderboards and comparisons: rows ranked per split (and filter), cached by the board
-//! generation they were computed at, with bootstrap intervals and paired tests.
+//! generation they were computed at, with bootstrap intervals and paired tests. A board is
+//! also served as its encoded body (JSON or a text form), kept by the same generation: every
+//! caller gets the same bytes, since a board holds public rows only (`Store::board`).
 
 mod board;
 mod compare;
@@ -15,7 +17,8 @@ use super::{BenchmarkRef, BoardQuery, ModelInfo, Service};
 use crate::domain::{Cell, Domain, Horizon, Row, Split};
 use crate::error::Result;
 use crate::metrics::ScoringSet;
-use crate::store::{StoredScore, SubmissionRecord};
+use crate::store::{BenchmarkVersion, StoredScore, SubmissionRecord};
+use bytes::Bytes;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -38,6 +41,15 @@ pub(super) struct BoardKey {
     /// What the eval figures are over (`EvalView::key`): a phase opening or closing makes
     /// another board without a new submission.
     view: (Option<i64>, bool, bool),
+}
+
+/// What a board's encoded body is determined by, besides its generation: the board, the run
+/// conditions it is narrowed to and the form it is written in (`?format=`'s words).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub(super) struct BoardBodyKey {
+    board: BoardKey,
+    runs: RunFilter,
+    form: &'static str,
 }
 
 /// One ranked row.
@@ -123,10 +135,69 @@ impl Service {
         filter: BoardFilter,
     ) -> Result<Arc<Leaderboard>> {
         let version = self.resolve(benchmark).await?;
+        let (key, view) = self.board_key(&version, split, filter).await?;
+        self.cached_board(&version, key, &view).await
+    }
+
+    /// `board` written in `form` by `render`, as the HTTP API serves it: written once per
+    /// board generation, run conditions and form, and the same bytes until the generation
+    /// changes. The reads and checks run in `board`'s order, so an error is the same.
+    pub async fn board_body(
+        &self,
+        benchmark: &BenchmarkRef,
+        query: &BoardQuery,
+        form: &'static str,
+        render: impl FnOnce(&Leaderboard) -> Result<Bytes>,
+    ) -> Result<Bytes> {
+        let runs = query.runs();
+        let version = self.resolve(benchmark).await?;
+        let (board, view) = self
+            .board_key(&version, query.split(), query.filter())
+            .await?;
+        let key = BoardBodyKey {
+            board,
+            runs: runs.clone(),
+            form,
+        };
+        let (version, view, runs) = (&version, &view, &runs);
+        let generation = || async {
+            Ok(self
+                .inner
+                .store
+                .board_generation(version.pk, board.split)
+                .await?)
+        };
+        // The board is read at a generation no older than the one the body is kept under (it
+        // reads the generation after this did), so a body is never older than its generation.
+        let write = move || async move {
+            let board = self.cached_board(version, board, view).await?;
+            if runs.is_empty() {
+                render(&board)
+            } else {
+                render(&board.narrowed(runs))
+            }
+        };
+        let body = self
+            .inner
+            .boards
+            .bodies
+            .get_or_compute(key, generation, write)
+            .await?;
+        Ok(Bytes::clone(&body))
+    }
+
+    /// The cache key of a version's board of `split` and `filter`, with the eval view it is
+    /// computed under.
+    async fn board_key(
+        &self,
+        version: &BenchmarkVersion,
+        split: Split,
+        filter: BoardFilter,
+    ) -> Result<(BoardKey, EvalView)> {
         let (keyed, view) = match split {
             Split::Eval => (
                 self.eval_secret().await?.is_some(),
-                self.eval_view(&version).await?,
+                self.eval_view(version).await?,
             ),
             Split::Sft | Split::Rl => (true, EvalView::default()),
         };
@@ -137,13 +208,28 @@ impl Service {
             keyed,
             view: view.key(),
         };
-        let generation =
-            || async { Ok(self.inner.store.board_generation(version.pk, split).await?) };
+        Ok((key, view))
+    }
+
+    /// The board of `key` at its split's board generation now: the cached one, or computed.
+    async fn cached_board(
+        &self,
+        version: &BenchmarkVersion,
+        key: BoardKey,
+        view: &EvalView,
+    ) -> Result<Arc<Leaderboard>> {
+        let generation = || async {
+            Ok(self
+                .inner
+                .store
+                .board_generation(version.pk, key.split)
+                .await?)
+        };
         self.inner
             .boards
             .leaderboards
             .get_or_compute(key, generation, || {
-                self.compute_board(&version, split, filter, &view)
+                self.compute_board(version, key.split, key.filter, view)
             })
             .await
     }

@@ -7,7 +7,7 @@ use super::{BoardRow, Leaderboard, rank_rows};
 /// Run conditions a leaderboard may be narrowed to, matched exactly against the submissions'
 /// model info (docs/server.md § Leaderboards). Baselines are kept: they are the reference
 /// points of every view.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct RunFilter {
     pub prompt_style: Option<String>,
     pub frames_protocol: Option<String>,
