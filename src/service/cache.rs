@@ -72,3 +72,70 @@ where
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bytes::Bytes;
+    use std::sync::atomic::{AtomicI64, AtomicUsize, Ordering};
+
+    /// A body kept at one generation is served while the generation stays, and written again,
+    /// never served stale, once it moves.
+    #[tokio::test]
+    async fn a_new_generation_is_not_served_the_old_bytes() {
+        let cache: GenerationCache<&'static str, Bytes> = GenerationCache::new(8);
+        let (generation, writes) = (AtomicI64::new(1), AtomicUsize::new(0));
+        let body = || async {
+            let g = generation.load(Ordering::SeqCst);
+            cache
+                .get_or_compute(
+                    "board",
+                    || async { Ok(generation.load(Ordering::SeqCst)) },
+                    || async {
+                        writes.fetch_add(1, Ordering::SeqCst);
+                        Ok(Bytes::from(format!("rows at {g}")))
+                    },
+                )
+                .await
+                .unwrap()
+        };
+        assert_eq!(*body().await, "rows at 1");
+        assert_eq!(*body().await, "rows at 1");
+        assert_eq!(
+            writes.load(Ordering::SeqCst),
+            1,
+            "kept while the generation stays"
+        );
+        generation.store(2, Ordering::SeqCst);
+        assert_eq!(*body().await, "rows at 2");
+        assert_eq!(writes.load(Ordering::SeqCst), 2);
+    }
+
+    /// Keys that differ (another form, other run conditions) are bodies of their own, and a
+    /// failed write is not kept.
+    #[tokio::test]
+    async fn keys_are_apart_and_a_failure_is_not_kept() {
+        let cache: GenerationCache<(i64, &'static str), Bytes> = GenerationCache::new(8);
+        let at_one = || async { Ok(1) };
+        let json = cache
+            .get_or_compute((1, "json"), at_one, || async { Ok(Bytes::from("{}")) })
+            .await
+            .unwrap();
+        let csv = cache
+            .get_or_compute((1, "csv"), at_one, || async { Ok(Bytes::from("a,b")) })
+            .await
+            .unwrap();
+        assert_eq!((&json[..], &csv[..]), (&b"{}"[..], &b"a,b"[..]));
+        let failed = cache
+            .get_or_compute((2, "json"), at_one, || async {
+                Err::<Bytes, _>(Error::NotFound("no board".into()))
+            })
+            .await;
+        assert!(matches!(failed, Err(Error::NotFound(_))));
+        let again = cache
+            .get_or_compute((2, "json"), at_one, || async { Ok(Bytes::from("[]")) })
+            .await
+            .unwrap();
+        assert_eq!(&again[..], b"[]");
+    }
+}
