@@ -98,11 +98,12 @@ async fn a_private_submission_is_in_no_ones_board_and_a_new_generation_is_writte
         );
     }
     // The JSON body is the board the service computes, encoded as it always was.
-    let board = s.service.board(
-        &chronograph::service::BenchmarkRef::current("cgtest"),
-        &chronograph::service::BoardQuery::default(),
+    let (current, query) = (
+        chronograph::service::BenchmarkRef::current("cgtest"),
+        chronograph::service::BoardQuery::default(),
     );
-    let encoded = serde_json::to_vec(&*board.await.unwrap()).unwrap();
+    let board = s.service.board(&current, &query).await.unwrap();
+    let encoded = serde_json::to_vec(&*board).unwrap();
     assert_eq!(one_body(&s, BOARDS[0], &mine, &theirs).await, encoded);
     s.stop().await;
 }
