@@ -45,7 +45,10 @@ export CHRONOGRAPH__LOG__LEVEL=warn CHRONOGRAPH__QUOTAS__EVAL_MIN_CHANGED=0 \
 W=/tmp/cg-compare-workload
 [ -d $W/rl ] || "$T/after/workload" $W/rl rl >/dev/null
 [ -d $W/eval ] || "$T/after/workload" $W/eval >/dev/null
-C() { "$T/$B/chronograph" --config "$ROOT/config.toml" "$@"; }
+# The built-in defaults, which equal the shipped config.toml's (a test checks it): from /tmp,
+# where no config.toml is found, so that a build that does not know a newer key runs too.
+cd /tmp || exit 1
+C() { "$T/$B/chronograph" "$@"; }
 serve() { # dir [bundle]: a fresh database (the demo when no bundle), the server on :18190/:18191
   local d=$1; rm -rf "$d"; mkdir -p "$d"
   export CHRONOGRAPH__DATABASE__PATH=$d/cg.db CHRONOGRAPH__MEDIA__ROOT=$d/media \
@@ -54,7 +57,7 @@ serve() { # dir [bundle]: a fresh database (the demo when no bundle), the server
   TOKENS=""; for t in 1 2 3 4; do TOKENS="$TOKENS $(C team create load-$t)"; done
   # The binary itself in the background (not the function C, whose subshell a kill would
   # leave the server running under).
-  "$T/$B/chronograph" --config "$ROOT/config.toml" serve >"$d/serve.out" 2>&1 &
+  "$T/$B/chronograph" serve >"$d/serve.out" 2>&1 &
   PID=$!
   until curl -sf 127.0.0.1:18190/readyz >/dev/null; do sleep 0.3; done
 }

@@ -6,7 +6,7 @@
 # rollouts (reward_load, 4 concurrent), sft submission of 50 predictions and a full eval
 # submission of 1,811 (5.4 MB) (wrk POST, one connection).
 # Needs wrk, and the workloads of benches/compare.sh in /tmp/cg-compare-workload.
-# Usage: benches/kinds.sh SECONDS NAME=BINARY_DIR [NAME=BINARY_DIR...]
+# Usage: [KINDS="item page leaderboard reward sft eval"] benches/kinds.sh SECONDS NAME=BINARY_DIR [NAME=BINARY_DIR...]
 #   (a BINARY_DIR holds chronograph and reward_load, as target/compare/{before,after})
 set -u
 # Binary folders as absolute paths, then the built-in defaults (config.toml may hold keys an
@@ -68,7 +68,7 @@ measure() {
 }
 echo "| kind | build | requests | server CPU | CPU per request | non-2xx |"
 echo "|---|---|---|---|---|---|"
-for kind in item page leaderboard reward sft eval; do
+for kind in ${KINDS:-item page leaderboard reward sft eval}; do
   for pair in "$@"; do
     name=${pair%%=*} bin=${pair#*=}
     d=/tmp/cg-kinds-$name

@@ -8,7 +8,8 @@
 # reward_load side by side (target/compare/before, as benches/compare.sh builds them). The
 # servers run on the built-in defaults (from /tmp, where no config.toml is), which equal the
 # shipped config.toml's, so that a build that does not know a newer key runs too.
-# The PostgreSQL user must be able to create databases (ms_*, mr_*, dropped and made again).
+# The PostgreSQL user must be able to create databases (ms_*, mr_*, dropped and made again),
+# and psql connects to its own database (one named as the user) to do it.
 # Two servers run on the same machine as one, each with half the clients: on one 2-core
 # machine this measures what sharing costs, not what a second machine adds.
 set -u
