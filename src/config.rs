@@ -146,6 +146,14 @@ impl Config {
                 return Err(format!("configuration: {name} must be at least 1"));
             }
         }
+        // How long a token revoked by another process may still get rewards here: stated, and
+        // held to a minute.
+        if self.rewards.refresh_ms > 60_000 {
+            return Err(format!(
+                "configuration: rewards.refresh_ms must be at most 60000 (one minute), not {}",
+                self.rewards.refresh_ms
+            ));
+        }
         Ok(())
     }
 }

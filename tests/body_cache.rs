@@ -105,6 +105,25 @@ async fn a_private_submission_is_in_no_ones_board_and_a_new_generation_is_writte
     let board = s.service.board(&current, &query).await.unwrap();
     let encoded = serde_json::to_vec(&*board).unwrap();
     assert_eq!(one_body(&s, BOARDS[0], &mine, &theirs).await, encoded);
+    // Boards are kept per run condition, so a condition no submission can hold is refused
+    // rather than kept: its length bounds what an anonymous caller makes the server hold.
+    for (name, limit) in [("base_model", 128), ("prompt_style", 32)] {
+        let long = "x".repeat(limit + 1);
+        let (status, body) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/leaderboard?{name}={long}"
+            ))
+            .await;
+        assert_eq!(status, 400, "{body}");
+        assert!(body.to_string().contains(name), "{body}");
+        let (status, _) = s
+            .get(&format!(
+                "/api/v1/benchmarks/cgtest/leaderboard?{name}={}",
+                "x".repeat(limit)
+            ))
+            .await;
+        assert_eq!(status, 200);
+    }
     s.stop().await;
 }
 

@@ -173,14 +173,36 @@ impl BoardQuery {
         }
     }
 
-    /// The run conditions the board is narrowed to (none: every row).
-    pub fn runs(&self) -> RunFilter {
-        RunFilter {
+    /// The run conditions the board is narrowed to (none: every row). A condition longer than
+    /// a submission's model information may hold matches no row, and is refused: boards are
+    /// kept per condition, so its length bounds what an anonymous caller can make the server
+    /// hold.
+    pub fn runs(&self) -> Result<RunFilter> {
+        for (name, value) in [
+            ("prompt_style", &self.prompt_style),
+            ("frames_protocol", &self.frames_protocol),
+            ("reasoning_effort", &self.reasoning_effort),
+            ("base_model", &self.base_model),
+        ] {
+            let limit = crate::domain::ModelInfo::LIMITS
+                .iter()
+                .find(|(field, _)| *field == name)
+                .map_or(crate::domain::ModelInfo::NAME_LIMIT, |(_, limit)| *limit);
+            if let Some(text) = value
+                && text.chars().count() > limit
+            {
+                return Err(Error::BadRequest(format!(
+                    "`{name}` is longer than {limit} characters, which no submission's \
+                     model information may be"
+                )));
+            }
+        }
+        Ok(RunFilter {
             prompt_style: self.prompt_style.clone(),
             frames_protocol: self.frames_protocol.clone(),
             reasoning_effort: self.reasoning_effort.clone(),
             base_model: self.base_model.clone(),
-        }
+        })
     }
 
     /// The benchmark `id` of the version asked for.

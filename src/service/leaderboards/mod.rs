@@ -115,7 +115,7 @@ impl Service {
         benchmark: &BenchmarkRef,
         query: &BoardQuery,
     ) -> Result<Arc<Leaderboard>> {
-        let runs = query.runs();
+        let runs = query.runs()?;
         let board = self
             .leaderboard(benchmark, query.split(), query.filter())
             .await?;
@@ -149,7 +149,7 @@ impl Service {
         form: &'static str,
         render: impl FnOnce(&Leaderboard) -> Result<Bytes>,
     ) -> Result<Bytes> {
-        let runs = query.runs();
+        let runs = query.runs()?;
         let version = self.resolve(benchmark).await?;
         let (board, view) = self
             .board_key(&version, query.split(), query.filter())
