@@ -5,6 +5,7 @@ promote`, and every reply names the version and the metric fingerprint that scor
 import json
 import logging
 import shutil
+import time
 
 import pytest
 
@@ -76,6 +77,10 @@ def test_imports_change_nothing_until_promote(versioned, tmp_path, rollouts, exp
     assert after["versions"] == before["versions"], after["versions"]
 
     s.cli("benchmark", "promote", "cgtest", "2.0")
+    # A promote by another process (here the command line) reaches the server's reward routes
+    # within rewards.refresh_ms (2,000 ms by default; docs/server.md § Tokens and their scopes):
+    # the bound is waited out, as a trainer's next steps would.
+    time.sleep(2.5)
     with caplog.at_level(logging.WARNING, logger="chronograph_client"):
         promoted = bare.score(batch)
     check(promoted, "2.0", changed_reward=0.0)
