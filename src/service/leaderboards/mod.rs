@@ -160,13 +160,7 @@ impl Service {
             form,
         };
         let (version, view, runs) = (&version, &view, &runs);
-        let generation = || async {
-            Ok(self
-                .inner
-                .store
-                .board_generation(version.pk, board.split)
-                .await?)
-        };
+        let generation = || self.board_generation(version, board.split);
         // The board is read at a generation no older than the one the body is kept under (it
         // reads the generation after this did), so a body is never older than its generation.
         let write = move || async move {
@@ -184,6 +178,11 @@ impl Service {
             .get_or_compute(key, generation, write)
             .await?;
         Ok(Bytes::clone(&body))
+    }
+
+    /// The generation of a version's boards of `split` now (any process's change moves it).
+    async fn board_generation(&self, version: &BenchmarkVersion, split: Split) -> Result<i64> {
+        Ok(self.inner.store.board_generation(version.pk, split).await?)
     }
 
     /// The cache key of a version's board of `split` and `filter`, with the eval view it is
@@ -218,13 +217,7 @@ impl Service {
         key: BoardKey,
         view: &EvalView,
     ) -> Result<Arc<Leaderboard>> {
-        let generation = || async {
-            Ok(self
-                .inner
-                .store
-                .board_generation(version.pk, key.split)
-                .await?)
-        };
+        let generation = || self.board_generation(version, key.split);
         self.inner
             .boards
             .leaderboards
